@@ -1,0 +1,1 @@
+"""bench: placeholder package; see the open issues."""

@@ -1,0 +1,206 @@
+"""Graphs as boolean adjacency matrices with self-loops.
+
+A graph on ``n`` nodes is an ``(n, n)`` boolean array ``A`` with ``A[i, j]`` true when
+an agent at ``i`` may move to ``j`` in one step.  As in the paper (§IV), every node
+has a self-loop: an agent may stay put.  Generators build on :mod:`networkx`.
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import networkx as nx
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components
+
+from .errors import GraphError
+
+__all__ = [
+    "as_adjacency",
+    "complete",
+    "erdos_renyi",
+    "from_networkx",
+    "grid",
+    "is_strongly_connected",
+    "parse_graph",
+    "random_geometric",
+    "ring",
+    "to_networkx",
+]
+
+
+def _with_loops(A: np.ndarray) -> np.ndarray:
+    A = np.asarray(A, dtype=bool).copy()
+    np.fill_diagonal(A, True)
+    return A
+
+
+def as_adjacency(A, *, self_loops: bool = True) -> np.ndarray:
+    """Validate and return a boolean adjacency matrix.
+
+    Parameters
+    ----------
+    A : array_like or scipy.sparse matrix
+        Square matrix; nonzero entries are edges.
+    self_loops : bool
+        Add the self-loops the paper assumes (default).
+
+    Raises
+    ------
+    GraphError
+        If ``A`` is not a square 2-D matrix of finite numbers, or is empty.
+    """
+    if sp.issparse(A):
+        A = A.toarray()
+    try:
+        arr = np.asarray(A)
+    except Exception as exc:  # pragma: no cover - exotic inputs
+        raise GraphError(f"adjacency is not array-like: {exc}") from exc
+    if arr.ndim != 2 or arr.shape[0] != arr.shape[1]:
+        raise GraphError(f"adjacency must be a square 2-D matrix, got shape {arr.shape}")
+    if arr.shape[0] == 0:
+        raise GraphError("adjacency has no nodes")
+    if arr.dtype != bool:
+        if not np.issubdtype(arr.dtype, np.number):
+            raise GraphError(f"adjacency must be numeric or boolean, got dtype {arr.dtype}")
+        if not np.all(np.isfinite(arr)):
+            i, j = np.argwhere(~np.isfinite(arr))[0]
+            raise GraphError(f"adjacency entry ({i}, {j}) is not finite")
+        arr = arr != 0
+    return _with_loops(arr) if self_loops else arr.copy()
+
+
+def ring(n: int) -> np.ndarray:
+    """Undirected cycle on ``n >= 3`` nodes (``n = 1, 2`` give a path) with self-loops."""
+    _check_n(n, 1)
+    return from_networkx(nx.cycle_graph(n))
+
+
+def complete(n: int) -> np.ndarray:
+    """Complete graph on ``n`` nodes with self-loops."""
+    _check_n(n, 1)
+    return np.ones((n, n), dtype=bool)
+
+
+def grid(rows: int, cols: int) -> np.ndarray:
+    """4-neighbour ``rows x cols`` grid with self-loops; node ``r * cols + c``."""
+    _check_n(rows, 1)
+    _check_n(cols, 1)
+    G = nx.grid_2d_graph(rows, cols)
+    order = [(r, c) for r in range(rows) for c in range(cols)]
+    return from_networkx(G, nodelist=order)
+
+
+def random_geometric(
+    n: int, radius: float | None = None, *, seed: int, ensure_connected: bool = True
+) -> np.ndarray:
+    """Random geometric graph on the unit square (``networkx.random_geometric_graph``).
+
+    Parameters
+    ----------
+    n : int
+        Number of nodes.
+    radius : float, optional
+        Connection radius; default ``sqrt(2 log n / n)``, above the connectivity threshold.
+    seed : int
+        Explicit seed.
+    ensure_connected : bool
+        If true, redraw with seeds ``seed, seed + 1, ...`` (at most 100 draws) until
+        the graph is connected; the seed used is stored in no global state, so the same
+        arguments always give the same graph.
+    """
+    _check_n(n, 1)
+    if radius is None:
+        radius = float(np.sqrt(2.0 * np.log(max(n, 2)) / n))
+    if not radius > 0:
+        raise GraphError(f"radius must be positive, got {radius}")
+    for k in range(100 if ensure_connected else 1):
+        G = nx.random_geometric_graph(n, radius, seed=seed + k)
+        if not ensure_connected or nx.is_connected(G):
+            return from_networkx(G, nodelist=range(n))
+    raise GraphError(
+        f"no connected random geometric graph with n={n}, radius={radius} in 100 draws"
+    )
+
+
+def erdos_renyi(n: int, p: float, *, seed: int, ensure_connected: bool = True) -> np.ndarray:
+    """Erdős–Rényi graph G(n, p) (``networkx.gnp_random_graph``), redrawn as in
+    :func:`random_geometric` until connected when ``ensure_connected``."""
+    _check_n(n, 1)
+    if not 0 <= p <= 1:
+        raise GraphError(f"edge probability must be in [0, 1], got {p}")
+    for k in range(100 if ensure_connected else 1):
+        G = nx.gnp_random_graph(n, p, seed=seed + k)
+        if not ensure_connected or nx.is_connected(G):
+            return from_networkx(G, nodelist=range(n))
+    raise GraphError(f"no connected G({n}, {p}) in 100 draws")
+
+
+def from_networkx(G: nx.Graph, nodelist=None, *, self_loops: bool = True) -> np.ndarray:
+    """Adjacency of a networkx (di)graph, with self-loops added by default."""
+    A = nx.to_numpy_array(G, nodelist=nodelist, weight=None, dtype=float) != 0
+    if A.shape[0] == 0:
+        raise GraphError("graph has no nodes")
+    return _with_loops(A) if self_loops else A
+
+
+def to_networkx(A, *, P=None, self_loops: bool = True) -> nx.DiGraph:
+    """A :class:`networkx.DiGraph` of the adjacency ``A``; with ``P`` given, edges carry
+    ``weight = P[i, j]``.  Self-loops are dropped when ``self_loops`` is false."""
+    A = as_adjacency(A, self_loops=False)
+    G = nx.DiGraph()
+    G.add_nodes_from(range(A.shape[0]))
+    for i, j in zip(*np.nonzero(A), strict=True):
+        if i == j and not self_loops:
+            continue
+        if P is None:
+            G.add_edge(int(i), int(j))
+        else:
+            G.add_edge(int(i), int(j), weight=float(P[i, j]))
+    return G
+
+
+def is_strongly_connected(A) -> bool:
+    """True when the directed graph of ``A`` is strongly connected."""
+    A = sp.csr_array(as_adjacency(A, self_loops=False))
+    n_comp, _ = connected_components(A, directed=True, connection="strong")
+    return n_comp == 1
+
+
+def parse_graph(spec: str) -> np.ndarray:
+    """Build a graph from a short specification.
+
+    ``ring:N``, ``complete:N``, ``grid:RxC``, ``rgg:N[:RADIUS[:SEED]]``,
+    ``er:N:P[:SEED]``, or a file: ``.npy`` (adjacency matrix) or a text edge list
+    (one ``i j`` pair per line, ``#`` comments; undirected).
+    """
+    spec = spec.strip()
+    m = re.fullmatch(r"(ring|complete):(\d+)", spec)
+    if m:
+        return ring(int(m[2])) if m[1] == "ring" else complete(int(m[2]))
+    m = re.fullmatch(r"grid:(\d+)x(\d+)", spec)
+    if m:
+        return grid(int(m[1]), int(m[2]))
+    m = re.fullmatch(r"rgg:(\d+)(?::([0-9.eE+-]+))?(?::(\d+))?", spec)
+    if m:
+        return random_geometric(int(m[1]), float(m[2]) if m[2] else None, seed=int(m[3] or 0))
+    m = re.fullmatch(r"er:(\d+):([0-9.eE+-]+)(?::(\d+))?", spec)
+    if m:
+        return erdos_renyi(int(m[1]), float(m[2]), seed=int(m[3] or 0))
+    path = Path(spec)
+    if path.suffix == ".npy" and path.exists():
+        return as_adjacency(np.load(path))
+    if path.exists():
+        G = nx.read_edgelist(path, nodetype=int)
+        return from_networkx(G, nodelist=sorted(G.nodes))
+    raise GraphError(
+        f"cannot read graph {spec!r}: expected ring:N, complete:N, grid:RxC, rgg:N[:R[:SEED]], "
+        "er:N:P[:SEED], a .npy adjacency or an edge-list file"
+    )
+
+
+def _check_n(n: int, low: int) -> None:
+    if not isinstance(n, int | np.integer) or n < low:
+        raise GraphError(f"size must be an integer >= {low}, got {n!r}")

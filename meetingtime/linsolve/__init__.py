@@ -1,0 +1,95 @@
+"""Registry of linear-solve methods for the meeting-time system.
+
+Each method is one module exposing ``SPEC`` (:class:`~meetingtime.linsolve.base.MethodSpec`);
+adding a method is adding a module and listing it in ``_MODULES``.  ``"auto"`` picks one
+by size, sparsity and finiteness (:func:`choose_method`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+
+from ..errors import MemoryBudgetError, UnknownMethodError
+from . import dense, krylov, sparse
+from .base import MeetingSystem, MethodSpec, SolveStats, default_memory_limit
+
+__all__ = [
+    "MeetingSystem",
+    "MethodSpec",
+    "SolveStats",
+    "available_methods",
+    "choose_method",
+    "factorize",
+    "get_method",
+]
+
+_MODULES = (dense, sparse, krylov)
+_REGISTRY: dict[str, MethodSpec] = {m.SPEC.name: m.SPEC for m in _MODULES}
+
+DENSE_MAX_N = 10
+SPARSE_MAX_N = 60
+
+
+def available_methods() -> list[str]:
+    """Names accepted by ``method=`` (``"auto"`` included)."""
+    return ["auto", *_REGISTRY]
+
+
+def get_method(name: str) -> MethodSpec:
+    try:
+        return _REGISTRY[name]
+    except KeyError:
+        raise UnknownMethodError(
+            f"unknown meeting-time method {name!r}; available: {available_methods()}"
+        ) from None
+
+
+def _nnz(P) -> int:
+    return int(P.nnz) if sp.issparse(P) else int(np.count_nonzero(P))
+
+
+def choose_method(n: int, all_finite: bool) -> str:
+    """``"dense"`` for ``n <= 10``; ``"sparse"`` when some pairs never meet and
+    ``n <= 60`` (the Stein preconditioner is built for the all-finite operator);
+    ``"krylov"`` otherwise.  Thresholds from ``meetingtime bench linsolve``."""
+    if n <= DENSE_MAX_N:
+        return "dense"
+    if not all_finite and n <= SPARSE_MAX_N:
+        return "sparse"
+    return "krylov"
+
+
+def factorize(
+    P_p, P_e, finite: np.ndarray, method: str = "auto", *, memory_limit: int | None = None,
+    **options,
+) -> MeetingSystem:
+    """Build the meeting-time system of ``(P_p, P_e)`` with ``method``.
+
+    Raises
+    ------
+    UnknownMethodError
+        For an unregistered name.
+    MemoryBudgetError
+        Before allocating anything, if the method's memory estimate exceeds
+        ``memory_limit`` (default half the physical memory); names a method that fits.
+    """
+    n = P_p.shape[0]
+    if method == "auto":
+        method = choose_method(n, bool(np.all(finite)))
+    spec = get_method(method)
+    limit = default_memory_limit() if memory_limit is None else memory_limit
+    nnz_p, nnz_e = _nnz(P_p), _nnz(P_e)
+    need = spec.memory_bytes(n, nnz_p, nnz_e)
+    if need > limit:
+        fits = [
+            m for m in ("krylov", "sparse", "dense")
+            if m in _REGISTRY and _REGISTRY[m].memory_bytes(n, nnz_p, nnz_e) <= limit
+        ]
+        raise MemoryBudgetError(
+            f"method {method!r} needs about {need / 2**30:.1f} GiB for n = {n} "
+            f"(limit {limit / 2**30:.1f} GiB); use method={fits[0]!r}"
+            if fits
+            else f"no method fits n = {n} in {limit / 2**30:.1f} GiB"
+        )
+    return spec.factorize(P_p, P_e, finite, **options)

@@ -1,0 +1,213 @@
+"""``"krylov"``: matrix-free Krylov solves built on the deflated Stein operator.
+
+Never forms an ``n^2 x n^2`` matrix.  ``L(X) = G~(X) - Π(X) + P Diag(diag X) Q^T``,
+where ``G~`` is the deflated Stein operator (:mod:`meetingtime.linsolve.stein`) and
+``Π(X) = (π_p^T X π_e) 1 1^T`` its deflation, so the solution has the form (NOTES.md,
+*exact alternative*)
+
+    X = G~^{-1}(C) + φ 1 1^T - G~^{-1}(P Diag(d) Q^T),     d = diag X,  φ = π_p^T X π_e,
+
+with the ``n + 1`` unknowns fixed by the *capacitance* system
+
+    (I + K) d - φ 1 = diag G~^{-1}(C),      Σ_i π_p[i] π_e[i] d_i = π_p^T C π_e,
+
+``K d = diag G~^{-1}(P Diag(d) Q^T)``.  ``I + K`` is well conditioned (condition number
+about 3.5 on the 20 x 20 grid, growing slowly), so GMRES on this small system takes an
+almost ``n``-independent number of iterations, each two ``n x n`` products.  The adjoint
+has the mirror form ``Λ = G~^{-*}(C) + ψ π_p π_e^T - G~^{-*}(Diag e)``,
+``(I + K') e - ψ w = diag(P^T G~^{-*}(C) Q)``, ``1^T e = 1^T C 1``.
+
+That path needs every pair finite and a single unit eigenvalue product (``λ = μ = 1``);
+otherwise (periodic or reducible pairs) GMRES runs on the full ``n^2`` system
+``L_U G~^{-1} y = c``, ``x = G~^{-1} y``, whose residual is the true residual.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from ..chains import stationary_distribution
+from ..errors import SolverError
+from .base import MeetingSystem, MethodSpec
+from .stein import SteinPreconditioner
+
+NAME = "krylov"
+
+
+def memory_bytes(n: int, nnz_p: int, nnz_e: int, restart: int = 40) -> int:
+    return 8 * n**2 * (restart + 16) + 16 * 4 * n**2
+
+
+def _as_operator(P):
+    """CSR for sparse-looking chains (matvec ``O(nnz n)``), dense otherwise."""
+    if sp.issparse(P):
+        return sp.csr_array(P) if P.nnz < 0.25 * P.shape[0] ** 2 else P.toarray()
+    P = np.asarray(P, dtype=float)
+    return sp.csr_array(P) if np.count_nonzero(P) < 0.25 * P.size else P
+
+
+class KrylovSystem(MeetingSystem):
+    method = NAME
+
+    def __init__(
+        self,
+        P_p,
+        P_e,
+        finite,
+        *,
+        rtol: float = 1e-12,
+        restart: int = 40,
+        maxiter: int = 50,
+        preconditioner: str = "auto",
+    ):
+        super().__init__(_as_operator(P_p), _as_operator(P_e), finite)
+        t = time.perf_counter()
+        self.rtol, self.restart, self.maxiter = rtol, restart, maxiter
+        self.pre = (
+            None if preconditioner == "none" else SteinPreconditioner(P_p, P_e, preconditioner)
+        )
+        self._cap = None
+        if self.pre is not None:
+            self.stats.notes.append(f"stein:{self.pre.kind}, deflated {self.pre.n_deflated}")
+            if self.all_finite and self.pre.kind != "schur" and self.pre.n_deflated == 1:
+                self._cap = (stationary_distribution(P_p), stationary_distribution(P_e))
+                self.stats.notes.append("capacitance")
+        self.stats.setup_seconds += time.perf_counter() - t
+
+    # --- the capacitance path -----------------------------------------------------------
+    def _small_gmres(self, matvec, rhs, z0):
+        m = rhs.size
+        A = spla.LinearOperator((m, m), matvec=matvec, dtype=float)
+        count = [0]
+
+        def cb(_):
+            count[0] += 1
+
+        z, _ = spla.gmres(  # convergence is judged on the true residual by _refined
+            A, rhs, x0=z0, rtol=self.rtol * 1e-1, atol=0.0, restart=min(m, 200),
+            maxiter=self.maxiter, callback=cb, callback_type="pr_norm",
+        )
+        self.stats.iterations += count[0]
+        return z
+
+    def _cap_forward(self, C, x0):
+        pre, (pi_p, pi_e) = self.pre, self._cap
+        n, w = self.n, pi_p * pi_e
+        # scaled bordered system: unit column 1/sqrt(n) for φ, unit row w/||w||
+        sw, sn = np.linalg.norm(w), np.sqrt(n)
+        G0 = pre.inverse(C)
+        rhs = np.append(np.diag(G0), (pi_p @ C @ pi_e) / sw)
+
+        def matvec(z):
+            d, phi = z[:n], z[n] / sn
+            return np.append(d + pre.diag_inverse_of_sandwich_diag(d) - phi, (w @ d) / sw)
+
+        z0 = None if x0 is None else np.append(np.diag(x0), (pi_p @ x0 @ pi_e) * sn)
+        z = self._small_gmres(matvec, rhs, z0)
+        return G0 + z[n] / sn - pre.inverse_of_sandwich_diag(z[:n])
+
+    def _cap_adjoint(self, C, x0):
+        pre, (pi_p, pi_e) = self.pre, self._cap
+        n, w = self.n, pi_p * pi_e
+        sw, sn = np.linalg.norm(w), np.sqrt(n)
+        G0 = pre.inverse_adjoint(C)
+        rhs = np.append(self._diag_pt_y_q(G0), C.sum() / sn)
+
+        def matvec(z):
+            e, psi = z[:n], z[n] * sw
+            rest = e + pre.diag_sandwich_of_adjoint_inverse_of_diag(e) - psi * w
+            return np.append(rest, e.sum() / sn)
+
+        z0 = None if x0 is None else np.append(self._diag_pt_y_q(x0), x0.sum() / sw)
+        z = self._small_gmres(matvec, rhs, z0)
+        return G0 + (z[n] * sw) * np.outer(pi_p, pi_e) - pre.adjoint_inverse_of_diag(z[:n])
+
+    def _diag_pt_y_q(self, Y):
+        """``diag(P_p^T Y P_e)``."""
+        PtY = self.P_p.T @ Y
+        Qt = self.P_e.T.toarray() if sp.issparse(self.P_e) else self.P_e.T
+        return np.einsum("ib,ib->i", PtY, Qt)
+
+    def _refined(self, solve, op, C, x0):
+        """``solve`` plus up to two steps of iterative refinement on the true residual."""
+        t = time.perf_counter()
+        C = np.asarray(C, dtype=float)
+        X = solve(C, None if x0 is None else np.asarray(x0, float))
+        cnorm = max(np.linalg.norm(C), 1e-300)
+        res = np.linalg.norm(op(X) - C) / cnorm
+        for _ in range(2):
+            if res <= self.rtol:
+                break
+            X = X + solve(C - op(X), None)
+            res = np.linalg.norm(op(X) - C) / cnorm
+        self.stats.solve_seconds += time.perf_counter() - t
+        if res > 10 * self.rtol:
+            raise SolverError(
+                f"capacitance solve stopped at relative residual {res:.2e} (rtol {self.rtol:g})"
+            )
+        return X
+
+    def _gmres(self, C, x0, op, inv, fwd):
+        n = self.n
+        t = time.perf_counter()
+        C = np.asarray(C, dtype=float)
+        b = C.ravel()
+
+        def matvec(y):
+            Y = y.reshape(n, n)
+            return op(inv(Y) if inv else Y).ravel()
+
+        A = spla.LinearOperator((n * n, n * n), matvec=matvec, dtype=float)
+        y0 = None
+        if x0 is not None:
+            y0 = (fwd(np.asarray(x0, float)) if fwd else np.asarray(x0, float)).ravel()
+        count = [0]
+
+        def cb(_):
+            count[0] += 1
+
+        bnorm = np.linalg.norm(b)
+        y, info = spla.gmres(
+            A, b, x0=y0, rtol=self.rtol, atol=0.0, restart=self.restart,
+            maxiter=self.maxiter, callback=cb, callback_type="pr_norm",
+        )
+        X = y.reshape(n, n)
+        X = inv(X) if inv else X
+        res = np.linalg.norm(op(X) - C) / max(bnorm, 1e-300)
+        self.stats.iterations += count[0]
+        self.stats.solve_seconds += time.perf_counter() - t
+        if info != 0 and res > 10 * self.rtol:
+            raise SolverError(
+                f"GMRES stopped after {count[0]} iterations at relative residual {res:.2e} "
+                f"(rtol {self.rtol:g}); try method='sparse' or a larger maxiter/restart"
+            )
+        return X
+
+    def solve(self, C, x0=None):
+        self.stats.solves += 1
+        pre = self.pre
+        if self._cap is not None:
+            return self._refined(self._cap_forward, self.apply, C, x0)
+        return self._gmres(C, x0, self.apply, pre and pre.inverse, pre and pre.forward)
+
+    def solve_adjoint(self, C, x0=None):
+        self.stats.adjoint_solves += 1
+        pre = self.pre
+        if self._cap is not None:
+            return self._refined(self._cap_adjoint, self.apply_adjoint, C, x0)
+        return self._gmres(
+            C, x0, self.apply_adjoint, pre and pre.inverse_adjoint, pre and pre.forward_adjoint
+        )
+
+
+def factorize(P_p, P_e, finite, **options) -> KrylovSystem:
+    return KrylovSystem(P_p, P_e, finite, **options)
+
+
+SPEC = MethodSpec(
+    NAME, factorize, memory_bytes, "matrix-free GMRES with a deflated Stein preconditioner"
+)

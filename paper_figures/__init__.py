@@ -1,0 +1,1 @@
+"""paper_figures: placeholder package; see the open issues."""

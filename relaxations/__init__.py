@@ -1,0 +1,1 @@
+"""relaxations: placeholder package; see the open issues."""

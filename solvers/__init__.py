@@ -1,0 +1,1 @@
+"""solvers: placeholder package; see the open issues."""
