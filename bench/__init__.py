@@ -1,1 +1,1 @@
-"""bench: placeholder package; see the open issues."""
+"""bench: benchmarks of meetingtime (``meetingtime bench ...``)."""

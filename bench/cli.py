@@ -1,0 +1,13 @@
+"""``meetingtime bench ...`` subcommands (registered through the entry-point group)."""
+
+from __future__ import annotations
+
+from . import linsolve
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser("bench", help="benchmarks: linsolve, ...")
+    sub = p.add_subparsers(dest="bench_command", required=True)
+    q = sub.add_parser("linsolve", help="meeting-time evaluation methods across sizes")
+    linsolve.add_arguments(q)
+    q.set_defaults(func=linsolve._run)

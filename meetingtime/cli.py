@@ -1,0 +1,160 @@
+"""The ``meetingtime`` command line.
+
+Subcommands are discovered through the ``meetingtime.commands`` entry-point group, so the
+core never imports ``solvers/`` or ``bench/``: each package declares its own commands
+in ``pyproject.toml``.  Chain models (``--pursuer``/``--evader``) are looked up the same
+way in the ``meetingtime.models`` group; the core provides ``rw`` and ``identity``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from collections.abc import Callable
+from importlib.metadata import entry_points
+from pathlib import Path
+
+import numpy as np
+
+from . import __version__
+from .chains import check_distribution, random_walk, stationary_distribution, validate_chain
+from .errors import MeetingTimeError, UnknownMethodError
+from .graphs import parse_graph
+from .meeting import solve_meeting_times
+
+__all__ = ["build_parser", "core_models", "load_model", "main"]
+
+
+def core_models() -> dict[str, Callable[[np.ndarray], np.ndarray]]:
+    """Models the core provides: the paper's random walk and the stationary agent."""
+    return {"rw": random_walk, "identity": lambda A: np.eye(A.shape[0])}
+
+
+def _registered_models() -> dict[str, Callable]:
+    models = core_models()
+    for ep in entry_points(group="meetingtime.models"):
+        if ep.name not in models:
+            models[ep.name] = ep  # loaded lazily
+    return models
+
+
+def load_model(spec: str, adjacency: np.ndarray) -> np.ndarray:
+    """A chain on ``adjacency`` from a model name or a ``.npy``/``.csv`` matrix file."""
+    path = Path(spec)
+    if path.suffix in (".npy", ".csv") and path.exists():
+        P = np.load(path) if path.suffix == ".npy" else np.loadtxt(path, delimiter=",")
+        return validate_chain(P, adjacency, name=spec)
+    models = _registered_models()
+    if spec not in models:
+        raise UnknownMethodError(
+            f"unknown chain model {spec!r}; available: {sorted(models)} or a .npy/.csv file"
+        )
+    factory = models[spec]
+    if hasattr(factory, "load"):
+        factory = factory.load()
+    return validate_chain(factory(adjacency), adjacency, name=spec)
+
+
+def _distribution(spec: str | None, P: np.ndarray, name: str) -> np.ndarray:
+    if spec is None:
+        return stationary_distribution(P)
+    if spec == "uniform":
+        return check_distribution(np.full(P.shape[0], 1.0 / P.shape[0]), P, name=name)
+    path = Path(spec)
+    v = np.load(path) if path.suffix == ".npy" else np.loadtxt(path, delimiter=",")
+    return check_distribution(v, P, name=name)
+
+
+def _cmd_evaluate(args: argparse.Namespace) -> int:
+    A = parse_graph(args.graph)
+    P_p, P_e = load_model(args.pursuer, A), load_model(args.evader, A)
+    pi_p = _distribution(args.pi_p, P_p, "pi_p")
+    pi_e = _distribution(args.pi_e, P_e, "pi_e")
+    t = time.perf_counter()
+    res = solve_meeting_times(P_p, P_e, method=args.method)
+    seconds = time.perf_counter() - t
+    M = res.M
+    W = np.outer(pi_p, pi_e)
+    F = float(np.sum(W[W > 0] * M[W > 0]))
+    never = np.argwhere(~res.finite)
+    fin = M[res.finite]
+    out = {
+        "graph": args.graph,
+        "n": int(A.shape[0]),
+        "pursuer": args.pursuer,
+        "evader": args.evader,
+        "method": res.method,
+        "mean_meeting_time": F if math.isfinite(F) else None,
+        "mean_meeting_time_is_infinite": not math.isfinite(F),
+        "M_min": float(fin.min()) if fin.size else None,
+        "M_max": float(fin.max()) if fin.size else None,
+        "never_meet_pairs": int(len(never)),
+        "never_meet_examples": never[:10].tolist(),
+        "residual": res.residual,
+        "seconds": seconds,
+    }
+    if args.full:
+        out["M"] = np.where(res.finite, M, np.nan).tolist()
+    if args.json:
+        print(json.dumps(out, allow_nan=True))
+        return 0
+    print(f"graph {args.graph} (n = {out['n']}), pursuer {args.pursuer}, evader {args.evader}")
+    print(f"method {res.method}: {seconds:.3f} s, relative residual {res.residual:.1e}")
+    print(f"mean meeting time  pi_p^T M pi_e = {F:.10g}")
+    if fin.size:
+        print(f"M over finite pairs: min {fin.min():.6g}, max {fin.max():.6g}")
+    if len(never):
+        ex = ", ".join(f"({i}, {j})" for i, j in never[:10])
+        print(f"{len(never)} pairs never meet (M = inf), e.g. {ex}")
+    else:
+        print("every pair meets almost surely")
+    if args.full:
+        with np.printoptions(precision=4, suppress=True, linewidth=120):
+            print(M)
+    return 0
+
+
+def register_evaluate(subparsers) -> None:
+    p = subparsers.add_parser(
+        "evaluate", help="meeting times of a pursuer/evader pair on a graph",
+        description="Compute the meeting-time matrix M (Theorem 1) and the mean meeting time.",
+    )
+    p.add_argument("--graph", default="ring:5",
+                   help="ring:N, complete:N, grid:RxC, rgg:N[:R[:SEED]], er:N:P[:SEED] or a file")
+    p.add_argument("--pursuer", default="rw", help="model name or .npy/.csv matrix (default rw)")
+    p.add_argument("--evader", default="rw", help="model name or .npy/.csv matrix (default rw)")
+    p.add_argument("--pi-p", default=None, help="'uniform' or a vector file; default: stationary")
+    p.add_argument("--pi-e", default=None, help="'uniform' or a vector file; default: stationary")
+    p.add_argument("--method", default="auto", help="auto, dense, sparse or krylov")
+    p.add_argument("--full", action="store_true", help="print the whole matrix M")
+    p.add_argument("--json", action="store_true", help="machine-readable output")
+    p.set_defaults(func=_cmd_evaluate)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="meetingtime", description="Meeting times of random walks for robotic surveillance."
+    )
+    parser.add_argument("--version", action="version", version=f"meetingtime {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True)
+    register_evaluate(sub)
+    for ep in sorted(entry_points(group="meetingtime.commands"), key=lambda e: e.name):
+        if ep.name != "evaluate":
+            ep.load()(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except MeetingTimeError as exc:
+        print(f"meetingtime: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,168 @@
+"""Every method agrees with the paper's Kronecker formula; finiteness by graph search;
+Monte Carlo agrees within its confidence interval; the Kac-type identity."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+from conftest import chain_pairs, random_chain
+from hypothesis import given
+
+import meetingtime as mt
+from meetingtime import graphs
+from meetingtime.linsolve.dense import kronecker_matrix
+
+
+def _reference(P_p, P_e):
+    """Theorem 1 (iv) literally, on the pairs a direct reachability check calls finite."""
+    n = P_p.shape[0]
+    fin = _brute_force_finite(P_p, P_e)
+    A = kronecker_matrix(P_p, P_e, fin)
+    x = np.linalg.solve(A, fin.ravel(order="F").astype(float))
+    return np.where(fin, x.reshape((n, n), order="F"), np.inf)
+
+
+def _brute_force_finite(P_p, P_e):
+    """Independent finiteness oracle: a state of the absorbing product chain is finite iff
+    every off-diagonal state reachable from it (transitive closure by repeated squaring of
+    the boolean matrix) can reach the diagonal."""
+    n = P_p.shape[0]
+    K = np.kron(P_e > 0, P_p > 0).astype(int)  # index i + n j
+    diag = np.eye(n, dtype=bool).ravel(order="F")
+    step = K.copy()
+    step[:, diag] = 0  # walks continue only through off-diagonal pairs
+    R = (np.eye(n * n, dtype=int) + step) > 0
+    for _ in range(int(np.ceil(np.log2(n * n))) + 1):
+        R = (R.astype(int) @ R.astype(int)) > 0
+    hits = (K[:, diag].sum(1) > 0)
+    can_meet = (R.astype(int) @ hits.astype(int)) > 0  # some reachable state steps into D
+    # states reached after one real step (a diagonal start must leave first)
+    reach = ((K.astype(int) @ R.astype(int)) > 0) & ~diag[None, :]
+    reach |= np.eye(n * n, dtype=bool) & ~diag[:, None]
+    bad = ~can_meet & ~diag
+    finite = ~((reach.astype(int) @ bad.astype(int)) > 0)
+    return finite.reshape((n, n), order="F")
+
+
+@given(chain_pairs())
+def test_finiteness_matches_brute_force(pair):
+    P_p, P_e = pair
+    assert np.array_equal(mt.finite_pairs(P_p, P_e), _brute_force_finite(P_p, P_e))
+
+
+@given(chain_pairs())
+@pytest.mark.parametrize("method", ["sparse", "krylov", "auto"])
+def test_methods_agree_with_dense(method, pair):
+    P_p, P_e = pair
+    ref = mt.meeting_times(P_p, P_e, method="dense")
+    M = mt.meeting_times(P_p, P_e, method=method)
+    assert np.array_equal(np.isinf(M), np.isinf(ref))
+    fin = np.isfinite(ref)
+    assert np.allclose(M[fin], ref[fin], rtol=1e-9, atol=0)
+
+
+@given(chain_pairs(n_max=5))
+def test_dense_is_the_papers_formula(pair):
+    P_p, P_e = pair
+    ref = _reference(P_p, P_e)
+    M = mt.meeting_times(P_p, P_e, method="dense")
+    assert np.array_equal(np.isinf(M), np.isinf(ref))
+    assert np.allclose(M[np.isfinite(M)], ref[np.isfinite(ref)], rtol=1e-10)
+
+
+@pytest.mark.parametrize("kinds", [("dense", "reversible"), ("reversible", "reversible"),
+                                   ("lazy_tour", "dense"), ("sparse", "lazy_tour")])
+@pytest.mark.parametrize("n", [12, 30])
+def test_krylov_larger_n(kinds, n):
+    rng = np.random.default_rng(n)
+    P_p, P_e = random_chain(rng, n, kinds[0]), random_chain(rng, n, kinds[1])
+    ref = mt.meeting_times(P_p, P_e, method="sparse")
+    M = mt.meeting_times(P_p, P_e, method="krylov")
+    assert np.allclose(M, ref, rtol=1e-9)
+
+
+def test_opposite_tours_odd_ring_are_finite_despite_unit_products():
+    """Opposite tours on an odd ring: finite M although many eigenvalue products equal 1
+    (the Stein preconditioner must deflate them all)."""
+    n = 7
+    C = np.zeros((n, n))
+    C[np.arange(n), (np.arange(n) + 1) % n] = 1
+    for method in ("dense", "sparse", "krylov"):
+        M = mt.meeting_times(C.T, C, method=method)
+        assert np.all(np.isfinite(M))
+        g = (np.subtract.outer(np.arange(n), np.arange(n))) % n
+        # gap g shrinks by 2 (mod n) per step: g even -> g/2, odd -> (g + n)/2, 0 -> n
+        expect = np.where(g == 0, n, np.where(g % 2 == 0, g / 2, (g + n) / 2))
+        assert np.allclose(M, expect)
+
+
+def test_trap_pair_is_infinite_even_though_it_can_meet():
+    """A pair that reaches the diagonal with probability 1/2 only has infinite mean: graph
+    search must look for reachable never-meeting pairs, not just for a walk to the diagonal."""
+    P_p = np.array([[0, 0.5, 0.5], [0, 1, 0], [0, 0, 1]])
+    P_e = np.eye(3)
+    M = mt.meeting_times(P_p, P_e)
+    assert np.isinf(M[0, 1]) and np.isinf(M[0, 2])
+    assert M[1, 1] == 1 and M[2, 2] == 1
+    assert np.isinf(M[0, 0])  # from (0, 0) the evader sits at 0, the pursuer leaves forever
+    res = mt.simulate_meeting(P_p, P_e, 0, 1, runs=2000, seed=3, max_steps=50)
+    assert 0.4 < res.censored / 2000 < 0.6
+
+
+@pytest.mark.parametrize("pair", [(0, 1), (2, 5), (3, 3)])
+def test_monte_carlo_agrees(pair):
+    A = graphs.grid(2, 3)
+    rng = np.random.default_rng(7)
+    P_p = random_chain(rng, 6, "dense") * A
+    P_p /= P_p.sum(1, keepdims=True)
+    P_e = mt.random_walk(A)
+    M = mt.meeting_times(P_p, P_e)
+    sim = mt.simulate_meeting(P_p, P_e, *pair, runs=40_000, seed=11)
+    lo, hi = sim.confidence_interval(z=4.0)
+    assert sim.censored == 0
+    assert lo <= M[pair] <= hi
+
+
+@given(chain_pairs(kinds=("dense", "sparse", "reversible")))
+def test_kac_identity(pair):
+    """sum_k pi_p[k] pi_e[k] M[k, k] = 1 for irreducible pairs (NOTES.md)."""
+    P_p, P_e = pair
+    if not (mt.chain_structure(P_p).irreducible and mt.chain_structure(P_e).irreducible):
+        return
+    M = mt.meeting_times(P_p, P_e)
+    if not np.all(np.isfinite(M)):
+        return
+    pi_p, pi_e = mt.stationary_distribution(P_p), mt.stationary_distribution(P_e)
+    assert np.sum(pi_p * pi_e * np.diag(M)) == pytest.approx(1.0, rel=1e-9)
+
+
+def test_sparse_inputs_accepted_everywhere():
+    A = graphs.grid(4, 4)
+    P = mt.random_walk(A)
+    S = sp.csr_array(P)
+    ref = mt.meeting_times(P, P)
+    for method in ("dense", "sparse", "krylov"):
+        assert np.allclose(mt.meeting_times(S, S, method=method), ref, rtol=1e-10)
+    assert mt.mean_meeting_time(S, P) == pytest.approx(mt.mean_meeting_time(P, P))
+    assert np.allclose(mt.stationary_distribution(S), mt.stationary_distribution(P))
+    assert np.allclose(mt.hitting_times(S), mt.hitting_times(P))
+    assert np.allclose(mt.capture_probability(S, S, 5), mt.capture_probability(P, P, 5))
+
+
+def test_warm_start_gives_the_same_answer():
+    P = mt.random_walk(graphs.grid(5, 5))
+    rng = np.random.default_rng(0)
+    Q = random_chain(rng, 25, "dense")
+    first = mt.solve_meeting_times(P, Q, method="krylov")
+    P2 = 0.99 * P + 0.01 * np.eye(25)
+    warm = mt.solve_meeting_times(P2, Q, method="krylov", x0=first.M)
+    cold = mt.meeting_times(P2, Q, method="dense")
+    assert np.allclose(warm.M, cold, rtol=1e-9)
+    assert warm.residual < 1e-10
+
+
+def test_reported_residual_is_small():
+    P = mt.random_walk(graphs.grid(6, 6))
+    for method in ("dense", "sparse", "krylov"):
+        assert mt.solve_meeting_times(P, P, method=method).residual < 1e-12
