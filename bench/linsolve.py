@@ -168,7 +168,8 @@ def write_report(rows: list[dict], out: Path, time_limit: float) -> None:
         "growth of the process's maximum resident set during the solve. Residual:",
         "||vec(M) - 1 - (P_e ⊗ P_p) E vec(M)|| / ||vec(M)||, recomputed from M.",
         "",
-        "| case | n | unknowns | method | status | time (s) | peak MiB | residual | iters | notes |",
+        "| case | n | unknowns | method | status | time (s) | peak MiB | residual | iters "
+        "| notes |",
         "|---|---:|---:|---|---|---:|---:|---:|---:|---|",
     ]
     for r in rows:

@@ -91,7 +91,7 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
         "mean_meeting_time_is_infinite": not math.isfinite(F),
         "M_min": float(fin.min()) if fin.size else None,
         "M_max": float(fin.max()) if fin.size else None,
-        "never_meet_pairs": int(len(never)),
+        "never_meet_pairs": len(never),
         "never_meet_examples": never[:10].tolist(),
         "residual": res.residual,
         "seconds": seconds,

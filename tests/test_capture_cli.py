@@ -45,8 +45,9 @@ def test_capture_never_for_never_meeting_pairs_and_union_bound():
     assert np.all(mt.capture_probability(C.T, C, 50, start=(0, 1)) == 0)
     # union (Kac) bound: from pi_p x pi_e, P(T <= t) <= t * pi_p^T pi_e
     P = mt.random_walk(graphs.grid(3, 3))
-    cdf = mt.capture_probability(P, np.eye(9), 30, start=np.outer(*[mt.stationary_distribution(P)] * 2))
-    s = mt.stationary_distribution(P) @ mt.stationary_distribution(P)
+    pi = mt.stationary_distribution(P)
+    cdf = mt.capture_probability(P, np.eye(9), 30, start=np.outer(pi, pi))
+    s = pi @ pi
     assert np.all(cdf <= np.arange(1, 31) * s + 1e-12)
 
 
