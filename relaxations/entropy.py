@@ -73,7 +73,7 @@ def _sinkhorn(A: sp.csr_array, pi: np.ndarray, tol: float, max_iter: int):
     AT = A.T.tocsr()
     if symmetric:
         x = np.sqrt(pi)
-        for it in range(1, max_iter + 1):
+        for it in range(1, max_iter + 1):  # noqa: B007 (the count is returned)
             x = np.sqrt(x * pi / (A @ x))
             err = np.abs(x * (A @ x) / pi - 1).max()
             if err <= tol:
@@ -81,7 +81,7 @@ def _sinkhorn(A: sp.csr_array, pi: np.ndarray, tol: float, max_iter: int):
         u = v = x
     else:
         u, v = np.ones_like(pi), np.ones_like(pi)
-        for it in range(1, max_iter + 1):
+        for it in range(1, max_iter + 1):  # noqa: B007 (the count is returned)
             u = pi / (A @ v)
             v = pi / (AT @ u)
             err = np.abs(u * (A @ v) / pi - 1).max()

@@ -137,7 +137,6 @@ def best_reversible_pursuer(adjacency, P_e, pi_e, pi_p=None, *, method: str = "s
 
 def _mirror(A, P_e, pi_e, pi_p, x0, tol, max_iter) -> ChainResult:
     t0 = time.perf_counter()
-    n = A.shape[0]
     if x0 is None:
         from .entropy import max_entropy_chain
 
@@ -150,7 +149,7 @@ def _mirror(A, P_e, pi_e, pi_p, x0, tol, max_iter) -> ChainResult:
     val, G = mean_meeting_time_grad(P, P_e, pi_p, pi_e)
     eta = 1.0 / max(np.abs(G / pi_p[:, None]).max(), 1e-12)
     status, it = "max_iter", 0
-    for it in range(1, max_iter + 1):
+    for it in range(1, max_iter + 1):  # noqa: B007 (the count is returned)
         GF = G / pi_p[:, None]
         GF = (GF + GF.T) / 2
         accepted = False
