@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from . import linsolve
+from . import linsolve, relaxations
 
 
 def register(subparsers) -> None:
@@ -11,3 +11,6 @@ def register(subparsers) -> None:
     q = sub.add_parser("linsolve", help="meeting-time evaluation methods across sizes")
     linsolve.add_arguments(q)
     q.set_defaults(func=linsolve._run)
+    r = sub.add_parser("relaxations", help="convex special cases: methods and solvers")
+    relaxations.add_arguments(r)
+    r.set_defaults(func=relaxations._run)

@@ -10,9 +10,7 @@ matrix-free from the returned ``M``.
 from __future__ import annotations
 
 import argparse
-import multiprocessing as mp
 import platform
-import resource
 import subprocess
 import time
 from dataclasses import dataclass
@@ -21,6 +19,8 @@ from pathlib import Path
 
 import numpy as np
 import scipy.sparse as sp
+
+from .isolate import run_isolated
 
 __all__ = ["CASES", "Case", "run_case", "run_linsolve"]
 
@@ -67,46 +67,34 @@ CASES = (
     Case("dense random 200", "dense_random", 200),
 )
 
-# Largest n each method is run at (beyond: its cost is known to be prohibitive; see notes).
-METHOD_MAX_N = {"dense": 64, "sparse": 225, "krylov": 10**9, "auto": 10**9}
+# Largest n each method is run at: dense needs 2 n^4 doubles (1.6 GB at n = 100) and O(n^6)
+# time; sparse LU at n = 225 did not finish in 300 s on the reference machine.
+METHOD_MAX_N = {"dense": 64, "sparse": 100, "krylov": 10**9, "auto": 10**9}
 
 
-def _child(case: Case, method: str, queue) -> None:
+def _job(case: Case, method: str) -> dict:
     import meetingtime as mt
 
     P_p, P_e = build(case)
-    base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     t = time.perf_counter()
     res = mt.solve_meeting_times(P_p, P_e, method=method)
     seconds = time.perf_counter() - t
-    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     M = res.M
     X = np.where(res.finite, M, 0.0)
     residual = float(np.linalg.norm(res.system.apply(X) - res.finite) / np.linalg.norm(X))
-    queue.put({
-        "seconds": seconds, "residual": residual, "peak_mib": (peak - base) / 1024,
-        "chosen": res.method, "iterations": res.system.stats.iterations,
-        "notes": "; ".join(res.system.stats.notes),
-        "F": float(np.mean(M)) if np.all(np.isfinite(M)) else float("inf"),
-    })
+    return {
+        "seconds": seconds, "residual": residual, "chosen": res.method,
+        "iterations": res.system.stats.iterations, "notes": "; ".join(res.system.stats.notes),
+    }
 
 
 def run_case(case: Case, method: str, time_limit: float) -> dict:
     """Run one (case, method) in its own process; ``status`` is ok, timeout or crash."""
-    ctx = mp.get_context("spawn")
-    q = ctx.Queue()
-    p = ctx.Process(target=_child, args=(case, method, q))
-    t = time.perf_counter()
-    p.start()
-    p.join(time_limit)
     row = {"case": case.name, "n": case.n, "unknowns": case.n**2, "method": method}
-    if p.is_alive():
-        p.kill()
-        p.join()
-        return {**row, "status": "timeout", "seconds": time.perf_counter() - t}
-    if p.exitcode != 0 or q.empty():
-        return {**row, "status": f"crash (exit {p.exitcode})"}
-    return {**row, "status": "ok", **q.get()}
+    out = run_isolated(_job, case, method, time_limit=time_limit)
+    if out["status"] == "timeout":
+        out["seconds"] = out["wall_seconds"]
+    return {**row, **out}
 
 
 def _machine() -> str:

@@ -63,12 +63,15 @@ class KrylovSystem(MeetingSystem):
         restart: int = 40,
         maxiter: int = 50,
         preconditioner: str = "auto",
+        basis_p=None,
+        basis_e=None,
     ):
         super().__init__(_as_operator(P_p), _as_operator(P_e), finite)
         t = time.perf_counter()
         self.rtol, self.restart, self.maxiter = rtol, restart, maxiter
         self.pre = (
-            None if preconditioner == "none" else SteinPreconditioner(P_p, P_e, preconditioner)
+            None if preconditioner == "none"
+            else SteinPreconditioner(P_p, P_e, preconditioner, basis_p, basis_e)
         )
         self._cap = None
         if self.pre is not None:

@@ -22,13 +22,15 @@ Three ways to apply ``G^{-1}``, tried in this order:
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sp
 
 from ..chains import chain_structure, is_reversible, stationary_distributions
 
-__all__ = ["SteinPreconditioner"]
+__all__ = ["SpectralBasis", "SteinPreconditioner", "spectral_basis"]
 
 UNIT_TOL = 1e-8
 EIG_RECON_TOL = 1e-9
@@ -65,6 +67,32 @@ def _eig_basis(P: np.ndarray):
     return lam, V, Vinv
 
 
+@dataclass(frozen=True)
+class SpectralBasis:
+    """``P = V diag(lam) V^{-1}``; ``kind`` is ``"symmetric"`` or ``"eig"``."""
+
+    kind: str
+    lam: np.ndarray
+    V: np.ndarray
+    Vinv: np.ndarray
+
+
+def spectral_basis(P, kind: str = "auto") -> SpectralBasis | None:
+    """The reversible (symmetric) eigenbasis of ``P`` if it has one, else a general
+    eigenbasis that reconstructs ``P`` to 1e-9, else ``None`` (use Schur forms).
+    Computed once per chain and reusable (the evader's is fixed during pursuer design)."""
+    P = _dense(P)
+    if kind in ("auto", "symmetric"):
+        b = _symmetric_basis(P)
+        if b is not None:
+            return SpectralBasis("symmetric", *b)
+    if kind in ("auto", "eig"):
+        b = _eig_basis(P)
+        if b is not None:
+            return SpectralBasis("eig", *b)
+    return None
+
+
 class SteinPreconditioner:
     """Apply ``G^{-1}`` (and ``G``, and the adjoints) of the deflated Stein operator.
 
@@ -74,23 +102,21 @@ class SteinPreconditioner:
         Pursuer and evader chains.
     kind : {"auto", "symmetric", "eig", "schur"}
         Decomposition to use; ``"auto"`` tries them in that order.
+    basis_p, basis_e : SpectralBasis, optional
+        Precomputed bases (:func:`spectral_basis`), e.g. the evader's, fixed across many
+        pursuers.
     """
 
-    def __init__(self, P_p, P_e, kind: str = "auto"):
+    def __init__(self, P_p, P_e, kind: str = "auto", basis_p=None, basis_e=None):
         P, Q = _dense(P_p), _dense(P_e)
-        self.kind = None
-        bases = None
-        if kind in ("auto", "symmetric"):
-            bp, bq = _symmetric_basis(P), _symmetric_basis(Q)
-            if bp is not None and bq is not None:
-                bases, self.kind = (bp, bq), "symmetric"
-        if bases is None and kind in ("auto", "eig", "symmetric"):
-            bp = _symmetric_basis(P) or _eig_basis(P)
-            bq = _symmetric_basis(Q) or _eig_basis(Q)
-            if bp is not None and bq is not None:
-                bases, self.kind = (bp, bq), "eig"
-        if bases is not None:
-            (lam, self.V, self.Vinv), (mu, self.W, self.Winv) = bases
+        bp = bq = None
+        if kind != "schur":
+            bp = basis_p if basis_p is not None else spectral_basis(P, kind)
+            bq = basis_e if basis_e is not None else spectral_basis(Q, kind)
+        if bp is not None and bq is not None:
+            self.kind = "symmetric" if bp.kind == bq.kind == "symmetric" else "eig"
+            lam, self.V, self.Vinv = bp.lam, bp.V, bp.Vinv
+            mu, self.W, self.Winv = bq.lam, bq.V, bq.Vinv
             R = 1.0 - np.outer(lam, mu)
             unit = np.abs(R) < UNIT_TOL
             R[unit] = 1.0

@@ -1,0 +1,56 @@
+"""Run a function in a fresh process with a hard wall-clock limit.
+
+A hang is killed and reported as ``timeout``; a crash (segfault, ``MemoryError``, an
+exception) as ``crash`` with the reason; otherwise ``ok`` with the function's result (a
+picklable dict) and the process's peak resident memory growth during the call.
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import resource
+import time
+import traceback
+
+__all__ = ["run_isolated"]
+
+
+def _child(fn, args, kwargs, queue) -> None:
+    base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    try:
+        out = fn(*args, **kwargs)
+    except BaseException as exc:  # reported, not raised: the sweep goes on
+        queue.put({"status": "crash", "error": f"{type(exc).__name__}: {exc}",
+                   "traceback": traceback.format_exc(limit=5)})
+        return
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    queue.put({"status": "ok", "peak_mib": (peak - base) / 1024, **out})
+
+
+def run_isolated(fn, *args, time_limit: float, **kwargs) -> dict:
+    """``fn(*args, **kwargs)`` (a module-level function returning a dict) in a spawned
+    process; returns the dict plus ``status``, ``wall_seconds`` and ``peak_mib``."""
+    ctx = mp.get_context("spawn")
+    q = ctx.Queue()
+    p = ctx.Process(target=_child, args=(fn, args, kwargs, q), daemon=True)
+    t = time.perf_counter()
+    p.start()
+    out = None
+    deadline = t + time_limit
+    while out is None:
+        try:
+            out = q.get(timeout=max(0.01, min(0.5, deadline - time.perf_counter())))
+        except Exception:  # queue.Empty
+            if not p.is_alive():
+                break
+            if time.perf_counter() >= deadline:
+                p.kill()
+                p.join()
+                return {"status": "timeout", "wall_seconds": time.perf_counter() - t,
+                        "error": f"killed after {time_limit:g} s"}
+    p.join(5)
+    wall = time.perf_counter() - t
+    if out is None:
+        return {"status": "crash", "wall_seconds": wall,
+                "error": f"process died with exit code {p.exitcode}"}
+    return {**out, "wall_seconds": wall}
