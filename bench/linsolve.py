@@ -178,17 +178,20 @@ def write_report(rows: list[dict], out: Path, time_limit: float) -> None:
     def check(label, ok):
         lines.append(f"- {label}: **{'met' if ok else 'NOT met'}**")
 
+    def s(v):
+        return "n/a" if v is None else f"{v:.3f}"
+
     t20, t30, t50 = (secs(f"grid {k}x{k}", "auto") for k in (20, 30, 50))
     r20 = by.get(("grid 20x20", "auto"), {}).get("residual", 1.0)
-    check(f"auto, 20 x 20 grid <= 1 s and residual <= 1e-10 ({t20} s, {r20:.1e})",
+    check(f"auto, 20 x 20 grid <= 1 s and residual <= 1e-10 ({s(t20)} s, {r20:.1e})",
           t20 is not None and t20 <= 1 and r20 <= 1e-10)
-    check(f"auto, 30 x 30 grid <= 10 s ({t30} s)", t30 is not None and t30 <= 10)
-    check(f"auto, 50 x 50 grid completes ({t50} s)", t50 is not None)
+    check(f"auto, 30 x 30 grid <= 10 s ({s(t30)} s)", t30 is not None and t30 <= 10)
+    check(f"auto, 50 x 50 grid completes ({s(t50)} s)", t50 is not None)
     td, ta = secs("grid 8x8", "dense"), secs("grid 8x8", "auto")
-    check(f"n = 64: auto >= 100x faster than dense ({td} s vs {ta} s)",
+    check(f"n = 64: auto >= 100x faster than dense ({s(td)} s vs {s(ta)} s)",
           td is not None and ta is not None and td >= 100 * ta)
     tr = secs("dense random 200", "auto")
-    check(f"dense random chains, n = 200, <= 10 s ({tr} s)", tr is not None and tr <= 10)
+    check(f"dense random chains, n = 200, <= 10 s ({s(tr)} s)", tr is not None and tr <= 10)
     (out / "linsolve.md").write_text("\n".join(lines) + "\n")
     import csv
 

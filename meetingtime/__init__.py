@@ -45,12 +45,16 @@ from .meeting import (
     meeting_times,
     solve_meeting_times,
 )
+from .problem import EvalCounters, PursuerProblem, Verification
 from .simulation import SimulationResult, capture_probability, simulate_meeting
 
 __version__ = "0.1.0"
 
 __all__ = [
     "ChainStructure",
+    "EvalCounters",
+    "PursuerProblem",
+    "Verification",
     "DimensionMismatchError",
     "GraphError",
     "InvalidChainError",

@@ -1,0 +1,299 @@
+"""Problem 1 of the paper as data: the pursuer-design problem over edge variables.
+
+    minimise   F(P_p) = (π_e ⊗ π_p)^T vec(M(P_p, P_e))
+    subject to P_p 1 = 1,  π_p^T P_p = π_p^T,  P_p >= 0 on the edges, 0 off them.
+
+The variables ``x`` are the entries of ``P_p`` on the edges of the graph (self-loops
+included), in row-major order of ``np.nonzero(adjacency)``.  The ``2n`` equality
+constraints are linearly dependent (``π_p``-weighted row sums equal the sum of the
+stationarity equations), so the last stationarity row is left out: ``A_eq`` has ``2n - 1``
+independent rows, for our methods and for every peer alike.
+
+Defined in the core so that ``solvers/`` (which optimises it) and ``relaxations/``
+(which bounds it) share the very same object.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.sparse as sp
+
+from .chains import check_distribution, validate_chain
+from .errors import DimensionMismatchError, InvalidChainError, MeetingTimeError
+from .graphs import as_adjacency
+from .linsolve.stein import spectral_basis
+from .meeting import (
+    MeetingTimes,
+    _hvp,
+    _value_and_grad,
+    _weighted_sum,
+    mean_meeting_time,
+    solve_meeting_times,
+)
+
+__all__ = ["EvalCounters", "PursuerProblem", "Verification"]
+
+
+@dataclass
+class EvalCounters:
+    """How often the problem was evaluated and how long it took (seconds)."""
+
+    f: int = 0
+    grad: int = 0
+    hvp: int = 0
+    seconds: float = 0.0
+
+
+@dataclass(frozen=True)
+class Verification:
+    """An independent check of a pursuer chain.
+
+    ``feasible`` is true when every residual is within ``tol``; ``objective`` is recomputed
+    by :func:`meetingtime.mean_meeting_time` with ``method`` (by default ``"sparse"`` for
+    n <= 60, else ``"krylov"``: not necessarily the optimizer's own evaluator).
+    """
+
+    feasible: bool
+    objective: float
+    residuals: dict
+    tol: float
+    message: str = ""
+
+
+@dataclass
+class PursuerProblem:
+    """The pursuer-design problem on a graph against a fixed evader.
+
+    Parameters
+    ----------
+    adjacency : array_like
+        Graph (self-loops added).
+    P_e : array_like
+        Evader chain on the graph (``np.eye(n)``: the stationary / fast-evader problem).
+    pi_e : array_like
+        Evader distribution (stationary for ``P_e``).
+    pi_p : array_like
+        Required stationary distribution of the pursuer.
+    method : str
+        Meeting-time method used for evaluations (``"auto"``).
+    name : str
+        Label for reports.
+    """
+
+    adjacency: np.ndarray
+    P_e: np.ndarray
+    pi_e: np.ndarray
+    pi_p: np.ndarray
+    method: str = "auto"
+    name: str = ""
+    counters: EvalCounters = field(default_factory=EvalCounters, repr=False)
+
+    def __post_init__(self):
+        self.adjacency = as_adjacency(self.adjacency)
+        n = self.adjacency.shape[0]
+        P_e = validate_chain(self.P_e, self.adjacency, name="P_e")
+        self.P_e = P_e.toarray() if sp.issparse(P_e) else np.asarray(P_e)
+        if self.P_e.shape[0] != n:
+            raise DimensionMismatchError("P_e and the graph have different sizes")
+        self.pi_e = check_distribution(self.pi_e, self.P_e, name="pi_e")
+        self.pi_p = check_distribution(self.pi_p, name="pi_p")
+        if self.pi_p.shape[0] != n:
+            raise DimensionMismatchError("pi_p and the graph have different sizes")
+        self.rows, self.cols = np.nonzero(self.adjacency)
+        self._W = np.outer(self.pi_p, self.pi_e)
+        self._basis_e = spectral_basis(self.P_e) if n > 10 else None
+        self._cache: tuple | None = None
+
+    # --- sizes and maps ------------------------------------------------------------------
+    @property
+    def n(self) -> int:
+        return self.adjacency.shape[0]
+
+    @property
+    def m(self) -> int:
+        """Number of edge variables."""
+        return self.rows.size
+
+    def to_matrix(self, x: np.ndarray) -> np.ndarray:
+        """``P_p`` with ``x`` on the edges."""
+        P = np.zeros((self.n, self.n))
+        P[self.rows, self.cols] = x
+        return P
+
+    def from_matrix(self, P) -> np.ndarray:
+        """Edge variables of a chain (entries off the graph must be zero)."""
+        P = np.asarray(P.toarray() if sp.issparse(P) else P, dtype=float)
+        if P.shape != (self.n, self.n):
+            raise DimensionMismatchError(f"chain has shape {P.shape}, expected {(self.n,) * 2}")
+        off = np.abs(np.where(self.adjacency, 0.0, P)).max()
+        if off > 1e-12:
+            raise InvalidChainError(f"chain has mass {off:.3g} on a pair that is not an edge")
+        return P[self.rows, self.cols].copy()
+
+    # --- constraints ---------------------------------------------------------------------
+    def constraints(self) -> tuple[sp.csr_array, np.ndarray]:
+        """``(A_eq, b_eq)``: ``n`` row sums then ``n - 1`` stationarity equations (the last,
+        dependent one left out); bounds are ``0 <= x <= 1``."""
+        n, m, r, c = self.n, self.m, self.rows, self.cols
+        rows_sum = sp.csr_array((np.ones(m), (r, np.arange(m))), shape=(n, m))
+        stat = sp.csr_array((self.pi_p[r], (c, np.arange(m))), shape=(n, m))
+        A = sp.vstack([rows_sum, stat[: n - 1]], format="csr")
+        b = np.concatenate([np.ones(n), self.pi_p[: n - 1]])
+        return A, b
+
+    def feasibility(self, x: np.ndarray) -> dict:
+        """Residuals of the *full* constraint set (both equality blocks, all ``n`` rows)."""
+        P = self.to_matrix(x)
+        return {
+            "row_sum": float(np.abs(P.sum(1) - 1).max()),
+            "stationarity": float(np.abs(self.pi_p @ P - self.pi_p).max()),
+            "negativity": float(max(0.0, -x.min())),
+        }
+
+    # --- objective and derivatives (with a one-point cache) ------------------------------
+    def _solve(self, x: np.ndarray, need_grad: bool):
+        if self._cache is not None and np.array_equal(self._cache[0], x):
+            if not need_grad or self._cache[2] is not None:
+                return self._cache
+        P = self.to_matrix(x)
+        x0 = self._cache[1].M if self._cache is not None else None
+        opts = {"basis_e": self._basis_e} if self._basis_e is not None else {}
+        mt = solve_meeting_times(P, self.P_e, self.method, x0=x0, **opts) if np.all(
+            x >= -1e-12) else None
+        if mt is None:
+            raise MeetingTimeError("x has negative entries; evaluate feasible points only")
+        if need_grad:
+            value, G, Lam = _value_and_grad(mt, self.P_e, self._W)
+            self._cache = (x.copy(), mt, G, Lam, value)
+        else:
+            value = _weighted_sum(self._W, mt.M)
+            self._cache = (x.copy(), mt, None, None, value)
+        return self._cache
+
+    def objective(self, x: np.ndarray) -> float:
+        """``F(x)``; ``inf`` if a pair of positive weight never meets."""
+        t = time.perf_counter()
+        self.counters.f += 1
+        out = self._solve(np.asarray(x, float), need_grad=False)[4]
+        self.counters.seconds += time.perf_counter() - t
+        return out
+
+    def value_and_gradient(self, x: np.ndarray) -> tuple[float, np.ndarray]:
+        """``F(x)`` and ``∇F(x)`` on the edges (adjoint method; NaN if ``F`` is infinite)."""
+        t = time.perf_counter()
+        self.counters.grad += 1
+        _, _, G, _, value = self._solve(np.asarray(x, float), need_grad=True)
+        self.counters.seconds += time.perf_counter() - t
+        return value, G[self.rows, self.cols]
+
+    def gradient(self, x: np.ndarray) -> np.ndarray:
+        return self.value_and_gradient(x)[1]
+
+    def hvp(self, x: np.ndarray, d: np.ndarray) -> np.ndarray:
+        """Exact Hessian-vector product ``∇²F(x) d`` on the edges (two more solves)."""
+        t = time.perf_counter()
+        self.counters.hvp += 1
+        _, mt, _, Lam, value = self._solve(np.asarray(x, float), need_grad=True)
+        if not np.isfinite(value):
+            raise MeetingTimeError("the Hessian is undefined where F is infinite")
+        H = _hvp(mt, self.P_e, Lam, self.to_matrix(d))
+        self.counters.seconds += time.perf_counter() - t
+        return H[self.rows, self.cols]
+
+    def hessian(self, x: np.ndarray) -> np.ndarray:
+        """The full ``m x m`` Hessian from ``m`` Hessian-vector products (small problems)."""
+        m = self.m
+        H = np.empty((m, m))
+        e = np.zeros(m)
+        for k in range(m):
+            e[k] = 1.0
+            H[:, k] = self.hvp(x, e)
+            e[k] = 0.0
+        return (H + H.T) / 2
+
+    def meeting_times(self, x: np.ndarray) -> MeetingTimes:
+        return self._solve(np.asarray(x, float), need_grad=False)[1]
+
+    # --- optimality and verification -----------------------------------------------------
+    def kkt_residual(self, x: np.ndarray, g: np.ndarray | None = None,
+                     active_tol: float = 1e-7) -> float:
+        """Scaled first-order residual over the polytope, independent of any solver's duals.
+
+        With ``λ`` the least-squares multipliers of ``A_eq`` on the free variables
+        (``x_i > active_tol``) and ``r = ∇F - A_eq^T λ``: stationarity ``|r_i|`` on free
+        variables, dual feasibility ``max(-r_i, 0)`` on the others, and primal feasibility,
+        ``max(·) / max(1, ||∇F||_∞)`` (plus the raw feasibility residuals).
+        """
+        x = np.asarray(x, float)
+        if g is None:
+            value, g = self.value_and_gradient(x)
+            if not np.isfinite(value):
+                return np.inf
+        A, _ = self.constraints()
+        free = x > active_tol
+        Af = A[:, free].T.toarray() if sp.issparse(A) else A[:, free].T
+        lam = np.linalg.lstsq(Af, g[free], rcond=None)[0] if free.any() else np.zeros(A.shape[0])
+        r = g - A.T @ lam
+        stat = np.abs(r[free]).max() if free.any() else 0.0
+        dual = max(0.0, float(-r[~free].min())) if (~free).any() else 0.0
+        scale = max(1.0, float(np.abs(g).max()))
+        feas = max(self.feasibility(x).values())
+        return max(stat / scale, dual / scale, feas)
+
+    def verify(self, P, tol: float = 1e-8, method: str | None = None) -> Verification:
+        """Recheck a returned chain: pattern, nonnegativity, row sums, stationarity of
+        ``π_p`` (all ``2n`` equations), and the objective recomputed by the core evaluator."""
+        try:
+            Pm = np.asarray(P.toarray() if sp.issparse(P) else P, dtype=float)
+        except Exception as exc:  # pragma: no cover
+            return Verification(False, np.nan, {}, tol, f"not a matrix: {exc}")
+        if Pm.shape != (self.n, self.n) or not np.all(np.isfinite(Pm)):
+            return Verification(False, np.nan, {}, tol, "wrong shape or non-finite entries")
+        res = {
+            "row_sum": float(np.abs(Pm.sum(1) - 1).max()),
+            "stationarity": float(np.abs(self.pi_p @ Pm - self.pi_p).max()),
+            "negativity": float(max(0.0, -Pm.min())),
+            "off_graph": float(np.abs(Pm[~self.adjacency]).max()) if (~self.adjacency).any()
+            else 0.0,
+        }
+        feasible = all(v <= tol for v in res.values())
+        if method is None:
+            method = "sparse" if self.n <= 60 else "krylov"
+        Pc = np.where(self.adjacency, np.clip(Pm, 0, None), 0.0)
+        Pc /= Pc.sum(1, keepdims=True)
+        try:
+            obj = mean_meeting_time(Pc, self.P_e, self.pi_p, self.pi_e, method=method)
+        except MeetingTimeError as exc:  # e.g. pi_p not stationary for the cleaned chain
+            try:
+                M = solve_meeting_times(Pc, self.P_e, method).M
+                obj = _weighted_sum(self._W, M)
+            except MeetingTimeError:
+                return Verification(False, np.nan, res, tol, str(exc))
+        msg = "" if feasible else "infeasible: " + ", ".join(
+            f"{k} {v:.1e}" for k, v in res.items() if v > tol)
+        return Verification(feasible, float(obj), res, tol, msg)
+
+    def random_feasible(self, seed: int, spread: float = 4.0) -> np.ndarray:
+        """A random feasible point: random positive edge weights (``U(0,1)^spread``) scaled
+        by Sinkhorn to row and column sums ``π_p`` (so ``π_p`` is stationary)."""
+        rng = np.random.default_rng(seed)
+        W = np.where(self.adjacency, rng.random((self.n, self.n)) ** spread + 1e-3, 0.0)
+        F = _sinkhorn_flows(W, self.pi_p)
+        return self.from_matrix(F / self.pi_p[:, None])
+
+
+def _sinkhorn_flows(W: np.ndarray, pi: np.ndarray, tol: float = 1e-14,
+                    max_iter: int = 100_000) -> np.ndarray:
+    """``diag(u) W diag(v)`` with row and column sums ``pi`` (Sinkhorn–Knopp)."""
+    u, v = np.ones_like(pi), np.ones_like(pi)
+    for _ in range(max_iter):
+        u = pi / (W @ v)
+        v = pi / (W.T @ u)
+        if np.abs(u * (W @ v) / pi - 1).max() <= tol:
+            break
+    F = u[:, None] * W * v[None, :]
+    # exact column sums after the v-step; fix the last rounding of row sums
+    return F

@@ -1,0 +1,20 @@
+"""QP backend ``cvxopt``: interior point, dense or sparse.
+
+Called through :func:`qpsolvers.solve_problem`; tolerance names follow qpbenchmark's
+solver settings.
+"""
+
+NAME = "cvxopt"
+SPARSE = True
+WARM_START = True
+
+
+def tolerance_options(eps_abs: float, eps_rel: float) -> dict:
+    return {"feastol": eps_abs, "abstol": eps_abs, "reltol": eps_rel}
+
+
+def time_limit_options(seconds: float) -> dict:
+    return {}
+
+
+DEFAULTS: dict = {}

@@ -1,0 +1,20 @@
+"""QP backend ``osqp``: ADMM, sparse; warm-started from the previous step (initvals).
+
+Called through :func:`qpsolvers.solve_problem`; tolerance names follow qpbenchmark's
+solver settings.
+"""
+
+NAME = "osqp"
+SPARSE = True
+WARM_START = True
+
+
+def tolerance_options(eps_abs: float, eps_rel: float) -> dict:
+    return {"eps_abs": eps_abs, "eps_rel": eps_rel}
+
+
+def time_limit_options(seconds: float) -> dict:
+    return {"time_limit": seconds}
+
+
+DEFAULTS: dict = {"polish": True, "max_iter": 100_000}

@@ -1,0 +1,20 @@
+"""QP backend ``quadprog``: Goldfarb-Idnani dual active set, dense, needs a positive definite Hessian; exact (no tolerances).
+
+Called through :func:`qpsolvers.solve_problem`; tolerance names follow qpbenchmark's
+solver settings.
+"""
+
+NAME = "quadprog"
+SPARSE = False
+WARM_START = False
+
+
+def tolerance_options(eps_abs: float, eps_rel: float) -> dict:
+    return {}
+
+
+def time_limit_options(seconds: float) -> dict:
+    return {}
+
+
+DEFAULTS: dict = {}

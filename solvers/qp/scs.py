@@ -1,0 +1,20 @@
+"""QP backend ``scs``: ADMM on the conic form, sparse.
+
+Called through :func:`qpsolvers.solve_problem`; tolerance names follow qpbenchmark's
+solver settings.
+"""
+
+NAME = "scs"
+SPARSE = True
+WARM_START = True
+
+
+def tolerance_options(eps_abs: float, eps_rel: float) -> dict:
+    return {"eps_abs": eps_abs, "eps_rel": eps_rel}
+
+
+def time_limit_options(seconds: float) -> dict:
+    return {"time_limit_secs": seconds}
+
+
+DEFAULTS: dict = {"max_iters": 100_000}
