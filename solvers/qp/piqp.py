@@ -10,7 +10,8 @@ WARM_START = False
 
 
 def tolerance_options(eps_abs: float, eps_rel: float) -> dict:
-    return {"eps_abs": eps_abs, "eps_rel": eps_rel, "eps_duality_gap_abs": eps_abs, "eps_duality_gap_rel": eps_rel}
+    return {"eps_abs": eps_abs, "eps_rel": eps_rel,
+            "eps_duality_gap_abs": eps_abs, "eps_duality_gap_rel": eps_rel}
 
 
 def time_limit_options(seconds: float) -> dict:

@@ -1,4 +1,5 @@
-"""QP backend ``quadprog``: Goldfarb-Idnani dual active set, dense, needs a positive definite Hessian; exact (no tolerances).
+"""QP backend ``quadprog``: Goldfarb-Idnani dual active set, dense, positive definite
+Hessian only; exact (no tolerances).
 
 Called through :func:`qpsolvers.solve_problem`; tolerance names follow qpbenchmark's
 solver settings.
