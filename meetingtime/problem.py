@@ -203,29 +203,55 @@ class PursuerProblem:
         self.counters.seconds += time.perf_counter() - t
         return H[self.rows, self.cols]
 
-    def hessian(self, x: np.ndarray) -> np.ndarray:
-        """The full ``m x m`` Hessian from ``m`` Hessian-vector products (small problems)."""
-        m = self.m
-        H = np.empty((m, m))
-        e = np.zeros(m)
-        for k in range(m):
-            e[k] = 1.0
-            H[:, k] = self.hvp(x, e)
-            e[k] = 0.0
-        return (H + H.T) / 2
+    def hessian(self, x: np.ndarray, chunk: int | None = None) -> np.ndarray:
+        """The full ``m x m`` Hessian on the edges, with ``m`` forward solves only.
+
+        From the HVP formulas (NOTES.md) the Hessian's bilinear form is
+        ``H[D1, D2] = <U(D1), Ṁ(D2)> + <U(D2), Ṁ(D1)>`` with ``U(D) = offdiag(D^T Λ P_e)``
+        and ``L(Ṁ(D)) = D X~ P_e^T``.  For ``D = E_cd`` the right-hand side is the rank-one
+        ``e_c (X~ P_e^T)[d, :]``, and column ``cd`` of the first term is
+        ``(Λ P_e offdiag(Ṁ(E_cd))^T)[a, b]`` over the edges ``ab``.  The ``m`` solves share
+        one factorisation (``MeetingSystem.solve_many``).
+        """
+        t = time.perf_counter()
+        _, mt, _, Lam, value = self._solve(np.asarray(x, float), need_grad=True)
+        if not np.isfinite(value):
+            raise MeetingTimeError("the Hessian is undefined where F is infinite")
+        n, m, r, c = self.n, self.m, self.rows, self.cols
+        Xt = np.where(mt.finite, mt.M, 0.0)
+        np.fill_diagonal(Xt, 0.0)
+        R = Xt @ self.P_e.T  # row d: (X~ P_e^T)[d, :]
+        T = Lam @ self.P_e
+        H1 = np.empty((m, m))
+        chunk = chunk or max(8, min(256, int(2e7 // (n * n))))
+        for s in range(0, m, chunk):
+            idx = np.arange(s, min(m, s + chunk))
+            Cs = np.zeros((idx.size, n, n))
+            Cs[np.arange(idx.size), r[idx], :] = R[c[idx]]
+            Cs *= mt.finite[None]
+            Md = mt.system.solve_many(Cs)
+            Md[:, np.arange(n), np.arange(n)] = 0.0
+            Md *= mt.finite[None]
+            # (T offdiag(Ṁ_k)^T)[a, b] = Σ_h T[a, h] Ṁ_k[b, h]: one GEMM over the stack
+            H1[:, idx] = (Md.reshape(-1, n) @ T.T).reshape(idx.size, n, n)[:, c, r].T
+        self.counters.hvp += m
+        self.counters.seconds += time.perf_counter() - t
+        return H1 + H1.T
 
     def meeting_times(self, x: np.ndarray) -> MeetingTimes:
         return self._solve(np.asarray(x, float), need_grad=False)[1]
 
     # --- optimality and verification -----------------------------------------------------
     def kkt_residual(self, x: np.ndarray, g: np.ndarray | None = None,
-                     active_tol: float = 1e-7) -> float:
-        """Scaled first-order residual over the polytope, independent of any solver's duals.
+                     multipliers=None) -> float:
+        """Scaled first-order residual over the polytope, independent of any solver's claim.
 
-        With ``λ`` the least-squares multipliers of ``A_eq`` on the free variables
-        (``x_i > active_tol``) and ``r = ∇F - A_eq^T λ``: stationarity ``|r_i|`` on free
-        variables, dual feasibility ``max(-r_i, 0)`` on the others, and primal feasibility,
-        ``max(·) / max(1, ||∇F||_∞)`` (plus the raw feasibility residuals).
+        For multipliers ``λ`` of ``A_eq`` and ``r = ∇F - A_eq^T λ`` the KKT conditions of
+        ``min F s.t. A_eq x = b, x >= 0`` are ``x >= 0, r >= 0, x ⊙ r = 0``; their natural
+        residual ``max_i |min(x_i, r_i / s)|`` with ``s = max(1, ||∇F||_∞)`` needs no
+        active-set threshold.  ``λ`` minimises the violation itself (a small LP); any
+        ``multipliers`` given (e.g. a QP's equality duals) are tried as further candidates
+        only.  Primal feasibility residuals are included.
         """
         x = np.asarray(x, float)
         if g is None:
@@ -233,15 +259,38 @@ class PursuerProblem:
             if not np.isfinite(value):
                 return np.inf
         A, _ = self.constraints()
-        free = x > active_tol
-        Af = A[:, free].T.toarray() if sp.issparse(A) else A[:, free].T
-        lam = np.linalg.lstsq(Af, g[free], rcond=None)[0] if free.any() else np.zeros(A.shape[0])
-        r = g - A.T @ lam
-        stat = np.abs(r[free]).max() if free.any() else 0.0
-        dual = max(0.0, float(-r[~free].min())) if (~free).any() else 0.0
+        At = A.T.tocsr()
         scale = max(1.0, float(np.abs(g).max()))
-        feas = max(self.feasibility(x).values())
-        return max(stat / scale, dual / scale, feas)
+        gs = g / scale
+
+        def natural(lam):
+            return float(np.abs(np.minimum(x, gs - At @ lam)).max())
+
+        cands = [self._violation_minimising_multipliers(At, gs, x)]
+        if multipliers is not None:
+            cands.extend(np.asarray(c, float) / scale for c in multipliers)
+        best = min(natural(lam) for lam in cands)
+        return max(best, max(self.feasibility(x).values()))
+
+    def _violation_minimising_multipliers(self, At, g, x, free_tol: float = 1e-9):
+        """``λ`` minimising ``t`` subject to ``r = g - A^T λ >= -t`` everywhere and
+        ``r <= t`` where ``x > free_tol``: a small sparse LP (``2n`` variables, HiGHS via
+        :func:`scipy.optimize.linprog`)."""
+        from scipy.optimize import linprog
+
+        At = sp.csr_array(At)
+        k = At.shape[1]
+        free = np.flatnonzero(x > free_tol)
+        ones = sp.csr_array(np.ones((x.size, 1)))
+        A_ub = sp.vstack([sp.hstack([At, -ones]),                                  # -r <= t
+                          sp.hstack([-At[free], -sp.csr_array(np.ones((free.size, 1)))])],
+                         format="csr")                                             # r <= t
+        b_ub = np.concatenate([g, -g[free]])
+        c = np.zeros(k + 1)
+        c[-1] = 1.0
+        res = linprog(c, A_ub=A_ub, b_ub=b_ub, bounds=[(None, None)] * k + [(0, None)],
+                      method="highs")
+        return res.x[:k] if res.status == 0 else np.zeros(k)
 
     def verify(self, P, tol: float = 1e-8, method: str | None = None) -> Verification:
         """Recheck a returned chain: pattern, nonnegativity, row sums, stationarity of

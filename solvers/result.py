@@ -113,15 +113,16 @@ def restore_feasibility(problem: PursuerProblem, x: np.ndarray, iters: int = 200
 def finish(problem: PursuerProblem, x: np.ndarray, *, method: str, status: str,
            claimed: float, tol: float, iterations: int, counters0, timer: Timer,
            qp_solves: int = 0, qp_failures: int = 0, qp_solver: str = "", start: str = "",
-           history=None, message: str = "", extras=None, success: bool | None = None
-           ) -> DesignResult:
+           history=None, message: str = "", extras=None, success: bool | None = None,
+           multipliers=None) -> DesignResult:
     """Verify ``x`` independently and assemble the result with the timing split."""
     c = problem.counters
     ev_seconds = c.seconds - counters0.seconds
     nfev, ngev, nhev = c.f - counters0.f, c.grad - counters0.grad, c.hvp - counters0.hvp
     P = problem.to_matrix(x)
     ver = problem.verify(P, tol=max(1e-8, 10 * tol))
-    kkt = problem.kkt_residual(x) if np.isfinite(ver.objective) else np.inf
+    kkt = (problem.kkt_residual(x, multipliers=multipliers)
+           if np.isfinite(ver.objective) else np.inf)
     wall = timer.elapsed()
     if success is None:
         success = status == "converged"

@@ -103,6 +103,11 @@ class MeetingSystem(ABC):
     def solve_adjoint(self, C: np.ndarray, x0: np.ndarray | None = None) -> np.ndarray:
         """Solve ``L_U*(Λ) = C``."""
 
+    def solve_many(self, Cs: np.ndarray) -> np.ndarray:
+        """Solve ``L_U(X_k) = C_k`` for a stack ``Cs`` of shape ``(k, n, n)``.  Methods
+        override this to share work across right-hand sides (exact Hessians need ``m``)."""
+        return np.stack([self.solve(C) for C in Cs])
+
     def residual(self, X: np.ndarray, C: np.ndarray) -> float:
         """Relative residual ``||L_U(X) - C||_F / ||X||_F``."""
         return float(np.linalg.norm(self.apply(X) - C) / max(np.linalg.norm(X), 1e-300))

@@ -58,6 +58,15 @@ class DenseSystem(MeetingSystem):
         self.stats.solves += 1
         return self._solve(C, 0)
 
+    def solve_many(self, Cs):
+        t = time.perf_counter()
+        k, n = len(Cs), self.n
+        B = np.asarray(Cs, float).transpose(0, 2, 1).reshape(k, n * n).T  # vec: column-major
+        X = sla.lu_solve(self._lu, B)
+        self.stats.solves += k
+        self.stats.solve_seconds += time.perf_counter() - t
+        return X.T.reshape(k, n, n).transpose(0, 2, 1)
+
     def solve_adjoint(self, C, x0=None):
         self.stats.adjoint_solves += 1
         return self._solve(C, 1)

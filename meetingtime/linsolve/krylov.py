@@ -27,6 +27,7 @@ from __future__ import annotations
 import time
 
 import numpy as np
+import scipy.linalg as sla
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
@@ -120,14 +121,50 @@ class KrylovSystem(MeetingSystem):
         G0 = pre.inverse_adjoint(C)
         rhs = np.append(self._diag_pt_y_q(G0), C.sum() / sn)
 
+        # scaled bordered system: unit column w/||w|| for ψ, unit row 1/sqrt(n)
         def matvec(z):
-            e, psi = z[:n], z[n] * sw
+            e, psi = z[:n], z[n] / sw
             rest = e + pre.diag_sandwich_of_adjoint_inverse_of_diag(e) - psi * w
             return np.append(rest, e.sum() / sn)
 
-        z0 = None if x0 is None else np.append(self._diag_pt_y_q(x0), x0.sum() / sw)
+        z0 = None if x0 is None else np.append(self._diag_pt_y_q(x0), x0.sum() * sw)
         z = self._small_gmres(matvec, rhs, z0)
-        return G0 + (z[n] * sw) * np.outer(pi_p, pi_e) - pre.adjoint_inverse_of_diag(z[:n])
+        return G0 + (z[n] / sw) * np.outer(pi_p, pi_e) - pre.adjoint_inverse_of_diag(z[:n])
+
+    def solve_many(self, Cs):
+        """Many right-hand sides: with the capacitance path, form the ``(n+1) x (n+1)``
+        bordered capacitance matrix explicitly (``n + 1`` applications, ``O(n^4)``) and
+        LU-factor it once; every solve is then direct (seven ``n x n`` products, no GMRES)."""
+        if self._cap is None or len(Cs) < max(4, self.n // 8):
+            return super().solve_many(Cs)
+        t = time.perf_counter()
+        pre, (pi_p, pi_e) = self.pre, self._cap
+        n, w = self.n, pi_p * pi_e
+        sw, sn = np.linalg.norm(w), np.sqrt(n)
+        if getattr(self, "_cap_lu", None) is None:
+            Kd = np.empty((n, n))
+            for k in range(n):
+                e = np.zeros(n)
+                e[k] = 1.0
+                Kd[:, k] = pre.diag_inverse_of_sandwich_diag(e)
+            Bm = np.zeros((n + 1, n + 1))
+            Bm[:n, :n] = np.eye(n) + Kd
+            Bm[:n, n] = -1.0 / sn
+            Bm[n, :n] = w / sw
+            self._cap_lu = sla.lu_factor(Bm)
+        Cs = np.asarray(Cs, float)
+        V, Vinv, W, Winv = pre.V, pre.Vinv, pre.W, pre.Winv
+        A1 = _lmul(V, _rmul(_lmul(Vinv, Cs), Winv.T) / pre.R)   # V G~-coordinates of C
+        g = np.einsum("kib,ib->ki", A1, W)                        # diag G~^{-1}(C_k)
+        c0 = np.einsum("kij,j->ki", Cs, pi_e) @ pi_p / sw
+        z = sla.lu_solve(self._cap_lu, np.vstack([g.real.T, c0]))  # (n + 1, k)
+        d, phi = z[:n].T, z[n] / sn
+        Y2 = _rmul(Vinv[None, :, :] * d[:, None, :], Winv.T) * pre.Rt
+        X = _rmul(A1 - _lmul(V, Y2), W.T)
+        out = (X.real if np.iscomplexobj(X) else X) + phi[:, None, None]
+        self.stats.solves += len(Cs)
+        self.stats.solve_seconds += time.perf_counter() - t
+        return out
 
     def _diag_pt_y_q(self, Y):
         """``diag(P_p^T Y P_e)``."""
@@ -205,6 +242,18 @@ class KrylovSystem(MeetingSystem):
         return self._gmres(
             C, x0, self.apply_adjoint, pre and pre.inverse_adjoint, pre and pre.forward_adjoint
         )
+
+
+def _lmul(A: np.ndarray, S: np.ndarray) -> np.ndarray:
+    """``A @ S_k`` for a stack ``S`` of shape ``(k, n, n)`` as one GEMM."""
+    k, n, _ = S.shape
+    return (A @ S.transpose(1, 0, 2).reshape(n, k * n)).reshape(n, k, n).transpose(1, 0, 2)
+
+
+def _rmul(S: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """``S_k @ B`` for a stack ``S`` as one GEMM."""
+    k, n, _ = S.shape
+    return (S.reshape(k * n, n) @ B).reshape(k, n, B.shape[1])
 
 
 def factorize(P_p, P_e, finite, **options) -> KrylovSystem:

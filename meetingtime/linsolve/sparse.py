@@ -56,6 +56,19 @@ class SparseSystem(MeetingSystem):
         self.stats.solve_seconds += time.perf_counter() - t
         return x.reshape((self.n, self.n), order="F")
 
+    def solve_many(self, Cs):
+        t = time.perf_counter()
+        k, n = len(Cs), self.n
+        c = np.asarray(Cs, float).transpose(0, 2, 1).reshape(k, n * n).T
+        x = c.copy()
+        if self._lu is not None:
+            xO = self._lu.solve(np.ascontiguousarray(c[self._O]))
+            x[self._O] = xO
+            x[self._D] = c[self._D] + self._K_DO @ xO
+        self.stats.solves += k
+        self.stats.solve_seconds += time.perf_counter() - t
+        return x.T.reshape(k, n, n).transpose(0, 2, 1)
+
     def solve_adjoint(self, C, x0=None):
         t = time.perf_counter()
         self.stats.adjoint_solves += 1

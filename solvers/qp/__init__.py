@@ -9,6 +9,7 @@ its own option names (after qpbenchmark's ``SolverSettings``).
 from __future__ import annotations
 
 import time
+import warnings
 from dataclasses import dataclass
 from types import ModuleType
 
@@ -46,7 +47,10 @@ def get_backend(name: str) -> ModuleType:
 
 @dataclass
 class QPResult:
-    """One QP solve: the step, the backend's claim, residuals recomputed by qpsolvers."""
+    """One QP solve: the step, the backend's claim, residuals recomputed by qpsolvers.
+
+    ``y`` holds the equality multipliers in the sign convention ``g = A^T y`` at a
+    stationary point (qpsolvers' ``Px + q + A^T y + ... = 0`` negated)."""
 
     x: np.ndarray | None
     found: bool
@@ -56,6 +60,8 @@ class QPResult:
     dual_residual: float = np.nan
     duality_gap: float = np.nan
     error: str = ""
+    y: np.ndarray | None = None
+    warnings: tuple = ()
 
 
 def solve_qp(H, q, A, b, lb, ub, backend: str, *, eps_abs: float = 1e-9,
@@ -81,15 +87,20 @@ def solve_qp(H, q, A, b, lb, ub, backend: str, *, eps_abs: float = 1e-9,
     opts.update(options or {})
     prob = qpsolvers.Problem(H, q, None, None, A, b, lb, ub)
     t = time.perf_counter()
-    try:
-        sol = qpsolvers.solve_problem(prob, solver=backend,
-                                      initvals=initvals if mod.WARM_START else None, **opts)
-    except Exception as exc:  # a backend failure is a result, not a crash of the sweep
-        return QPResult(None, False, time.perf_counter() - t, backend,
-                        error=f"{type(exc).__name__}: {exc}")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            sol = qpsolvers.solve_problem(prob, solver=backend,
+                                          initvals=initvals if mod.WARM_START else None, **opts)
+        except Exception as exc:  # a backend failure is a result, not a crash of the sweep
+            return QPResult(None, False, time.perf_counter() - t, backend,
+                            error=f"{type(exc).__name__}: {exc}")
     seconds = time.perf_counter() - t
+    notes = tuple(str(w.message) for w in caught)
     if not sol.found or sol.x is None or not np.all(np.isfinite(sol.x)):
-        return QPResult(None, False, seconds, backend, error="no solution found")
+        return QPResult(None, False, seconds, backend, error="no solution found; " +
+                        "; ".join(notes), warnings=notes)
+    y = None if sol.y is None else -np.asarray(sol.y, float)
     return QPResult(np.asarray(sol.x, float), True, seconds, backend,
                     float(sol.primal_residual()), float(sol.dual_residual()),
-                    float(sol.duality_gap()))
+                    float(sol.duality_gap()), y=y, warnings=notes)

@@ -17,4 +17,4 @@ def time_limit_options(seconds: float) -> dict:
     return {"time_limit": seconds}
 
 
-DEFAULTS: dict = {"polish": True, "max_iter": 100_000}
+DEFAULTS: dict = {"polishing": True, "max_iter": 100_000, "raise_error": False}

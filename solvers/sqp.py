@@ -1,0 +1,154 @@
+r"""Sequential quadratic programming over the stochastic-matrix polytope (our method).
+
+Each iteration, at a feasible ``x`` with gradient ``g`` (adjoint method, one forward and
+one adjoint solve of the Kronecker system), solves the trust-region QP
+
+    min_d  g^T d + ½ d^T B d
+    s.t.   A_eq d = 0,   max(-x, -Δ) <= d <= min(1 - x, Δ)
+
+with a backend chosen by name (:mod:`solvers.qp`).  The constraints are linear, so the
+QP step keeps feasibility up to the backend's tolerance; :func:`restore_feasibility`
+removes that residue.  ``B`` is a damped BFGS matrix (Powell's damping keeps it positive
+definite) or the exact Hessian (``m`` Hessian-vector products, made positive definite by
+taking absolute eigenvalues) for small problems.  A step is accepted when the actual
+decrease is at least ``1e-4`` times the model's; a trial point whose mean meeting time is
+infinite (some pair never meets) is rejected and the region shrinks, so the method never
+leaves the finite region it started in.  Convergence: the problem's own KKT residual
+(least-squares multipliers, :meth:`PursuerProblem.kkt_residual`) below ``tol``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+
+from meetingtime import EvalCounters, PursuerProblem
+
+from .qp import solve_qp
+from .result import DesignResult, Timer, finish, restore_feasibility
+
+NAME = "sqp"
+
+
+def _bfgs_update(B: np.ndarray, s: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Powell-damped BFGS: ``r = θ y + (1 - θ) B s`` with ``s^T r >= 0.2 s^T B s``."""
+    Bs = B @ s
+    sBs = float(s @ Bs)
+    if sBs <= 1e-300:
+        return B
+    sy = float(s @ y)
+    theta = 1.0 if sy >= 0.2 * sBs else 0.8 * sBs / (sBs - sy)
+    r = theta * y + (1 - theta) * Bs
+    return B - np.outer(Bs, Bs) / sBs + np.outer(r, r) / float(s @ r)
+
+
+def _psd(H: np.ndarray, floor: float) -> np.ndarray:
+    lam, V = np.linalg.eigh((H + H.T) / 2)
+    lam = np.maximum(np.abs(lam), floor)
+    return (V * lam) @ V.T
+
+
+def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
+          hessian: str = "hybrid", tol: float = 1e-8, max_iter: int = 1000,
+          time_limit: float | None = None, radius: float = 0.1, qp_eps: float = 1e-10,
+          qp_time_limit: float | None = 60.0, record_qps: bool = False, start: str = "",
+          refresh: int = 10,
+          callback=None) -> DesignResult:
+    """Run SQP from ``x0`` (feasible, finite objective); see the module docstring.
+
+    Parameters
+    ----------
+    qp_solver : str
+        QP backend name (``solvers.qp.available_backends()``).
+    hessian : {"bfgs", "exact"}
+    tol : float
+        Stop when the scaled KKT residual is below ``tol``.
+    radius : float
+        Initial trust-region radius (entries of ``P`` lie in ``[0, 1]``).
+    qp_eps : float
+        Absolute tolerance passed to the QP backend.
+    record_qps : bool
+        Keep every QP subproblem in ``extras["qps"]`` (the ``qp`` benchmark suite replays
+        them across backends).
+    """
+    timer = Timer()
+    c0 = EvalCounters(**vars(problem.counters))
+    A, _ = problem.constraints()
+    A = sp.csr_array(A)
+    m = problem.m
+    x = restore_feasibility(problem, np.asarray(x0, float))
+    f, g = problem.value_and_gradient(x)
+    if not np.isfinite(f):
+        return finish(problem, x, method=NAME, status="infinite_start", claimed=f, tol=tol,
+                      iterations=0, counters0=c0, timer=timer, qp_solver=qp_solver,
+                      start=start, message="the start has pairs that never meet")
+    scale = max(1.0, float(np.abs(g).max()))
+    B = np.eye(m) * scale if hessian == "bfgs" else _psd(problem.hessian(x), 1e-8 * scale)
+    n_acc = 0
+    history, qps = [], []
+    qp_solves = qp_failures = 0
+    status, kkt, d_prev, duals = "max_iter", np.inf, None, None
+    it = 0
+    zeros = np.zeros(A.shape[0])
+    for it in range(1, max_iter + 1):
+        kkt = problem.kkt_residual(x, g, multipliers=duals)
+        if kkt <= tol:
+            status = "converged"
+            break
+        if time_limit is not None and timer.elapsed() > time_limit:
+            status = "time_limit"
+            break
+        if radius < 1e-14:
+            status = "radius_collapsed"
+            break
+        lb, ub = np.maximum(-x, -radius), np.minimum(1 - x, radius)
+        if record_qps:
+            qps.append({"H": B.copy(), "q": g.copy(), "A": A.copy(), "b": zeros,
+                        "lb": lb, "ub": ub})
+        res = solve_qp(B, g, A, zeros, lb, ub, qp_solver, eps_abs=qp_eps,
+                       time_limit=qp_time_limit,
+                       initvals=None if d_prev is None else np.clip(d_prev, lb, ub))
+        timer.qp += res.seconds
+        qp_solves += 1
+        if not res.found:
+            qp_failures += 1
+            radius *= 0.25
+            history.append({"iter": it, "f": f, "kkt": kkt, "radius": radius,
+                            "event": f"qp failed: {res.error}"})
+            if qp_failures >= 20 and qp_failures > qp_solves // 2:
+                status = "qp_failed"
+                break
+            continue
+        d = np.clip(res.x, lb, ub)
+        duals = None if res.y is None else [res.y]
+        pred = -(g @ d + 0.5 * d @ (B @ d))
+        x_t = restore_feasibility(problem, x + d)
+        s = x_t - x
+        if pred <= 1e-15 * max(1.0, abs(f)) or not np.any(s):
+            status = "converged" if kkt <= 100 * tol else "no_progress"
+            break
+        f_t = problem.objective(x_t)
+        rho = (f - f_t) / pred if np.isfinite(f_t) else -np.inf
+        step = float(np.abs(s).max())
+        accepted = rho > 1e-4
+        if accepted:
+            f_t, g_t = problem.value_and_gradient(x_t)
+            n_acc += 1
+            if hessian == "exact" or (hessian == "hybrid" and n_acc % refresh == 0):
+                B = _psd(problem.hessian(x_t), 1e-8 * scale)
+            else:
+                B = _bfgs_update(B, s, g_t - g)
+            x, f, g, d_prev = x_t, f_t, g_t, d
+        if rho < 0.25:
+            radius = 0.25 * step
+        elif rho > 0.75 and step > 0.8 * radius:
+            radius = min(2 * radius, 1.0)
+        history.append({"iter": it, "f": f, "kkt": kkt, "radius": radius, "step": step,
+                        "rho": rho if np.isfinite(rho) else None, "accepted": accepted,
+                        "qp_seconds": res.seconds})
+        if callback is not None:
+            callback(x, f)
+    return finish(problem, x, method=NAME, status=status, claimed=f, tol=tol, iterations=it,
+                  counters0=c0, timer=timer, qp_solves=qp_solves, qp_failures=qp_failures,
+                  qp_solver=qp_solver, start=start, history=history,
+                  extras={"qps": qps} if record_qps else {})
