@@ -38,7 +38,8 @@ __all__ = [
 ROW_SUM_TOL = 1e-9
 
 
-def validate_chain(P, adjacency=None, *, tol: float = ROW_SUM_TOL, name: str = "P"):
+def validate_chain(P, adjacency=None, *, tol: float = ROW_SUM_TOL, name: str = "P",
+                   stochastic: bool = True):
     """Check that ``P`` is a transition matrix (on the graph ``adjacency``).
 
     Parameters
@@ -51,6 +52,9 @@ def validate_chain(P, adjacency=None, *, tol: float = ROW_SUM_TOL, name: str = "
         Allowed deviation of each row sum from 1 (and of negative entries from 0).
     name : str
         Name used in error messages.
+    stochastic : bool
+        Check the row sums (default).  ``False`` accepts any nonnegative matrix: the
+        meeting-time equations are still defined (optimizers evaluate infeasible iterates).
 
     Returns
     -------
@@ -103,7 +107,7 @@ def validate_chain(P, adjacency=None, *, tol: float = ROW_SUM_TOL, name: str = "
         raise InvalidChainError(f"{name}[{rows[k]}, {cols[k]}] = {data[k]:.3g} is negative")
     if row_sums is None:
         row_sums = M.sum(axis=1)
-    off = np.abs(row_sums - 1.0) > tol
+    off = np.abs(row_sums - 1.0) > (tol if stochastic else np.inf)
     if off.any():
         i = np.flatnonzero(off)[0]
         raise InvalidChainError(

@@ -37,8 +37,8 @@ __all__ = [
 ]
 
 
-def _validate_pair(P_p, P_e):
-    P_p = validate_chain(P_p, name="P_p")
+def _validate_pair(P_p, P_e, stochastic: bool = True):
+    P_p = validate_chain(P_p, name="P_p", stochastic=stochastic)
     P_e = validate_chain(P_e, name="P_e")
     if P_p.shape != P_e.shape:
         raise DimensionMismatchError(
@@ -84,19 +84,24 @@ class MeetingTimes:
         return self.system.residual(X, C)
 
 
-def meeting_system(P_p, P_e, method: str = "auto", **options) -> MeetingSystem:
-    """Validate the pair, decide finiteness (Theorem 1) and factor the system."""
-    P_p, P_e = _validate_pair(P_p, P_e)
+def meeting_system(P_p, P_e, method: str = "auto", *, stochastic: bool = True,
+                   **options) -> MeetingSystem:
+    """Validate the pair, decide finiteness (Theorem 1) and factor the system.
+
+    ``stochastic=False`` accepts a nonnegative pursuer matrix whose rows need not sum to 1
+    (an optimizer's infeasible iterate); the equations stay those of Theorem 1."""
+    P_p, P_e = _validate_pair(P_p, P_e, stochastic)
     return factorize(P_p, P_e, finite_pairs(P_p, P_e), method, **options)
 
 
 def solve_meeting_times(
-    P_p, P_e, method: str = "auto", *, x0: np.ndarray | None = None, system=None, **options
+    P_p, P_e, method: str = "auto", *, x0: np.ndarray | None = None, system=None,
+    stochastic: bool = True, **options
 ) -> MeetingTimes:
     """Like :func:`meeting_times` but returns a :class:`MeetingTimes` carrying the system
     (for adjoint solves) and accepting a warm start ``x0`` (e.g. a previous ``M``)."""
     if system is None:
-        system = meeting_system(P_p, P_e, method, **options)
+        system = meeting_system(P_p, P_e, method, stochastic=stochastic, **options)
     finite = system.finite
     C = finite.astype(float)
     if x0 is not None:

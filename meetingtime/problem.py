@@ -16,6 +16,7 @@ Defined in the core so that ``solvers/`` (which optimises it) and ``relaxations/
 from __future__ import annotations
 
 import time
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -81,6 +82,10 @@ class PursuerProblem:
         Meeting-time method used for evaluations (``"auto"``).
     name : str
         Label for reports.
+    strict : bool
+        Evaluate feasible points only (default).  ``False`` lets peers that step outside
+        the polytope (interior-point, trust-constr) evaluate any nonnegative ``x``; the
+        rows need not sum to 1.
     """
 
     adjacency: np.ndarray
@@ -89,6 +94,7 @@ class PursuerProblem:
     pi_p: np.ndarray
     method: str = "auto"
     name: str = ""
+    strict: bool = True
     counters: EvalCounters = field(default_factory=EvalCounters, repr=False)
 
     def __post_init__(self):
@@ -106,6 +112,15 @@ class PursuerProblem:
         self._W = np.outer(self.pi_p, self.pi_e)
         self._basis_e = spectral_basis(self.P_e) if n > 10 else None
         self._cache: tuple | None = None
+
+    @contextmanager
+    def allowing_infeasible(self):
+        """Within the block, evaluate any nonnegative ``x`` (``strict = False``)."""
+        old, self.strict = self.strict, False
+        try:
+            yield self
+        finally:
+            self.strict = old
 
     # --- sizes and maps ------------------------------------------------------------------
     @property
@@ -161,10 +176,10 @@ class PursuerProblem:
         P = self.to_matrix(x)
         x0 = self._cache[1].M if self._cache is not None else None
         opts = {"basis_e": self._basis_e} if self._basis_e is not None else {}
-        mt = solve_meeting_times(P, self.P_e, self.method, x0=x0, **opts) if np.all(
-            x >= -1e-12) else None
-        if mt is None:
-            raise MeetingTimeError("x has negative entries; evaluate feasible points only")
+        if not np.all(x >= -1e-12):
+            raise MeetingTimeError("x has negative entries; evaluate nonnegative points only")
+        mt = solve_meeting_times(P, self.P_e, self.method, x0=x0, stochastic=self.strict,
+                                 **opts)
         if need_grad:
             value, G, Lam = _value_and_grad(mt, self.P_e, self._W)
             self._cache = (x.copy(), mt, G, Lam, value)
@@ -312,7 +327,10 @@ class PursuerProblem:
         if method is None:
             method = "sparse" if self.n <= 60 else "krylov"
         Pc = np.where(self.adjacency, np.clip(Pm, 0, None), 0.0)
-        Pc /= Pc.sum(1, keepdims=True)
+        mass = Pc.sum(1, keepdims=True)
+        if (mass <= 0).any():
+            return Verification(False, np.nan, res, tol, "a row has no mass on the graph")
+        Pc /= mass
         try:
             obj = mean_meeting_time(Pc, self.P_e, self.pi_p, self.pi_e, method=method)
         except MeetingTimeError as exc:  # e.g. pi_p not stationary for the cleaned chain

@@ -43,17 +43,17 @@ import scipy.sparse as sp
 
 from meetingtime import (
     MeetingTimeError,
+    PursuerProblem,
     UnknownMethodError,
     is_reversible,
     mean_meeting_time,
-    mean_meeting_time_grad,
     validate_chain,
 )
 from meetingtime.graphs import as_adjacency
 
 from ._common import ChainResult, check_pi, cleaned_chain
-from .entropy import _sinkhorn
 from .kemeny import _reversible_variable, _solve
+from .mirror import entropic_mirror_descent
 
 __all__ = ["best_reversible_pursuer", "reversible_objective"]
 
@@ -145,37 +145,24 @@ def _mirror(A, P_e, pi_e, pi_p, x0, tol, max_iter) -> ChainResult:
         P = validate_chain(np.asarray(x0, float), A, name="x0")
         if not is_reversible(P, pi_p, tol=1e-9):
             raise MeetingTimeError("x0 must be pi_p-reversible")
-    F = pi_p[:, None] * P
-    val, G = mean_meeting_time_grad(P, P_e, pi_p, pi_e)
-    eta = 1.0 / max(np.abs(G / pi_p[:, None]).max(), 1e-12)
-    status, it = "max_iter", 0
-    for it in range(1, max_iter + 1):  # noqa: B007 (the count is returned)
-        GF = G / pi_p[:, None]
-        GF = (GF + GF.T) / 2
-        accepted = False
-        for _ in range(40):
-            K = sp.csr_array(np.where(A, F * np.exp(-eta * (GF - GF[A].min())), 0.0))
-            Fn, _, _ = _sinkhorn(K, pi_p, 1e-14, 10_000)
-            Fn = Fn.toarray()
-            Fn = (Fn + Fn.T) / 2
-            Pn = Fn / pi_p[:, None]
-            Pn /= Pn.sum(1, keepdims=True)
-            vn = mean_meeting_time(Pn, P_e, pi_p, pi_e)
-            if np.isfinite(vn) and vn <= val + 1e-4 * np.sum(GF * (Fn - F)):
-                accepted = True
-                break
-            eta /= 2
-        if not accepted:
-            status = "line search failed"
-            break
-        improvement = val - vn
-        F, P = Fn, Pn
-        val, G = mean_meeting_time_grad(P, P_e, pi_p, pi_e)
-        eta *= 1.5
-        if improvement <= tol * val:
-            status = "optimal (relative improvement below tol)"
-            break
-    P, res = cleaned_chain(P, A, pi_p, reversible=True)
+    prob = PursuerProblem(A, P_e, pi_e, pi_p)
+    pi = pi_p
+
+    def vg(F):
+        f, g = prob.value_and_gradient(prob.from_matrix(_rows(F, pi)))
+        return f, prob.to_matrix(g) / pi[:, None]
+
+    def val(F):
+        return prob.objective(prob.from_matrix(_rows(F, pi)))
+
+    F, f, it, status, _ = entropic_mirror_descent(vg, val, pi[:, None] * P, pi,
+                                                  symmetric=True, tol=tol, max_iter=max_iter)
+    P, res = cleaned_chain(_rows(F, pi), A, pi_p, reversible=True)
     value = mean_meeting_time(P, P_e, pi_p, pi_e)
-    return ChainResult(P, value, float(val), status, "mirror", "sinkhorn",
+    return ChainResult(P, value, float(f), status, "mirror", "sinkhorn",
                        time.perf_counter() - t0, it, res)
+
+
+def _rows(F, pi):
+    P = F / pi[:, None]
+    return P / P.sum(1, keepdims=True)

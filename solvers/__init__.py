@@ -1,1 +1,25 @@
-"""solvers: placeholder package; see the open issues."""
+"""solvers: the nonconvex pursuer-design problem (Problem 1 of the paper).
+
+- :func:`design_pursuer` — one entry point; ``method="sqp"`` is ours (SQP over a QP
+  backend chosen by name), ``"mirror"`` our entropic mirror descent; the peers are SciPy's
+  ``slsqp``/``trust-constr`` (with ``-fd`` finite-difference variants of the paper-literal
+  objective) and IPOPT through CasADi (``ipopt``: our gradient; ``ipopt-casadi``: the
+  paper-literal symbolic model).
+- :class:`PursuerProblem` (from the core) and :class:`DesignResult`.
+"""
+
+from meetingtime import PursuerProblem
+
+from .api import METHODS, available_methods, design_pursuer, starting_points
+from .qp import available_backends
+from .result import DesignResult
+
+__all__ = [
+    "METHODS",
+    "DesignResult",
+    "PursuerProblem",
+    "available_backends",
+    "available_methods",
+    "design_pursuer",
+    "starting_points",
+]

@@ -49,13 +49,14 @@ def _nnz(P) -> int:
     return int(P.nnz) if sp.issparse(P) else int(np.count_nonzero(P))
 
 
-def choose_method(n: int, all_finite: bool) -> str:
-    """``"dense"`` for ``n <= 10``; ``"sparse"`` when some pairs never meet and
-    ``n <= 60`` (the Stein preconditioner is built for the all-finite operator);
+def choose_method(n: int, all_finite: bool, stochastic: bool = True) -> str:
+    """``"dense"`` for ``n <= 10``; ``"sparse"`` when some pairs never meet or the rows do
+    not sum to 1 (an optimizer's infeasible iterate), for ``n <= 60`` — the fast
+    capacitance path of ``"krylov"`` needs all pairs finite and stochastic chains;
     ``"krylov"`` otherwise.  Thresholds from ``meetingtime bench linsolve``."""
     if n <= DENSE_MAX_N:
         return "dense"
-    if not all_finite and n <= SPARSE_MAX_N:
+    if not (all_finite and stochastic) and n <= SPARSE_MAX_N:
         return "sparse"
     return "krylov"
 
@@ -76,7 +77,8 @@ def factorize(
     """
     n = P_p.shape[0]
     if method == "auto":
-        method = choose_method(n, bool(np.all(finite)))
+        rows = max(float(np.abs(np.asarray(P.sum(axis=1)).ravel() - 1).max()) for P in (P_p, P_e))
+        method = choose_method(n, bool(np.all(finite)), rows <= 1e-10)
     spec = get_method(method)
     limit = default_memory_limit() if memory_limit is None else memory_limit
     nnz_p, nnz_e = _nnz(P_p), _nnz(P_e)

@@ -77,7 +77,9 @@ class KrylovSystem(MeetingSystem):
         self._cap = None
         if self.pre is not None:
             self.stats.notes.append(f"stein:{self.pre.kind}, deflated {self.pre.n_deflated}")
-            if self.all_finite and self.pre.kind != "schur" and self.pre.n_deflated == 1:
+            stochastic = max(_row_sum_error(P_p), _row_sum_error(P_e)) <= 1e-10
+            if (self.all_finite and stochastic and self.pre.kind != "schur"
+                    and self.pre.n_deflated == 1):
                 self._cap = (stationary_distribution(P_p), stationary_distribution(P_e))
                 self.stats.notes.append("capacitance")
         self.stats.setup_seconds += time.perf_counter() - t
@@ -242,6 +244,10 @@ class KrylovSystem(MeetingSystem):
         return self._gmres(
             C, x0, self.apply_adjoint, pre and pre.inverse_adjoint, pre and pre.forward_adjoint
         )
+
+
+def _row_sum_error(P) -> float:
+    return float(np.abs(np.asarray(P.sum(axis=1)).ravel() - 1).max())
 
 
 def _lmul(A: np.ndarray, S: np.ndarray) -> np.ndarray:

@@ -43,6 +43,8 @@ def _dense(P) -> np.ndarray:
 def _symmetric_basis(P: np.ndarray):
     """``(λ, V, V^{-1})`` from ``Π^{1/2} P Π^{-1/2} = U Λ U^T`` if ``P`` is reversible with a
     positive stationary distribution, else ``None``."""
+    if np.abs(P.sum(1) - 1).max() > 1e-12 or (P < 0).any():
+        return None
     st = chain_structure(P)
     if not st.irreducible:
         return None

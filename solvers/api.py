@@ -1,0 +1,131 @@
+"""``design_pursuer``: one entry point for every pursuer-design method, with multistart."""
+
+from __future__ import annotations
+
+import time
+from types import ModuleType
+
+import numpy as np
+
+from meetingtime import PursuerProblem, UnknownMethodError, is_reversible
+
+from . import ipopt_casadi, mirror, scipy_methods, sqp
+from .result import DesignResult, restore_feasibility
+
+__all__ = ["METHODS", "available_methods", "design_pursuer", "starting_points"]
+
+# name -> (module, fixed keyword arguments)
+METHODS: dict[str, tuple[ModuleType, dict]] = {
+    "sqp": (sqp, {}),
+    "mirror": (mirror, {}),
+    **{v: (scipy_methods, {"variant": v}) for v in scipy_methods.NAMES},
+    **{v: (ipopt_casadi, {"variant": v}) for v in ipopt_casadi.NAMES},
+}
+
+
+def _knitro_available() -> bool:
+    try:
+        import knitro  # noqa: F401
+    except Exception:
+        return False
+    return True
+
+
+def available_methods() -> list[str]:
+    """Methods usable on this machine (IPOPT needs casadi; KNITRO a licensed ``knitro``)."""
+    out = [name for name, (mod, _) in METHODS.items()
+           if mod is not ipopt_casadi or ipopt_casadi.available()]
+    return out + (["knitro"] if _knitro_available() else [])
+
+
+def starting_points(problem: PursuerProblem, starts: int, seed: int = 0):
+    """``(label, x0)`` pairs: the max-entropy chain with ``π_p`` (the random walk's
+    analogue), the evader's time reversal where it is feasible, the best reversible pursuer
+    (mirror descent, when the evader is reversible and ``n <= 400``), then random feasible
+    chains with seeds ``seed, seed + 1, ...``."""
+    from relaxations import best_reversible_pursuer, max_entropy_chain
+
+    pts = [("maxent", problem.from_matrix(max_entropy_chain(problem.adjacency,
+                                                             problem.pi_p).P))]
+    pe, Pe = problem.pi_e, problem.P_e
+    if np.allclose(pe, problem.pi_p) and not np.allclose(Pe, np.eye(problem.n)):
+        R = (Pe.T * pe[None, :]) / pe[:, None]  # time reversal: stationary pi_e
+        if np.all(R[~problem.adjacency] == 0):
+            pts.append(("evader_reversal", problem.from_matrix(R / R.sum(1, keepdims=True))))
+    if starts > len(pts) and problem.n <= 400 and is_reversible(Pe, pe, tol=1e-9) \
+            and not np.allclose(Pe, np.eye(problem.n)):
+        rev = best_reversible_pursuer(problem.adjacency, Pe, pe, problem.pi_p, method="mirror",
+                                      tol=1e-8)
+        pts.append(("best_reversible", problem.from_matrix(rev.P)))
+    # deterministic starts are symmetric and may sit on symmetric saddle points: mix in 5 %
+    # of a random chain (seeded) so that the method can leave the symmetric subspace
+    rng_pts = []
+    for i, (label, x) in enumerate(pts):
+        noise = problem.random_feasible(10_000 + seed + i)
+        rng_pts.append((label, restore_feasibility(problem, 0.95 * x + 0.05 * noise)))
+    pts = rng_pts
+    k = 0
+    while len(pts) < starts:
+        pts.append((f"random:{seed + k}", problem.random_feasible(seed + k)))
+        k += 1
+    return pts[:max(1, starts)]
+
+
+def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str = "osqp",
+                   starts: int = 1, seed: int = 0, x0=None, tol: float = 1e-8,
+                   time_limit: float | None = None, **options) -> DesignResult:
+    """Design the pursuer minimising the mean meeting time (Problem 1).
+
+    Parameters
+    ----------
+    problem : PursuerProblem
+    method : str
+        One of :func:`available_methods` (``"sqp"``: ours, SQP over a QP backend).
+    qp_solver : str
+        QP backend for ``"sqp"`` (:func:`solvers.qp.available_backends`).
+    starts : int
+        Number of starting points (:func:`starting_points`); the best verified result
+        is returned, with every start's summary in ``extras["starts"]``.
+    x0 : array_like, optional
+        A starting chain (``n x n``) or edge vector, used as the first start.
+    time_limit : float, optional
+        Wall-clock budget in seconds for the whole call (shared by the starts).
+
+    Returns
+    -------
+    DesignResult
+        ``objective`` recomputed by the core evaluator; ``verification`` holds the
+        independent feasibility check.
+    """
+    if method == "knitro":
+        raise UnknownMethodError("KNITRO is not wired in: no licensed `knitro` package here")
+    if method not in METHODS:
+        raise UnknownMethodError(f"unknown method {method!r}; available: {available_methods()}")
+    mod, fixed = METHODS[method]
+    if mod is ipopt_casadi and not ipopt_casadi.available():
+        raise UnknownMethodError("IPOPT needs casadi (pip install casadi)")
+    t0 = time.perf_counter()
+    pts = []
+    if x0 is not None:
+        x0 = np.asarray(x0, float)
+        pts.append(("x0", problem.from_matrix(x0) if x0.ndim == 2 else x0))
+    if starts > len(pts):
+        pts += starting_points(problem, starts - len(pts), seed)
+    kw = dict(fixed, tol=tol, **options)
+    if mod is sqp:
+        kw["qp_solver"] = qp_solver
+    best, best_ok, summaries = None, False, []
+    for label, x in pts:
+        left = None if time_limit is None else time_limit - (time.perf_counter() - t0)
+        if left is not None and left <= 0 and best is not None:
+            break  # the first start always runs
+        res = mod.solve(problem, x, time_limit=left, start=label, **kw)
+        summaries.append({"start": label, "objective": res.objective, "status": res.status,
+                          "kkt": res.kkt_residual, "seconds": res.wall_seconds,
+                          "feasible": res.verification.feasible})
+        ok = res.verification.feasible and np.isfinite(res.objective)
+        if best is None or (ok and (not best_ok or res.objective < best.objective)):
+            best, best_ok = res, ok
+    best.extras["starts"] = summaries
+    best.extras["total_seconds"] = time.perf_counter() - t0
+    return best

@@ -1,0 +1,82 @@
+"""``meetingtime design``: design a pursuer from the command line."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from meetingtime import PursuerProblem
+from meetingtime.graphs import parse_graph
+
+from .api import available_methods, design_pursuer
+
+
+def build_problem(graph: str, evader: str, pi: str | None = None) -> PursuerProblem:
+    """The paper's convention: π_p = π_e, uniform except for the RW evader (its own π);
+    ``pi="uniform"`` forces uniform for the pursuer."""
+    from relaxations import make_evader
+
+    A = parse_graph(graph)
+    path = Path(evader)
+    if path.suffix in (".npy", ".csv") and path.exists():
+        from meetingtime import stationary_distribution
+
+        P_e = np.load(path) if path.suffix == ".npy" else np.loadtxt(path, delimiter=",")
+        pi_e = stationary_distribution(P_e)
+    else:
+        ev = make_evader(evader, A)
+        P_e, pi_e = ev.P, ev.pi
+    n = A.shape[0]
+    pi_p = np.full(n, 1.0 / n) if pi == "uniform" else pi_e
+    return PursuerProblem(A, P_e, pi_e, pi_p, name=f"{graph} vs {evader}")
+
+
+def _cmd(args) -> int:
+    prob = build_problem(args.graph, args.evader, args.pi_p)
+    res = design_pursuer(prob, method=args.method, qp_solver=args.qp_solver,
+                         starts=args.starts, seed=args.seed, tol=args.tol,
+                         time_limit=args.time_limit)
+    if args.save:
+        p = Path(args.save)
+        if p.suffix == ".csv":
+            np.savetxt(p, res.P, delimiter=",")
+        else:
+            np.save(p, res.P)
+    if args.json:
+        out = res.summary()
+        out["P"] = res.P.tolist()
+        out["starts"] = res.extras.get("starts", [])
+        print(json.dumps(out, default=float))
+        return 0
+    v = res.verification
+    print(f"{prob.name}: n = {prob.n}, {prob.m} edge variables")
+    print(f"method {res.method}" + (f" (QP backend {res.qp_solver})" if res.qp_solver else "")
+          + f", {len(res.extras.get('starts', []))} start(s), best from {res.start!r}")
+    print(f"mean meeting time {res.objective:.10g}  (status {res.status}, KKT residual "
+          f"{res.kkt_residual:.1e}, feasible {v.feasible})")
+    print(f"time {res.wall_seconds:.3f} s: evaluation {res.eval_seconds:.3f} s, "
+          f"QP {res.qp_seconds:.3f} s, other {res.overhead_seconds:.3f} s "
+          f"(best start; {res.iterations} iterations, {res.qp_solves} QPs); all starts "
+          f"{res.extras.get('total_seconds', res.wall_seconds):.3f} s")
+    if args.save:
+        print(f"saved P_p to {args.save}")
+    return 0
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser("design", help="design the pursuer minimising the mean meeting time")
+    p.add_argument("--graph", default="grid:3x3")
+    p.add_argument("--evader", default="rw",
+                   help="rw, entropy, kemeny, stationary, tour, or a .npy/.csv chain")
+    p.add_argument("--pi-p", default=None, help="'uniform' (default: the evader's pi)")
+    p.add_argument("--method", default="sqp", help=f"one of {available_methods()}")
+    p.add_argument("--qp-solver", default="osqp")
+    p.add_argument("--starts", type=int, default=1)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--tol", type=float, default=1e-8)
+    p.add_argument("--time-limit", type=float, default=None)
+    p.add_argument("--save", default=None, help="write P_p to .npy or .csv")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=_cmd)

@@ -1,0 +1,45 @@
+"""``mirror``: entropic mirror descent on the pursuer's edge flows (our second method).
+
+The general (non-reversible) version of :func:`relaxations.mirror.entropic_mirror_descent`:
+flows ``F = Π_p P_p`` with row and column sums ``π_p``, each step a closed-form Sinkhorn
+balancing of ``F ⊙ exp(-η ∇_F)`` — a sequential convex (KL-proximal) method.  It cannot set
+entries exactly to zero, so it converges slowly where the optimum is on the boundary
+(tours); it is here to be compared, and as a robust warm start.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from meetingtime import EvalCounters, PursuerProblem
+from relaxations.mirror import entropic_mirror_descent
+
+from .result import DesignResult, Timer, finish
+
+NAME = "mirror"
+
+
+def solve(problem: PursuerProblem, x0: np.ndarray, *, tol: float = 1e-8,
+          time_limit: float | None = None, max_iter: int = 5000, start: str = "",
+          **_) -> DesignResult:
+    timer = Timer()
+    c0 = EvalCounters(**vars(problem.counters))
+    pi = problem.pi_p
+
+    def chain(F):
+        P = F / pi[:, None]
+        return problem.from_matrix(P / P.sum(1, keepdims=True))
+
+    def vg(F):
+        f, g = problem.value_and_gradient(chain(F))
+        return f, problem.to_matrix(g) / pi[:, None]
+
+    F0 = pi[:, None] * problem.to_matrix(np.maximum(x0, 1e-12) * (x0 > 0) + 1e-12 * (x0 <= 0))
+    F, f, it, status, hist = entropic_mirror_descent(
+        vg, lambda F: problem.objective(chain(F)), F0, pi, symmetric=False,
+        tol=tol * 1e-2, max_iter=max_iter, time_limit=time_limit)
+    x = chain(F)
+    kkt = problem.kkt_residual(x)
+    status = "converged" if kkt <= tol else ("stalled" if status == "converged" else status)
+    return finish(problem, x, method=NAME, status=status, claimed=f, tol=tol, iterations=it,
+                  counters0=c0, timer=timer, start=start, history=hist)

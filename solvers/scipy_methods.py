@@ -1,0 +1,82 @@
+"""SciPy baselines: ``SLSQP`` and ``trust-constr``, each with finite-difference gradients
+of the paper-literal objective (what a user writes from the paper: ``slsqp-fd``,
+``trust-constr-fd``) and with our adjoint gradient and evaluator (the fair peers:
+``slsqp``, ``trust-constr``).  The same ``2n - 1`` independent equality rows as ours.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from scipy.optimize import Bounds, LinearConstraint, minimize
+
+from meetingtime import EvalCounters, PursuerProblem
+
+from ._literal import literal_objective
+from .result import DesignResult, Timer, finish, restore_feasibility
+
+NAMES = ("slsqp", "slsqp-fd", "trust-constr", "trust-constr-fd")
+
+
+class _OutOfTime(Exception):
+    pass
+
+
+def solve(problem: PursuerProblem, x0: np.ndarray, *, variant: str = "slsqp",
+          tol: float = 1e-8, time_limit: float | None = None, max_iter: int = 5000,
+          start: str = "", **_) -> DesignResult:
+    timer = Timer()
+    c0 = EvalCounters(**vars(problem.counters))
+    A, b = problem.constraints()
+    A = A.toarray()
+    fd = variant.endswith("-fd")
+    method = "SLSQP" if variant.startswith("slsqp") else "trust-constr"
+    best = {"x": np.asarray(x0, float), "f": np.inf}
+    literal = literal_objective(problem) if fd else None
+    t_lit = [0.0, 0]
+
+    def check_time():
+        if time_limit is not None and timer.elapsed() > time_limit:
+            raise _OutOfTime
+
+    def fun(x):
+        check_time()
+        if fd:
+            t = time.perf_counter()
+            f = literal(x)
+            t_lit[0] += time.perf_counter() - t
+            t_lit[1] += 1
+            return f
+        f, g = problem.value_and_gradient(np.clip(x, 0, None))
+        return (f, g) if np.isfinite(f) else (1e12, np.zeros_like(x))
+
+    def track(xk, *args):
+        xk = np.asarray(getattr(xk, "x", xk), float)
+        best["x"] = xk.copy()
+
+    kw = dict(bounds=Bounds(np.zeros(problem.m), np.ones(problem.m)), callback=track)
+    if method == "SLSQP":
+        cons = [{"type": "eq", "fun": lambda x: A @ x - b, "jac": lambda x: A}]
+        opts = {"maxiter": max_iter, "ftol": tol * 1e-2}
+    else:
+        cons = [LinearConstraint(A, b, b)]
+        opts = {"maxiter": max_iter, "gtol": tol, "xtol": 1e-14}
+    status, message, nit = "max_iter", "", 0
+    try:
+        with problem.allowing_infeasible():
+            res = minimize(fun, best["x"], jac=None if fd else True, method=method,
+                           constraints=cons, options=opts, **kw)
+        best["x"], nit, message = res.x, int(getattr(res, "nit", 0)), str(res.message)
+        status = "converged" if res.success else f"failed: {res.message}"
+    except _OutOfTime:
+        status = "time_limit"
+    x = restore_feasibility(problem, best["x"])
+    out = finish(problem, x, method=variant, status=status, claimed=problem.objective(x),
+                 tol=tol, iterations=nit, counters0=c0, timer=timer, start=start,
+                 message=message)
+    if fd:  # count the literal evaluations as evaluation time
+        out.eval_seconds += t_lit[0]
+        out.nfev += t_lit[1]
+        out.overhead_seconds = max(0.0, out.wall_seconds - out.eval_seconds - out.qp_seconds)
+    return out

@@ -1,0 +1,182 @@
+"""The pursuer problem, our SQP over every QP backend, the peers, and verification."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+import meetingtime as mt
+from meetingtime import graphs
+from meetingtime.cli import main
+from relaxations import make_evader
+from solvers import available_backends, available_methods, design_pursuer
+from solvers.result import restore_feasibility
+
+
+def problem(graph, evader, uniform=True):
+    A = graphs.parse_graph(graph)
+    ev = make_evader(evader, A)
+    n = A.shape[0]
+    pi_p = np.full(n, 1 / n) if uniform else ev.pi
+    return mt.PursuerProblem(A, ev.P, ev.pi, pi_p)
+
+
+def tour_matrix(n, step=1):
+    T = np.zeros((n, n))
+    T[np.arange(n), (np.arange(n) + step) % n] = 1
+    return T
+
+
+# --- the problem object --------------------------------------------------------------------
+def test_constraints_have_full_row_rank_and_describe_the_polytope():
+    prob = problem("grid:3x3", "rw", uniform=False)
+    A, b = prob.constraints()
+    assert A.shape == (2 * prob.n - 1, prob.m)
+    assert np.linalg.matrix_rank(A.toarray()) == 2 * prob.n - 1
+    x = prob.random_feasible(3)
+    assert np.allclose(A @ x, b, atol=1e-12) and x.min() >= 0
+    assert np.allclose(prob.from_matrix(prob.to_matrix(x)), x)
+    with pytest.raises(mt.InvalidChainError, match="not an edge"):
+        prob.from_matrix(np.ones((9, 9)) / 9)
+
+
+def test_problem_gradient_and_hessian_against_differences():
+    prob = problem("grid:2x3", "entropy")
+    x = prob.random_feasible(1)
+    f, g = prob.value_and_gradient(x)
+    assert f == pytest.approx(mt.mean_meeting_time(prob.to_matrix(x), prob.P_e, prob.pi_p,
+                                                   prob.pi_e))
+    A, _ = prob.constraints()
+    rng = np.random.default_rng(0)
+    # a feasible direction: project a random vector on the null space of A
+    Z = np.linalg.svd(A.toarray())[2][A.shape[0]:].T
+    d = Z @ rng.standard_normal(Z.shape[1])
+    h = 1e-6
+    with prob.allowing_infeasible():
+        fd = (prob.objective(x + h * d) - prob.objective(x - h * d)) / (2 * h)
+        gd = (prob.gradient(x + h * d) - prob.gradient(x - h * d)) / (2 * h)
+    assert g @ d == pytest.approx(fd, rel=1e-6)
+    H = prob.hessian(x)
+    assert np.allclose(H, H.T)
+    assert np.allclose(H @ d, gd, rtol=1e-5, atol=1e-6 * np.abs(gd).max())
+    assert np.allclose(H @ d, prob.hvp(x, d), rtol=1e-10, atol=1e-12)
+
+
+def test_verify_flags_infeasible_chains_and_recomputes_the_objective():
+    prob = problem("ring:5", "rw")
+    T = tour_matrix(5)
+    v = prob.verify(T)
+    assert v.feasible and v.objective == pytest.approx(56 / 11)
+    bad = T * 1.01  # rows sum to 1.01, claims nothing
+    assert not prob.verify(bad).feasible and "row_sum" in prob.verify(bad).message
+    off = np.eye(5)
+    off[0] = [0, 0, 1, 0, 0]  # 0 -> 2 is not an edge of the ring
+    assert not prob.verify(off).feasible
+    lazy = 0.5 * T + 0.5 * np.eye(5)
+    v2 = prob.verify(lazy)
+    assert v2.feasible and v2.objective == pytest.approx(
+        mt.mean_meeting_time(lazy, prob.P_e, prob.pi_p, prob.pi_e), rel=1e-12)
+
+
+def test_kkt_residual_is_small_at_an_optimum_and_large_elsewhere():
+    prob = problem("ring:5", "rw")
+    assert prob.kkt_residual(prob.from_matrix(tour_matrix(5))) < 1e-10
+    assert prob.kkt_residual(prob.random_feasible(0)) > 1e-3
+
+
+# --- our SQP ---------------------------------------------------------------------------------
+def test_sqp_ring_against_random_walk_finds_a_hamiltonian_tour():
+    """Table I: against the RW evader the best pursuer on a ring is a Hamiltonian tour,
+    objective 56/11 for n = 5 (a global optimum: issue 7's SCIP certificate)."""
+    prob = problem("ring:5", "rw")
+    res = design_pursuer(prob, starts=3)
+    assert res.verification.feasible and res.status == "converged"
+    assert res.objective == pytest.approx(56 / 11, rel=1e-8)
+    P = np.round(res.P, 6)
+    assert np.all((P == 0) | (P == 1)) and mt.chain_structure(P).periods == (5,)
+
+
+def test_sqp_complete_graph_objective_is_n_for_any_pursuer():
+    prob = problem("complete:5", "rw")
+    res = design_pursuer(prob, starts=2)
+    assert res.objective == pytest.approx(5.0, rel=1e-10)
+
+
+def test_sqp_fast_evader_on_even_ring_never_returns_an_infinite_pursuer():
+    """Ring 6 vs a tour: the reverse tour never meets some pairs; started from a lazy
+    reverse tour (finite), SQP must stay finite and reach staying put ((n + 1)/2)."""
+    A = graphs.ring(6)
+    u = np.full(6, 1 / 6)
+    prob = mt.PursuerProblem(A, tour_matrix(6), u, u)
+    x0 = prob.from_matrix(0.9 * tour_matrix(6, -1) + 0.1 * np.eye(6))
+    f0 = prob.objective(x0)
+    res = design_pursuer(prob, x0=x0)
+    assert np.isfinite(res.objective) and res.objective <= f0
+    assert res.objective == pytest.approx(3.5, rel=1e-6)
+    assert all(np.isfinite(h["f"]) for h in res.history)
+
+
+@pytest.mark.parametrize("backend", available_backends())
+def test_every_qp_backend_reaches_the_same_optimum(backend):
+    prob = problem("grid:3x3", "rw", uniform=False)
+    x0 = prob.random_feasible(1)
+    res = design_pursuer(prob, qp_solver=backend, x0=x0, starts=1, time_limit=120)
+    assert res.verification.feasible
+    ref = design_pursuer(prob, qp_solver="daqp", x0=x0)
+    assert res.objective == pytest.approx(ref.objective, rel=1e-6)
+    assert res.kkt_residual < 1e-5
+
+
+def test_multistart_finds_the_best_known_4x4_value():
+    """4 x 4 grid vs RW (pi_p = pi_e): 17.3659 (IPOPT's answer in the issue, 17.37),
+    while single starts can stop at 17.90 (where the issue's SLSQP stopped)."""
+    prob = problem("grid:4x4", "rw", uniform=False)
+    res = design_pursuer(prob, starts=3, qp_solver="daqp")
+    assert res.objective == pytest.approx(17.3659313, rel=1e-7)
+    assert res.kkt_residual < 1e-6
+    assert len(res.extras["starts"]) == 3
+
+
+def test_restore_feasibility_removes_small_violations():
+    prob = problem("grid:3x3", "entropy")
+    x = prob.random_feasible(2)
+    noisy = x * (1 + 1e-7 * np.random.default_rng(0).standard_normal(x.size))
+    y = restore_feasibility(prob, noisy)
+    assert max(prob.feasibility(y).values()) < 1e-13
+    assert np.abs(y - x).max() < 1e-5
+
+
+# --- peers -------------------------------------------------------------------------------------
+@pytest.mark.parametrize("method", [m for m in available_methods() if m != "sqp"])
+def test_peers_return_verified_results(method):
+    prob = problem("grid:2x3", "rw", uniform=False)
+    x0 = prob.random_feasible(0)
+    res = design_pursuer(prob, method=method, x0=x0, time_limit=60)
+    assert res.verification.feasible, res.verification.message
+    assert res.objective == pytest.approx(mt.mean_meeting_time(
+        np.clip(res.P, 0, None) / np.clip(res.P, 0, None).sum(1, keepdims=True),
+        prob.P_e, prob.pi_p, prob.pi_e), rel=1e-8)
+    assert res.objective <= prob.objective(x0) + 1e-9
+    ours = design_pursuer(prob, x0=x0)
+    assert ours.kkt_residual < 1e-7
+
+
+def test_unknown_method_and_backend():
+    prob = problem("ring:5", "rw")
+    with pytest.raises(mt.UnknownMethodError, match="available"):
+        design_pursuer(prob, method="simplex")
+    with pytest.raises(mt.UnknownMethodError):
+        design_pursuer(prob, qp_solver="gurobi")
+    with pytest.raises(mt.UnknownMethodError, match="KNITRO"):
+        design_pursuer(prob, method="knitro")
+
+
+def test_cli_design_json(capsys, tmp_path):
+    out_file = tmp_path / "P.npy"
+    assert main(["design", "--graph", "ring:5", "--evader", "rw", "--pi-p", "uniform",
+                 "--starts", "2", "--json", "--save", str(out_file)]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["objective"] == pytest.approx(56 / 11, rel=1e-8)
+    assert np.allclose(np.load(out_file), np.array(out["P"]))
