@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from . import linsolve, relaxations
+from . import design, linsolve, relaxations
 
 
 def register(subparsers) -> None:
@@ -14,3 +14,6 @@ def register(subparsers) -> None:
     r = sub.add_parser("relaxations", help="convex special cases: methods and solvers")
     relaxations.add_arguments(r)
     r.set_defaults(func=relaxations._run)
+    d = sub.add_parser("design", help="our SQP against the peers on grids")
+    design.add_arguments(d)
+    d.set_defaults(func=design._run)
