@@ -264,7 +264,8 @@ class PursuerProblem:
         For multipliers ``λ`` of ``A_eq`` and ``r = ∇F - A_eq^T λ`` the KKT conditions of
         ``min F s.t. A_eq x = b, x >= 0`` are ``x >= 0, r >= 0, x ⊙ r = 0``; their natural
         residual ``max_i |min(x_i, r_i / s)|`` with ``s = max(1, ||∇F||_∞)`` needs no
-        active-set threshold.  ``λ`` minimises the violation itself (a small LP); any
+        active-set threshold.  ``λ`` minimises the violation itself (a small LP, with free
+        variables ``x_i > 1e-9`` or ``x_i > 1e-6``, the better of the two); any
         ``multipliers`` given (e.g. a QP's equality duals) are tried as further candidates
         only.  Primal feasibility residuals are included.
         """
@@ -281,7 +282,9 @@ class PursuerProblem:
         def natural(lam):
             return float(np.abs(np.minimum(x, gs - At @ lam)).max())
 
-        cands = [self._violation_minimising_multipliers(At, gs, x)]
+        # two free-set thresholds: exact zeros (active-set solvers) and interior-point
+        # iterates whose "zeros" are small positive numbers
+        cands = [self._violation_minimising_multipliers(At, gs, x, t) for t in (1e-9, 1e-6)]
         if multipliers is not None:
             cands.extend(np.asarray(c, float) / scale for c in multipliers)
         best = min(natural(lam) for lam in cands)

@@ -3,8 +3,9 @@
 * ``ipopt-casadi``: the paper-literal symbolic model — the dense Kronecker system
   ``(I - (P_e ⊗ P_p) E) v = 1`` inside CasADi's graph, exact automatic differentiation
   (exact Hessian) — what a user would write;
-* ``ipopt``: IPOPT fed our adjoint gradient through a CasADi ``Callback`` (the fair peer),
-  with IPOPT's limited-memory Hessian.
+* ``ipopt``: IPOPT fed our adjoint gradient and our exact Hessian (assembled from ``m``
+  forward solves, :meth:`PursuerProblem.hessian`) through CasADi ``Callback`` objects —
+  the fair peer; ``hessian="limited-memory"`` uses IPOPT's L-BFGS instead.
 
 Both use the same ``2n - 1`` independent linear equalities and ``0 <= x <= 1``.
 """
@@ -38,6 +39,33 @@ def _callbacks(problem: PursuerProblem):
         f = problem.objective(np.clip(x, 0, None))
         return f if np.isfinite(f) else 1e12
 
+    class Hess(ca.Callback):
+        def __init__(self, name, opts=None):
+            ca.Callback.__init__(self)
+            self.construct(name, opts or {})
+
+        # inputs (x, F(x), ∇F(x)); outputs d∇F/dx (the Hessian) and d∇F/dF (zero)
+        def get_n_in(self):
+            return 3
+
+        def get_n_out(self):
+            return 2
+
+        def get_sparsity_in(self, i):
+            return [ca.Sparsity.dense(m, 1), ca.Sparsity.dense(1, 1),
+                    ca.Sparsity.dense(1, m)][i]
+
+        def get_sparsity_out(self, i):
+            return ca.Sparsity.dense(m, m) if i == 0 else ca.Sparsity(m, 1)
+
+        def eval(self, arg):
+            x = np.clip(np.asarray(arg[0]).ravel(), 0, None)
+            try:
+                H = problem.hessian(x)
+            except Exception:  # infinite objective: no curvature information
+                H = np.zeros((m, m))
+            return [ca.DM(H), ca.DM(ca.Sparsity(m, 1), 0)]
+
     class Grad(ca.Callback):
         def __init__(self, name, opts=None):
             ca.Callback.__init__(self)
@@ -59,6 +87,13 @@ def _callbacks(problem: PursuerProblem):
             x = np.asarray(arg[0]).ravel()
             f, g = problem.value_and_gradient(np.clip(x, 0, None))
             return [ca.DM(g if np.isfinite(f) else np.zeros(m)).T]
+
+        def has_jacobian(self):
+            return True
+
+        def get_jacobian(self, name, inames, onames, opts):
+            self._hess = Hess(name, opts)
+            return self._hess
 
     class Obj(ca.Callback):
         def __init__(self, name, opts=None):
@@ -104,7 +139,7 @@ def _literal_expression(problem: PursuerProblem, x):
 
 def solve(problem: PursuerProblem, x0: np.ndarray, *, variant: str = "ipopt",
           tol: float = 1e-8, time_limit: float | None = None, max_iter: int = 3000,
-          start: str = "", **_) -> DesignResult:
+          hessian: str = "exact", start: str = "", **_) -> DesignResult:
     import casadi as ca
 
     timer = Timer()
@@ -118,7 +153,8 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, variant: str = "ipopt",
     if variant == "ipopt":
         F = _callbacks(problem)
         f = F(x)
-        opts["ipopt.hessian_approximation"] = "limited-memory"
+        if hessian == "limited-memory":
+            opts["ipopt.hessian_approximation"] = "limited-memory"
     else:
         f = _literal_expression(problem, x)
     g = ca.DM(A.toarray()) @ x
