@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from . import design, linsolve, relaxations
+from . import design, linsolve, qp_replay, relaxations
 
 
 def register(subparsers) -> None:
@@ -17,3 +17,6 @@ def register(subparsers) -> None:
     d = sub.add_parser("design", help="our SQP against the peers on grids")
     design.add_arguments(d)
     d.set_defaults(func=design._run)
+    q2 = sub.add_parser("qp", help="the SQP's QP subproblems replayed across backends")
+    qp_replay.add_arguments(q2)
+    q2.set_defaults(func=qp_replay._run)

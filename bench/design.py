@@ -22,9 +22,9 @@ __all__ = ["run_design"]
 
 # (method, qp_solver, largest grid side it is run at)
 PLAN = (
-    ("sqp", "daqp", 20), ("sqp", "osqp", 10), ("sqp", "piqp", 10), ("sqp", "proxqp", 10),
-    ("slsqp", "", 20), ("ipopt", "", 10), ("trust-constr", "", 6), ("mirror", "", 10),
-    ("slsqp-fd", "", 6), ("ipopt-casadi", "", 5), ("trust-constr-fd", "", 4),
+    ("sqp", "daqp", 20), ("sqp", "osqp", 6), ("sqp", "piqp", 8), ("sqp", "proxqp", 8),
+    ("slsqp", "", 20), ("ipopt", "", 10), ("trust-constr", "", 5), ("mirror", "", 6),
+    ("slsqp-fd", "", 6), ("ipopt-casadi", "", 5), ("trust-constr-fd", "", 3),
 )
 SIDES = (3, 4, 5, 6, 8, 10, 20)
 

@@ -8,14 +8,25 @@ picklable dict) and the process's peak resident memory growth during the call.
 from __future__ import annotations
 
 import multiprocessing as mp
+import os
 import resource
+import threading
 import time
 import traceback
 
 __all__ = ["run_isolated"]
 
 
-def _child(fn, args, kwargs, queue) -> None:
+def _orphan_guard(parent: int) -> None:
+    """End this process if the sweep that started it is gone (killed, even with -9)."""
+    while True:
+        time.sleep(1.0)
+        if os.getppid() != parent:
+            os._exit(70)
+
+
+def _child(fn, args, kwargs, queue, parent) -> None:
+    threading.Thread(target=_orphan_guard, args=(parent,), daemon=True).start()
     base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     try:
         out = fn(*args, **kwargs)
@@ -32,7 +43,7 @@ def run_isolated(fn, *args, time_limit: float, **kwargs) -> dict:
     process; returns the dict plus ``status``, ``wall_seconds`` and ``peak_mib``."""
     ctx = mp.get_context("spawn")
     q = ctx.Queue()
-    p = ctx.Process(target=_child, args=(fn, args, kwargs, q), daemon=True)
+    p = ctx.Process(target=_child, args=(fn, args, kwargs, q, os.getpid()), daemon=True)
     t = time.perf_counter()
     p.start()
     out = None

@@ -85,23 +85,26 @@ class MeetingTimes:
 
 
 def meeting_system(P_p, P_e, method: str = "auto", *, stochastic: bool = True,
-                   **options) -> MeetingSystem:
+                   finite: np.ndarray | None = None, **options) -> MeetingSystem:
     """Validate the pair, decide finiteness (Theorem 1) and factor the system.
 
     ``stochastic=False`` accepts a nonnegative pursuer matrix whose rows need not sum to 1
     (an optimizer's infeasible iterate); the equations stay those of Theorem 1."""
     P_p, P_e = _validate_pair(P_p, P_e, stochastic)
-    return factorize(P_p, P_e, finite_pairs(P_p, P_e), method, **options)
+    if finite is None:
+        finite = finite_pairs(P_p, P_e)
+    return factorize(P_p, P_e, finite, method, **options)
 
 
 def solve_meeting_times(
     P_p, P_e, method: str = "auto", *, x0: np.ndarray | None = None, system=None,
-    stochastic: bool = True, **options
+    stochastic: bool = True, finite: np.ndarray | None = None, **options
 ) -> MeetingTimes:
     """Like :func:`meeting_times` but returns a :class:`MeetingTimes` carrying the system
     (for adjoint solves) and accepting a warm start ``x0`` (e.g. a previous ``M``)."""
     if system is None:
-        system = meeting_system(P_p, P_e, method, stochastic=stochastic, **options)
+        system = meeting_system(P_p, P_e, method, stochastic=stochastic, finite=finite,
+                                **options)
     finite = system.finite
     C = finite.astype(float)
     if x0 is not None:

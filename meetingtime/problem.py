@@ -24,6 +24,7 @@ import scipy.sparse as sp
 
 from .chains import check_distribution, validate_chain
 from .errors import DimensionMismatchError, InvalidChainError, MeetingTimeError
+from .finiteness import finite_pairs
 from .graphs import as_adjacency
 from .linsolve.stein import spectral_basis
 from .meeting import (
@@ -174,12 +175,19 @@ class PursuerProblem:
             if not need_grad or self._cache[2] is not None:
                 return self._cache
         P = self.to_matrix(x)
-        x0 = self._cache[1].M if self._cache is not None else None
+        x0 = self._cache[1].M if self._cache is not None and self._cache[1] is not None \
+            else None
         opts = {"basis_e": self._basis_e} if self._basis_e is not None else {}
         if not np.all(x >= -1e-12):
             raise MeetingTimeError("x has negative entries; evaluate nonnegative points only")
+        P = np.clip(P, 0.0, None)
+        finite = finite_pairs(P, self.P_e)
+        if (~finite & (self._W > 0)).any():  # F = inf: decided by graph search, no solve
+            nan = np.full((self.n, self.n), np.nan)
+            self._cache = (x.copy(), None, nan, None, np.inf)
+            return self._cache
         mt = solve_meeting_times(P, self.P_e, self.method, x0=x0, stochastic=self.strict,
-                                 **opts)
+                                 finite=finite, **opts)
         if need_grad:
             value, G, Lam = _value_and_grad(mt, self.P_e, self._W)
             self._cache = (x.copy(), mt, G, Lam, value)
@@ -254,11 +262,16 @@ class PursuerProblem:
         return H1 + H1.T
 
     def meeting_times(self, x: np.ndarray) -> MeetingTimes:
-        return self._solve(np.asarray(x, float), need_grad=False)[1]
+        """The meeting times at ``x`` (with the system that produced them)."""
+        mt = self._solve(np.asarray(x, float), need_grad=False)[1]
+        if mt is None:  # infinite F was decided without a solve; solve now
+            mt = solve_meeting_times(self.to_matrix(x), self.P_e, self.method,
+                                     stochastic=self.strict)
+        return mt
 
     # --- optimality and verification -----------------------------------------------------
     def kkt_residual(self, x: np.ndarray, g: np.ndarray | None = None,
-                     multipliers=None) -> float:
+                     multipliers=None, solve_lp: bool = True) -> float:
         """Scaled first-order residual over the polytope, independent of any solver's claim.
 
         For multipliers ``λ`` of ``A_eq`` and ``r = ∇F - A_eq^T λ`` the KKT conditions of
@@ -267,7 +280,8 @@ class PursuerProblem:
         active-set threshold.  ``λ`` minimises the violation itself (a small LP, with free
         variables ``x_i > 1e-9`` or ``x_i > 1e-6``, the better of the two); any
         ``multipliers`` given (e.g. a QP's equality duals) are tried as further candidates
-        only.  Primal feasibility residuals are included.
+        only.  Primal feasibility residuals are included.  ``solve_lp=False`` skips the LP
+        and uses the given multipliers only (a cheap upper bound, for inner loops).
         """
         x = np.asarray(x, float)
         if g is None:
@@ -284,7 +298,8 @@ class PursuerProblem:
 
         # two free-set thresholds: exact zeros (active-set solvers) and interior-point
         # iterates whose "zeros" are small positive numbers
-        cands = [self._violation_minimising_multipliers(At, gs, x, t) for t in (1e-9, 1e-6)]
+        cands = ([self._violation_minimising_multipliers(At, gs, x, t) for t in (1e-9, 1e-6)]
+                 if solve_lp or multipliers is None else [])
         if multipliers is not None:
             cands.extend(np.asarray(c, float) / scale for c in multipliers)
         best = min(natural(lam) for lam in cands)

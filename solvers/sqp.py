@@ -87,11 +87,14 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
     n_acc = 0
     history, qps = [], []
     qp_solves = qp_failures = 0
-    status, kkt, d_prev, duals = "max_iter", np.inf, None, None
+    status, kkt, d_prev, duals, last_step = "max_iter", np.inf, None, None, np.inf
     it = 0
     zeros = np.zeros(A.shape[0])
     for it in range(1, max_iter + 1):
-        kkt = problem.kkt_residual(x, g, multipliers=duals)
+        # the cheap estimate (QP duals) first; the exact one (an LP) when it may matter
+        kkt = problem.kkt_residual(x, g, multipliers=duals, solve_lp=False)
+        if kkt > tol and (duals is None or it % 5 == 0 or last_step < 1e-4):
+            kkt = problem.kkt_residual(x, g, multipliers=duals)
         if kkt <= tol:
             status = "converged"
             break
@@ -129,7 +132,7 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
             break
         f_t = problem.objective(x_t)
         rho = (f - f_t) / pred if np.isfinite(f_t) else -np.inf
-        step = float(np.abs(s).max())
+        step = last_step = float(np.abs(s).max())
         accepted = rho > 1e-4
         if accepted:
             f_t, g_t = problem.value_and_gradient(x_t)
