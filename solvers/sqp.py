@@ -128,7 +128,7 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
         x_t = restore_feasibility(problem, x + d)
         s = x_t - x
         if pred <= 1e-15 * max(1.0, abs(f)) or not np.any(s):
-            status = "converged" if kkt <= 100 * tol else "no_progress"
+            status = "no_progress"
             break
         f_t = problem.objective(x_t)
         rho = (f - f_t) / pred if np.isfinite(f_t) else -np.inf
@@ -151,6 +151,9 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
                         "qp_seconds": res.seconds})
         if callback is not None:
             callback(x, f)
+    if status in ("no_progress", "radius_collapsed", "max_iter", "time_limit") and \
+            problem.kkt_residual(x, g, multipliers=duals) <= tol:
+        status = "converged"  # the exact first-order test passes where the cheap one did not
     return finish(problem, x, method=NAME, status=status, claimed=f, tol=tol, iterations=it,
                   counters0=c0, timer=timer, qp_solves=qp_solves, qp_failures=qp_failures,
                   qp_solver=qp_solver, start=start, history=history,
