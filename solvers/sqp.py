@@ -9,8 +9,10 @@ one adjoint solve of the Kronecker system), solves the trust-region QP
 with a backend chosen by name (:mod:`solvers.qp`).  The constraints are linear, so the
 QP step keeps feasibility up to the backend's tolerance; :func:`restore_feasibility`
 removes that residue.  ``B`` is a damped BFGS matrix (Powell's damping keeps it positive
-definite) or the exact Hessian (``m`` Hessian-vector products, made positive definite by
-taking absolute eigenvalues) for small problems.  A step is accepted when the actual
+definite), the exact Hessian (assembled from ``m`` batched forward solves,
+:meth:`PursuerProblem.hessian`, made positive definite by taking absolute eigenvalues), or
+— the default, ``"hybrid"`` — BFGS from a scaled identity (like SLSQP, so the first steps
+are gradient-like) with the exact Hessian substituted every ``refresh`` accepted steps.  A step is accepted when the actual
 decrease is at least ``1e-4`` times the model's; a trial point whose mean meeting time is
 infinite (some pair never meets) is rejected and the region shrinks, so the method never
 leaves the finite region it started in.  Convergence: the problem's own KKT residual
@@ -83,7 +85,8 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
                       iterations=0, counters0=c0, timer=timer, qp_solver=qp_solver,
                       start=start, message="the start has pairs that never meet")
     scale = max(1.0, float(np.abs(g).max()))
-    B = np.eye(m) * scale if hessian == "bfgs" else _psd(problem.hessian(x), 1e-8 * scale)
+    B = (np.eye(m) * scale if hessian in ("bfgs", "hybrid")
+         else _psd(problem.hessian(x), 1e-8 * scale))
     n_acc = 0
     history, qps = [], []
     qp_solves = qp_failures = 0
