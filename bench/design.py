@@ -45,11 +45,14 @@ def _job(k: int, method: str, qp_solver: str, starts: int, time_limit: float) ->
             "m": prob.m}
 
 
-def run_design(sides=SIDES, time_limit: float = 600.0, progress: bool = True) -> list[dict]:
+def run_design(sides=SIDES, time_limit: float = 600.0, progress: bool = True,
+               methods=None) -> list[dict]:
     rows = []
     for k in sides:
         plan = [(m, q, 1) for m, q, kmax in PLAN if k <= kmax]
         plan.append(("sqp", "daqp", 4))  # multistart, for the best known value
+        if methods:
+            plan = [p for p in plan if p[0] in methods]
         for method, qp, starts in plan:
             out = run_isolated(_job, k, method, qp, starts, time_limit, time_limit=time_limit + 30)
             row = {"grid": f"{k}x{k}", "method": method, "qp_solver": qp, "starts": starts,
@@ -102,12 +105,15 @@ def write_report(rows: list[dict], out: Path, time_limit: float) -> None:
             p = by.get((grid, peer, "", 1))
             if not p:
                 continue
-            ratio = p.get("seconds", time_limit) / max(ours["seconds"], 1e-9)
-            worse = p["status"] != "ok" or p.get("objective", 1e300) > ours["objective"] * \
-                (1 + 1e-6)
+            if p["status"] == "crash":
+                parts.append(f"{peer} crashed")
+                continue
+            ratio = float(p.get("seconds") or time_limit) / max(float(ours["seconds"]), 1e-9)
+            worse = p["status"] != "ok" or float(p.get("objective") or 1e300) > \
+                float(ours["objective"]) * (1 + 1e-6)
             tag = ">=" if p["status"] == "timeout" else ""
-            parts.append(f"{peer} {tag}{ratio:.0f}x" + (" (peer worse or failed)" if worse
-                                                      else ""))
+            parts.append(f"{peer} {tag}{ratio:.1f}x" + (" (peer's objective worse)" if worse
+                                                        else ""))
         L.append(f"- {grid}: SQP {ours['seconds']:.2f} s; " + "; ".join(parts))
     (out / "design.md").write_text("\n".join(L) + "\n")
     keys = sorted({k for r in rows for k in r if k != "traceback"})
@@ -121,12 +127,41 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", type=Path, default=Path("bench/results"))
     p.add_argument("--time-limit", type=float, default=600.0)
     p.add_argument("--sides", default=",".join(map(str, SIDES)))
+    p.add_argument("--methods", default=None, help="comma-separated subset of the plan")
+    p.add_argument("--merge", default=None,
+                   help="design.csv of an earlier run: its rows are kept unless rerun here")
     p.add_argument("-q", "--quiet", action="store_true")
 
 
+def _load_csv(path: Path) -> list[dict]:
+    rows = []
+    with Path(path).open() as fh:
+        for r in csv.DictReader(fh):
+            out = {}
+            for k, v in r.items():
+                if v in ("", None):
+                    continue
+                try:
+                    out[k] = int(v) if k in ("starts", "iterations", "nfev", "ngev", "n", "m") \
+                        else float(v) if k not in ("grid", "method", "qp_solver", "status",
+                                                   "solver_status", "error", "feasible") else v
+                except ValueError:
+                    out[k] = v
+            out["feasible"] = out.get("feasible") == "True"
+            rows.append(out)
+    return rows
+
+
 def _run(args) -> int:
+    methods = set(args.methods.split(",")) if args.methods else None
     rows = run_design(tuple(int(s) for s in args.sides.split(",")), args.time_limit,
-                      not args.quiet)
+                      not args.quiet, methods)
+    if args.merge:
+        key = lambda r: (r["grid"], r["method"], r.get("qp_solver") or "", int(r["starts"]))  # noqa: E731
+        new = {key(r) for r in rows}
+        old = [r for r in _load_csv(args.merge) if key(r) not in new]
+        order = {f"{k}x{k}": i for i, k in enumerate(SIDES)}
+        rows = sorted(old + rows, key=lambda r: order.get(r["grid"], 99))
     write_report(rows, args.out, args.time_limit)
     print(f"report: {args.out / 'design.md'}")
     return 0

@@ -23,7 +23,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from .chains import check_distribution, validate_chain
-from .errors import DimensionMismatchError, InvalidChainError, MeetingTimeError
+from .errors import DimensionMismatchError, InvalidChainError, MeetingTimeError, SolverError
 from .finiteness import finite_pairs
 from .graphs import as_adjacency
 from .linsolve.stein import spectral_basis
@@ -186,15 +186,22 @@ class PursuerProblem:
             nan = np.full((self.n, self.n), np.nan)
             self._cache = (x.copy(), None, nan, None, np.inf)
             return self._cache
-        mt = solve_meeting_times(P, self.P_e, self.method, x0=x0, stochastic=self.strict,
+        try:
+            self._cache = self._evaluate(P, x, x0, finite, opts, self.method, need_grad)
+        except SolverError:
+            if self.strict or self.n > 150:
+                raise
+            # an infeasible iterate (rows not summing to 1) defeats the fast path: direct LU
+            self._cache = self._evaluate(P, x, None, finite, {}, "sparse", need_grad)
+        return self._cache
+
+    def _evaluate(self, P, x, x0, finite, opts, method, need_grad):
+        mt = solve_meeting_times(P, self.P_e, method, x0=x0, stochastic=self.strict,
                                  finite=finite, **opts)
         if need_grad:
             value, G, Lam = _value_and_grad(mt, self.P_e, self._W)
-            self._cache = (x.copy(), mt, G, Lam, value)
-        else:
-            value = _weighted_sum(self._W, mt.M)
-            self._cache = (x.copy(), mt, None, None, value)
-        return self._cache
+            return (x.copy(), mt, G, Lam, value)
+        return (x.copy(), mt, None, None, _weighted_sum(self._W, mt.M))
 
     def objective(self, x: np.ndarray) -> float:
         """``F(x)``; ``inf`` if a pair of positive weight never meets."""

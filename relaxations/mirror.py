@@ -47,6 +47,9 @@ def entropic_mirror_descent(value_and_grad, value, F0: np.ndarray, pi: np.ndarra
             E[S] = F[S] * np.exp(-eta * (gs - gs[np.isfinite(gs)].min()))
             K = sp.csr_array(E)
             Fn = _sinkhorn(K, pi, 1e-14, 10_000)[0].toarray()
+            if not np.all(np.isfinite(Fn)) or (Fn.sum(1) <= 0).any():
+                eta /= 2  # the scaling under- or overflowed: a shorter step
+                continue
             if symmetric:
                 Fn = (Fn + Fn.T) / 2
             vn = value(Fn)

@@ -12,7 +12,8 @@ removes that residue.  ``B`` is a damped BFGS matrix (Powell's damping keeps it 
 definite), the exact Hessian (assembled from ``m`` batched forward solves,
 :meth:`PursuerProblem.hessian`, made positive definite by taking absolute eigenvalues), or
 — the default, ``"hybrid"`` — BFGS from a scaled identity (like SLSQP, so the first steps
-are gradient-like) with the exact Hessian substituted every ``refresh`` accepted steps.  A step is accepted when the actual
+are gradient-like) with the exact Hessian substituted every ``refresh`` accepted steps.
+A step is accepted when the actual
 decrease is at least ``1e-4`` times the model's; a trial point whose mean meeting time is
 infinite (some pair never meets) is rejected and the region shrinks, so the method never
 leaves the finite region it started in.  Convergence: the problem's own KKT residual

@@ -78,7 +78,7 @@ def factorize(
     n = P_p.shape[0]
     if method == "auto":
         rows = max(float(np.abs(np.asarray(P.sum(axis=1)).ravel() - 1).max()) for P in (P_p, P_e))
-        method = choose_method(n, bool(np.all(finite)), rows <= 1e-10)
+        method = choose_method(n, bool(np.all(finite)), rows <= 1e-8)
     spec = get_method(method)
     limit = default_memory_limit() if memory_limit is None else memory_limit
     nnz_p, nnz_e = _nnz(P_p), _nnz(P_e)

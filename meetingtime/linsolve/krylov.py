@@ -31,7 +31,6 @@ import scipy.linalg as sla
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from ..chains import stationary_distribution
 from ..errors import SolverError
 from .base import MeetingSystem, MethodSpec
 from .stein import SteinPreconditioner
@@ -77,10 +76,12 @@ class KrylovSystem(MeetingSystem):
         self._cap = None
         if self.pre is not None:
             self.stats.notes.append(f"stein:{self.pre.kind}, deflated {self.pre.n_deflated}")
-            stochastic = max(_row_sum_error(P_p), _row_sum_error(P_e)) <= 1e-10
+            # nearly stochastic (an optimizer's iterate off by rounding): the capacitance form
+            # is then an approximate inverse and iterative refinement (_refined) finishes
+            stochastic = max(_row_sum_error(P_p), _row_sum_error(P_e)) <= 1e-8
             if (self.all_finite and stochastic and self.pre.kind != "schur"
                     and self.pre.n_deflated == 1):
-                self._cap = (stationary_distribution(P_p), stationary_distribution(P_e))
+                self._cap = (_left_unit_vector(P_p), _left_unit_vector(P_e))
                 self.stats.notes.append("capacitance")
         self.stats.setup_seconds += time.perf_counter() - t
 
@@ -244,6 +245,19 @@ class KrylovSystem(MeetingSystem):
         return self._gmres(
             C, x0, self.apply_adjoint, pre and pre.inverse_adjoint, pre and pre.forward_adjoint
         )
+
+
+def _left_unit_vector(P) -> np.ndarray:
+    """``π`` with ``π^T P ≈ π^T``, ``Σ π = 1`` for a (nearly) stochastic ``P`` with one
+    recurrent class: the stationary distribution, without the row-sum validation."""
+    Pd = P.toarray() if sp.issparse(P) else np.asarray(P)
+    n = Pd.shape[0]
+    A = np.eye(n) - Pd.T
+    A[-1, :] = 1.0
+    b = np.zeros(n)
+    b[-1] = 1.0
+    pi = np.linalg.solve(A, b)
+    return pi / pi.sum()
 
 
 def _row_sum_error(P) -> float:
