@@ -5,7 +5,9 @@ method starts from the same point (the max-entropy chain with 5 % of a seeded ra
 chain mixed in, ``starting_points(problem, 1)``) and runs in its own process with a
 wall-clock limit (:mod:`bench.isolate`); a method that exceeds it is recorded as
 ``timeout``.  The best known value per instance is the best verified objective of any run
-(plus an SQP multistart run), and each run's relative gap to it is reported.
+(plus an SQP multistart run), and each run's relative gap to it is reported.  A run whose
+chain fails the independent feasibility check (``feasible`` = no) does not count towards the
+best known value: a lower objective there comes from the infeasibility.
 """
 
 from __future__ import annotations
@@ -80,16 +82,17 @@ def write_report(rows: list[dict], out: Path, time_limit: float) -> None:
          f"(the same for every method) unless `starts` says otherwise; limit {time_limit:g} s "
          "per run (timeouts are recorded, not dropped). Objective recomputed by the core "
          "evaluator; gap = (objective - best known) / best known.", "",
-         "| grid | method | QP backend | starts | status | time (s) | eval (s) | QP (s) "
-         "| objective | gap | KKT | iterations |",
-         "|---|---|---|---:|---|---:|---:|---:|---:|---:|---:|---:|"]
+         "| grid | method | QP backend | starts | status | feasible | time (s) | eval (s) "
+         "| QP (s) | objective | gap | KKT | iterations |",
+         "|---|---|---|---:|---|---|---:|---:|---:|---:|---:|---:|---:|"]
     for r in rows:
         obj = r.get("objective")
         gap = (obj - best[r["grid"]]) / best[r["grid"]] if obj is not None and \
             r["grid"] in best else None
         st = r["status"] if r["status"] != "ok" else r.get("solver_status", "ok")
+        feas = "" if r["status"] != "ok" else ("yes" if r.get("feasible") else "**no**")
         L.append(f"| {r['grid']} | {r['method']} | {r['qp_solver']} | {r['starts']} | {st} "
-                 f"| {r.get('seconds', 0):.2f} | {r.get('eval_seconds', 0):.2f} "
+                 f"| {feas} | {r.get('seconds', 0):.2f} | {r.get('eval_seconds', 0):.2f} "
                  f"| {r.get('qp_seconds', 0):.2f} | {'' if obj is None else f'{obj:.8f}'} "
                  f"| {'' if gap is None else f'{gap:.1e}'} "
                  f"| {'' if r.get('kkt') is None else format(r['kkt'], '.1e')} "
@@ -140,6 +143,8 @@ def _load_csv(path: Path) -> list[dict]:
             out = {}
             for k, v in r.items():
                 if v in ("", None):
+                    if k in ("qp_solver", "error", "solver_status"):
+                        out[k] = ""
                     continue
                 try:
                     out[k] = int(v) if k in ("starts", "iterations", "nfev", "ngev", "n", "m") \
@@ -156,7 +161,8 @@ def _run(args) -> int:
     methods = set(args.methods.split(",")) if args.methods else None
     rows = run_design(tuple(int(s) for s in args.sides.split(",")), args.time_limit,
                       not args.quiet, methods)
-    if args.merge:
+    if args.merge:  # write the CSV of this run first, so nothing is lost if the merge fails
+        write_report(rows, args.out / "partial", args.time_limit)
         key = lambda r: (r["grid"], r["method"], r.get("qp_solver") or "", int(r["starts"]))  # noqa: E731
         new = {key(r) for r in rows}
         old = [r for r in _load_csv(args.merge) if key(r) not in new]
