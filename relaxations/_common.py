@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+import scipy.sparse as sp
 
 from meetingtime import InvalidDistributionError, validate_chain
 
@@ -82,14 +83,21 @@ def feasibility(P: np.ndarray, A: np.ndarray, pi: np.ndarray, reversible: bool) 
 
 def cleaned_chain(P_raw: np.ndarray, adjacency, pi: np.ndarray, reversible: bool):
     """Residuals of the solver's raw matrix, then a cleaned chain that passes
-    :func:`validate_chain` on the graph.  Cleaning moves entries by at most the residuals."""
+    :func:`validate_chain` on the graph with ``pi`` stationary to rounding: clip to the
+    graph, (symmetrise the flows ``F = Π P`` if reversible), and Sinkhorn-scale ``F`` to
+    row and column sums ``pi`` (symmetric scaling keeps reversibility).  Cleaning moves
+    entries by the order of the solver's residuals."""
+    from .entropy import _sinkhorn
+
     A = np.asarray(adjacency, dtype=bool)
     P_raw = np.asarray(P_raw, dtype=float)
     res = feasibility(P_raw, A, pi, reversible)
-    P = np.where(A, np.clip(P_raw, 0.0, None), 0.0)
+    F = pi[:, None] * np.where(A, np.clip(P_raw, 0.0, None), 0.0)
     if reversible:
-        F = pi[:, None] * P
         F = (F + F.T) / 2
-        P = F / pi[:, None]
+    F = _sinkhorn(sp.csr_array(F), pi, 1e-15, 10_000)[0].toarray()
+    if reversible:
+        F = (F + F.T) / 2
+    P = F / pi[:, None]
     P = P / P.sum(1, keepdims=True)
     return validate_chain(P, A, tol=1e-8), res

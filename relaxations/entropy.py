@@ -124,7 +124,8 @@ def max_entropy_chain(adjacency, pi=None, *, method: str = "balancing", solver: 
     A = as_adjacency(adjacency, self_loops=self_loops)
     n = A.shape[0]
     pi = check_pi(pi, n)
-    _check_flow_feasible(A, pi)
+    if not np.all(np.diag(A)):  # with every self-loop, F = diag(pi) is a feasible flow
+        _check_flow_feasible(A, pi)
     t = time.perf_counter()
     if method == "balancing":
         F, iters, err = _sinkhorn(sp.csr_array(A.astype(float)), pi, tol, max_iter)
