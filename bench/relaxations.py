@@ -24,7 +24,7 @@ __all__ = ["run_relaxations"]
 ENTROPY_GRAPHS = [f"grid:{k}x{k}" for k in (3, 5, 10, 20, 30)] + [
     f"rgg:{n}::0" for n in (50, 100, 200, 500, 1000)]
 KEMENY_GRAPHS = [f"grid:{k}x{k}" for k in (3, 4, 6, 8, 10, 15, 20)]
-PURSUER_GRAPHS = [f"grid:{k}x{k}" for k in (3, 4, 5, 6, 8, 10)]
+PURSUER_GRAPHS = [f"grid:{k}x{k}" for k in (3, 4, 5, 6, 8, 10, 15, 20)]
 
 
 def _graph(spec: str):
