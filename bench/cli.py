@@ -4,19 +4,19 @@ from __future__ import annotations
 
 from . import design, linsolve, qp_replay, relaxations
 
+# name -> (module with add_arguments and _run, help)
+COMMANDS = {
+    "linsolve": (linsolve, "meeting-time evaluation methods across sizes"),
+    "relaxations": (relaxations, "convex special cases: methods and solvers"),
+    "design": (design, "our SQP against the peers on grids"),
+    "qp": (qp_replay, "the SQP's QP subproblems replayed across backends"),
+}
+
 
 def register(subparsers) -> None:
-    p = subparsers.add_parser("bench", help="benchmarks: linsolve, ...")
+    p = subparsers.add_parser("bench", help="benchmarks: " + ", ".join(COMMANDS))
     sub = p.add_subparsers(dest="bench_command", required=True)
-    q = sub.add_parser("linsolve", help="meeting-time evaluation methods across sizes")
-    linsolve.add_arguments(q)
-    q.set_defaults(func=linsolve._run)
-    r = sub.add_parser("relaxations", help="convex special cases: methods and solvers")
-    relaxations.add_arguments(r)
-    r.set_defaults(func=relaxations._run)
-    d = sub.add_parser("design", help="our SQP against the peers on grids")
-    design.add_arguments(d)
-    d.set_defaults(func=design._run)
-    q2 = sub.add_parser("qp", help="the SQP's QP subproblems replayed across backends")
-    qp_replay.add_arguments(q2)
-    q2.set_defaults(func=qp_replay._run)
+    for name, (mod, text) in COMMANDS.items():
+        q = sub.add_parser(name, help=text)
+        mod.add_arguments(q)
+        q.set_defaults(func=mod._run)

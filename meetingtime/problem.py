@@ -36,7 +36,7 @@ from .meeting import (
     solve_meeting_times,
 )
 
-__all__ = ["EvalCounters", "PursuerProblem", "Verification"]
+__all__ = ["EvalCounters", "PursuerProblem", "Verification", "balance_flows"]
 
 
 @dataclass
@@ -373,19 +373,20 @@ class PursuerProblem:
         by Sinkhorn to row and column sums ``π_p`` (so ``π_p`` is stationary)."""
         rng = np.random.default_rng(seed)
         W = np.where(self.adjacency, rng.random((self.n, self.n)) ** spread + 1e-3, 0.0)
-        F = _sinkhorn_flows(W, self.pi_p)
+        F = balance_flows(W, self.pi_p)
         return self.from_matrix(F / self.pi_p[:, None])
 
 
-def _sinkhorn_flows(W: np.ndarray, pi: np.ndarray, tol: float = 1e-14,
-                    max_iter: int = 100_000) -> np.ndarray:
-    """``diag(u) W diag(v)`` with row and column sums ``pi`` (Sinkhorn–Knopp)."""
+def balance_flows(W: np.ndarray, pi: np.ndarray, tol: float = 1e-15,
+                  max_iter: int = 100_000) -> np.ndarray:
+    """``diag(u) W diag(v)`` with row and column sums ``pi`` (Sinkhorn–Knopp on a dense
+    nonnegative ``W``): the flows ``F = Π P`` of a chain with stationary ``pi`` on the
+    support of ``W``.  Column sums are exact after each step; iterates until the row sums
+    are within ``tol`` (relative)."""
     u, v = np.ones_like(pi), np.ones_like(pi)
     for _ in range(max_iter):
         u = pi / (W @ v)
         v = pi / (W.T @ u)
         if np.abs(u * (W @ v) / pi - 1).max() <= tol:
             break
-    F = u[:, None] * W * v[None, :]
-    # exact column sums after the v-step; fix the last rounding of row sums
-    return F
+    return u[:, None] * W * v[None, :]

@@ -8,6 +8,7 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from meetingtime import PursuerProblem
+from meetingtime.problem import balance_flows
 
 __all__ = ["DesignResult", "Timer", "finish", "restore_feasibility"]
 
@@ -97,14 +98,9 @@ def restore_feasibility(problem: PursuerProblem, x: np.ndarray, iters: int = 200
     ``F = Π_p P`` to row and column sums ``π_p``: removes the QP backend's small
     feasibility errors without changing the support (a relative change of the order of
     those errors)."""
-    P = np.clip(problem.to_matrix(x), 0.0, None)
     pi = problem.pi_p
-    F = pi[:, None] * P
-    for _ in range(iters):
-        F *= (pi / F.sum(1))[:, None]
-        F *= (pi / F.sum(0))[None, :]
-        if np.abs(F.sum(1) / pi - 1).max() < 1e-15:
-            break
+    F = balance_flows(pi[:, None] * np.clip(problem.to_matrix(x), 0.0, None), pi,
+                      max_iter=iters)
     P = F / pi[:, None]
     P /= P.sum(1, keepdims=True)
     return problem.from_matrix(P)

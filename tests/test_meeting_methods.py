@@ -31,7 +31,8 @@ def _brute_force_finite(P_p, P_e):
     K = np.kron(P_e > 0, P_p > 0).astype(int)  # index i + n j
     diag = np.eye(n, dtype=bool).ravel(order="F")
     step = K.copy()
-    step[:, diag] = 0  # walks continue only through off-diagonal pairs
+    step[:, diag] = 0  # walks continue only through off-diagonal pairs ...
+    step[diag, :] = 0  # ... and stop once the walkers have met
     R = (np.eye(n * n, dtype=int) + step) > 0
     for _ in range(int(np.ceil(np.log2(n * n))) + 1):
         R = (R.astype(int) @ R.astype(int)) > 0
@@ -166,3 +167,15 @@ def test_reported_residual_is_small():
     P = mt.random_walk(graphs.grid(6, 6))
     for method in ("dense", "sparse", "krylov"):
         assert mt.solve_meeting_times(P, P, method=method).residual < 1e-12
+
+
+def test_meeting_ends_the_walk_even_next_to_a_trap():
+    """Found by hypothesis against an oracle that let walks continue after meeting: evader
+    parked at 1, pursuer at 2 steps to 1 (meet) or stays; node 1's onward edge to the trap 0
+    is irrelevant once met, so M[2, 1] = 1 / P_p[2, 1] is finite."""
+    P_p = np.array([[1.0, 0, 0], [0.5, 0.25, 0.25], [0, 0.75, 0.25]])
+    P_e = np.array([[1.0, 0, 0], [0, 1, 0], [0.3, 0, 0.7]])
+    for method in ("dense", "sparse", "krylov"):
+        M = mt.meeting_times(P_p, P_e, method=method)
+        assert M[2, 1] == pytest.approx(1 / 0.75)
+        assert np.isinf(M[1, 1])  # from (1, 1) the pursuer may fall into the trap 0
