@@ -2,10 +2,17 @@
 
 from __future__ import annotations
 
-from . import design, linsolve, qp_replay, relaxations
+from types import SimpleNamespace
+
+from . import design, harness_cli, linsolve, qp_replay, relaxations
 
 # name -> (module with add_arguments and _run, help)
 COMMANDS = {
+    "run": (SimpleNamespace(add_arguments=harness_cli.add_run_arguments, _run=harness_cli._run),
+            "run a suite (paper, scaling, linsolve, qp, or yours) into the results store"),
+    "report": (SimpleNamespace(add_arguments=harness_cli.add_report_arguments,
+                               _run=harness_cli._report),
+               "write the Markdown report, CSV export and profiles of stored runs"),
     "linsolve": (linsolve, "meeting-time evaluation methods across sizes"),
     "relaxations": (relaxations, "convex special cases: methods and solvers"),
     "design": (design, "our SQP against the peers on grids"),

@@ -14,14 +14,18 @@ import threading
 import time
 import traceback
 
-__all__ = ["run_isolated"]
+__all__ = ["forkserver_context", "run_isolated"]
 
 
 def _orphan_guard(parent: int) -> None:
     """End this process if the sweep that started it is gone (killed, even with -9)."""
     while True:
         time.sleep(1.0)
-        if os.getppid() != parent:
+        try:
+            os.kill(parent, 0)  # works for spawn and forkserver children alike
+        except ProcessLookupError:
+            os._exit(70)
+        except PermissionError:  # pragma: no cover - pid reused by another user
             os._exit(70)
 
 
@@ -38,10 +42,14 @@ def _child(fn, args, kwargs, queue, parent) -> None:
     queue.put({"status": "ok", "peak_mib": (peak - base) / 1024, **out})
 
 
-def run_isolated(fn, *args, time_limit: float, **kwargs) -> dict:
-    """``fn(*args, **kwargs)`` (a module-level function returning a dict) in a spawned
-    process; returns the dict plus ``status``, ``wall_seconds`` and ``peak_mib``."""
-    ctx = mp.get_context("spawn")
+def run_isolated(fn, *args, time_limit: float, context: str = "spawn", **kwargs) -> dict:
+    """``fn(*args, **kwargs)`` (a module-level function returning a dict) in a fresh
+    process; returns the dict plus ``status``, ``wall_seconds`` and ``peak_mib``.
+
+    ``context="forkserver"`` forks each run from a server process that has imported the
+    preloaded modules (:func:`forkserver_context`): the same isolation, without paying
+    the imports (about 0.6 s here) at every run."""
+    ctx = mp.get_context(context)
     q = ctx.Queue()
     p = ctx.Process(target=_child, args=(fn, args, kwargs, q, os.getpid()), daemon=True)
     t = time.perf_counter()
@@ -65,3 +73,13 @@ def run_isolated(fn, *args, time_limit: float, **kwargs) -> dict:
         return {"status": "crash", "wall_seconds": wall,
                 "error": f"process died with exit code {p.exitcode}"}
     return {**out, "wall_seconds": wall}
+
+
+def forkserver_context(preload=("numpy", "scipy", "meetingtime", "relaxations", "solvers",
+                                 "bench.kinds")) -> str:
+    """Set up the ``forkserver`` start method with ``preload`` (POSIX); returns the context
+    name to pass to :func:`run_isolated` (``"spawn"`` where forkserver is unavailable)."""
+    if "forkserver" not in mp.get_all_start_methods():
+        return "spawn"
+    mp.get_context("forkserver").set_forkserver_preload(list(preload))
+    return "forkserver"

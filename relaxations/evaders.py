@@ -6,8 +6,13 @@ name               chain
 ``rw``             equal-neighbour random walk (its own stationary distribution)
 ``entropy``        maximum entropy rate with stationary ``π`` (uniform by default);
                    alias ``unpredictable``
-``kemeny``         the fast evader: minimal Kemeny constant over ``π``-reversible chains
-                   (the SDP; ``solvers`` refines it over all chains); alias ``fast``
+``fast``           the fast evader (paper §IV-A): minimal Kemeny constant. With uniform
+                   ``π`` on a graph with a Hamiltonian cycle, the tour — a *global*
+                   minimiser: every chain with uniform ``π`` has ``K >= (n + 1)/2`` (the
+                   union bound, see ``relaxations.bounds``) and a tour attains it. Else the
+                   minimum over ``π``-reversible chains (the SDP), which ``solvers``
+                   refines over all chains (``solvers.fast_evader``); alias ``kemeny``
+``kemeny-reversible``  minimal Kemeny constant over ``π``-reversible chains (the SDP)
 ``stationary``     the identity chain with distribution ``π`` (corollary of §III)
 ``tour``           a Hamiltonian tour (a permutation matrix), where the graph has one
 =================  ==================================================================
@@ -107,9 +112,20 @@ def _entropy(A, pi=None, **kw):
     return max_entropy_chain(A, pi, **kw).P, pi
 
 
-def _kemeny(A, pi=None, **kw):
+def _kemeny_reversible(A, pi=None, **kw):
     pi = check_pi(pi, A.shape[0])
     return min_kemeny_reversible(A, pi, **kw).P, pi
+
+
+def _fast(A, pi=None, **kw):
+    n = A.shape[0]
+    uniform = pi is None or np.allclose(pi, 1.0 / n, rtol=0, atol=1e-12)
+    if uniform and n >= 3:
+        try:
+            return hamiltonian_tour(A, max_steps=200_000), np.full(n, 1.0 / n)
+        except GraphError:
+            pass
+    return _kemeny_reversible(A, pi, **kw)
 
 
 def _stationary(A, pi=None, **_):
@@ -123,8 +139,9 @@ def _tour(A, pi=None, **_):
 
 
 EVADERS: dict[str, Callable] = {
-    "rw": _rw, "entropy": _entropy, "unpredictable": _entropy, "kemeny": _kemeny,
-    "fast": _kemeny, "stationary": _stationary, "tour": _tour,
+    "rw": _rw, "entropy": _entropy, "unpredictable": _entropy, "kemeny": _fast,
+    "fast": _fast, "kemeny-reversible": _kemeny_reversible, "stationary": _stationary,
+    "tour": _tour,
 }
 
 

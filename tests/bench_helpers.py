@@ -19,3 +19,32 @@ def crash():
 
 def boom():
     raise MemoryError("simulated")
+
+
+# --- fake design methods for the harness tests: (problem, x0, settings, time_limit) ----------
+
+def honest(problem, x0, settings, time_limit):
+    """Returns the common start (feasible) and claims success."""
+    return {"P": problem.to_matrix(x0), "found": True, "status": "converged"}
+
+
+def slow(problem, x0, settings, time_limit):
+    time.sleep(0.4)
+    return honest(problem, x0, settings, time_limit)
+
+
+def liar(problem, x0, settings, time_limit):
+    """Claims success for a chain with a better objective than any feasible one could have
+    here: rows that do not sum to one."""
+    P = problem.to_matrix(x0) * 0.5
+    return {"P": P, "found": True, "status": "converged", "objective": 1.0}
+
+
+def hang_method(problem, x0, settings, time_limit):
+    time.sleep(3600)
+
+
+def segfault_method(problem, x0, settings, time_limit):
+    import ctypes
+
+    ctypes.string_at(0)  # reads address 0: SIGSEGV

@@ -217,3 +217,20 @@ def test_hamiltonian_tour_on_grids():
         T = rx.hamiltonian_tour(A)
         mt.validate_chain(T, A)
         assert mt.chain_structure(T).irreducible and mt.chain_structure(T).periods == (r * c,)
+
+
+def test_fast_evader_is_a_global_kemeny_minimiser_where_a_tour_exists():
+    """Uniform pi: K >= (n + 1)/2 for every chain (union bound) and a tour attains it, so the
+    fast evader on rings and complete graphs is a tour; without a Hamiltonian cycle (3 x 3
+    grid) it falls back to the reversible SDP, which cannot beat the bound."""
+    for A in (graphs.ring(5), graphs.ring(6), graphs.complete(5)):
+        n = A.shape[0]
+        ev = rx.make_evader("fast", A)
+        assert np.allclose(ev.P.sum(0), 1) and set(np.unique(ev.P)) <= {0.0, 1.0}
+        assert mt.kemeny_constant(ev.P) == pytest.approx((n + 1) / 2, rel=1e-12)
+        rev = rx.make_evader("kemeny-reversible", A)
+        assert mt.kemeny_constant(rev.P) > (n + 1) / 2 + 1e-3
+    G = graphs.grid(3, 3)
+    ev = rx.make_evader("fast", G)
+    assert mt.is_reversible(ev.P, ev.pi, tol=1e-7)
+    assert mt.kemeny_constant(ev.P) > 5.0

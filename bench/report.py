@@ -1,0 +1,208 @@
+"""``bench report``: Markdown report, CSV (and Parquet) export and profile plots of a suite."""
+
+from __future__ import annotations
+
+from datetime import UTC, datetime
+from pathlib import Path
+
+import numpy as np
+
+from .metrics import (
+    DEFAULT_SHIFT,
+    data_profile,
+    performance_profile,
+    score,
+    solve_time_from_trace,
+    summarize,
+)
+from .store import load_results
+
+__all__ = ["write_report"]
+
+LIMITATIONS = [
+    "Timings are wall-clock seconds of the solve inside the run's own process (problem "
+    "construction, the common start and the independent verification are excluded; process "
+    "start-up is excluded too). Two runs share the machine when `--jobs 2`, which slows both.",
+    "Best known objectives are the best verified values of this store (or a certified optimum "
+    "where the `known` table has one); a method that finds a better local optimum than all "
+    "others changes every other method's gap.",
+    "`found` is each method's own claim: our SQP and mirror descent claim success when the "
+    "KKT residual is below `tol`, SciPy and IPOPT by their exit status.",
+    "`slsqp-fd`, `trust-constr-fd` and `ipopt-casadi` evaluate the paper-literal dense Kronecker "
+    "formula; their objective traces have only the start and the end point.",
+]
+
+
+def _fmt(v, spec: str) -> str:
+    if v is None or (isinstance(v, float) and not np.isfinite(v)):
+        return "" if v is None or np.isnan(v) else ("inf" if v > 0 else "-inf")
+    return format(v, spec)
+
+
+def _table(header: list[str], rows: list[list[str]], align: str | None = None) -> list[str]:
+    align = align or "|".join(["---"] + ["---:"] * (len(header) - 1))
+    return ["| " + " | ".join(header) + " |", "|" + align + "|",
+            *("| " + " | ".join(r) + " |" for r in rows)]
+
+
+def _plots(df, out: Path, name: str) -> list[str]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    files = []
+    for st, g in df.groupby("settings"):
+        times: dict = {}
+        solved: dict = {1e-3: {}, 1e-6: {}}
+        for m, gm in g.groupby("method", sort=False):
+            times[m] = {r.instance + f"#{r.seed}": (float(r.solve_seconds) if r.success
+                                                    else np.inf) for r in gm.itertuples()}
+            for tau in solved:
+                solved[tau][m] = {r.instance + f"#{r.seed}": solve_time_from_trace(
+                    r.trace, float(r.f0) if r.f0 is not None else np.nan,
+                    float(r.best_known), tau) for r in gm.itertuples()}
+        fig, axes = plt.subplots(1, 3, figsize=(15, 4.5), constrained_layout=True)
+        taus = np.logspace(0, 4, 400)
+        prof = performance_profile(times, taus)
+        for m, rho in prof.items():
+            axes[0].step(taus, rho, where="post", label=m)
+        axes[0].set(xscale="log", xlabel="performance ratio tau (time / fastest)",
+                    ylabel="fraction of instances", ylim=(0, 1.02),
+                    title=f"Dolan–Moré performance profile ({st})")
+        finite = [t for d in solved[1e-3].values() for t in d.values() if np.isfinite(t)]
+        lo = max(1e-4, min(finite) / 2) if finite else 1e-3
+        hi = float(g["time_limit"].max())
+        budgets = np.logspace(np.log10(lo), np.log10(hi), 400)
+        for ax, tau in zip(axes[1:], solved, strict=True):
+            for m, d in data_profile(solved[tau], budgets).items():
+                ax.step(budgets, d, where="post", label=m)
+            ax.set(xscale="log", xlabel="wall time budget (s)", ylim=(0, 1.02),
+                   title=f"Moré–Wild data profile, tau = {tau:g}")
+        axes[0].legend(fontsize=7, ncol=2, loc="lower right")
+        for ext in ("png", "svg"):
+            p = out / f"profiles-{st}.{ext}"
+            fig.savefig(p, dpi=130)
+            files.append(p.name)
+        plt.close(fig)
+    return files
+
+
+def write_report(results: str | Path, suite: str, out: str | Path | None = None,
+                 shift: float = DEFAULT_SHIFT) -> Path:
+    """Write ``<out>/report.md`` (default ``<results>/<suite>/``), ``runs.csv``
+    (``runs.parquet`` if pyarrow is installed) and the profile plots; returns the path."""
+    results = Path(results)
+    df = load_results(results, suite=suite)
+    known = load_results(results, suite=suite, known=True)
+    out = Path(out) if out else (results if results.is_dir() else results.parent) / suite
+    out.mkdir(parents=True, exist_ok=True)
+    df = score(df, known)
+    export = df.drop(columns=["trace", "versions", "machine"])
+    export.to_csv(out / "runs.csv", index=False)
+    try:
+        export.astype({c: str for c in ("instance_spec", "settings_spec", "native",
+                                        "residuals", "extra")}).to_parquet(out / "runs.parquet")
+    except ImportError:
+        pass
+    L = [f"# Benchmark report: suite `{suite}`", ""]
+    if df.empty:
+        L.append("No runs stored.")
+        (out / "report.md").write_text("\n".join(L) + "\n")
+        return out / "report.md"
+    mach = df["machine"].iloc[-1] or {}
+    vers = df["versions"].iloc[-1] or {}
+    commits = sorted(set(df["commit_id"].dropna()))
+    L += [f"Generated by `meetingtime bench report --results {results} --suite {suite}` on "
+          f"{datetime.now(UTC):%Y-%m-%d %H:%M UTC}.",
+          f"Runs: {len(df)} ({df['finished'].min()} to {df['finished'].max()}), commit(s) "
+          f"{', '.join(f'`{c}`' for c in commits)}, executor(s) "
+          f"{', '.join(sorted(set(df['executor'].dropna())))}.",
+          f"Machine: {mach.get('cpu')}; BLAS {mach.get('blas')}; {mach.get('platform')}.",
+          "Versions: " + ", ".join(f"{k} {v}" for k, v in vers.items() if v) + ".",
+          "Per-run wall-clock limit: "
+          f"{', '.join(f'{t:g} s' for t in sorted(set(df['time_limit'])))} (the method is told "
+          "the limit; its process is killed min(30 s, 2 s + limit) after it).", "",
+          "Scoring (see `bench/metrics.py`): **found** = the method claims success; **success** "
+          "= the chain re-verified feasible by the core and the recomputed objective within the "
+          "preset's relative gap of the best known; **correct** = found and successful, as a "
+          "share of found. Times are shifted geometric means of the solve time with shift "
+          f"{shift:g} s, failures charged the time limit; `ratio` is relative to the best "
+          "method of the preset.", ""]
+    summ = summarize(df, shift)
+    for st, g in summ.groupby("settings", sort=False):
+        s0 = df[df["settings"] == st]["settings_spec"].iloc[0]
+        L += [f"## Settings `{st}` (tol {s0['tol']:g}, QP eps {s0['qp_eps']:g}, gap "
+              f"{s0['gap']:g}, feasibility {s0['feas']:g})", ""]
+        g = g.sort_values(["success_pct", "sgm_seconds"], ascending=[False, True])
+        L += _table(["method", "runs", "found %", "success %", "correct %", "time (s, SGM)",
+                     "ratio", "median gap", "max gap", "timeouts", "crashes", "errors"],
+                    [[f"`{r.method}`", str(r.runs), f"{r.found_pct:.0f}",
+                      f"{r.success_pct:.0f}", _fmt(r.correct_pct, ".0f"),
+                      f"{r.sgm_seconds:.3f}", f"{r.sgm_ratio:.1f}", _fmt(r.median_gap, ".1e"),
+                      _fmt(r.max_gap, ".1e"), str(r.timeouts), str(r.crashes),
+                      str(r.errors)] for r in g.itertuples()],
+                    "---|" + "|".join(["---:"] * 11))
+        L.append("")
+    L += ["## Instances: best known objective and lower bounds", ""]
+    kn = {r.instance: r for r in known.itertuples()} if len(known) else {}
+    inst_rows = []
+    for inst, g in df.groupby("instance", sort=False):
+        k = kn.get(inst)
+        best = g["best_known"].iloc[0]
+        lb = None if k is None or k.lower_bound is None else float(k.lower_bound)
+        bestm = g[g["success"]].sort_values("objective")["method"].head(3).tolist()
+        inst_rows.append([inst, str(g["n"].iloc[0]), _fmt(best, ".10g"), _fmt(lb, ".10g"),
+                          "" if lb is None else _fmt((best - lb) / abs(best), ".1e"),
+                          "yes" if g["certified"].iloc[0] else "",
+                          f"{int(g['success'].sum())}/{len(g)}", ", ".join(bestm)])
+    L += _table(["instance", "n", "best known", "lower bound", "rel. gap", "certified",
+                 "successful runs", "reached by"], inst_rows, "---|" + "|".join(["---:"] * 6)
+                + "|---")
+    L.append("")
+    for metric, label, spec in (("solve_seconds", "solve time (s)", ".3f"),
+                                ("gap", "relative gap to best known", ".1e")):
+        for st, g in df.groupby("settings", sort=False):
+            L += [f"## Per instance: {label}, settings `{st}`", "",
+                  "Failed runs are marked: `T` timeout, `C` crash, `E` error, `x` not "
+                  "verified feasible, `*` a success.", ""]
+            methods = list(dict.fromkeys(g["method"]))
+            rows = []
+            for inst, gi in g.groupby("instance", sort=False):
+                cells = [inst]
+                for m in methods:
+                    r = gi[gi["method"] == m]
+                    if r.empty:
+                        cells.append("")
+                        continue
+                    r = r.iloc[0]
+                    mark = {"timeout": "T", "crash": "C", "error": "E"}.get(r["status"])
+                    if mark:
+                        cells.append(mark)
+                        continue
+                    v = r[metric]
+                    cells.append(("" if not r["feasible"] else _fmt(v, spec)) +
+                                 (" x" if not r["feasible"] else (" *" if r["success"] else "")))
+                rows.append(cells)
+            L += _table(["instance", *(f"`{m}`" for m in methods)], rows,
+                        "---|" + "|".join(["---:"] * len(methods)))
+            L.append("")
+    fails = df[df["status"] != "ok"]
+    if len(fails):
+        L += ["## Failed runs", ""]
+        L += _table(["instance", "method", "settings", "status", "error"],
+                    [[r.instance, f"`{r.method}`", r.settings, r.status,
+                      str(r.error or "")[:160].replace("|", "/").replace("\n", " ")]
+                     for r in fails.itertuples()], "---|---|---|---|---")
+        L.append("")
+    if (df["kind"] == "design").any():
+        files = _plots(df[df["kind"] == "design"], out, suite)
+        L += ["## Profiles", ""]
+        L += [f"![profiles]({f})" for f in files if f.endswith(".png")]
+        L += ["", "SVG versions: " + ", ".join(f"`{f}`" for f in files if f.endswith(".svg")),
+              ""]
+    L += ["## Known limitations", "", *(f"- {x}" for x in LIMITATIONS), "",
+          f"Raw table: `runs.csv` ({len(export)} rows; every column of the store except the "
+          "chains, the objective traces and the version/machine JSON, which are in the store)."]
+    (out / "report.md").write_text("\n".join(L) + "\n")
+    return out / "report.md"

@@ -1,0 +1,171 @@
+"""The results store: one SQLite file (stdlib ``sqlite3``, WAL mode), one row per run.
+
+Every finished run is committed in its own transaction as soon as it arrives, with
+``synchronous=FULL``: a sweep killed at any point (even ``kill -9``) loses only the runs
+that had not finished, and ``bench run`` again skips what is stored. A run is keyed by
+``(suite, instance, method, settings, seed)``; rerunning a key replaces its row.
+
+Rows are plain data: scalar columns for what the report aggregates, JSON columns for the
+rest (instance, settings and each solver's native options, residuals, the objective trace,
+package versions, machine), and the pursuer chain as a compressed ``.npy`` blob so that a
+report can re-verify it later.
+"""
+
+from __future__ import annotations
+
+import json
+import sqlite3
+from datetime import UTC, datetime
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["STORE_NAME", "ResultStore", "load_results"]
+
+STORE_NAME = "results.sqlite"
+
+SCALARS = {
+    "suite": "TEXT", "kind": "TEXT", "instance": "TEXT", "method": "TEXT",
+    "settings": "TEXT", "seed": "INTEGER", "status": "TEXT", "found": "INTEGER",
+    "feasible": "INTEGER", "objective": "REAL", "claimed_objective": "REAL", "f0": "REAL",
+    "max_residual": "REAL", "kkt": "REAL", "solver_status": "TEXT", "message": "TEXT",
+    "error": "TEXT", "wall_seconds": "REAL", "solve_seconds": "REAL", "build_seconds": "REAL",
+    "eval_seconds": "REAL", "qp_seconds": "REAL", "overhead_seconds": "REAL",
+    "iterations": "INTEGER", "nfev": "INTEGER", "ngev": "INTEGER", "nhev": "INTEGER",
+    "qp_solves": "INTEGER", "qp_failures": "INTEGER", "n": "INTEGER", "m": "INTEGER",
+    "peak_mib": "REAL", "time_limit": "REAL", "commit_id": "TEXT", "executor": "TEXT",
+    "finished": "TEXT",
+}
+JSONS = ("instance_json", "settings_json", "native_json", "residuals_json", "trace_json",
+         "versions_json", "machine_json", "extra_json")
+KEY = ("suite", "instance", "method", "settings", "seed")
+
+
+def _jsonable(v):
+    if isinstance(v, float | np.floating):
+        return float(v)  # json writes Infinity/NaN, which json.loads reads back
+    if isinstance(v, np.integer | np.bool_):
+        return v.item()
+    if isinstance(v, dict):
+        return {str(k): _jsonable(x) for k, x in v.items()}
+    if isinstance(v, list | tuple):
+        return [_jsonable(x) for x in v]
+    return v
+
+
+class ResultStore:
+    """Append-and-replace store of benchmark runs (see the module docstring)."""
+
+    def __init__(self, path: str | Path):
+        path = Path(path)
+        if path.is_dir() or not path.suffix:
+            path = path / STORE_NAME
+        path.parent.mkdir(parents=True, exist_ok=True)
+        self.path = path
+        self._con = sqlite3.connect(path, timeout=60, isolation_level=None)
+        self._con.execute("PRAGMA journal_mode=WAL")
+        self._con.execute("PRAGMA synchronous=FULL")
+        cols = ", ".join(f"{k} {t}" for k, t in SCALARS.items())
+        jcols = ", ".join(f"{k} TEXT" for k in JSONS)
+        self._con.execute(f"CREATE TABLE IF NOT EXISTS runs (id INTEGER PRIMARY KEY, {cols}, "
+                          f"{jcols}, P BLOB, UNIQUE({', '.join(KEY)}))")
+        self._con.execute("CREATE TABLE IF NOT EXISTS known (suite TEXT, instance TEXT, "
+                          "lower_bound REAL, upper_bound REAL, certified INTEGER, "
+                          "source TEXT, PRIMARY KEY (suite, instance))")
+
+    def close(self) -> None:
+        self._con.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    def put(self, row: dict) -> None:
+        """Store one finished run (one transaction; replaces an earlier run of its key)."""
+        rec = {k: row.get(k) for k in SCALARS}
+        for k in ("found", "feasible"):
+            if rec[k] is not None:
+                rec[k] = int(bool(rec[k]))
+        for k in ("objective", "claimed_objective", "f0", "max_residual", "kkt"):
+            if rec[k] is not None:
+                rec[k] = float(rec[k])  # sqlite stores inf as a REAL; NaN becomes NULL
+        rec["finished"] = rec["finished"] or datetime.now(UTC).isoformat(timespec="seconds")
+        for k in JSONS:
+            v = row.get(k)
+            rec[k] = None if v is None else json.dumps(_jsonable(v))
+        rec["P"] = row.get("P")
+        names = list(rec)
+        with self._con:  # BEGIN ... COMMIT
+            self._con.execute("BEGIN IMMEDIATE")
+            self._con.execute(f"INSERT OR REPLACE INTO runs ({', '.join(names)}) VALUES "
+                              f"({', '.join('?' * len(names))})", [rec[k] for k in names])
+
+    def keys(self, suite: str) -> dict[tuple, tuple[str, bool]]:
+        """``(instance, method, settings, seed) -> (status, ok)`` of the stored runs, where
+        ``ok`` means the run finished, was found and verified feasible."""
+        cur = self._con.execute("SELECT instance, method, settings, seed, status, found, "
+                                "feasible FROM runs WHERE suite = ?", (suite,))
+        return {(i, m, s, int(e)): (st, st == "ok" and bool(f) and bool(fe))
+                for i, m, s, e, st, f, fe in cur}
+
+    def count(self, suite: str | None = None) -> int:
+        q = "SELECT COUNT(*) FROM runs" + (" WHERE suite = ?" if suite else "")
+        return self._con.execute(q, (suite,) if suite else ()).fetchone()[0]
+
+    def set_known(self, suite: str, instance: str, *, lower_bound: float | None = None,
+                  upper_bound: float | None = None, certified: bool = False,
+                  source: str = "") -> None:
+        """Record a lower bound / certified optimum (from :mod:`relaxations` bounds)."""
+        with self._con:
+            self._con.execute("BEGIN IMMEDIATE")
+            self._con.execute("INSERT OR REPLACE INTO known VALUES (?, ?, ?, ?, ?, ?)",
+                              (suite, instance, lower_bound, upper_bound, int(certified),
+                               source))
+
+    def chain(self, row_id: int) -> np.ndarray | None:
+        from .kinds import decode_array
+
+        b = self._con.execute("SELECT P FROM runs WHERE id = ?", (row_id,)).fetchone()
+        return None if b is None or b[0] is None else decode_array(b[0])
+
+
+def load_results(path: str | Path, *, suite: str | None = None, known: bool = False):
+    """The stored runs as a pandas DataFrame (JSON columns decoded; no chain blobs).
+
+    Columns: the scalars of the store (``instance``, ``method``, ``settings``, ``status``,
+    ``found``, ``feasible``, ``objective``, timings, counts...) and the decoded JSON
+    ``instance_spec``, ``settings_spec``, ``native``, ``residuals``, ``trace``,
+    ``versions``, ``machine``, ``extra``. :func:`bench.metrics.score` adds the scores.
+
+    ``known=True`` returns the table of lower bounds and certified optima instead.
+    """
+    import pandas as pd
+
+    path = Path(path)
+    if path.is_dir():
+        path = path / STORE_NAME
+    if not path.exists():
+        from .suites import SuiteError
+
+        raise SuiteError(f"no results store at {path}")
+    con = sqlite3.connect(path)
+    try:
+        if known:
+            q, args = "SELECT * FROM known", ()
+            if suite:
+                q, args = q + " WHERE suite = ?", (suite,)
+            return pd.read_sql_query(q, con, params=args)
+        cols = ", ".join(["id", *SCALARS, *JSONS])
+        q = f"SELECT {cols} FROM runs" + (" WHERE suite = ?" if suite else "") + " ORDER BY id"
+        df = pd.read_sql_query(q, con, params=(suite,) if suite else ())
+    finally:
+        con.close()
+    for k in JSONS:
+        name = {"instance_json": "instance_spec", "settings_json": "settings_spec"}.get(
+            k, k.removesuffix("_json"))
+        df[name] = [json.loads(v) if isinstance(v, str) else None for v in df.pop(k)]
+    for k in ("found", "feasible"):
+        df[k] = df[k].fillna(0).astype(bool)
+    return df

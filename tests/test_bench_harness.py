@@ -1,0 +1,192 @@
+"""The bench harness: resume after kill -9, timeouts and crashes recorded, scoring that does
+not trust the solvers' claims, the aggregate metrics on hand-made data, dask == local."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import sqlite3
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+HERE = Path(__file__).parent
+sys.path.insert(0, str(HERE))
+
+from bench import ResultStore, load_results, load_suite  # noqa: E402
+from bench.executors import LocalExecutor  # noqa: E402
+from bench.metrics import (  # noqa: E402
+    data_profile,
+    performance_profile,
+    score,
+    shifted_geomean,
+    solve_time_from_trace,
+)
+from bench.report import write_report  # noqa: E402
+from bench.suites import Instance, Suite, SuiteError  # noqa: E402
+from bench.sweep import run_sweep  # noqa: E402
+
+
+def _suite(n_inst=2, name="fake"):
+    return Suite(name, "design",
+                 tuple(Instance(f"ring{n}", f"ring:{n}", "rw", "uniform")
+                       for n in range(4, 4 + n_inst)), ("bench_helpers:honest",))
+
+
+def _env():
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join([str(HERE), env.get("PYTHONPATH", "")])
+    return env
+
+
+def test_timeout_crash_and_liar_are_recorded_and_scored(tmp_path):
+    suite = _suite(1)
+    methods = ["bench_helpers:honest", "bench_helpers:liar", "bench_helpers:hang_method",
+               "bench_helpers:segfault_method", "sqp/daqp"]
+    s = run_sweep(suite, tmp_path, methods=methods, time_limit=1.0, progress=False,
+                  executor=LocalExecutor(2))
+    assert s.done == 5
+    df = score(load_results(tmp_path))
+    by = df.set_index("method")
+    # the hang is killed at the limit plus the grace period, and the sweep went on
+    assert by.loc["bench_helpers:hang_method", "status"] == "timeout"
+    assert by.loc["bench_helpers:segfault_method", "status"] == "crash"
+    assert "exit code -11" in by.loc["bench_helpers:segfault_method", "error"]
+    liar = by.loc["bench_helpers:liar"]
+    assert liar["found"] and not liar["feasible"] and not liar["success"]
+    assert liar["max_residual"] >= 0.4  # row sums 1/2, recomputed by the core
+    honest, sqp = by.loc["bench_helpers:honest"], by.loc["sqp/daqp"]
+    assert honest["feasible"] and sqp["success"]
+    # the best known objective is the verified optimum, not the liar's claim of 1.0
+    assert by["best_known"].iloc[0] == pytest.approx(sqp["objective"])
+    assert honest["objective"] > sqp["objective"] and not honest["success"]
+    # correct rate: claimed successes that are real
+    claimed = df[df["found"]]
+    assert set(claimed["method"]) >= {"bench_helpers:liar", "bench_helpers:honest"}
+    assert not claimed.set_index("method").loc["bench_helpers:liar", "correct"]
+    report = write_report(tmp_path, "fake").read_text()
+    assert "| `sqp/daqp` | 1 | 100 | 100 | 100 |" in report
+    assert "timeout" in report and "crash" in report
+
+
+def test_resume_after_kill_loses_and_duplicates_nothing(tmp_path):
+    spec = {"name": "slow", "kind": "design", "methods": ["bench_helpers:slow"],
+            "instances": [{"name": f"ring{n}", "graph": f"ring:{n}", "evader": "rw",
+                           "pi_p": "uniform"} for n in range(3, 15)]}
+    sfile = tmp_path / "slow.json"
+    sfile.write_text(json.dumps(spec))
+    cmd = [sys.executable, "-m", "meetingtime.cli", "bench", "run", "--suite", str(sfile),
+           "--results", str(tmp_path), "--time-limit", "30", "-q", "--no-report"]
+    p = subprocess.Popen(cmd, env=_env(), start_new_session=True)
+    db = tmp_path / "results.sqlite"
+    t0 = time.time()
+    count = 0
+    while time.time() - t0 < 120:
+        if db.exists():
+            with sqlite3.connect(db) as con:
+                try:
+                    count = con.execute("SELECT COUNT(*) FROM runs").fetchone()[0]
+                except sqlite3.OperationalError:
+                    count = 0
+            if count >= 3:
+                break
+        time.sleep(0.1)
+    os.killpg(p.pid, signal.SIGKILL)  # the sweep and its children, no clean-up
+    p.wait()
+    assert 3 <= count < 12, "the sweep must be killed mid-way for this test to mean anything"
+    before = load_results(tmp_path)
+    assert before["status"].eq("ok").all() and before["feasible"].all()
+    done_before = dict(zip(before["instance"], before["finished"], strict=True))
+    subprocess.run(cmd, env=_env(), check=True, timeout=300)
+    after = load_results(tmp_path)
+    assert len(after) == 12 and after["instance"].is_unique
+    for inst, fin in done_before.items():  # what had finished was kept, not rerun
+        assert after.set_index("instance").loc[inst, "finished"] == fin
+    # --rerun-failed with nothing failed reruns nothing; --rerun reruns all
+    out = subprocess.run([*cmd, "--rerun-failed"], env=_env(), check=True,
+                         capture_output=True, text=True, timeout=300).stdout
+    assert "12 already stored, 0 run" in out
+
+
+def test_rerun_failed_redoes_only_failures(tmp_path):
+    suite = _suite(2)
+    run_sweep(suite, tmp_path, methods=["bench_helpers:liar", "bench_helpers:honest"],
+              time_limit=10, progress=False)
+    ids = load_results(tmp_path).set_index(["instance", "method"])["id"]
+    s = run_sweep(suite, tmp_path, methods=["bench_helpers:liar", "bench_helpers:honest"],
+                  time_limit=10, progress=False, rerun_failed=True)
+    assert s.skipped == 2 and s.done == 2
+    ids2 = load_results(tmp_path).set_index(["instance", "method"])["id"]
+    for key in ids.index:
+        changed = ids[key] != ids2[key]
+        assert changed == (key[1] == "bench_helpers:liar")
+
+
+def test_dask_local_cluster_equals_local(tmp_path):
+    pytest.importorskip("distributed")
+    from bench.executors import DaskExecutor
+
+    os.environ["PYTHONPATH"] = _env()["PYTHONPATH"]
+    suite = _suite(2)
+    methods = ["sqp/daqp", "bench_helpers:liar"]
+    run_sweep(suite, tmp_path / "local", methods=methods, time_limit=30, progress=False)
+    ex = DaskExecutor(None, 2)
+    try:
+        run_sweep(suite, tmp_path / "dask", methods=methods, time_limit=30, progress=False,
+                  executor=ex)
+    finally:
+        ex.close()
+    cols = ["instance", "method", "status", "found", "feasible", "objective", "max_residual"]
+    a = load_results(tmp_path / "local").sort_values(["instance", "method"])[cols]
+    b = load_results(tmp_path / "dask").sort_values(["instance", "method"])
+    assert set(b["executor"]) == {"dask"}
+    pd.testing.assert_frame_equal(a.reset_index(drop=True), b[cols].reset_index(drop=True),
+                                  rtol=1e-9)
+
+
+def test_shifted_geomean_by_hand():
+    assert shifted_geomean([1.0, 4.0], shift=0.0) == pytest.approx(2.0)
+    # (1+1)(7+1) = 16 -> sqrt = 4 -> minus the shift
+    assert shifted_geomean([1.0, 7.0], shift=1.0) == pytest.approx(3.0)
+    assert shifted_geomean([0.0, 0.0], shift=0.01) == pytest.approx(0.0, abs=1e-15)
+    with pytest.raises(ValueError):
+        shifted_geomean([1.0, np.inf])
+
+
+def test_performance_and_data_profiles_by_hand():
+    times = {"A": {"p1": 1.0, "p2": 2.0, "p3": np.inf},
+             "B": {"p1": 2.0, "p2": 1.0, "p3": 4.0}}
+    prof = performance_profile(times, [1.0, 2.0, 10.0])
+    # A: ratio 1 on p1, 2 on p2, never p3; B: 2 on p1, 1 on p2, 1 on p3 (only solver)
+    np.testing.assert_allclose(prof["A"], [1 / 3, 2 / 3, 2 / 3])
+    np.testing.assert_allclose(prof["B"], [2 / 3, 1.0, 1.0])
+    trace = [(0.0, 10.0), (0.5, 5.0), (2.0, 1.0 + 1e-4)]
+    assert solve_time_from_trace(trace, 10.0, 1.0, 1e-3) == 2.0
+    assert solve_time_from_trace(trace, 10.0, 1.0, 0.5) == 0.5
+    assert solve_time_from_trace(trace, 10.0, 1.0, 1e-6) == np.inf
+    dp = data_profile({"A": {"p1": 0.5, "p2": np.inf}}, [0.1, 1.0])
+    np.testing.assert_allclose(dp["A"], [0.0, 0.5])
+
+
+def test_suites_load_and_validate(tmp_path):
+    paper = load_suite("paper")
+    assert len(paper.instances) == 15 and paper.kind == "design"
+    assert {i.evader for i in paper.instances} == {"rw", "entropy", "fast"}
+    assert load_suite("scaling").instances[-1].graph.startswith("rgg:400")
+    f = tmp_path / "s.yaml"
+    f.write_text("name: y\nkind: design\ninstances:\n  - {name: a, graph: 'ring:4'}\n")
+    assert load_suite(str(f)).instances[0].graph == "ring:4"
+    with pytest.raises(SuiteError):
+        load_suite("no_such_suite")
+    with pytest.raises(SuiteError):
+        Suite("d", "design", (Instance("a", "ring:4"), Instance("a", "ring:5")), ())
+    with pytest.raises(SuiteError):
+        run_sweep(_suite(1), tmp_path, methods=["sqp/nosuchqp"], progress=False)
+    with ResultStore(tmp_path) as st:
+        assert st.count() == 0
