@@ -19,7 +19,7 @@ from .chains import (
     stationary_distribution,
     validate_chain,
 )
-from .errors import DimensionMismatchError, InvalidChainError, UnknownMethodError
+from .errors import DimensionMismatchError, InvalidChainError, SolverError, UnknownMethodError
 from .finiteness import finite_pairs
 from .linsolve import MeetingSystem, factorize
 from .linsolve.base import _sandwich
@@ -96,6 +96,9 @@ def meeting_system(P_p, P_e, method: str = "auto", *, stochastic: bool = True,
     return factorize(P_p, P_e, finite, method, **options)
 
 
+AUTO_SPARSE_FALLBACK_N = 150  # sparse LU on the n^2 system: ~2 s at n = 100 (bench linsolve)
+
+
 def solve_meeting_times(
     P_p, P_e, method: str = "auto", *, x0: np.ndarray | None = None, system=None,
     stochastic: bool = True, finite: np.ndarray | None = None, **options
@@ -109,7 +112,18 @@ def solve_meeting_times(
     C = finite.astype(float)
     if x0 is not None:
         x0 = np.where(finite & np.isfinite(x0), x0, 1.0)
-    X = system.solve(C, x0=x0)
+    try:
+        X = system.solve(C, x0=x0)
+    except SolverError as exc:
+        # "auto" promised an answer: where the iterative path stalls (nearly periodic
+        # pairs, e.g. a stationary pursuer against a tour) and a sparse LU is affordable,
+        # use it, and say so in the system's notes
+        n = system.finite.shape[0]
+        if method != "auto" or system.method != "krylov" or n > AUTO_SPARSE_FALLBACK_N:
+            raise
+        system = meeting_system(P_p, P_e, "sparse", stochastic=stochastic, finite=finite)
+        system.stats.notes.append(f"auto: krylov failed ({exc}); solved by sparse LU")
+        X = system.solve(C)
     M = np.where(finite, X, np.inf)
     return MeetingTimes(M, finite, system)
 

@@ -122,7 +122,7 @@ def _fast(A, pi=None, **kw):
     uniform = pi is None or np.allclose(pi, 1.0 / n, rtol=0, atol=1e-12)
     if uniform and n >= 3:
         try:
-            return hamiltonian_tour(A, max_steps=200_000), np.full(n, 1.0 / n)
+            return hamiltonian_tour(A), np.full(n, 1.0 / n)
         except GraphError:
             pass
     return _kemeny_reversible(A, pi, **kw)

@@ -5,12 +5,14 @@
   ``slsqp``/``trust-constr`` (with ``-fd`` finite-difference variants of the paper-literal
   objective) and IPOPT through CasADi (``ipopt``: our gradient; ``ipopt-casadi``: the
   paper-literal symbolic model).
+- :func:`fast_evader` — the paper's fast evader (minimum Kemeny constant over all chains).
 - :class:`PursuerProblem` (from the core) and :class:`DesignResult`.
 """
 
 from meetingtime import PursuerProblem
 
 from .api import METHODS, available_methods, design_pursuer, starting_points
+from .evaders import fast_evader
 from .qp import available_backends
 from .result import DesignResult
 
@@ -21,5 +23,6 @@ __all__ = [
     "available_backends",
     "available_methods",
     "design_pursuer",
+    "fast_evader",
     "starting_points",
 ]

@@ -26,7 +26,12 @@ def build_problem(graph: str, evader: str, pi: str | None = None) -> PursuerProb
         P_e = np.load(path) if path.suffix == ".npy" else np.loadtxt(path, delimiter=",")
         pi_e = stationary_distribution(P_e)
     else:
-        ev = make_evader(evader, A)
+        if evader in ("fast", "kemeny"):  # over all chains, not only reversible ones
+            from .evaders import fast_evader
+
+            ev = fast_evader(A)
+        else:
+            ev = make_evader(evader, A)
         P_e, pi_e = ev.P, ev.pi
     n = A.shape[0]
     pi_p = np.full(n, 1.0 / n) if pi == "uniform" else pi_e

@@ -180,3 +180,20 @@ def test_cli_design_json(capsys, tmp_path):
     out = json.loads(capsys.readouterr().out)
     assert out["objective"] == pytest.approx(56 / 11, rel=1e-8)
     assert np.allclose(np.load(out_file), np.array(out["P"]))
+
+
+def test_fast_evader_over_all_chains_beats_the_reversible_optimum():
+    """Min Kemeny over all chains (SQP with a stationary 'evader'): feasible, between the
+    union bound (n+1)/2 and the reversible SDP optimum, and the tour where one exists."""
+    import relaxations as rx
+    from solvers import fast_evader
+
+    A = graphs.grid(3, 3)
+    ev = fast_evader(A)
+    mt.validate_chain(ev.P, A)
+    assert np.allclose(ev.pi @ ev.P, ev.pi, atol=1e-8)
+    K = mt.kemeny_constant(ev.P)
+    K_rev = mt.kemeny_constant(rx.make_evader("kemeny-reversible", A).P)
+    assert 5.0 <= K < K_rev - 1.0
+    tour = fast_evader(graphs.ring(7))
+    assert mt.kemeny_constant(tour.P) == pytest.approx(4.0)

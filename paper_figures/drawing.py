@@ -1,0 +1,64 @@
+"""Drawing chains on graphs the way the paper's Figs. 2–4 do: node area proportional to the
+stationary distribution, edge opacity to the transition probability, self-loops visible."""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["draw_chain", "grid_positions", "paper_style"]
+
+
+def paper_style():
+    """Matplotlib settings for paper-ready output (serif fonts, TrueType in PDF)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    matplotlib.rcParams.update({"font.family": "serif", "font.size": 10, "pdf.fonttype": 42,
+                                "ps.fonttype": 42, "savefig.bbox": "tight",
+                                "savefig.pad_inches": 0.05, "axes.titlesize": 10})
+
+
+def grid_positions(rows: int, cols: int) -> np.ndarray:
+    """Node ``r * cols + c`` at ``(c, -r)`` (row-major, as :func:`meetingtime.graphs.grid`)."""
+    return np.array([(c, -r) for r in range(rows) for c in range(cols)], float)
+
+
+def draw_chain(ax, P, pi, pos, *, title: str = "", color: str = "C0", min_alpha: float = 0.02,
+               node_scale: float = 2500.0) -> None:
+    """Draw chain ``P`` with node areas ``∝ pi`` and edge opacity ``∝ P[i, j]``.
+
+    Directed edges are curved arcs (both directions of an undirected edge stay visible); a
+    self-loop is a small circle above its node with opacity ``P[i, i]``. Transitions below
+    ``min_alpha`` are not drawn.
+    """
+    from matplotlib.patches import Circle, FancyArrowPatch
+
+    P = np.asarray(P, float)
+    n = P.shape[0]
+    size = node_scale * np.asarray(pi, float) * n / 4  # uniform pi -> node_scale / 4
+    radius = np.sqrt(size / np.pi) / 72 * 0.55  # points -> data units (approx., 1 unit ~ 1 in)
+    for i in range(n):
+        for j in range(n):
+            p = P[i, j]
+            if p < min_alpha:
+                continue
+            if i == j:
+                c = Circle(pos[i] + (0, radius[i] + 0.12), 0.12, fill=False, lw=1.6,
+                           ec=color, alpha=float(min(1, p)), zorder=1)
+                ax.add_patch(c)
+                continue
+            ax.add_patch(FancyArrowPatch(pos[i], pos[j], connectionstyle="arc3,rad=0.18",
+                                         arrowstyle="-|>", mutation_scale=12, lw=1.8,
+                                         color=color, alpha=float(min(1, p)),
+                                         shrinkA=8, shrinkB=10, zorder=1))
+    ax.scatter(pos[:, 0], pos[:, 1], s=size, c="white", edgecolors="black", zorder=3,
+               linewidths=1.0)
+    for i in range(n):
+        ax.annotate(str(i + 1), pos[i], ha="center", va="center", fontsize=7, zorder=4)
+    pad = 0.6
+    ax.set_xlim(pos[:, 0].min() - pad, pos[:, 0].max() + pad)
+    ax.set_ylim(pos[:, 1].min() - pad, pos[:, 1].max() + pad + 0.2)
+    ax.set_aspect("equal")
+    ax.axis("off")
+    if title:
+        ax.set_title(title)
