@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from types import SimpleNamespace
 
-from . import design, harness_cli, linsolve, qp_replay, relaxations
+from . import bounds, design, harness_cli, linsolve, qp_replay, relaxations
 
 # name -> (module with add_arguments and _run, help)
 COMMANDS = {
@@ -13,6 +13,7 @@ COMMANDS = {
     "report": (SimpleNamespace(add_arguments=harness_cli.add_report_arguments,
                                _run=harness_cli._report),
                "write the Markdown report, CSV export and profiles of stored runs"),
+    "bounds": (bounds, "lower bounds and global certificates (relaxations.bounds) into the store"),
     "linsolve": (linsolve, "meeting-time evaluation methods across sizes"),
     "relaxations": (relaxations, "convex special cases: methods and solvers"),
     "design": (design, "our SQP against the peers on grids"),

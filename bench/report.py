@@ -88,6 +88,41 @@ def _plots(df, out: Path, name: str) -> list[str]:
     return files
 
 
+def _bounds_section(bounds, df) -> list[str]:
+    """Lower bound of every method per instance, with the gap to the best known."""
+    methods = list(dict.fromkeys(bounds["method"]))
+    best = df.groupby("instance")["best_known"].first().to_dict()
+    L = ["## Lower bounds by method (`meetingtime bench bounds`)", "",
+         "Each cell: lower bound, relative gap to the best known objective, seconds; "
+         "**bold** = certified (gap <= 1e-4); `T` = time limit reached (the bound shown is "
+         "SCIP's proven dual bound at that point). Methods: `relaxations/bounds/`.", ""]
+    rows = []
+    for inst, g in bounds.groupby("instance", sort=False):
+        b = best.get(inst, np.nan)
+        cells = [inst, _fmt(b, ".8g")]
+        for m in methods:
+            r = g[g["method"] == m]
+            if r.empty or r["lower_bound"].isna().all():
+                cells.append("" if r.empty else str(r["status"].iloc[0])[:20])
+                continue
+            r = r.iloc[0]
+            lb = float(r["lower_bound"])
+            gap = (b - lb) / abs(b) if np.isfinite(b) else np.nan
+            txt = f"{lb:.6g} ({_fmt(max(gap, 0.0), '.0e')}, {r['seconds']:.1f} s)"
+            if r["certified"] or (np.isfinite(gap) and gap <= 1e-4):
+                txt = f"**{txt}**"
+            if "time" in str(r["status"]):
+                txt += " T"
+            cells.append(txt)
+        rows.append(cells)
+    L += _table(["instance", "best known", *(f"`{m}`" for m in methods)], rows,
+                "---|" + "|".join(["---:"] * (1 + len(methods))))
+    n_cert = int(bounds.groupby("instance")["certified"].any().sum())
+    L += ["", f"Certified global optima: {n_cert} of {bounds['instance'].nunique()} instances.",
+          ""]
+    return L
+
+
 def write_report(results: str | Path, suite: str, out: str | Path | None = None,
                  shift: float = DEFAULT_SHIFT) -> Path:
     """Write ``<out>/report.md`` (default ``<results>/<suite>/``), ``runs.csv``
@@ -95,6 +130,7 @@ def write_report(results: str | Path, suite: str, out: str | Path | None = None,
     results = Path(results)
     df = load_results(results, suite=suite)
     known = load_results(results, suite=suite, known=True)
+    bounds = load_results(results, suite=suite, bounds=True)
     out = Path(out) if out else (results if results.is_dir() else results.parent) / suite
     out.mkdir(parents=True, exist_ok=True)
     df = score(df, known)
@@ -160,6 +196,8 @@ def write_report(results: str | Path, suite: str, out: str | Path | None = None,
                  "successful runs", "reached by"], inst_rows, "---|" + "|".join(["---:"] * 6)
                 + "|---")
     L.append("")
+    if len(bounds):
+        L += _bounds_section(bounds, df)
     for metric, label, spec in (("solve_seconds", "solve time (s)", ".3f"),
                                 ("gap", "relative gap to best known", ".1e")):
         for st, g in df.groupby("settings", sort=False):

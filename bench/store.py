@@ -69,6 +69,10 @@ class ResultStore:
         jcols = ", ".join(f"{k} TEXT" for k in JSONS)
         self._con.execute(f"CREATE TABLE IF NOT EXISTS runs (id INTEGER PRIMARY KEY, {cols}, "
                           f"{jcols}, P BLOB, UNIQUE({', '.join(KEY)}))")
+        self._con.execute("CREATE TABLE IF NOT EXISTS bounds (suite TEXT, instance TEXT, "
+                          "method TEXT, status TEXT, lower_bound REAL, upper_bound REAL, "
+                          "gap REAL, certified INTEGER, seconds REAL, details_json TEXT, "
+                          "commit_id TEXT, finished TEXT, PRIMARY KEY (suite, instance, method))")
         self._con.execute("CREATE TABLE IF NOT EXISTS known (suite TEXT, instance TEXT, "
                           "lower_bound REAL, upper_bound REAL, certified INTEGER, "
                           "source TEXT, PRIMARY KEY (suite, instance))")
@@ -124,6 +128,29 @@ class ResultStore:
                               (suite, instance, lower_bound, upper_bound, int(certified),
                                source))
 
+    def put_bound(self, row: dict) -> None:
+        """Store one lower-bound run (one transaction; replaces the earlier one)."""
+        keys = ("suite", "instance", "method", "status", "lower_bound", "upper_bound", "gap",
+                "certified", "seconds", "details_json", "commit_id", "finished")
+        rec = dict(row)
+        rec["details_json"] = json.dumps(_jsonable(rec.get("details_json") or {}))
+        rec["finished"] = datetime.now(UTC).isoformat(timespec="seconds")
+        rec["certified"] = int(bool(rec.get("certified")))
+        with self._con:
+            self._con.execute("BEGIN IMMEDIATE")
+            self._con.execute(f"INSERT OR REPLACE INTO bounds ({', '.join(keys)}) VALUES "
+                              f"({', '.join('?' * len(keys))})", [rec.get(k) for k in keys])
+
+    def best_chain(self, suite: str, instance: str) -> tuple[np.ndarray | None, float]:
+        """The stored chain with the smallest verified objective of an instance."""
+        from .kinds import decode_array
+
+        row = self._con.execute(
+            "SELECT P, objective FROM runs WHERE suite = ? AND instance = ? AND status = 'ok' "
+            "AND feasible = 1 AND P IS NOT NULL AND objective IS NOT NULL "
+            "ORDER BY objective LIMIT 1", (suite, instance)).fetchone()
+        return (None, np.inf) if row is None else (decode_array(row[0]), float(row[1]))
+
     def chain(self, row_id: int) -> np.ndarray | None:
         from .kinds import decode_array
 
@@ -131,7 +158,8 @@ class ResultStore:
         return None if b is None or b[0] is None else decode_array(b[0])
 
 
-def load_results(path: str | Path, *, suite: str | None = None, known: bool = False):
+def load_results(path: str | Path, *, suite: str | None = None, known: bool = False,
+                 bounds: bool = False):
     """The stored runs as a pandas DataFrame (JSON columns decoded; no chain blobs).
 
     Columns: the scalars of the store (``instance``, ``method``, ``settings``, ``status``,
@@ -139,7 +167,8 @@ def load_results(path: str | Path, *, suite: str | None = None, known: bool = Fa
     ``instance_spec``, ``settings_spec``, ``native``, ``residuals``, ``trace``,
     ``versions``, ``machine``, ``extra``. :func:`bench.metrics.score` adds the scores.
 
-    ``known=True`` returns the table of lower bounds and certified optima instead.
+    ``known=True`` returns the table of best lower bounds and certified optima instead;
+    ``bounds=True`` every stored lower-bound run (one row per instance and method).
     """
     import pandas as pd
 
@@ -152,8 +181,8 @@ def load_results(path: str | Path, *, suite: str | None = None, known: bool = Fa
         raise SuiteError(f"no results store at {path}")
     con = sqlite3.connect(path)
     try:
-        if known:
-            q, args = "SELECT * FROM known", ()
+        if known or bounds:
+            q, args = f"SELECT * FROM {'known' if known else 'bounds'}", ()
             if suite:
                 q, args = q + " WHERE suite = ?", (suite,)
             return pd.read_sql_query(q, con, params=args)

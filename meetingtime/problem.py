@@ -113,6 +113,7 @@ class PursuerProblem:
         self._W = np.outer(self.pi_p, self.pi_e)
         self._basis_e = spectral_basis(self.P_e) if n > 10 else None
         self._cache: tuple | None = None
+        self._finite_cache: tuple | None = None
 
     @contextmanager
     def allowing_infeasible(self):
@@ -181,7 +182,7 @@ class PursuerProblem:
         if not np.all(x >= -1e-12):
             raise MeetingTimeError("x has negative entries; evaluate nonnegative points only")
         P = np.clip(P, 0.0, None)
-        finite = finite_pairs(P, self.P_e)
+        finite = self._finite(P)
         if (~finite & (self._W > 0)).any():  # F = inf: decided by graph search, no solve
             nan = np.full((self.n, self.n), np.nan)
             self._cache = (x.copy(), None, nan, None, np.inf)
@@ -194,6 +195,16 @@ class PursuerProblem:
             # an infeasible iterate (rows not summing to 1) defeats the fast path: direct LU
             self._cache = self._evaluate(P, x, None, finite, {}, "sparse", need_grad)
         return self._cache
+
+    def _finite(self, P: np.ndarray) -> np.ndarray:
+        """:func:`finite_pairs` depends on the supports only: reuse it while the pursuer's
+        support is unchanged (most iterates of an optimizer)."""
+        key = np.packbits(P > 0).tobytes()
+        if self._finite_cache is not None and self._finite_cache[0] == key:
+            return self._finite_cache[1]
+        finite = finite_pairs(P, self.P_e)
+        self._finite_cache = (key, finite)
+        return finite
 
     def _evaluate(self, P, x, x0, finite, opts, method, need_grad):
         mt = solve_meeting_times(P, self.P_e, method, x0=x0, stochastic=self.strict,

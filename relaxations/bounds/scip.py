@@ -1,0 +1,199 @@
+"""Global solve of the bilinear program by SCIP (spatial branch and bound, pyscipopt).
+
+Variables ``x`` (edges, in ``[0, 1]``), ``M`` (``1 <= M <= M_hi``, valid bounds from the
+incumbent) and ``Y = (M - diag M) P_e^T`` as explicit variables with their own bounds; the
+``n^2`` bilinear equations ``M[i, j] = 1 + sum_{e=(i,k)} x_e Y[k, j]``; and, to make it much
+better than the plain formulation:
+
+- the linear RLT/Kac identities ``sum_i pi_p(i) M[i, j] = 1 + sum_k pi_p(k) Y[k, j]``
+  (exact consequences of stationarity, see :mod:`._bilinear`);
+- the Hunter cuts ``F >= a_tau + b_tau q(x)`` (the union bound is the ``q = 0`` case) and
+  the objective cutoff ``F <= F_ub``;
+- symmetry breaking: ``x_{e0} >= x_e`` over the orbit of ``e0`` under the automorphisms of
+  (graph, ``P_e``, ``pi_p``, ``pi_e``) — dihedral on rings, the symmetric group on complete
+  graphs against the RW evader;
+- the incumbent (e.g. the SQP optimum) given to SCIP as a starting solution.
+
+Returns SCIP's proven dual bound as the lower bound, and its best solution (re-verified by
+the core) if it beats the incumbent.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ._bilinear import Bilinear, symmetry_orbit
+from ._common import BoundResult, Clock
+
+NAME = "scip"
+REQUIRES = "pyscipopt (pip install pyscipopt)"
+
+
+def available() -> bool:
+    try:
+        import pyscipopt  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def bound(problem, *, P0, F0, time_limit=None, gap: float = 1e-4, symmetry: bool = True,
+          hunter: bool = True, rlt: bool = True, verbose: bool = False, threads: int = 1,
+          formulation: str = "rlt", obbt_time: float | None = None, **_) -> BoundResult:
+    from pyscipopt import Model, quicksum
+
+    import meetingtime as mt
+
+    clock = Clock()
+    if not np.isfinite(F0):
+        return BoundResult(NAME, -np.inf, F0, status="no finite incumbent", P=P0)
+    cutoff = F0 * (1 + 1e-6)  # keeps the incumbent strictly feasible for SCIP
+    # bound tightening on M by the RLT LP first (default: a fifth of the time, <= 120 s)
+    if obbt_time is None:
+        obbt_time = min(120.0, 0.2 * (time_limit or 600.0))
+    ob_info: dict = {}
+    M_lo = M_hi = None
+    if obbt_time > 0 and problem.m * problem.n ** 2 <= 100_000:
+        from .rlt import RLT, obbt
+
+        ob = obbt(RLT(problem, cutoff, symmetry=symmetry), rounds=50, time_budget=obbt_time)
+        if ob["infeasible"]:
+            return BoundResult(NAME, F0, F0, status="optimal (bound tightening: nothing "
+                               "beats the incumbent)", seconds=clock(), P=P0,
+                               details={"obbt_history": ob["history"]})
+        n_ = problem.n
+        M_lo = ob["lo"].reshape((n_, n_), order="F")
+        M_hi = ob["hi"].reshape((n_, n_), order="F")
+        ob_info = {"obbt_lb": float(ob["history"][-1]), "obbt_rounds": len(ob["history"]) - 1,
+                   "obbt_seconds": clock()}
+    B = Bilinear.of(problem, cutoff, M_lo, M_hi)
+    n, m, r, c = B.n, B.m, B.rows, B.cols
+    mdl = Model("meeting-time pursuer")
+    if not verbose:
+        mdl.hideOutput()
+    x = [mdl.addVar(lb=0.0, ub=1.0, name=f"x{e}") for e in range(m)]
+    M = [[mdl.addVar(lb=float(B.M_lo[i, j]), ub=float(B.M_hi[i, j]), name=f"M{i}_{j}")
+          for j in range(n)] for i in range(n)]
+    Y = [[mdl.addVar(lb=float(B.Y_lo[k, j]), ub=float(B.Y_hi[k, j]), name=f"Y{k}_{j}")
+          for j in range(n)] for k in range(n)]
+    for k in range(n):
+        for j in range(n):
+            mdl.addCons(Y[k][j] == quicksum(float(B.P_e[j, h]) * M[k][h] for h in range(n)
+                                            if h != k and B.P_e[j, h] != 0))
+    out_edges = [[e for e in range(m) if r[e] == i] for i in range(n)]
+    for i in range(n):
+        mdl.addCons(quicksum(x[e] for e in out_edges[i]) == 1)
+    for k in range(n - 1):
+        mdl.addCons(quicksum(float(B.pi_p[r[e]]) * x[e] for e in range(m) if c[e] == k)
+                    == float(B.pi_p[k]))
+    if formulation == "plain":
+        for i in range(n):
+            for j in range(n):
+                mdl.addCons(M[i][j] == 1 + quicksum(x[e] * Y[c[e]][j] for e in out_edges[i]))
+    else:
+        # products Z[e][v] = x_e M_v, the system linear in Z, and the RLT rows (every
+        # equality of the polytope times every M_v): SCIP's root LP is then the RLT bound
+        Z = [[None] * (n * n) for _ in range(m)]
+        for e in range(m):
+            for kk in range(n):
+                for h in range(n):
+                    v = kk + n * h
+                    z = mdl.addVar(lb=0.0, ub=float(B.M_hi[kk, h]), name=f"Z{e}_{v}")
+                    mdl.addCons(z == x[e] * M[kk][h])
+                    Z[e][v] = z
+        for i in range(n):
+            for j in range(n):
+                mdl.addCons(M[i][j] == 1 + quicksum(
+                    float(B.P_e[j, h]) * Z[e][c[e] + n * h] for e in out_edges[i]
+                    for h in range(n) if h != c[e] and B.P_e[j, h] != 0))
+        for v in range(n * n):
+            kk, h = v % n, v // n
+            for i in range(n):
+                mdl.addCons(quicksum(Z[e][v] for e in out_edges[i]) == M[kk][h])
+            for k in range(n - 1):
+                mdl.addCons(quicksum(float(B.pi_p[r[e]]) * Z[e][v] for e in range(m)
+                                     if c[e] == k) == float(B.pi_p[k]) * M[kk][h])
+    F = quicksum(float(B.W[i, j]) * M[i][j] for i in range(n) for j in range(n))
+    mdl.addCons(F <= cutoff)
+    if rlt:
+        for j in range(n):
+            mdl.addCons(quicksum(float(B.pi_p[i]) * M[i][j] for i in range(n))
+                        == 1 + quicksum(float(B.pi_p[k]) * Y[k][j] for k in range(n)))
+    if hunter:
+        q = quicksum(float(B.q_coef[e]) * x[e] for e in range(m) if B.q_coef[e] != 0)
+        for a, bq in B.hunter_cuts():
+            mdl.addCons(F >= a + bq * q)
+    orbit = (-1, [])
+    if symmetry:
+        e0, orb = orbit = symmetry_orbit(problem)
+        for e in orb:
+            mdl.addCons(x[e0] >= x[e])
+    z = mdl.addVar(lb=None, name="F")
+    mdl.addCons(z == F)
+    mdl.setObjective(z, "minimize")
+    if time_limit is not None:
+        mdl.setParam("limits/time", max(1.0, float(time_limit) - clock()))
+    for v in x:  # branch on the pursuer's probabilities first: M follows from them
+        mdl.chgVarBranchPriority(v, 10)
+    mdl.setParam("limits/gap", float(gap))
+    mdl.setParam("parallel/maxnthreads", int(threads))
+    # the incumbent as a starting solution, moved by an automorphism into the
+    # symmetry-broken region (same objective)
+    P0m = np.asarray(P0, float)
+    if orbit[0] >= 0:
+        P0m = _into_orbit_region(problem, P0m, *orbit)
+    M0 = mt.solve_meeting_times(P0m, B.P_e, "dense" if n <= 10 else "auto").M
+    if np.all(np.isfinite(M0)):
+        sol = mdl.createSol()
+        x0 = P0m[r, c]
+        for e in range(m):
+            mdl.setSolVal(sol, x[e], float(x0[e]))
+        Y0 = (M0 * (1 - np.eye(n))) @ B.P_e.T
+        for i in range(n):
+            for j in range(n):
+                mdl.setSolVal(sol, M[i][j], float(M0[i, j]))
+                mdl.setSolVal(sol, Y[i][j], float(Y0[i, j]))
+        mdl.setSolVal(sol, z, float(np.sum(B.W * M0)))
+        if formulation != "plain":
+            M0v = M0.ravel(order="F")
+            for e in range(m):
+                for v in range(n * n):
+                    mdl.setSolVal(sol, Z[e][v], float(x0[e] * M0v[v]))
+        mdl.addSol(sol, free=True)  # checked by SCIP when solving starts
+    mdl.optimize()
+    status = mdl.getStatus()
+    lb = float(mdl.getDualbound())
+    P_best = P0m
+    if mdl.getNSols() > 0:
+        best = mdl.getBestSol()
+        xs = np.array([mdl.getSolVal(best, v) for v in x])
+        cand = np.zeros((n, n))
+        cand[r, c] = np.clip(xs, 0, None)
+        cand /= cand.sum(1, keepdims=True)
+        P_best = cand
+    res = BoundResult(NAME, min(lb, F0) if np.isfinite(lb) else -np.inf, F0,
+                      status=status, seconds=clock(), P=P_best,
+                      details={**ob_info, "nodes": mdl.getNNodes(), "orbit": len(orbit[1]),
+                               "scip_primal": float(mdl.getPrimalbound()),
+                               "scip_gap": float(mdl.getGap())})
+    # a SCIP solution within its feasibility tolerance may fail our 1e-8 check: keep the
+    # incumbent then (finish() takes the better verified one)
+    from ._common import _verified
+
+    if _verified(problem, P_best) > F0:
+        res.P = P0m
+    return res
+
+
+def _into_orbit_region(problem, P, e0: int, orbit: list[int]) -> np.ndarray:
+    """``sigma P sigma^T`` for an automorphism ``sigma`` with ``x_{e0} >= x_e`` on the orbit."""
+    from ._common import automorphisms
+
+    r, c = problem.rows, problem.cols
+    for s in automorphisms(problem):
+        Q = np.empty_like(P)
+        Q[np.ix_(s, s)] = P  # (sigma P)[sigma(i), sigma(k)] = P[i, k]
+        x = Q[r, c]
+        if all(x[e0] >= x[e] - 1e-12 for e in orbit):
+            return Q
+    return P
