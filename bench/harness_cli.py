@@ -79,7 +79,9 @@ def _report(args) -> int:
     from .report import write_report
     from .store import load_results
 
-    suites = [args.suite] if args.suite else sorted(set(load_results(args.results)["suite"]))
+    suites = [args.suite] if args.suite else sorted(
+        set(load_results(args.results)["suite"]) |
+        set(load_results(args.results, bounds=True)["suite"]))
     kw = {} if args.shift is None else {"shift": args.shift}
     for s in suites:
         print(f"report: {write_report(args.results, s, args.out, **kw)}")

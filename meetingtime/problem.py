@@ -114,6 +114,7 @@ class PursuerProblem:
         self._basis_e = spectral_basis(self.P_e) if n > 10 else None
         self._cache: tuple | None = None
         self._finite_cache: tuple | None = None
+        self._constraints: tuple | None = None
 
     @contextmanager
     def allowing_infeasible(self):
@@ -154,12 +155,15 @@ class PursuerProblem:
     def constraints(self) -> tuple[sp.csr_array, np.ndarray]:
         """``(A_eq, b_eq)``: ``n`` row sums then ``n - 1`` stationarity equations (the last,
         dependent one left out); bounds are ``0 <= x <= 1``."""
-        n, m, r, c = self.n, self.m, self.rows, self.cols
-        rows_sum = sp.csr_array((np.ones(m), (r, np.arange(m))), shape=(n, m))
-        stat = sp.csr_array((self.pi_p[r], (c, np.arange(m))), shape=(n, m))
-        A = sp.vstack([rows_sum, stat[: n - 1]], format="csr")
-        b = np.concatenate([np.ones(n), self.pi_p[: n - 1]])
-        return A, b
+        if self._constraints is None:  # fixed by the problem: built once (copies returned)
+            n, m, r, c = self.n, self.m, self.rows, self.cols
+            rows_sum = sp.csr_array((np.ones(m), (r, np.arange(m))), shape=(n, m))
+            stat = sp.csr_array((self.pi_p[r], (c, np.arange(m))), shape=(n, m))
+            A = sp.vstack([rows_sum, stat[: n - 1]], format="csr")
+            b = np.concatenate([np.ones(n), self.pi_p[: n - 1]])
+            self._constraints = (A, b, A.T.tocsr())
+        A, b, _ = self._constraints
+        return A.copy(), b.copy()
 
     def feasibility(self, x: np.ndarray) -> dict:
         """Residuals of the *full* constraint set (both equality blocks, all ``n`` rows)."""
@@ -289,7 +293,8 @@ class PursuerProblem:
 
     # --- optimality and verification -----------------------------------------------------
     def kkt_residual(self, x: np.ndarray, g: np.ndarray | None = None,
-                     multipliers=None, solve_lp: bool = True) -> float:
+                     multipliers=None, solve_lp: bool = True,
+                     free_tols: tuple[float, ...] = (1e-9, 1e-6)) -> float:
         """Scaled first-order residual over the polytope, independent of any solver's claim.
 
         For multipliers ``λ`` of ``A_eq`` and ``r = ∇F - A_eq^T λ`` the KKT conditions of
@@ -299,15 +304,16 @@ class PursuerProblem:
         variables ``x_i > 1e-9`` or ``x_i > 1e-6``, the better of the two); any
         ``multipliers`` given (e.g. a QP's equality duals) are tried as further candidates
         only.  Primal feasibility residuals are included.  ``solve_lp=False`` skips the LP
-        and uses the given multipliers only (a cheap upper bound, for inner loops).
+        and uses the given multipliers only (a cheap upper bound, for inner loops);
+        ``free_tols`` are the free-set thresholds tried (one LP each).
         """
         x = np.asarray(x, float)
         if g is None:
             value, g = self.value_and_gradient(x)
             if not np.isfinite(value):
                 return np.inf
-        A, _ = self.constraints()
-        At = A.T.tocsr()
+        self.constraints()
+        At = self._constraints[2]
         scale = max(1.0, float(np.abs(g).max()))
         gs = g / scale
 
@@ -316,7 +322,7 @@ class PursuerProblem:
 
         # two free-set thresholds: exact zeros (active-set solvers) and interior-point
         # iterates whose "zeros" are small positive numbers
-        cands = ([self._violation_minimising_multipliers(At, gs, x, t) for t in (1e-9, 1e-6)]
+        cands = ([self._violation_minimising_multipliers(At, gs, x, t) for t in free_tols]
                  if solve_lp or multipliers is None else [])
         if multipliers is not None:
             cands.extend(np.asarray(c, float) / scale for c in multipliers)

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 
 import meetingtime as mt
-from solvers.cli import build_problem
+from solvers import build_problem
 
 from .classify import best_response
 from .drawing import draw_chain, grid_positions, paper_style

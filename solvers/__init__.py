@@ -5,6 +5,8 @@
   ``slsqp``/``trust-constr`` (with ``-fd`` finite-difference variants of the paper-literal
   objective) and IPOPT through CasADi (``ipopt``: our gradient; ``ipopt-casadi``: the
   paper-literal symbolic model).
+- :func:`build_problem` — an instance from a graph spec and an evader name (the paper's
+  convention ``pi_p = pi_e``).
 - :func:`fast_evader` — the paper's fast evader (minimum Kemeny constant over all chains).
 - :class:`PursuerProblem` (from the core) and :class:`DesignResult`.
 """
@@ -12,6 +14,7 @@
 from meetingtime import PursuerProblem
 
 from .api import METHODS, available_methods, design_pursuer, starting_points
+from .cli import build_problem
 from .evaders import fast_evader
 from .qp import available_backends
 from .result import DesignResult
@@ -22,6 +25,7 @@ __all__ = [
     "PursuerProblem",
     "available_backends",
     "available_methods",
+    "build_problem",
     "design_pursuer",
     "fast_evader",
     "starting_points",

@@ -98,8 +98,10 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
         # the cheap estimate (QP duals) first; the exact one (an LP) when it may matter
         kkt = problem.kkt_residual(x, g, multipliers=duals, solve_lp=False)
         if kkt > tol and (duals is None or it % 10 == 0 or last_step < 1e-4
-                          or kkt <= 1e3 * tol):
-            kkt = problem.kkt_residual(x, g, multipliers=duals)
+                          or (kkt <= 1e3 * tol and it % 2 == 0)):
+            # our iterates' zeros are exact (active-set QP steps): one free-set threshold;
+            # finish() checks the result independently with both
+            kkt = problem.kkt_residual(x, g, multipliers=duals, free_tols=(1e-9,))
         if kkt <= tol:
             status = "converged"
             break

@@ -50,46 +50,45 @@ def system_map(B: Bilinear) -> sp.csr_array:
 
 
 class RLT:
-    """The level-1 RLT LP of one problem, with the bounds on ``M`` as cvxpy parameters so
-    that bound tightening re-solves it without rebuilding."""
+    """The level-1 RLT LP of one problem. The bounds on ``M`` enter as constants (cvxpy
+    parameters multiplying variables would make the canonicalisation quadratic in the
+    number of products); :meth:`set_bounds` rebuilds, the objective ``c`` is a parameter."""
 
     def __init__(self, problem, F_ub: float, *, symmetry: bool = True, M_lo=None,
                  M_hi=None):
         import cvxpy as cp
 
-        B = Bilinear.of(problem, F_ub, M_lo, M_hi)
-        n, m = B.n, B.m
-        N = n * n
-        self.B, self.n, self.m = B, n, m
+        self.problem_, self.F_ub, self.symmetry = problem, F_ub, symmetry
+        self.B = B = Bilinear.of(problem, F_ub, M_lo, M_hi)
+        self.n, self.m = B.n, B.m
+        self.c = cp.Parameter(self.n * self.n)
+        self._G = system_map(B)
+        self.set_bounds(B.M_lo.ravel(order="F"),
+                        np.where(np.isfinite(B.M_hi), B.M_hi, 1e9).ravel(order="F"))
+
+    def set_bounds(self, lo: np.ndarray, hi: np.ndarray) -> None:
+        import cvxpy as cp
+
+        self.lo, self.hi = np.asarray(lo, float), np.asarray(hi, float)
+        B, m, N = self.B, self.m, self.n * self.n
         x = cp.Variable(m)
         Mv = cp.Variable(N)              # vec(M), column-major
         Z = cp.Variable((m, N))
-        A, b = problem.constraints()
-        self.lo, self.hi = cp.Parameter(N), cp.Parameter(N)
-        LO, HI = cp.Parameter((m, N)), cp.Parameter((m, N))
-        self._LO, self._HI = LO, HI
+        A, b = self.problem_.constraints()
         F = B.W.ravel(order="F") @ Mv
         X = cp.reshape(x, (m, 1), order="F") @ np.ones((1, N))
         Mrow = np.ones((m, 1)) @ cp.reshape(Mv, (1, N), order="F")
-        cons = [A @ x == b, x >= 0, x <= 1, Mv >= self.lo, Mv <= self.hi, F <= F_ub,
-                Mv == 1 + system_map(B) @ cp.vec(Z, order="F"),
+        LO, HI = np.ones((m, 1)) @ self.lo[None, :], np.ones((m, 1)) @ self.hi[None, :]
+        cons = [A @ x == b, x >= 0, x <= 1, Mv >= self.lo, Mv <= self.hi, F <= self.F_ub,
+                Mv == 1 + self._G @ cp.vec(Z, order="F"),
                 A @ Z == cp.reshape(b, (A.shape[0], 1), order="F") @ cp.reshape(
                     Mv, (1, N), order="F"),
                 Z >= cp.multiply(LO, X), Z <= cp.multiply(HI, X),
                 Mrow - Z - LO + cp.multiply(LO, X) >= 0,
                 HI - Mrow - cp.multiply(HI, X) + Z >= 0]
-        extra, self.orbit = common_cuts(problem, B, x, F, symmetry)
-        cons += extra
-        self.c = cp.Parameter(N)
+        extra, self.orbit = common_cuts(self.problem_, B, x, F, self.symmetry)
         self.F, self.Mv, self.x = F, Mv, x
-        self.problem = cp.Problem(cp.Minimize(self.c @ Mv), cons)
-        self.set_bounds(B.M_lo.ravel(order="F"),
-                        np.where(np.isfinite(B.M_hi), B.M_hi, 1e9).ravel(order="F"))
-
-    def set_bounds(self, lo: np.ndarray, hi: np.ndarray) -> None:
-        self.lo.value, self.hi.value = lo, hi
-        self._LO.value = np.ones((self.m, 1)) @ lo[None, :]
-        self._HI.value = np.ones((self.m, 1)) @ hi[None, :]
+        self.problem = cp.Problem(cp.Minimize(self.c @ Mv), cons + extra)
 
     def solve(self, c: np.ndarray, solver: str | None = None, time_limit=None):
         """``min c^T vec(M)``; returns the value (``inf`` if infeasible, ``nan`` else)."""
@@ -110,7 +109,7 @@ class RLT:
 def obbt(rlt: RLT, *, rounds: int = 20, time_budget: float = 60.0, rtol: float = 1e-3,
          clock=None) -> dict:
     """Optimisation-based bound tightening of ``M``: ``min`` and ``max`` of each ``M_v``
-    over the RLT polytope (with ``F <= F_ub``), the McCormick envelopes rebuilt with the new
+    over the RLT polytope (with ``F <= F_ub``), then the envelopes rebuilt with the new
     bounds, repeated until the bound on ``F`` stops moving (``rtol``), ``rounds`` or the
     time budget. Every tightened bound is valid for every pursuer with ``F <= F_ub``
     (rounded outwards by 1e-7 relative for the LP tolerance). Returns the bounds and the
@@ -119,9 +118,11 @@ def obbt(rlt: RLT, *, rounds: int = 20, time_budget: float = 60.0, rtol: float =
 
     t0 = time.perf_counter()
     N = rlt.n * rlt.n
-    lo, hi = rlt.lo.value.copy(), rlt.hi.value.copy()
+    lo, hi = rlt.lo.copy(), rlt.hi.copy()
     hist = [rlt.lower_bound()]
     for _ in range(rounds):
+        if not np.isfinite(hist[-1]):
+            break
         for v in range(N):
             if time.perf_counter() - t0 > time_budget:
                 break
@@ -133,10 +134,10 @@ def obbt(rlt: RLT, *, rounds: int = 20, time_budget: float = 60.0, rtol: float =
             down = rlt.solve(e)
             if np.isfinite(down):
                 lo[v] = max(lo[v], down * (1 - 1e-7) - 1e-9)
-            if lo[v] > hi[v]:  # nothing with F <= F_ub: the incumbent is optimal
+            if lo[v] > hi[v] or (np.isinf(up) and up < 0):  # nothing with F <= F_ub
                 hist.append(np.inf)
                 return {"lo": lo, "hi": hi, "history": hist, "infeasible": True}
-            rlt.set_bounds(lo, hi)
+        rlt.set_bounds(lo, hi)
         hist.append(rlt.lower_bound())
         if time.perf_counter() - t0 > time_budget or not np.isfinite(hist[-1]) or \
                 hist[-1] - hist[-2] <= rtol * abs(hist[-1]):
@@ -159,7 +160,9 @@ def bound(problem, *, P0, F0, time_limit=None, solver: str | None = None,
     lp = RLT(problem, F0, symmetry=symmetry)
     details = {"products": m * n * n, "orbit": len(lp.orbit[1])}
     if obbt_rounds:
-        ob = obbt(lp, rounds=obbt_rounds, time_budget=time_limit or 60.0)
+        # the budget is what is left of the limit after building and the first solve
+        ob = obbt(lp, rounds=obbt_rounds,
+                  time_budget=max(0.0, (time_limit or 60.0) * 0.9 - clock()))
         details.update(obbt_rounds=len(ob["history"]) - 1, obbt_history=ob["history"])
         value = ob["history"][-1]
     else:
