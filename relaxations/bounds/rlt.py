@@ -92,10 +92,15 @@ class RLT:
 
     def solve(self, c: np.ndarray, solver: str | None = None, time_limit=None):
         """``min c^T vec(M)``; returns the value (``inf`` if infeasible, ``nan`` else)."""
+        import cvxpy as cp
+
         from .mccormick import _solve
 
         self.c.value = c
-        self.solver = _solve(self.problem, solver, time_limit)
+        try:
+            self.solver = _solve(self.problem, solver, time_limit)
+        except cp.error.SolverError:  # a failed LP tightens nothing; the bounds stay valid
+            return np.nan
         st = self.problem.status
         if st in ("infeasible", "infeasible_inaccurate"):
             return np.inf
@@ -103,7 +108,8 @@ class RLT:
             else np.nan
 
     def lower_bound(self, **kw) -> float:
-        return self.solve(self.B.W.ravel(order="F"), **kw)
+        v = self.solve(self.B.W.ravel(order="F"), **kw)
+        return -np.inf if np.isnan(v) else v
 
 
 def obbt(rlt: RLT, *, rounds: int = 20, time_budget: float = 60.0, rtol: float = 1e-3,
@@ -142,7 +148,7 @@ def obbt(rlt: RLT, *, rounds: int = 20, time_budget: float = 60.0, rtol: float =
         if time.perf_counter() - t0 > time_budget or not np.isfinite(hist[-1]) or \
                 hist[-1] - hist[-2] <= rtol * abs(hist[-1]):
             break
-    return {"lo": lo, "hi": hi, "history": hist, "infeasible": not np.isfinite(hist[-1])}
+    return {"lo": lo, "hi": hi, "history": hist, "infeasible": hist[-1] == np.inf}
 
 
 def bound(problem, *, P0, F0, time_limit=None, solver: str | None = None,
