@@ -105,7 +105,7 @@ def _bounds_section(bounds, df) -> list[str]:
         cells = [inst, _fmt(b, ".8g")]
         for m in methods:
             r = g[g["method"] == m]
-            if r.empty or r["lower_bound"].isna().all():
+            if r.empty or not np.isfinite(r["lower_bound"].astype(float)).any():
                 cells.append("" if r.empty else str(r["status"].iloc[0])[:20])
                 continue
             r = r.iloc[0]
