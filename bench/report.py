@@ -45,7 +45,7 @@ def _table(header: list[str], rows: list[list[str]], align: str | None = None) -
             *("| " + " | ".join(r) + " |" for r in rows)]
 
 
-def _plots(df, out: Path, name: str) -> list[str]:
+def _plots(df, out: Path) -> list[str]:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -243,7 +243,7 @@ def write_report(results: str | Path, suite: str, out: str | Path | None = None,
                      for r in fails.itertuples()], "---|---|---|---|---")
         L.append("")
     if (df["kind"] == "design").any():
-        files = _plots(df[df["kind"] == "design"], out, suite)
+        files = _plots(df[df["kind"] == "design"], out)
         L += ["## Profiles", ""]
         L += [f"![profiles]({f})" for f in files if f.endswith(".png")]
         L += ["", "SVG versions: " + ", ".join(f"`{f}`" for f in files if f.endswith(".svg")),

@@ -59,8 +59,9 @@ class Bilinear:
         with np.errstate(invalid="ignore"):
             Y_hi = np.where(np.isfinite(hi), hi, 0.0) * off @ Pe.T
         Y_hi = np.where(((~np.isfinite(hi)) * off) @ (Pe.T > 0) > 0, np.inf, Y_hi)
-        w = problem.pi_p * problem.pi_e
-        q = w[problem.rows] * Pe[problem.rows, problem.cols]
+        from .hunter import q_coefficients
+
+        q = q_coefficients(problem)
         return cls(n, problem.m, problem.rows, problem.cols, Pe, problem.pi_p, problem.pi_e,
                    np.outer(problem.pi_p, problem.pi_e), lo, hi, Y_lo, Y_hi,
                    float(problem.pi_p @ problem.pi_e), q)

@@ -12,12 +12,12 @@ are the Hunter cuts and ``F <= F_ub``. Dimension ``1 + m + n^2``: for the paper'
 from __future__ import annotations
 
 import numpy as np
-import scipy.sparse as sp
 
 from meetingtime import MemoryBudgetError
 
 from ._bilinear import Bilinear, common_cuts
 from ._common import BoundResult, Clock, conic_outcome
+from .rlt import system_map
 
 NAME = "shor"
 REQUIRES = "cvxpy"
@@ -46,17 +46,7 @@ def bound(problem, *, P0, F0, time_limit=None, solver: str = "CLARABEL", max_dim
     Z = X[1:1 + m, 1 + m:]                 # Z[e, v] ~ x_e M_v
     Xx = X[1:1 + m, 1:1 + m]
     # M[i, j] = 1 + sum_e [rows_e = i] sum_{h != k_e} P_e[j, h] Z[e, k_e + n h]
-    r, c = B.rows, B.cols
-    Gi, Gj, Gv = [], [], []
-    for e in range(m):
-        k = c[e]
-        for j in range(n):
-            for h in range(n):
-                if h != k and B.P_e[j, h] != 0:
-                    Gi.append(r[e] + n * j)       # vec index of M[i, j]
-                    Gj.append(e + m * (k + n * h))  # vec(Z) column-major index of Z[e, v]
-                    Gv.append(B.P_e[j, h])
-    G = sp.csr_array((Gv, (Gi, Gj)), shape=(n * n, m * n * n))
+    G = system_map(B)
     A, b = problem.constraints()
     A = A.toarray()
     hi = np.where(np.isfinite(B.M_hi), B.M_hi, 1e9).ravel(order="F")
