@@ -256,7 +256,9 @@ class PursuerProblem:
         and ``L(Ṁ(D)) = D X~ P_e^T``.  For ``D = E_cd`` the right-hand side is the rank-one
         ``e_c (X~ P_e^T)[d, :]``, and column ``cd`` of the first term is
         ``(Λ P_e offdiag(Ṁ(E_cd))^T)[a, b]`` over the edges ``ab``.  The ``m`` solves share
-        one factorisation (``MeetingSystem.solve_many``).
+        one factorisation (``MeetingSystem.solve_many``); on the Krylov capacitance path the
+        ``m`` rank-one solves are never formed (:meth:`KrylovSystem.rank_one_contractions`,
+        ``O(n^4)`` in all).
         """
         t = time.perf_counter()
         _, mt, _, Lam, value = self._solve(np.asarray(x, float), need_grad=True)
@@ -267,6 +269,12 @@ class PursuerProblem:
         np.fill_diagonal(Xt, 0.0)
         R = Xt @ self.P_e.T  # row d: (X~ P_e^T)[d, :]
         T = Lam @ self.P_e
+        if getattr(mt.system, "has_rank_one_contractions", False):
+            # no solves: the rank-one right-hand sides contracted in spectral coordinates
+            H1 = mt.system.rank_one_contractions(R, T, r, c)
+            self.counters.hvp += m
+            self.counters.seconds += time.perf_counter() - t
+            return H1 + H1.T
         H1 = np.empty((m, m))
         chunk = chunk or max(8, min(256, int(2e7 // (n * n))))
         for s in range(0, m, chunk):

@@ -197,3 +197,30 @@ def test_fast_evader_over_all_chains_beats_the_reversible_optimum():
     assert 5.0 <= K < K_rev - 1.0
     tour = fast_evader(graphs.ring(7))
     assert mt.kemeny_constant(tour.P) == pytest.approx(4.0)
+
+
+@pytest.mark.parametrize("graph,evader,seed", [("grid:3x4", "rw", 2), ("grid:4x4", "entropy", 5),
+                                               ("ring:7", "rw", 1)])
+def test_structured_hessian_equals_m_solves(graph, evader, seed):
+    """The O(n^4) spectral contraction (no solves) against the m explicit solves of the
+    same capacitance system, for reversible (real) and non-reversible (complex) bases."""
+    prob = problem(graph, evader)
+    prob.method = "krylov"
+    x = prob.random_feasible(seed)
+    prob.value_and_gradient(x)
+    _, mts, _, Lam, _ = prob._cache
+    assert mts.system.has_rank_one_contractions
+    Xt = np.where(mts.finite, mts.M, 0.0)
+    np.fill_diagonal(Xt, 0.0)
+    Q, T = Xt @ prob.P_e.T, Lam @ prob.P_e
+    H1 = mts.system.rank_one_contractions(Q, T, prob.rows, prob.cols, batch=3)
+    n, r, c = prob.n, prob.rows, prob.cols
+    Cs = np.zeros((prob.m, n, n))
+    Cs[np.arange(prob.m), r, :] = Q[c]
+    Md = np.stack([mts.system.solve(C) for C in Cs])  # one GMRES solve per edge
+    Md[:, np.arange(n), np.arange(n)] = 0.0
+    ref = np.einsum("ah,kbh->abk", T, Md)[r, c, :]
+    assert np.allclose(H1, ref, rtol=1e-9, atol=1e-10 * np.abs(ref).max())
+    d = np.random.default_rng(seed).standard_normal(prob.m)
+    assert np.allclose((H1 + H1.T) @ d, prob.hvp(x, d), rtol=1e-8,
+                       atol=1e-10 * np.abs(H1).max())

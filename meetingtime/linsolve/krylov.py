@@ -144,23 +144,13 @@ class KrylovSystem(MeetingSystem):
         pre, (pi_p, pi_e) = self.pre, self._cap
         n, w = self.n, pi_p * pi_e
         sw, sn = np.linalg.norm(w), np.sqrt(n)
-        if getattr(self, "_cap_lu", None) is None:
-            Kd = np.empty((n, n))
-            for k in range(n):
-                e = np.zeros(n)
-                e[k] = 1.0
-                Kd[:, k] = pre.diag_inverse_of_sandwich_diag(e)
-            Bm = np.zeros((n + 1, n + 1))
-            Bm[:n, :n] = np.eye(n) + Kd
-            Bm[:n, n] = -1.0 / sn
-            Bm[n, :n] = w / sw
-            self._cap_lu = sla.lu_factor(Bm)
+        cap_lu = self._capacitance_lu()
         Cs = np.asarray(Cs, float)
         V, Vinv, W, Winv = pre.V, pre.Vinv, pre.W, pre.Winv
         A1 = _lmul(V, _rmul(_lmul(Vinv, Cs), Winv.T) / pre.R)   # V G~-coordinates of C
         g = np.einsum("kib,ib->ki", A1, W)                        # diag G~^{-1}(C_k)
         c0 = np.einsum("kij,j->ki", Cs, pi_e) @ pi_p / sw
-        z = sla.lu_solve(self._cap_lu, np.vstack([g.real.T, c0]))  # (n + 1, k)
+        z = sla.lu_solve(cap_lu, np.vstack([g.real.T, c0]))  # (n + 1, k)
         d, phi = z[:n].T, z[n] / sn
         Y2 = _rmul(Vinv[None, :, :] * d[:, None, :], Winv.T) * pre.Rt
         X = _rmul(A1 - _lmul(V, Y2), W.T)
@@ -168,6 +158,102 @@ class KrylovSystem(MeetingSystem):
         self.stats.solves += len(Cs)
         self.stats.solve_seconds += time.perf_counter() - t
         return out
+
+    def _capacitance_lu(self, Kd: np.ndarray | None = None):
+        """LU factors of the ``(n+1) x (n+1)`` bordered capacitance matrix (built once from
+        ``K``, whose column ``k`` is ``diag G~^{-1}(P Diag(e_k) Q^T)``: ``n`` applications,
+        unless ``Kd`` is given)."""
+        if getattr(self, "_cap_lu", None) is None:
+            pre, (pi_p, pi_e) = self.pre, self._cap
+            n, w = self.n, pi_p * pi_e
+            sw, sn = np.linalg.norm(w), np.sqrt(n)
+            if Kd is None:
+                Kd = np.empty((n, n))
+                for k in range(n):
+                    e = np.zeros(n)
+                    e[k] = 1.0
+                    Kd[:, k] = pre.diag_inverse_of_sandwich_diag(e)
+            Bm = np.zeros((n + 1, n + 1))
+            Bm[:n, :n] = np.eye(n) + Kd
+            Bm[:n, n] = -1.0 / sn
+            Bm[n, :n] = w / sw
+            self._cap_lu = sla.lu_factor(Bm)
+        return self._cap_lu
+
+    @property
+    def has_rank_one_contractions(self) -> bool:
+        return self._cap is not None
+
+    def rank_one_contractions(self, Q, T, rows, cols, batch: int | None = None):
+        r"""``H[e, k] = Σ_{h ≠ b_e} T[a_e, h] X_k[b_e, h]`` for ``L(X_k) = e_{r_k} Q[c_k, :]``,
+        over the edges ``(a_e, b_e)`` and ``(r_k, c_k)`` given by ``(rows, cols)``.
+
+        The first term of the exact Hessian (:meth:`PursuerProblem.hessian`) without its
+        ``m`` solves: in the spectral coordinates of the capacitance form (module
+        docstring) ``X_k = V Z_k W^T + φ_k 1 1^T`` with
+
+            Z_k = (a b^T) / R - (V^{-1} Diag(d_k) W^{-T}) ⊙ Rt,
+            a = V^{-1} e_{r_k},   b = W^{-1} Q[c_k, :]^T,
+
+        so with ``Ŵ = W^T T^T``, ``Y_c = ((1/R) ⊙ 1 b^T) Ŵ`` (one product per *node* ``c``,
+        shared by the edges of column ``c``) and ``J_i = ((Rt ⊙ 1 W^{-1}[:, i]^T) Ŵ)``:
+
+            (V Z_k Ŵ)[b, a] = Σ_p V[b, p] a_p Y_c[p, a]
+                             - Σ_i d_k[i] Σ_p V[b, p] V^{-1}[p, i] J_i[p, a],
+
+        the capacitance unknowns ``(d_k, φ_k)`` of all ``k`` from one LU solve, and
+        ``H[e, k] = (V Z_k Ŵ)[b_e, a_e] + φ_k Σ_h T[a_e, h] - T[a_e, b_e] d_k[b_e]``
+        (``X_k[b, b] = d_k[b]``).  Cost ``O(n^4 + m^2 n)`` instead of ``m`` solves of
+        ``O(n^3)`` each.  Needs the capacitance path (:attr:`has_rank_one_contractions`).
+        """
+        if self._cap is None:
+            raise SolverError("rank_one_contractions needs the capacitance path")
+        t = time.perf_counter()
+        pre, (pi_p, pi_e) = self.pre, self._cap
+        n, w = self.n, pi_p * pi_e
+        sw, sn = np.linalg.norm(w), np.sqrt(n)
+        V, Vinv, W, Winv = pre.V, pre.Vinv, pre.W, pre.Winv
+        Q, T = np.asarray(Q, float), np.asarray(T, float)
+        rows, cols = np.asarray(rows), np.asarray(cols)
+        m = rows.size
+        dtype = np.result_type(V, W, float)
+        What_W = np.hstack([W.T @ T.T, W.T])          # [Ŵ | W^T]
+        B = Winv @ Q.T                                 # column c: W^{-1} Q[c, :]^T
+        Rinv = 1.0 / pre.R
+        VB = V[cols, :]                                # V[b_e, p]
+        S = np.zeros((m, m), dtype)
+        g = np.zeros((n, m), dtype)
+        J = np.zeros((m, n), dtype)
+        Kd = np.empty((n, n)) if getattr(self, "_cap_lu", None) is None else None
+        batch = batch or max(1, min(64, int(4e7 // (n * n))))
+        by_col = [np.flatnonzero(cols == c) for c in range(n)]
+        for s0 in range(0, n, batch):
+            cs = np.arange(s0, min(n, s0 + batch))
+            # Y_c and U_c = ((1/R) ⊙ 1 b_c^T) [Ŵ | W^T] for a batch of c: one GEMM
+            Mc = Rinv[None, :, :] * B.T[cs][:, None, :]
+            YU = (Mc.reshape(-1, n) @ What_W).reshape(cs.size, n, 2 * n)
+            Mt = pre.Rt[None, :, :] * Winv.T[cs][:, None, :]
+            JU = (Mt.reshape(-1, n) @ What_W).reshape(cs.size, n, 2 * n)
+            for j, c in enumerate(cs):
+                Yc, Uc = YU[j, :, :n], YU[j, :, n:]
+                J[:, c] = (VB * JU[j, :, rows]) @ Vinv[:, c]
+                if Kd is not None:  # the capacitance matrix's column c, from the same GEMM
+                    Kd[:, c] = ((V * JU[j, :, n:].T) @ Vinv[:, c]).real
+                ks = by_col[c]
+                if ks.size == 0:
+                    continue
+                A = Vinv[:, rows[ks]]
+                S[:, ks] = (VB * Yc[:, rows].T) @ A
+                g[:, ks] = (V * Uc.T) @ A
+        c0 = pi_p[rows] * (Q[cols] @ pi_e) / sw
+        z = sla.lu_solve(self._capacitance_lu(Kd), np.vstack([g.real, c0]))
+        d, phi = z[:n], z[n] / sn                      # (n, m), (m,)
+        main = S - J @ d
+        H = (main.real if np.iscomplexobj(main) else main)
+        H += np.outer(T.sum(1)[rows], phi) - T[rows, cols][:, None] * d[cols, :]
+        self.stats.solves += m
+        self.stats.solve_seconds += time.perf_counter() - t
+        return H
 
     def _diag_pt_y_q(self, Y):
         """``diag(P_p^T Y P_e)``."""
