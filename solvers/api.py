@@ -6,6 +6,7 @@ import time
 from types import ModuleType
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from meetingtime import PursuerProblem, UnknownMethodError, is_reversible
 
@@ -13,6 +14,8 @@ from . import ipopt_casadi, mirror, scipy_methods, sqp
 from .result import DesignResult, restore_feasibility
 
 __all__ = ["METHODS", "available_methods", "design_pursuer", "starting_points"]
+
+BLAS_SINGLE_THREAD_MAX_N = 100  # one BLAS thread up to here (see design_pursuer)
 
 # name -> (module, fixed keyword arguments)
 METHODS: dict[str, tuple[ModuleType, dict]] = {
@@ -73,7 +76,8 @@ def starting_points(problem: PursuerProblem, starts: int, seed: int = 0):
 
 def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str = "osqp",
                    starts: int = 1, seed: int = 0, x0=None, tol: float = 1e-8,
-                   time_limit: float | None = None, **options) -> DesignResult:
+                   time_limit: float | None = None, blas_threads: int | str | None = "auto",
+                   **options) -> DesignResult:
     """Design the pursuer minimising the mean meeting time (Problem 1).
 
     Parameters
@@ -90,6 +94,11 @@ def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str 
         A starting chain (``n x n``) or edge vector, used as the first start.
     time_limit : float, optional
         Wall-clock budget in seconds for the whole call (shared by the starts).
+    blas_threads : int, "auto" or None
+        BLAS threads during the call (``threadpoolctl``), the same for every method:
+        ``"auto"`` is one thread for ``n <= 100`` — at these sizes waking a second thread
+        costs more than it saves (4 x 4 grid: 0.12 s instead of 0.25 s per SQP run) — and
+        the library default above; ``None`` leaves the default.
 
     Returns
     -------
@@ -114,6 +123,15 @@ def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str 
     kw = dict(fixed, tol=tol, **options)
     if mod is sqp:
         kw["qp_solver"] = qp_solver
+    if blas_threads == "auto":
+        blas_threads = 1 if problem.n <= BLAS_SINGLE_THREAD_MAX_N else None
+    with threadpool_limits(limits=blas_threads, user_api="blas"):
+        best = _run_starts(problem, mod, pts, kw, time_limit, t0)
+    best.extras["total_seconds"] = time.perf_counter() - t0
+    return best
+
+
+def _run_starts(problem, mod, pts, kw, time_limit, t0) -> DesignResult:
     best, best_ok, summaries = None, False, []
     for label, x in pts:
         left = None if time_limit is None else time_limit - (time.perf_counter() - t0)
@@ -127,5 +145,4 @@ def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str 
         if best is None or (ok and (not best_ok or res.objective < best.objective)):
             best, best_ok = res, ok
     best.extras["starts"] = summaries
-    best.extras["total_seconds"] = time.perf_counter() - t0
     return best

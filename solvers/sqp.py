@@ -51,11 +51,45 @@ def _psd(H: np.ndarray, floor: float) -> np.ndarray:
     return (V * lam) @ V.T
 
 
+def _face_model(H: np.ndarray, A: np.ndarray, x: np.ndarray, floor: float,
+                flip: bool = True) -> np.ndarray:
+    r"""A positive definite model that equals the exact Hessian on the current face.
+
+    With ``F = {i : x_i > 0}`` and ``N`` an orthonormal basis of the null space of
+    ``A_eq[:, F]`` (the directions that keep the equalities and the active bounds), the
+    reduced Hessian ``N^T H_FF N = U diag(λ) U^T`` is what governs a local minimiser
+    (second-order conditions); only its negative eigenvalues are flipped:
+
+        B_FF = N U diag(max(|λ|, floor)) U^T N^T + μ (I - N N^T),   B_AA = diag(max(|H_ii|, floor)),
+
+    with ``μ`` the largest of them and no coupling between free and active variables.
+    Flipping the eigenvalues of the *whole* ``H`` instead perturbs the reduced Hessian
+    wherever ``H`` is indefinite off the face, which costs Newton's fast local convergence.
+    """
+    import scipy.linalg as sla
+
+    F = np.flatnonzero(x > 0)
+    Hs = (H + H.T) / 2
+    B = np.diag(np.maximum(np.abs(np.diag(Hs)), floor))
+    if F.size == 0:
+        return B
+    N = sla.null_space(A[:, F])
+    if N.shape[1] == 0:
+        return B
+    lam, U = np.linalg.eigh(N.T @ Hs[np.ix_(F, F)] @ N)
+    lam = np.maximum(np.abs(lam) if flip else lam, floor)
+    NU = N @ U
+    mu = float(lam.max())
+    BF = (NU * lam) @ NU.T + mu * (np.eye(F.size) - N @ N.T)
+    B[np.ix_(F, F)] = (BF + BF.T) / 2
+    return B
+
+
 def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
           hessian: str = "hybrid", tol: float = 1e-8, max_iter: int = 1000,
           time_limit: float | None = None, radius: float = 0.1, qp_eps: float = 1e-10,
           qp_time_limit: float | None = 60.0, record_qps: bool = False, start: str = "",
-          refresh: int = 10,
+          refresh: int = 10, newton_switch: float = 0.0, model: str = "eig",
           callback=None) -> DesignResult:
     """Run SQP from ``x0`` (feasible, finite objective); see the module docstring.
 
@@ -63,7 +97,14 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
     ----------
     qp_solver : str
         QP backend name (``solvers.qp.available_backends()``).
-    hessian : {"bfgs", "exact"}
+    hessian : {"hybrid", "bfgs", "exact"}
+        ``"hybrid"``: damped BFGS, the exact Hessian every ``refresh`` accepted steps and
+        at every step once a step decreased ``F`` by less than ``newton_switch``
+        (relative) or the KKT residual fell below ``newton_switch`` (Newton's local
+        convergence, where BFGS would crawl).
+    model : {"face", "eig"}
+        How an exact Hessian is made positive definite: exact on the current face
+        (:func:`_face_model`) or absolute eigenvalues of the whole matrix.
     tol : float
         Stop when the scaled KKT residual is below ``tol``.
     radius : float
@@ -86,9 +127,16 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
                       iterations=0, counters0=c0, timer=timer, qp_solver=qp_solver,
                       start=start, message="the start has pairs that never meet")
     scale = max(1.0, float(np.abs(g).max()))
-    B = (np.eye(m) * scale if hessian in ("bfgs", "hybrid")
-         else _psd(problem.hessian(x), 1e-8 * scale))
-    n_acc = 0
+    A_dense = A.toarray()
+
+    def exact_model(x_):
+        H = problem.hessian(x_)
+        if model in ("face", "face-clip"):
+            return _face_model(H, A_dense, x_, 1e-8 * scale, flip=model == "face")
+        return _psd(H, 1e-8 * scale)
+
+    B = np.eye(m) * scale if hessian in ("bfgs", "hybrid") else exact_model(x)
+    n_acc, newton = 0, hessian == "exact"
     history, qps = [], []
     qp_solves = qp_failures = 0
     status, kkt, d_prev, duals, last_step = "max_iter", np.inf, None, None, np.inf
@@ -144,8 +192,12 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
         if accepted:
             f_t, g_t = problem.value_and_gradient(x_t)
             n_acc += 1
-            if hessian == "exact" or (hessian == "hybrid" and n_acc % refresh == 0):
-                B = _psd(problem.hessian(x_t), 1e-8 * scale)
+            if hessian == "hybrid" and not newton and (
+                    f - f_t < newton_switch * abs(f) or kkt < newton_switch):
+                newton = True
+                history.append({"iter": it, "event": "newton: exact Hessian at every step"})
+            if newton or (hessian == "hybrid" and n_acc % refresh == 0):
+                B = exact_model(x_t)
             else:
                 B = _bfgs_update(B, s, g_t - g)
             x, f, g, d_prev = x_t, f_t, g_t, d

@@ -224,3 +224,27 @@ def test_structured_hessian_equals_m_solves(graph, evader, seed):
     d = np.random.default_rng(seed).standard_normal(prob.m)
     assert np.allclose((H1 + H1.T) @ d, prob.hvp(x, d), rtol=1e-8,
                        atol=1e-10 * np.abs(H1).max())
+
+
+def test_face_model_is_positive_definite_and_exact_on_the_face():
+    from solvers.sqp import _face_model
+
+    rng = np.random.default_rng(4)
+    m, k = 12, 4
+    A = rng.standard_normal((k, m))
+    x = np.abs(rng.standard_normal(m))
+    x[[1, 5, 7]] = 0.0  # active bounds
+    F = np.flatnonzero(x > 0)
+    N = np.linalg.svd(A[:, F])[2][k:].T  # null space of A[:, F]
+    Rr = rng.standard_normal((m, m))
+    H = Rr + Rr.T
+    Z = N.T @ H[np.ix_(F, F)] @ N
+    H[np.ix_(F, F)] += N @ (np.eye(N.shape[1]) * (1 - np.linalg.eigvalsh(Z).min())) @ N.T
+    B = _face_model(H, A, x, 1e-8)
+    assert np.linalg.eigvalsh(B).min() > 0
+    for _ in range(5):  # directions that keep the equalities and the active bounds
+        d = np.zeros(m)
+        d[F] = N @ rng.standard_normal(N.shape[1])
+        assert d @ B @ d == pytest.approx(d @ H @ d, rel=1e-10)
+    Hn = -np.eye(m)  # negative curvature on the face is clipped to the floor, never kept
+    assert np.linalg.eigvalsh(_face_model(Hn, A, x, 1e-8, flip=False)).min() > 0

@@ -27,7 +27,7 @@ __all__ = [
 _MODULES = (dense, sparse, krylov)
 _REGISTRY: dict[str, MethodSpec] = {m.SPEC.name: m.SPEC for m in _MODULES}
 
-DENSE_MAX_N = 10
+DENSE_MAX_N = 20
 SPARSE_MAX_N = 60
 
 
@@ -50,7 +50,7 @@ def _nnz(P) -> int:
 
 
 def choose_method(n: int, all_finite: bool, stochastic: bool = True) -> str:
-    """``"dense"`` for ``n <= 10``; ``"sparse"`` when some pairs never meet or the rows do
+    """``"dense"`` for ``n <= 20``; ``"sparse"`` when some pairs never meet or the rows do
     not sum to 1 (an optimizer's infeasible iterate), for ``n <= 60`` — the fast
     capacitance path of ``"krylov"`` needs all pairs finite and stochastic chains;
     ``"krylov"`` otherwise.  Thresholds from ``meetingtime bench linsolve``."""
