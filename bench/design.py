@@ -37,7 +37,7 @@ def _job(k: int, method: str, qp_solver: str, starts: int, time_limit: float) ->
 
     prob = build_problem(f"grid:{k}x{k}", "rw")
     kw = {"qp_solver": qp_solver} if qp_solver else {}
-    res = design_pursuer(prob, method=method, starts=starts, seed=0, tol=1e-8,
+    res = design_pursuer(prob, method=method, starts=starts, seed=0, tol=tolerance(k),
                          time_limit=time_limit, **kw)
     return {"objective": res.objective, "solver_status": res.status,
             "kkt": res.kkt_residual, "feasible": res.verification.feasible,
@@ -47,12 +47,19 @@ def _job(k: int, method: str, qp_solver: str, starts: int, time_limit: float) ->
             "m": prob.m}
 
 
+def tolerance(k: int) -> float:
+    """KKT tolerance of every method on the ``k x k`` grid: 1e-8, and the issue's target
+    1e-6 from 20 x 20 up."""
+    return 1e-6 if k >= 20 else 1e-8
+
+
 def run_design(sides=SIDES, time_limit: float = 600.0, progress: bool = True,
                methods=None) -> list[dict]:
     rows = []
     for k in sides:
         plan = [(m, q, 1) for m, q, kmax in PLAN if k <= kmax]
-        plan.append(("sqp", "daqp", 4))  # multistart, for the best known value
+        if k < 20:  # multistart, for the best known value (beyond the limit at 20 x 20)
+            plan.append(("sqp", "daqp", 4))
         if methods:
             plan = [p for p in plan if p[0] in methods]
         for method, qp, starts in plan:
@@ -81,7 +88,9 @@ def write_report(rows: list[dict], out: Path, time_limit: float) -> None:
          f"Machine: {machine()}. Grid k x k vs the RW evader, pi_p = pi_e. One start "
          f"(the same for every method) unless `starts` says otherwise; limit {time_limit:g} s "
          "per run (timeouts are recorded, not dropped). Objective recomputed by the core "
-         "evaluator; gap = (objective - best known) / best known.", "",
+         "evaluator; gap = (objective - best known) / best known. KKT tolerance 1e-8 "
+         "(1e-6 from 20 x 20 up) for every method; BLAS threads as `design_pursuer` sets "
+         "them (one up to n = 100).", "",
          "| grid | method | QP backend | starts | status | feasible | time (s) | eval (s) "
          "| QP (s) | objective | gap | KKT | iterations |",
          "|---|---|---|---:|---|---|---:|---:|---:|---:|---:|---:|---:|"]
