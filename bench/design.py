@@ -99,6 +99,8 @@ def write_report(rows: list[dict], out: Path, time_limit: float) -> None:
         gap = (obj - best[r["grid"]]) / best[r["grid"]] if obj is not None and \
             r["grid"] in best else None
         st = r["status"] if r["status"] != "ok" else r.get("solver_status", "ok")
+        if r["status"] == "crash" and r.get("error"):
+            st += f": {str(r['error'])[:90]}"
         feas = "" if r["status"] != "ok" else ("yes" if r.get("feasible") else "**no**")
         L.append(f"| {r['grid']} | {r['method']} | {r['qp_solver']} | {r['starts']} | {st} "
                  f"| {feas} | {r.get('seconds', 0):.2f} | {r.get('eval_seconds', 0):.2f} "
@@ -106,7 +108,7 @@ def write_report(rows: list[dict], out: Path, time_limit: float) -> None:
                  f"| {'' if gap is None else f'{gap:.1e}'} "
                  f"| {'' if r.get('kkt') is None else format(r['kkt'], '.1e')} "
                  f"| {r.get('iterations', '')} |")
-    L += ["", "## Speed-ups of SQP (daqp, one start) at equal or better objective", ""]
+    L += ["", "## Speed-ups of SQP (daqp, one start), time ratio peer / SQP", ""]
     by = {(r["grid"], r["method"], r["qp_solver"], r["starts"]): r for r in rows}
     for grid in dict.fromkeys(r["grid"] for r in rows):
         ours = by.get((grid, "sqp", "daqp", 1))
@@ -123,9 +125,13 @@ def write_report(rows: list[dict], out: Path, time_limit: float) -> None:
             ratio = float(p.get("seconds") or time_limit) / max(float(ours["seconds"]), 1e-9)
             worse = p["status"] != "ok" or float(p.get("objective") or 1e300) > \
                 float(ours["objective"]) * (1 + 1e-6)
+            better = p["status"] == "ok" and float(p.get("objective") or 1e300) < \
+                float(ours["objective"]) * (1 - 1e-6)
             tag = ">=" if p["status"] == "timeout" else ""
-            parts.append(f"{peer} {tag}{ratio:.1f}x" + (" (peer's objective worse)" if worse
-                                                        else ""))
+            note = (" (peer's objective worse)" if worse else
+                    " (**SQP's objective worse**: not a like-for-like speed-up)" if better
+                    else "")
+            parts.append(f"{peer} {tag}{ratio:.1f}x{note}")
         L.append(f"- {grid}: SQP {ours['seconds']:.2f} s; " + "; ".join(parts))
     (out / "design.md").write_text("\n".join(L) + "\n")
     write_csv(rows, out / "design.csv")
