@@ -183,6 +183,8 @@ class PursuerProblem:
         x0 = self._cache[1].M if self._cache is not None and self._cache[1] is not None \
             else None
         opts = {"basis_e": self._basis_e} if self._basis_e is not None else {}
+        if not np.all(np.isfinite(x)):
+            raise MeetingTimeError("x has NaN or infinite entries")
         if not np.all(x >= -1e-12):
             raise MeetingTimeError("x has negative entries; evaluate nonnegative points only")
         P = np.clip(P, 0.0, None)

@@ -179,3 +179,19 @@ def test_meeting_ends_the_walk_even_next_to_a_trap():
         M = mt.meeting_times(P_p, P_e, method=method)
         assert M[2, 1] == pytest.approx(1 / 0.75)
         assert np.isinf(M[1, 1])  # from (1, 1) the pursuer may fall into the trap 0
+
+
+@pytest.mark.parametrize("err", [3e-9, 3e-7, 5e-6])
+def test_krylov_on_rows_off_by_rounding_matches_sparse_lu(err):
+    """An optimizer's iterate whose rows are off by ``err`` (SLSQP: 3e-7 at n = 400): the
+    capacitance form as refined approximate inverse, checked on the true residual."""
+    rng = np.random.default_rng(7)
+    n = 14
+    P_p = random_chain(rng, n, "sparse")
+    P_e = random_chain(rng, n, "reversible")
+    P_p = P_p * (1 + err * rng.uniform(-1, 1, size=(n, 1)))  # rows sum to 1 +- err
+    kry = mt.solve_meeting_times(P_p, P_e, "krylov", stochastic=False)
+    ref = mt.solve_meeting_times(P_p, P_e, "sparse", stochastic=False)
+    assert "capacitance" in kry.system.stats.notes
+    assert np.allclose(kry.M, ref.M, rtol=1e-10, atol=0)
+    assert kry.system.has_rank_one_contractions == (err <= 1e-8)

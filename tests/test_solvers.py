@@ -248,3 +248,15 @@ def test_face_model_is_positive_definite_and_exact_on_the_face():
         assert d @ B @ d == pytest.approx(d @ H @ d, rel=1e-10)
     Hn = -np.eye(m)  # negative curvature on the face is clipped to the floor, never kept
     assert np.linalg.eigvalsh(_face_model(Hn, A, x, 1e-8, flip=False)).min() > 0
+
+
+def test_evaluating_a_bad_point_says_what_is_wrong():
+    prob = problem("ring:5", "rw")
+    x = prob.random_feasible(0)
+    bad = x.copy()
+    bad[0] = np.nan
+    with pytest.raises(mt.MeetingTimeError, match="NaN"):
+        prob.objective(bad)
+    bad[0] = -1e-3
+    with pytest.raises(mt.MeetingTimeError, match="negative"):
+        prob.objective(bad)

@@ -33,9 +33,11 @@ import scipy.sparse.linalg as spla
 
 from ..errors import SolverError
 from .base import MeetingSystem, MethodSpec
-from .stein import SteinPreconditioner
+from .stein import UNIT_TOL, SteinPreconditioner
 
 NAME = "krylov"
+NEAR_STOCHASTIC_DIRECT = 1e-8    # row-sum error up to which the capacitance formulas are used
+NEAR_STOCHASTIC_REFINED = 1e-5   # ... and up to which they serve as refined approximate inverses
 
 
 def memory_bytes(n: int, nnz_p: int, nnz_e: int, restart: int = 40) -> int:
@@ -69,17 +71,22 @@ class KrylovSystem(MeetingSystem):
         super().__init__(_as_operator(P_p), _as_operator(P_e), finite)
         t = time.perf_counter()
         self.rtol, self.restart, self.maxiter = rtol, restart, maxiter
+        # nearly stochastic (an optimizer's iterate off by rounding, e.g. SLSQP's rows off by
+        # 3e-7 at n = 400): the capacitance form is then an approximate inverse, iterative
+        # refinement on the true residual (_refined) finishes, and the unit eigenvalue
+        # product, off by as much as the rows, is still deflated
+        err = max(_row_sum_error(P_p), _row_sum_error(P_e))
+        self._refine_steps = 2 if err <= 1e-12 else 8
+        self._direct_ok = err <= NEAR_STOCHASTIC_DIRECT
         self.pre = (
             None if preconditioner == "none"
-            else SteinPreconditioner(P_p, P_e, preconditioner, basis_p, basis_e)
+            else SteinPreconditioner(P_p, P_e, preconditioner, basis_p, basis_e,
+                                     unit_tol=max(UNIT_TOL, 100 * err))
         )
         self._cap = None
         if self.pre is not None:
             self.stats.notes.append(f"stein:{self.pre.kind}, deflated {self.pre.n_deflated}")
-            # nearly stochastic (an optimizer's iterate off by rounding): the capacitance form
-            # is then an approximate inverse and iterative refinement (_refined) finishes
-            stochastic = max(_row_sum_error(P_p), _row_sum_error(P_e)) <= 1e-8
-            if (self.all_finite and stochastic and self.pre.kind != "schur"
+            if (self.all_finite and err <= NEAR_STOCHASTIC_REFINED and self.pre.kind != "schur"
                     and self.pre.n_deflated == 1):
                 self._cap = (_left_unit_vector(P_p), _left_unit_vector(P_e))
                 self.stats.notes.append("capacitance")
@@ -138,7 +145,7 @@ class KrylovSystem(MeetingSystem):
         """Many right-hand sides: with the capacitance path, form the ``(n+1) x (n+1)``
         bordered capacitance matrix explicitly (``n + 1`` applications, ``O(n^4)``) and
         LU-factor it once; every solve is then direct (seven ``n x n`` products, no GMRES)."""
-        if self._cap is None or len(Cs) < max(4, self.n // 8):
+        if self._cap is None or not self._direct_ok or len(Cs) < max(4, self.n // 8):
             return super().solve_many(Cs)
         t = time.perf_counter()
         pre, (pi_p, pi_e) = self.pre, self._cap
@@ -182,7 +189,9 @@ class KrylovSystem(MeetingSystem):
 
     @property
     def has_rank_one_contractions(self) -> bool:
-        return self._cap is not None
+        """The capacitance path with (nearly) stochastic chains: its formulas are then exact
+        to rounding and need no refinement."""
+        return self._cap is not None and self._direct_ok
 
     def rank_one_contractions(self, Q, T, rows, cols, batch: int | None = None):
         r"""``H[e, k] = Σ_{h ≠ b_e} T[a_e, h] X_k[b_e, h]`` for ``L(X_k) = e_{r_k} Q[c_k, :]``,
@@ -206,8 +215,9 @@ class KrylovSystem(MeetingSystem):
         (``X_k[b, b] = d_k[b]``).  Cost ``O(n^4 + m^2 n)`` instead of ``m`` solves of
         ``O(n^3)`` each.  Needs the capacitance path (:attr:`has_rank_one_contractions`).
         """
-        if self._cap is None:
-            raise SolverError("rank_one_contractions needs the capacitance path")
+        if not self.has_rank_one_contractions:
+            raise SolverError("rank_one_contractions needs the capacitance path and "
+                              "stochastic chains")
         t = time.perf_counter()
         pre, (pi_p, pi_e) = self.pre, self._cap
         n, w = self.n, pi_p * pi_e
@@ -262,13 +272,14 @@ class KrylovSystem(MeetingSystem):
         return np.einsum("ib,ib->i", PtY, Qt)
 
     def _refined(self, solve, op, C, x0):
-        """``solve`` plus up to two steps of iterative refinement on the true residual."""
+        """``solve`` plus iterative refinement on the true residual (two steps at most,
+        eight for chains whose rows are off by more than rounding)."""
         t = time.perf_counter()
         C = np.asarray(C, dtype=float)
         X = solve(C, None if x0 is None else np.asarray(x0, float))
         cnorm = max(np.linalg.norm(C), 1e-300)
         res = np.linalg.norm(op(X) - C) / cnorm
-        for _ in range(2):
+        for _ in range(self._refine_steps):
             if res <= self.rtol:
                 break
             X = X + solve(C - op(X), None)

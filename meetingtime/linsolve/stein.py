@@ -107,9 +107,13 @@ class SteinPreconditioner:
     basis_p, basis_e : SpectralBasis, optional
         Precomputed bases (:func:`spectral_basis`), e.g. the evader's, fixed across many
         pursuers.
+    unit_tol : float
+        Eigenvalue products with ``|1 - λ μ| < unit_tol`` are deflated (larger for chains
+        whose rows are off by rounding: their unit eigenvalue is off by as much).
     """
 
-    def __init__(self, P_p, P_e, kind: str = "auto", basis_p=None, basis_e=None):
+    def __init__(self, P_p, P_e, kind: str = "auto", basis_p=None, basis_e=None,
+                 unit_tol: float = UNIT_TOL):
         P, Q = _dense(P_p), _dense(P_e)
         bp = bq = None
         if kind != "schur":
@@ -120,7 +124,7 @@ class SteinPreconditioner:
             lam, self.V, self.Vinv = bp.lam, bp.V, bp.Vinv
             mu, self.W, self.Winv = bq.lam, bq.V, bq.Vinv
             R = 1.0 - np.outer(lam, mu)
-            unit = np.abs(R) < UNIT_TOL
+            unit = np.abs(R) < unit_tol
             R[unit] = 1.0
             self.R = R
             # λ_a μ_b / R_ab: V^{-1} G~^{-1}(P Diag(d) Q^T) W^{-T} = (V^{-1} Diag(d) W^{-T}) ⊙ Rt
@@ -133,7 +137,7 @@ class SteinPreconditioner:
             self.S, self.Uq = sla.schur(Q.astype(complex), output="complex")
             t, s = np.diag(self.T), np.diag(self.S)
             fac = 1.0 - np.outer(t, s)  # fac[i, j] = 1 - T_ii S_jj
-            self.F = (np.abs(fac) < UNIT_TOL).astype(float)
+            self.F = (np.abs(fac) < unit_tol).astype(float)
             self.n_deflated = int(self.F.sum())
 
     # --- the low-rank terms of the meeting-time operator, in spectral coordinates -------
