@@ -24,6 +24,19 @@ __all__ = ["run_qp_replay"]
 
 INSTANCES = ("grid:4x4", "grid:6x6", "grid:10x10")
 
+WHY = """Why (the measurements above; the mechanisms are the backends' documented designs):
+the subproblems are dense (a BFGS or exact Hessian) with `2n - 1` equalities and box bounds,
+and consecutive QPs of one run differ little. A dual active-set method on dense data (`daqp`)
+factors the Hessian once, adds the equalities and the few active bounds one at a time with
+low-rank updates and returns exact zeros: the smallest times and residuals at every size.
+`quadprog` (Goldfarb–Idnani, also dual active set) does the same work with slower dense
+updates. The interior-point solvers (`clarabel`, `piqp`, `cvxopt`, `ecos`) factor a KKT
+system at every interior iteration and do not use the previous solution; `ecos` (a conic
+solver, the QP posed as an SOCP) misses the 1e-7 residuals. The first-order solvers (`osqp`,
+`scs`: ADMM; `qpalm`: proximal augmented Lagrangian) need many iterations to reach these
+tolerances; `proxqp` is fast but misses the tolerance on a few QPs. `highs` has an active-set
+QP solver designed for sparse problems."""
+
 
 def record(graph: str, max_qps: int | None = None):
     """The QPs of one SQP run (the first ``max_qps`` of them, if given)."""
@@ -54,6 +67,10 @@ def _job(graph: str, backend: str, per_qp_limit: float, path: str) -> dict:
 
     with open(path, "rb") as fh:
         qps = pickle.load(fh)
+    if qps:  # untimed warm-up: the backend's imports and first-call set-up are not solve time
+        q = qps[0]
+        solve_qp(q["H"], q["q"], q["A"], q["b"], q["lb"], q["ub"], backend, eps_abs=1e-9,
+                 time_limit=per_qp_limit)
     times, ok, found, prev = [], 0, 0, None
     worst = 0.0
     for q in qps:
@@ -111,7 +128,8 @@ def write_report(rows, out: Path, time_limit: float, max_qps: int | None = None)
          "box bounds (nonnegativity and trust region). eps_abs = 1e-9 where the backend "
          "has a tolerance; success: primal and dual residuals and duality gap <= 1e-7 "
          f"(recomputed by qpsolvers). Limit {time_limit:g} s per sequence, 60 s per QP "
-         "where the backend supports a time limit.", "",
+         "where the backend supports a time limit; each backend first solves the first QP "
+         "once, untimed (imports and first-call set-up are not solve time).", "",
          "| instance | m | backend | status | success / QPs | found | total (s) | median (ms) "
          "| max (ms) | worst residual |", "|---|---:|---|---|---:|---:|---:|---:|---:|---:|"]
     for r in rows:
@@ -120,6 +138,15 @@ def write_report(rows, out: Path, time_limit: float, max_qps: int | None = None)
                  f"| {r.get('found', '')} | {r.get('total_seconds', 0):.3f} "
                  f"| {r.get('median_ms') or 0:.2f} | {r.get('max_ms') or 0:.1f} "
                  f"| {r.get('worst_residual', float('nan')):.1e} |")
+    L += ["", "## Fastest backends (every QP solved to 1e-7)", ""]
+    for inst in dict.fromkeys(r["instance"] for r in rows):
+        ok = sorted((r for r in rows if r["instance"] == inst and r["status"] == "ok"
+                     and r.get("qps") and r.get("success") == r.get("qps")),
+                    key=lambda r: r["total_seconds"])
+        if ok:
+            L.append(f"- {inst}: " + ", ".join(
+                f"{r['backend']} {r['total_seconds']:.3g} s" for r in ok[:4]))
+    L += ["", WHY]
     (out / "qp_replay.md").write_text("\n".join(L) + "\n")
     write_csv(rows, out / "qp_replay.csv")
 
