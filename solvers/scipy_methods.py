@@ -32,7 +32,7 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, variant: str = "slsqp",
     A = A.toarray()
     fd = variant.endswith("-fd")
     method = "SLSQP" if variant.startswith("slsqp") else "trust-constr"
-    best = {"x": np.asarray(x0, float), "f": np.inf}
+    best = {"x": np.asarray(x0, float), "f": np.inf, "nit": 0}
     literal = literal_objective(problem) if fd else None
     t_lit = [0.0, 0]
 
@@ -54,6 +54,7 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, variant: str = "slsqp",
     def track(xk, *args):
         xk = np.asarray(getattr(xk, "x", xk), float)
         best["x"] = xk.copy()
+        best["nit"] += 1  # the iterations so far, also when the time limit interrupts
 
     kw = dict(bounds=Bounds(np.zeros(problem.m), np.ones(problem.m)), callback=track)
     if method == "SLSQP":
@@ -70,7 +71,7 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, variant: str = "slsqp",
         best["x"], nit, message = res.x, int(getattr(res, "nit", 0)), str(res.message)
         status = "converged" if res.success else f"failed: {res.message}"
     except _OutOfTime:
-        status = "time_limit"
+        status, nit = "time_limit", best["nit"]
     x = restore_feasibility(problem, best["x"])
     out = finish(problem, x, method=variant, status=status, claimed=problem.objective(x),
                  tol=tol, iterations=nit, counters0=c0, timer=timer, start=start,

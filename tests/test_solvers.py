@@ -260,3 +260,10 @@ def test_evaluating_a_bad_point_says_what_is_wrong():
     bad[0] = -1e-3
     with pytest.raises(mt.MeetingTimeError, match="negative"):
         prob.objective(bad)
+
+
+def test_a_peer_stopped_by_its_time_limit_reports_its_iterations():
+    prob = problem("grid:8x8", "rw")
+    res = design_pursuer(prob, method="slsqp", time_limit=0.5)
+    assert res.status == "time_limit" and res.iterations > 0
+    assert res.verification.feasible  # the last iterate, restored and re-verified
