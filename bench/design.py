@@ -127,7 +127,8 @@ def write_report(rows: list[dict], out: Path, time_limit: float) -> None:
                 float(ours["objective"]) * (1 + 1e-6)
             better = p["status"] == "ok" and float(p.get("objective") or 1e300) < \
                 float(ours["objective"]) * (1 - 1e-6)
-            tag = ">=" if p["status"] == "timeout" else ""
+            tag = ">=" if p["status"] == "timeout" or \
+                p.get("solver_status") == "time_limit" else ""
             note = (" (peer's objective worse)" if worse else
                     " (**SQP's objective worse**: not a like-for-like speed-up)" if better
                     else "")
