@@ -25,17 +25,19 @@ __all__ = ["run_qp_replay"]
 INSTANCES = ("grid:4x4", "grid:6x6", "grid:10x10")
 
 WHY = """Why (the measurements above; the mechanisms are the backends' documented designs):
-the subproblems are dense (a BFGS or exact Hessian) with `2n - 1` equalities and box bounds,
-and consecutive QPs of one run differ little. A dual active-set method on dense data (`daqp`)
-factors the Hessian once, adds the equalities and the few active bounds one at a time with
-low-rank updates and returns exact zeros: the smallest times and residuals at every size.
-`quadprog` (Goldfarb–Idnani, also dual active set) does the same work with slower dense
-updates. The interior-point solvers (`clarabel`, `piqp`, `cvxopt`, `ecos`) factor a KKT
-system at every interior iteration and do not use the previous solution; `ecos` (a conic
-solver, the QP posed as an SOCP) misses the 1e-7 residuals. The first-order solvers (`osqp`,
-`scs`: ADMM; `qpalm`: proximal augmented Lagrangian) need many iterations to reach these
-tolerances; `proxqp` is fast but misses the tolerance on a few QPs. `highs` has an active-set
-QP solver designed for sparse problems."""
+the subproblems are dense (a BFGS or exact Hessian) with `2n - 1` equalities and box bounds.
+A dual active-set method on dense data (`daqp`) factors the Hessian once, adds the
+equalities and the few active bounds one at a time with low-rank updates and returns exact
+zeros: the smallest times and residuals at every size. `quadprog` (Goldfarb–Idnani, also dual
+active set) does the same work with slower dense updates and falls far behind as `m` grows.
+ADMM with one cached factorisation of a fixed KKT matrix (`scs`, `osqp`) is competitive once
+the QPs are large (second and third at 20 x 20 on the first QPs of the run, whose Hessians are
+close to a multiple of the identity), but `osqp` is erratic on the later, ill-conditioned QPs
+of small instances (its maximum per-QP time at 6 x 6). The interior-point solvers (`clarabel`,
+`piqp`, `cvxopt`) factor a new KKT system at every interior iteration and do not use the
+previous solution; `ecos` (the QP posed as an SOCP) misses the 1e-7 residuals, and so do
+`qpalm` and `proxqp` on the larger instances. `highs` has an active-set QP solver designed for
+sparse problems; here it is slow and misses the tolerance on some QPs."""
 
 
 def record(graph: str, max_qps: int | None = None):
