@@ -202,7 +202,8 @@ def chain_structure(P) -> ChainStructure:
     np.logical_or.at(leaves, labels[r], labels[r] != labels[c])
     recurrent = tuple(classes[k] for k in range(n_comp) if not leaves[k])
     transient = np.flatnonzero(np.isin(labels, np.flatnonzero(leaves)))
-    periods = tuple(_period(S, cls) for cls in recurrent)
+    loop = S.diagonal() != 0  # a class with a self-loop is aperiodic: no BFS needed
+    periods = tuple(1 if loop[cls].any() else _period(S, cls) for cls in recurrent)
     return ChainStructure(classes, recurrent, transient, periods)
 
 

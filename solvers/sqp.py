@@ -145,7 +145,7 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
     for it in range(1, max_iter + 1):
         # the cheap estimate (QP duals) first; the exact one (an LP) when it may matter
         kkt = problem.kkt_residual(x, g, multipliers=duals, solve_lp=False)
-        if kkt > tol and (duals is None or it % 10 == 0 or last_step < 1e-4
+        if kkt > tol and (it % 10 == 0 or last_step < 1e-4
                           or (kkt <= 1e3 * tol and it % 2 == 0)):
             # our iterates' zeros are exact (active-set QP steps): one free-set threshold;
             # finish() checks the result independently with both
