@@ -250,7 +250,8 @@ class PursuerProblem:
         self.counters.seconds += time.perf_counter() - t
         return H[self.rows, self.cols]
 
-    def hessian(self, x: np.ndarray, chunk: int | None = None) -> np.ndarray:
+    def hessian(self, x: np.ndarray, chunk: int | None = None,
+                structured: bool = True) -> np.ndarray:
         """The full ``m x m`` Hessian on the edges, with ``m`` forward solves only.
 
         From the HVP formulas (NOTES.md) the Hessian's bilinear form is
@@ -260,7 +261,7 @@ class PursuerProblem:
         ``(Λ P_e offdiag(Ṁ(E_cd))^T)[a, b]`` over the edges ``ab``.  The ``m`` solves share
         one factorisation (``MeetingSystem.solve_many``); on the Krylov capacitance path the
         ``m`` rank-one solves are never formed (:meth:`KrylovSystem.rank_one_contractions`,
-        ``O(n^4)`` in all).
+        ``O(n^4)`` in all; ``structured=False`` forces the ``m`` solves).
         """
         t = time.perf_counter()
         _, mt, _, Lam, value = self._solve(np.asarray(x, float), need_grad=True)
@@ -271,7 +272,7 @@ class PursuerProblem:
         np.fill_diagonal(Xt, 0.0)
         R = Xt @ self.P_e.T  # row d: (X~ P_e^T)[d, :]
         T = Lam @ self.P_e
-        if getattr(mt.system, "has_rank_one_contractions", False):
+        if structured and getattr(mt.system, "has_rank_one_contractions", False):
             # no solves: the rank-one right-hand sides contracted in spectral coordinates
             H1 = mt.system.rank_one_contractions(R, T, r, c)
             self.counters.hvp += m

@@ -190,3 +190,11 @@ def test_suites_load_and_validate(tmp_path):
         run_sweep(_suite(1), tmp_path, methods=["sqp/nosuchqp"], progress=False)
     with ResultStore(tmp_path) as st:
         assert st.count() == 0
+
+
+def test_bench_hessian_job_compares_both_ways():
+    from bench.hessian import _job
+
+    out = _job(4, True)
+    assert out["m"] == 64 and out["difference"] < 1e-9 and out["hvp_check"] < 1e-9
+    assert out["structured_seconds"] > 0 and out["solves_seconds"] > 0
