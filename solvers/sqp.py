@@ -25,7 +25,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
-from meetingtime import EvalCounters, PursuerProblem
+from meetingtime import EvalCounters, PursuerProblem, UnknownMethodError
 
 from .qp import solve_qp
 from .result import DesignResult, Timer, finish, restore_feasibility
@@ -102,9 +102,12 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
         at every step once a step decreased ``F`` by less than ``newton_switch``
         (relative) or the KKT residual fell below ``newton_switch`` (Newton's local
         convergence, where BFGS would crawl).
-    model : {"face", "eig"}
-        How an exact Hessian is made positive definite: exact on the current face
-        (:func:`_face_model`) or absolute eigenvalues of the whole matrix.
+    model : {"eig", "face", "face-clip"}
+        How an exact Hessian is made positive definite: absolute eigenvalues of the whole
+        matrix (default), or exact on the current face (:func:`_face_model`), its negative
+        eigenvalues flipped (``"face"``) or clipped to a floor (``"face-clip"``).  On grids
+        6 x 6 .. 10 x 10 the face models and ``newton_switch > 0`` cost iterations
+        (``bench/results/design.md`` uses the defaults).
     tol : float
         Stop when the scaled KKT residual is below ``tol``.
     radius : float
@@ -127,7 +130,10 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
                       iterations=0, counters0=c0, timer=timer, qp_solver=qp_solver,
                       start=start, message="the start has pairs that never meet")
     scale = max(1.0, float(np.abs(g).max()))
-    A_dense = A.toarray()
+    if model not in ("eig", "face", "face-clip"):
+        raise UnknownMethodError(f"unknown Hessian model {model!r}; use 'eig', 'face' or "
+                                 "'face-clip'")
+    A_dense = A.toarray() if model != "eig" else None
 
     def exact_model(x_):
         H = problem.hessian(x_)

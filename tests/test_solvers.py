@@ -267,3 +267,8 @@ def test_a_peer_stopped_by_its_time_limit_reports_its_iterations():
     res = design_pursuer(prob, method="slsqp", time_limit=0.5)
     assert res.status == "time_limit" and res.iterations > 0
     assert res.verification.feasible  # the last iterate, restored and re-verified
+
+
+def test_sqp_rejects_an_unknown_hessian_model():
+    with pytest.raises(mt.UnknownMethodError, match="Hessian model"):
+        design_pursuer(problem("ring:5", "rw"), method="sqp", model="bogus")
