@@ -97,7 +97,8 @@ def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str 
     blas_threads : int, "auto" or None
         BLAS threads during the call (``threadpoolctl``), the same for every method:
         ``"auto"`` is one thread for ``n <= 100`` — at these sizes waking a second thread
-        costs more than it saves (4 x 4 grid: 0.12 s instead of 0.25 s per SQP run) — and
+        costs more than it saves (compare ``meetingtime design --graph grid:4x4 --method
+        sqp --qp-solver daqp --blas-threads auto`` and ``--blas-threads none``) — and
         the library default above; ``None`` leaves the default.
 
     Returns

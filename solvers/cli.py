@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import json
 from pathlib import Path
 
@@ -38,11 +39,22 @@ def build_problem(graph: str, evader: str, pi: str | None = None) -> PursuerProb
     return PursuerProblem(A, P_e, pi_e, pi_p, name=f"{graph} vs {evader}")
 
 
+def _threads(text: str):
+    """``--blas-threads``: ``auto``, ``none`` or a positive integer."""
+    if text in ("auto", "none"):
+        return None if text == "none" else text
+    if text.isdigit() and int(text) > 0:
+        return int(text)
+    raise argparse.ArgumentTypeError(f"expected 'auto', 'none' or a positive integer, not {text!r}")
+
+
 def _cmd(args) -> int:
     prob = build_problem(args.graph, args.evader, args.pi_p)
+    prob.method = args.eval_method
     res = design_pursuer(prob, method=args.method, qp_solver=args.qp_solver,
                          starts=args.starts, seed=args.seed, tol=args.tol,
-                         time_limit=args.time_limit)
+                         time_limit=args.time_limit,
+                         blas_threads=args.blas_threads)
     if args.save:
         p = Path(args.save)
         if p.suffix == ".csv":
@@ -83,5 +95,10 @@ def register(subparsers) -> None:
     p.add_argument("--tol", type=float, default=1e-8)
     p.add_argument("--time-limit", type=float, default=None)
     p.add_argument("--save", default=None, help="write P_p to .npy or .csv")
+    p.add_argument("--eval-method", default="auto",
+                   choices=["auto", "dense", "sparse", "krylov"],
+                   help="meeting-time method for the evaluations")
+    p.add_argument("--blas-threads", default="auto", type=_threads,
+                   help="'auto' (one thread up to n = 100), 'none' (library default) or N")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=_cmd)

@@ -272,3 +272,18 @@ def test_a_peer_stopped_by_its_time_limit_reports_its_iterations():
 def test_sqp_rejects_an_unknown_hessian_model():
     with pytest.raises(mt.UnknownMethodError, match="Hessian model"):
         design_pursuer(problem("ring:5", "rw"), method="sqp", model="bogus")
+
+
+@pytest.mark.parametrize("flags", [["--eval-method", "krylov", "--blas-threads", "1"],
+                                   ["--eval-method", "dense", "--blas-threads", "none"]])
+def test_cli_design_evaluation_method_and_threads_give_the_same_optimum(capsys, flags):
+    assert main(["design", "--graph", "ring:5", "--evader", "rw", "--pi-p", "uniform",
+                 "--json", *flags]) == 0
+    assert json.loads(capsys.readouterr().out)["objective"] == pytest.approx(56 / 11,
+                                                                            rel=1e-8)
+
+
+def test_cli_design_rejects_a_bad_thread_count(capsys):
+    with pytest.raises(SystemExit):
+        main(["design", "--graph", "ring:5", "--blas-threads", "two"])
+    assert "positive integer" in capsys.readouterr().err

@@ -53,7 +53,9 @@ def choose_method(n: int, all_finite: bool, stochastic: bool = True) -> str:
     """``"dense"`` for ``n <= 20``; ``"sparse"`` when some pairs never meet or the rows do
     not sum to 1 (an optimizer's infeasible iterate), for ``n <= 60`` — the fast
     capacitance path of ``"krylov"`` needs all pairs finite and stochastic chains;
-    ``"krylov"`` otherwise.  Thresholds from ``meetingtime bench linsolve``."""
+    ``"krylov"`` otherwise.  Thresholds from ``meetingtime bench linsolve`` (one solve)
+    and, for ``"dense"`` inside an optimizer (per-point set-up included),
+    ``meetingtime design --graph grid:4x4 --method sqp --eval-method dense|krylov``."""
     if n <= DENSE_MAX_N:
         return "dense"
     if not (all_finite and stochastic) and n <= SPARSE_MAX_N:
