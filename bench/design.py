@@ -27,6 +27,7 @@ PLAN = (
     ("sqp", "daqp", 20), ("sqp", "osqp", 6), ("sqp", "piqp", 8), ("sqp", "proxqp", 8),
     ("slsqp", "", 20), ("ipopt", "", 10), ("trust-constr", "", 5), ("mirror", "", 6),
     ("slsqp-fd", "", 6), ("ipopt-casadi", "", 5), ("trust-constr-fd", "", 3),
+    ("slsqp-fd-matrix", "", 5), ("ipopt-casadi-matrix", "", 4),
 )
 SIDES = (3, 4, 5, 6, 8, 10, 20)
 
@@ -91,6 +92,14 @@ def write_report(rows: list[dict], out: Path, time_limit: float) -> None:
          "evaluator; gap = (objective - best known) / best known. KKT tolerance 1e-8 "
          "(1e-6 from 20 x 20 up) for every method; BLAS threads as `design_pursuer` sets "
          "them (one up to n = 100).", "",
+         "Methods: `sqp` is ours (the QP backend named); the paper-literal peers evaluate the "
+         "dense Kronecker formula of Theorem 1 — `slsqp-fd-matrix` (SciPy SLSQP, finite "
+         "differences) and `ipopt-casadi-matrix` (IPOPT, CasADi's exact AD) take Problem 1 "
+         "verbatim (all n² entries of P_p, p_ij = 0 off the graph as equality rows), "
+         "`slsqp-fd`, `trust-constr-fd` and `ipopt-casadi` the same on the edge variables; "
+         "the fair peers `slsqp`, `trust-constr` and `ipopt` get our adjoint gradient (and "
+         "`ipopt` our exact Hessian). `mirror` is our entropic mirror descent. Every method "
+         "has the same 2n - 1 independent equality rows.", "",
          "| grid | method | QP backend | starts | status | feasible | time (s) | eval (s) "
          "| QP (s) | objective | gap | KKT | iterations |",
          "|---|---|---|---:|---|---|---:|---:|---:|---:|---:|---:|---:|"]
@@ -115,7 +124,8 @@ def write_report(rows: list[dict], out: Path, time_limit: float) -> None:
         if not ours or ours["status"] != "ok":
             continue
         parts = []
-        for peer in ("slsqp-fd", "ipopt-casadi", "slsqp", "ipopt", "trust-constr"):
+        for peer in ("slsqp-fd-matrix", "ipopt-casadi-matrix", "slsqp-fd", "ipopt-casadi",
+                     "slsqp", "ipopt", "trust-constr"):
             p = by.get((grid, peer, "", 1))
             if not p:
                 continue

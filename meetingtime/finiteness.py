@@ -16,7 +16,7 @@ from math import gcd
 import numpy as np
 import scipy.sparse as sp
 
-from .chains import chain_structure
+from .chains import ChainStructure, chain_structure
 
 __all__ = ["finite_pairs"]
 
@@ -54,7 +54,22 @@ def _backward_closure(Sp, Se, seeds: np.ndarray, mark: np.ndarray, through_offdi
     return mark
 
 
-def finite_pairs(P_p, P_e) -> np.ndarray:
+def _irreducible_with_loop(P, max_n: int = 100) -> bool:
+    """True if the dense ``P`` (``n <= max_n``) is irreducible and has a self-loop (hence
+    aperiodic): transitive closure by ``ceil(log2 n)`` squarings of ``I + S``.  False
+    means "not shown" (the caller falls back to :func:`chain_structure`)."""
+    if sp.issparse(P) or P.shape[0] > max_n:
+        return False
+    S = np.asarray(P) > 0
+    if not S.diagonal().any():
+        return False
+    R = (S | np.eye(S.shape[0], dtype=bool)).astype(np.float64)
+    for _ in range(max(1, int(np.ceil(np.log2(S.shape[0]))))):
+        R = np.minimum(R @ R, 1.0)
+    return bool(R.min() > 0)
+
+
+def finite_pairs(P_p, P_e, *, structure_e: ChainStructure | None = None) -> np.ndarray:
     """Boolean ``(n, n)`` mask, true where the meeting time ``M[i, j]`` is finite.
 
     Fast path: if both chains are irreducible and ``gcd(period(P_p), period(P_e)) = 1``
@@ -63,9 +78,14 @@ def finite_pairs(P_p, P_e) -> np.ndarray:
     costing at most ``O(nnz(P_p) nnz(P_e))`` (done with sparse products, never forming the
     Kronecker matrix): first from the diagonal (pairs that *can* meet), then from the pairs
     that cannot (pairs that can reach one of those before meeting have infinite mean).
+    ``structure_e``: ``chain_structure(P_e)`` if already known (an optimizer's fixed
+    evader).
     """
     n = P_p.shape[0]
-    sp_p, se = chain_structure(P_p), chain_structure(P_e)
+    se = chain_structure(P_e) if structure_e is None else structure_e
+    if se.irreducible and _irreducible_with_loop(P_p):  # period 1: no class search
+        return np.ones((n, n), dtype=bool)
+    sp_p = chain_structure(P_p)
     if sp_p.irreducible and se.irreducible and gcd(sp_p.periods[0], se.periods[0]) == 1:
         return np.ones((n, n), dtype=bool)
     Sp, Se = _support(P_p), _support(P_e)

@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.sparse as sp
 
-from .chains import check_distribution, validate_chain
+from .chains import chain_structure, check_distribution, validate_chain
 from .errors import DimensionMismatchError, InvalidChainError, MeetingTimeError, SolverError
 from .finiteness import finite_pairs
 from .graphs import as_adjacency
@@ -114,6 +114,8 @@ class PursuerProblem:
         self._basis_e = spectral_basis(self.P_e) if n > 10 else None
         self._cache: tuple | None = None
         self._finite_cache: tuple | None = None
+        self._all_finite_support: np.ndarray | None = None  # a support known to meet surely
+        self._structure_e = None  # chain_structure(P_e), computed on first use
         self._constraints: tuple | None = None
 
     @contextmanager
@@ -179,6 +181,14 @@ class PursuerProblem:
         if self._cache is not None and np.array_equal(self._cache[0], x):
             if not need_grad or self._cache[2] is not None:
                 return self._cache
+            mt = self._cache[1]  # the forward solve is done: the adjoint solve only
+            try:
+                value, G, Lam = _value_and_grad(mt, self.P_e, self._W)
+            except SolverError:
+                pass  # recompute from scratch below (with the fallback)
+            else:
+                self._cache = (self._cache[0], mt, G, Lam, value)
+                return self._cache
         P = self.to_matrix(x)
         x0 = self._cache[1].M if self._cache is not None and self._cache[1] is not None \
             else None
@@ -204,11 +214,23 @@ class PursuerProblem:
 
     def _finite(self, P: np.ndarray) -> np.ndarray:
         """:func:`finite_pairs` depends on the supports only: reuse it while the pursuer's
-        support is unchanged (most iterates of an optimizer)."""
-        key = np.packbits(P > 0).tobytes()
+        support is unchanged (most iterates of an optimizer).  Finiteness of *every* pair
+        is monotone in the support — if every pair can reach the diagonal, it still can
+        when edges are added — so a superset of a support known to be all-finite needs no
+        graph search either."""
+        support = P > 0
+        key = np.packbits(support).tobytes()
         if self._finite_cache is not None and self._finite_cache[0] == key:
             return self._finite_cache[1]
-        finite = finite_pairs(P, self.P_e)
+        known = self._all_finite_support
+        if known is not None and np.all(support >= known):
+            finite = np.ones((self.n, self.n), dtype=bool)
+        else:
+            if self._structure_e is None:
+                self._structure_e = chain_structure(self.P_e)
+            finite = finite_pairs(P, self.P_e, structure_e=self._structure_e)
+            if finite.all() and (known is None or support.sum() < known.sum()):
+                self._all_finite_support = support
         self._finite_cache = (key, finite)
         return finite
 
@@ -305,7 +327,8 @@ class PursuerProblem:
     # --- optimality and verification -----------------------------------------------------
     def kkt_residual(self, x: np.ndarray, g: np.ndarray | None = None,
                      multipliers=None, solve_lp: bool = True,
-                     free_tols: tuple[float, ...] = (1e-9, 1e-6)) -> float:
+                     free_tols: tuple[float, ...] = (1e-9, 1e-6),
+                     accept_below: float | None = None) -> float:
         """Scaled first-order residual over the polytope, independent of any solver's claim.
 
         For multipliers ``λ`` of ``A_eq`` and ``r = ∇F - A_eq^T λ`` the KKT conditions of
@@ -316,7 +339,11 @@ class PursuerProblem:
         ``multipliers`` given (e.g. a QP's equality duals) are tried as further candidates
         only.  Primal feasibility residuals are included.  ``solve_lp=False`` skips the LP
         and uses the given multipliers only (a cheap upper bound, for inner loops);
-        ``free_tols`` are the free-set thresholds tried (one LP each).
+        ``free_tols`` are the free-set thresholds tried (one LP each).  ``accept_below``
+        (for an optimizer's stopping test): first try the cheap candidates (the given
+        multipliers and the least-squares multipliers of the free set
+        ``x_i > free_tols[0]``) and skip the LPs if one of them already certifies a
+        residual below it (any ``λ`` gives an upper bound).
         """
         x = np.asarray(x, float)
         if g is None:
@@ -331,14 +358,32 @@ class PursuerProblem:
         def natural(lam):
             return float(np.abs(np.minimum(x, gs - At @ lam)).max())
 
+        given = [] if multipliers is None else [np.asarray(c, float) / scale
+                                                 for c in multipliers]
+        if accept_below is not None and solve_lp:
+            cheap = [*given, self._least_squares_multipliers(At, gs, x, free_tols[0])]
+            best = max(min(natural(lam) for lam in cheap), max(self.feasibility(x).values()))
+            if best <= accept_below:
+                return best
         # two free-set thresholds: exact zeros (active-set solvers) and interior-point
         # iterates whose "zeros" are small positive numbers
         cands = ([self._violation_minimising_multipliers(At, gs, x, t) for t in free_tols]
                  if solve_lp or multipliers is None else [])
-        if multipliers is not None:
-            cands.extend(np.asarray(c, float) / scale for c in multipliers)
+        cands.extend(given)
         best = min(natural(lam) for lam in cands)
         return max(best, max(self.feasibility(x).values()))
+
+    @staticmethod
+    def _least_squares_multipliers(At, g, x, free_tol: float = 1e-9) -> np.ndarray:
+        """``λ = argmin ||(g - A^T λ)_F||_2`` over the free set ``F = {x_i > free_tol}``
+        (where the reduced gradient must vanish); dense for small problems, LSQR else."""
+        free = np.flatnonzero(x > free_tol)
+        AF = sp.csr_array(At)[free]
+        if AF.shape[0] * AF.shape[1] <= 2_000_000:
+            return np.linalg.lstsq(AF.toarray(), g[free], rcond=None)[0]
+        from scipy.sparse.linalg import lsqr
+
+        return lsqr(AF, g[free], atol=1e-14, btol=1e-14, iter_lim=10 * AF.shape[1])[0]
 
     def _violation_minimising_multipliers(self, At, g, x, free_tol: float = 1e-9):
         """``λ`` minimising ``t`` subject to ``r = g - A^T λ >= -t`` everywhere and
@@ -410,11 +455,15 @@ def balance_flows(W: np.ndarray, pi: np.ndarray, tol: float = 1e-15,
     """``diag(u) W diag(v)`` with row and column sums ``pi`` (Sinkhorn–Knopp on a dense
     nonnegative ``W``): the flows ``F = Π P`` of a chain with stationary ``pi`` on the
     support of ``W``.  Column sums are exact after each step; iterates until the row sums
-    are within ``tol`` (relative)."""
+    are within ``tol`` (relative), or until the error stalls at rounding level (below
+    ``1e-13`` and no longer decreasing: ``tol`` may lie below what floating point attains)."""
     u, v = np.ones_like(pi), np.ones_like(pi)
+    prev = np.inf
     for _ in range(max_iter):
         u = pi / (W @ v)
         v = pi / (W.T @ u)
-        if np.abs(u * (W @ v) / pi - 1).max() <= tol:
+        err = np.abs(u * (W @ v) / pi - 1).max()
+        if err <= tol or (err <= 1e-13 and err >= prev):
             break
+        prev = err
     return u[:, None] * W * v[None, :]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import inspect
 import time
 from types import ModuleType
 
@@ -121,6 +122,12 @@ def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str 
         pts.append(("x0", problem.from_matrix(x0) if x0.ndim == 2 else x0))
     if starts > len(pts):
         pts += starting_points(problem, starts - len(pts), seed)
+    accepted = [k for k, v in inspect.signature(mod.solve).parameters.items()
+                if v.kind is v.KEYWORD_ONLY and k not in ("time_limit", "start", "variant")]
+    unknown = sorted(set(options) - set(accepted))
+    if unknown:  # a misspelt option must not be silently ignored by a peer
+        raise UnknownMethodError(f"method {method!r} has no option {', '.join(unknown)}; "
+                                 f"its options: {', '.join(sorted(accepted))}")
     kw = dict(fixed, tol=tol, **options)
     if mod is sqp:
         kw["qp_solver"] = qp_solver

@@ -5,7 +5,10 @@
   (exact Hessian) — what a user would write;
 * ``ipopt``: IPOPT fed our adjoint gradient and our exact Hessian (assembled from ``m``
   forward solves, :meth:`PursuerProblem.hessian`) through CasADi ``Callback`` objects —
-  the fair peer; ``hessian="limited-memory"`` uses IPOPT's L-BFGS instead.
+  the fair peer; ``hessian="limited-memory"`` uses IPOPT's L-BFGS instead;
+* ``ipopt-casadi-matrix``: the symbolic model of Problem 1 verbatim, over all ``n²``
+  entries of ``P_p`` with ``p_ij = 0`` off the graph as equality rows
+  (:func:`solvers._literal.matrix_formulation`).
 
 Both use the same ``2n - 1`` independent linear equalities and ``0 <= x <= 1``.
 """
@@ -16,9 +19,10 @@ import numpy as np
 
 from meetingtime import EvalCounters, PursuerProblem
 
+from ._literal import matrix_formulation
 from .result import DesignResult, Timer, finish, restore_feasibility
 
-NAMES = ("ipopt", "ipopt-casadi")
+NAMES = ("ipopt", "ipopt-casadi", "ipopt-casadi-matrix")
 
 
 def available() -> bool:
@@ -125,11 +129,14 @@ def _callbacks(problem: PursuerProblem):
     return Obj("F")
 
 
-def _literal_expression(problem: PursuerProblem, x):
+def _literal_expression(problem: PursuerProblem, x, matrix: bool = False):
     import casadi as ca
 
     n = problem.n
-    P = ca.MX(ca.Sparsity.triplet(n, n, problem.rows.tolist(), problem.cols.tolist()), x)
+    if matrix:  # x = vec(P_p), column-major like CasADi's reshape
+        P = ca.reshape(x, n, n)
+    else:
+        P = ca.MX(ca.Sparsity.triplet(n, n, problem.rows.tolist(), problem.cols.tolist()), x)
     K = ca.kron(ca.DM(problem.P_e), ca.densify(P))
     keep = 1.0 - np.eye(n).ravel(order="F")
     A = ca.MX.eye(n * n) - K @ ca.diag(ca.DM(keep))
@@ -144,8 +151,15 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, variant: str = "ipopt",
 
     timer = Timer()
     c0 = EvalCounters(**vars(problem.counters))
-    A, b = problem.constraints()
-    x = ca.MX.sym("x", problem.m)
+    matrix = variant == "ipopt-casadi-matrix"
+    if matrix:
+        form = matrix_formulation(problem)
+        A, b = form.A, form.b
+        x0 = form.lift(np.asarray(x0, float))
+    else:
+        A, b = problem.constraints()
+        A = A.toarray()
+    x = ca.MX.sym("x", A.shape[1])
     opts = {"ipopt.tol": tol, "ipopt.max_iter": max_iter, "ipopt.print_level": 0,
             "print_time": False, "ipopt.sb": "yes"}
     if time_limit is not None:
@@ -156,21 +170,25 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, variant: str = "ipopt",
         if hessian == "limited-memory":
             opts["ipopt.hessian_approximation"] = "limited-memory"
     else:
-        f = _literal_expression(problem, x)
-    g = ca.DM(A.toarray()) @ x
+        f = _literal_expression(problem, x, matrix=matrix)
+    g = ca.DM(A) @ x
     solver = ca.nlpsol("pursuer", "ipopt", {"x": x, "f": f, "g": g}, opts)
     with problem.allowing_infeasible():
         sol = solver(x0=x0, lbx=0, ubx=1, lbg=b, ubg=b)
     stats = solver.stats()
-    xs = restore_feasibility(problem, np.asarray(sol["x"]).ravel())
+    xs, extras = np.asarray(sol["x"]).ravel(), {}
+    if matrix:  # back to the edges; what the solver left off the graph is reported
+        extras["off_graph"] = form.off_graph(xs)
+        xs = form.drop(xs)
+    xs = restore_feasibility(problem, xs)
     ret = stats.get("return_status", "")
     status = "converged" if stats.get("success") else {
         "Maximum_WallTime_Exceeded": "time_limit", "Maximum_Iterations_Exceeded": "max_iter",
     }.get(ret, f"failed: {ret}")
     out = finish(problem, xs, method=variant, status=status, claimed=float(sol["f"]),
                  tol=tol, iterations=int(stats.get("iter_count", 0)), counters0=c0,
-                 timer=timer, start=start, message=ret)
-    if variant == "ipopt-casadi":  # evaluation happens inside CasADi's graph
+                 timer=timer, start=start, message=ret, extras=extras)
+    if variant.startswith("ipopt-casadi"):  # evaluation happens inside CasADi's graph
         t_eval = sum(v for k, v in stats.items() if k.startswith("t_wall_nlp_"))
         out.eval_seconds += t_eval
         out.nfev += int(stats.get("n_call_nlp_f", 0))

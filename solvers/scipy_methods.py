@@ -1,7 +1,10 @@
 """SciPy baselines: ``SLSQP`` and ``trust-constr``, each with finite-difference gradients
 of the paper-literal objective (what a user writes from the paper: ``slsqp-fd``,
 ``trust-constr-fd``) and with our adjoint gradient and evaluator (the fair peers:
-``slsqp``, ``trust-constr``).  The same ``2n - 1`` independent equality rows as ours.
+``slsqp``, ``trust-constr``).  ``slsqp-fd-matrix`` is Problem 1 verbatim: the unknown is
+the whole matrix ``P_p`` (``n²`` entries, ``p_ij = 0`` off the graph as equality rows,
+:func:`solvers._literal.matrix_formulation`).  The same ``2n - 1`` independent row-sum and
+stationarity rows as ours.
 """
 
 from __future__ import annotations
@@ -13,10 +16,10 @@ from scipy.optimize import Bounds, LinearConstraint, minimize
 
 from meetingtime import EvalCounters, PursuerProblem
 
-from ._literal import literal_objective
+from ._literal import literal_objective, matrix_formulation
 from .result import DesignResult, Timer, finish, restore_feasibility
 
-NAMES = ("slsqp", "slsqp-fd", "trust-constr", "trust-constr-fd")
+NAMES = ("slsqp", "slsqp-fd", "slsqp-fd-matrix", "trust-constr", "trust-constr-fd")
 
 
 class _OutOfTime(Exception):
@@ -28,12 +31,18 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, variant: str = "slsqp",
           start: str = "", **_) -> DesignResult:
     timer = Timer()
     c0 = EvalCounters(**vars(problem.counters))
-    A, b = problem.constraints()
-    A = A.toarray()
-    fd = variant.endswith("-fd")
+    matrix = variant.endswith("-matrix")
+    fd = "-fd" in variant
+    if matrix:  # the unknown is vec(P_p), n² entries
+        form = matrix_formulation(problem)
+        A, b, nvar = form.A, form.b, form.A.shape[1]
+        z0 = form.lift(np.asarray(x0, float))
+    else:
+        A, b = problem.constraints()
+        A, nvar, z0 = A.toarray(), problem.m, np.asarray(x0, float)
     method = "SLSQP" if variant.startswith("slsqp") else "trust-constr"
-    best = {"x": np.asarray(x0, float), "f": np.inf, "nit": 0}
-    literal = literal_objective(problem) if fd else None
+    best = {"x": z0, "f": np.inf, "nit": 0}
+    literal = literal_objective(problem, matrix=matrix) if fd else None
     t_lit = [0.0, 0]
 
     def check_time():
@@ -56,7 +65,7 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, variant: str = "slsqp",
         best["x"] = xk.copy()
         best["nit"] += 1  # the iterations so far, also when the time limit interrupts
 
-    kw = dict(bounds=Bounds(np.zeros(problem.m), np.ones(problem.m)), callback=track)
+    kw = dict(bounds=Bounds(np.zeros(nvar), np.ones(nvar)), callback=track)
     if method == "SLSQP":
         cons = [{"type": "eq", "fun": lambda x: A @ x - b, "jac": lambda x: A}]
         opts = {"maxiter": max_iter, "ftol": tol * 1e-2}
@@ -72,10 +81,14 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, variant: str = "slsqp",
         status = "converged" if res.success else f"failed: {res.message}"
     except _OutOfTime:
         status, nit = "time_limit", best["nit"]
+    extras = {}
+    if matrix:  # back to the edges; what the solver left off the graph is reported
+        extras["off_graph"] = form.off_graph(best["x"])
+        best["x"] = form.drop(best["x"])
     x = restore_feasibility(problem, best["x"])
     out = finish(problem, x, method=variant, status=status, claimed=problem.objective(x),
                  tol=tol, iterations=nit, counters0=c0, timer=timer, start=start,
-                 message=message)
+                 message=message, extras=extras)
     if fd:  # count the literal evaluations as evaluation time
         out.eval_seconds += t_lit[0]
         out.nfev += t_lit[1]

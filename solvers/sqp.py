@@ -4,7 +4,10 @@ Each iteration, at a feasible ``x`` with gradient ``g`` (adjoint method, one for
 one adjoint solve of the Kronecker system), solves the trust-region QP
 
     min_d  g^T d + ½ d^T B d
-    s.t.   A_eq d = 0,   max(-x, -Δ) <= d <= min(1 - x, Δ)
+    s.t.   A_eq d = 0,   max(-x, -Δ) <= d <= Δ
+
+(``x + d <= 1`` is implied by the row sums and ``x + d >= 0``; left out, the QP's
+equality duals are the KKT multipliers of the problem itself)
 
 with a backend chosen by name (:mod:`solvers.qp`).  The constraints are linear, so the
 QP step keeps feasibility up to the backend's tolerance; :func:`restore_feasibility`
@@ -155,7 +158,8 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
                           or (kkt <= 1e3 * tol and it % 2 == 0)):
             # our iterates' zeros are exact (active-set QP steps): one free-set threshold;
             # finish() checks the result independently with both
-            kkt = problem.kkt_residual(x, g, multipliers=duals, free_tols=(1e-9,))
+            kkt = problem.kkt_residual(x, g, multipliers=duals, free_tols=(1e-9,),
+                                       accept_below=tol)
         if kkt <= tol:
             status = "converged"
             break
@@ -165,7 +169,9 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
         if radius < 1e-14:
             status = "radius_collapsed"
             break
-        lb, ub = np.maximum(-x, -radius), np.minimum(1 - x, radius)
+        # no upper bound 1 - x: implied by the row sums and x + d >= 0, and a redundant
+        # active bound would make the QP's equality duals useless as KKT multipliers
+        lb, ub = np.maximum(-x, -radius), np.full(m, radius)
         if record_qps:
             qps.append({"H": B.copy(), "q": g.copy(), "A": A.copy(), "b": zeros,
                         "lb": lb, "ub": ub})

@@ -195,3 +195,30 @@ def test_krylov_on_rows_off_by_rounding_matches_sparse_lu(err):
     assert "capacitance" in kry.system.stats.notes
     assert np.allclose(kry.M, ref.M, rtol=1e-10, atol=0)
     assert kry.system.has_rank_one_contractions == (err <= 1e-8)
+
+
+@given(chain_pairs(kinds=("dense", "sparse", "periodic", "lazy_tour", "reducible")))
+def test_irreducible_with_loop_shortcut_never_claims_wrongly(pair):
+    from meetingtime.finiteness import _irreducible_with_loop
+
+    P_p, _ = pair
+    if _irreducible_with_loop(P_p):
+        s = mt.chain_structure(P_p)
+        assert s.irreducible and s.periods == (1,)
+    s = mt.chain_structure(P_p)
+    if s.irreducible and np.diagonal(P_p).max() > 0:
+        assert _irreducible_with_loop(P_p)  # complete on dense input
+
+
+def test_problem_finiteness_cache_follows_the_support():
+    """The problem reuses an all-finite answer for supersets of its support (finiteness
+    is monotone); every answer must still equal a fresh graph search."""
+    A = graphs.ring(4)
+    P_e = np.roll(np.eye(4), 1, axis=1)  # a tour: the evader is periodic
+    prob = mt.PursuerProblem(A, P_e, np.full(4, 0.25), np.full(4, 0.25))
+    rng = np.random.default_rng(3)
+    for _ in range(60):
+        W = A * (rng.random((4, 4)) < rng.uniform(0.3, 1.0))
+        W[np.arange(4), (np.arange(4) + rng.integers(0, 2, 4) * 2 - 1) % 4] = 1.0  # a step
+        P = W / W.sum(1, keepdims=True)
+        assert np.array_equal(prob._finite(P), mt.finite_pairs(P, P_e))

@@ -287,3 +287,65 @@ def test_cli_design_rejects_a_bad_thread_count(capsys):
     with pytest.raises(SystemExit):
         main(["design", "--graph", "ring:5", "--blas-threads", "two"])
     assert "positive integer" in capsys.readouterr().err
+
+
+def test_gradient_after_objective_at_the_same_point_reuses_the_forward_solve():
+    prob = problem("grid:3x3", "entropy")
+    x = prob.random_feasible(4)
+    prob.objective(x)
+    f1, g1 = prob.value_and_gradient(x)  # the cached forward solve, an adjoint solve
+    fresh = problem("grid:3x3", "entropy")
+    f2, g2 = fresh.value_and_gradient(x)
+    assert f1 == pytest.approx(f2, rel=1e-12)
+    np.testing.assert_allclose(g1, g2, rtol=1e-10, atol=1e-12)
+
+
+def test_kkt_accept_below_is_an_upper_bound_and_certifies_only_true_optima():
+    prob = problem("ring:5", "rw", uniform=False)
+    res = design_pursuer(prob, qp_solver="daqp")
+    x = prob.from_matrix(res.P)
+    full = prob.kkt_residual(x)
+    cheap = prob.kkt_residual(x, accept_below=1e-6)
+    assert full <= cheap + 1e-15 and cheap <= 1e-6
+    y = prob.random_feasible(1)  # far from optimal: the cheap test must not certify it
+    assert prob.kkt_residual(y, accept_below=1e-6) > 1e-6
+    assert prob.kkt_residual(y, accept_below=1e-6) >= prob.kkt_residual(y) - 1e-15
+
+
+def test_balance_flows_stops_at_rounding_level_with_an_unattainable_tolerance():
+    from meetingtime.problem import balance_flows
+
+    rng = np.random.default_rng(0)
+    W = rng.random((6, 6)) * (rng.random((6, 6)) < 0.7) + np.eye(6)
+    pi = rng.random(6)
+    pi /= pi.sum()
+    F = balance_flows(W, pi, tol=0.0)  # tol 0 is out of reach: must stop at a stall
+    np.testing.assert_allclose(F.sum(0), pi, rtol=1e-12)
+    np.testing.assert_allclose(F.sum(1), pi, rtol=1e-12)
+
+
+def test_verbatim_matrix_formulation_is_problem_1():
+    from solvers._literal import literal_objective, matrix_formulation
+
+    prob = problem("grid:2x3", "rw", uniform=False)
+    form = matrix_formulation(prob)
+    x = prob.random_feasible(5)
+    z = form.lift(x)
+    n = prob.n
+    assert form.A.shape == (2 * n - 1 + int((~prob.adjacency).sum()), n * n)
+    np.testing.assert_allclose(form.A @ z, form.b, atol=1e-14)
+    np.testing.assert_array_equal(z.reshape(n, n, order="F"), prob.to_matrix(x))
+    np.testing.assert_array_equal(form.drop(z), x)
+    assert np.linalg.matrix_rank(form.A) == form.A.shape[0]  # the dependent row is out
+    assert literal_objective(prob, matrix=True)(z) == pytest.approx(prob.objective(x),
+                                                                     rel=1e-10)
+    z_bad = z.copy()
+    z_bad[np.flatnonzero(~prob.adjacency.ravel(order="F"))[0]] = 0.1
+    assert form.off_graph(z_bad) == pytest.approx(0.1)
+
+
+@pytest.mark.parametrize("method", ["sqp", "slsqp", "mirror"])
+def test_a_misspelt_option_is_an_error_not_ignored(method):
+    prob = problem("ring:5", "rw")
+    with pytest.raises(mt.UnknownMethodError, match="no option raduis"):
+        design_pursuer(prob, method=method, raduis=0.2)
