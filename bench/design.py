@@ -36,8 +36,11 @@ def _job(k: int, method: str, qp_solver: str, starts: int, time_limit: float) ->
     from solvers import design_pursuer
     from solvers.cli import build_problem
 
-    prob = build_problem(f"grid:{k}x{k}", "rw")
     kw = {"qp_solver": qp_solver} if qp_solver else {}
+    # untimed warm-up on the 2 x 2 grid, the same for every method: imports and one-time
+    # initialisation of the libraries are not part of a solve
+    design_pursuer(build_problem("grid:2x2", "rw"), method=method, tol=1e-6, **kw)
+    prob = build_problem(f"grid:{k}x{k}", "rw")
     res = design_pursuer(prob, method=method, starts=starts, seed=0, tol=tolerance(k),
                          time_limit=time_limit, **kw)
     return {"objective": res.objective, "solver_status": res.status,
@@ -91,7 +94,9 @@ def write_report(rows: list[dict], out: Path, time_limit: float) -> None:
          "per run (timeouts are recorded, not dropped). Objective recomputed by the core "
          "evaluator; gap = (objective - best known) / best known. KKT tolerance 1e-8 "
          "(1e-6 from 20 x 20 up) for every method; BLAS threads as `design_pursuer` sets "
-         "them (one up to n = 100).", "",
+         "them (one up to n = 100). Each run is preceded, in its process, by an untimed "
+         "warm-up solve of the 2 x 2 grid with the same method (imports and one-time library "
+         "initialisation are not timed).", "",
          "Methods: `sqp` is ours (the QP backend named); the paper-literal peers evaluate the "
          "dense Kronecker formula of Theorem 1 — `slsqp-fd-matrix` (SciPy SLSQP, finite "
          "differences) and `ipopt-casadi-matrix` (IPOPT, CasADi's exact AD) take Problem 1 "

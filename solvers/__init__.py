@@ -4,7 +4,8 @@
   backend chosen by name), ``"mirror"`` our entropic mirror descent; the peers are SciPy's
   ``slsqp``/``trust-constr`` (with ``-fd`` finite-difference variants of the paper-literal
   objective) and IPOPT through CasADi (``ipopt``: our gradient; ``ipopt-casadi``: the
-  paper-literal symbolic model).
+  paper-literal symbolic model); ``slsqp-fd-matrix`` and ``ipopt-casadi-matrix`` take
+  Problem 1 verbatim, over all ``n²`` entries of ``P_p``.
 - :func:`build_problem` — an instance from a graph spec and an evader name (the paper's
   convention ``pi_p = pi_e``).
 - :func:`fast_evader` — the paper's fast evader (minimum Kemeny constant over all chains).

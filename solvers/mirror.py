@@ -10,13 +10,31 @@ entries exactly to zero, so it converges slowly where the optimum is on the boun
 from __future__ import annotations
 
 import numpy as np
+import scipy.sparse as sp
 
 from meetingtime import EvalCounters, PursuerProblem
 from relaxations.mirror import entropic_mirror_descent
 
-from .result import DesignResult, Timer, finish
+from .result import DesignResult, Timer, finish, restore_feasibility
 
 NAME = "mirror"
+
+
+def _feasible(problem: PursuerProblem, x: np.ndarray) -> np.ndarray:
+    """Sinkhorn cannot balance flows whose limit support is smaller than their support
+    (entries decaying to zero, as where the iteration stops short of a boundary optimum):
+    the stationarity error then stays. In that case return the Euclidean projection onto
+    the polytope ``{A x = b, x >= 0}`` instead (a QP, ``H = I``), then clean it up."""
+    y = restore_feasibility(problem, x, iters=2000)
+    if max(problem.feasibility(y).values()) <= 1e-12:
+        return y
+    from .qp import available_backends, solve_qp
+
+    A, b = problem.constraints()
+    backend = next(q for q in ("daqp", "proxqp", "osqp") if q in available_backends())
+    res = solve_qp(sp.eye(problem.m, format="csc"), -x, A, b, np.zeros(problem.m),
+                   np.ones(problem.m), backend, eps_abs=1e-12)
+    return restore_feasibility(problem, res.x) if res.found else y
 
 
 def solve(problem: PursuerProblem, x0: np.ndarray, *, tol: float = 1e-8,
@@ -38,7 +56,7 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, tol: float = 1e-8,
     F, f, it, status, hist = entropic_mirror_descent(
         vg, lambda F: problem.objective(chain(F)), F0, pi, symmetric=False,
         tol=tol * 1e-2, max_iter=max_iter, time_limit=time_limit)
-    x = chain(F)
+    x = _feasible(problem, chain(F))
     kkt = problem.kkt_residual(x)
     status = "converged" if kkt <= tol else ("stalled" if status == "converged" else status)
     return finish(problem, x, method=NAME, status=status, claimed=f, tol=tol, iterations=it,
