@@ -29,7 +29,9 @@ LIMITATIONS = [
     "`found` is each method's own claim: our SQP and mirror descent claim success when the "
     "KKT residual is below `tol`, SciPy and IPOPT by their exit status.",
     "`slsqp-fd`, `trust-constr-fd` and `ipopt-casadi` evaluate the paper-literal dense Kronecker "
-    "formula; their objective traces have only the start and the end point.",
+    "formula on the edge variables, `slsqp-fd-matrix` and `ipopt-casadi-matrix` on all n² "
+    "entries of P_p (Problem 1 verbatim); their objective traces have only the start and the "
+    "end point.",
 ]
 
 

@@ -349,3 +349,18 @@ def test_a_misspelt_option_is_an_error_not_ignored(method):
     prob = problem("ring:5", "rw")
     with pytest.raises(mt.UnknownMethodError, match="no option raduis"):
         design_pursuer(prob, method=method, raduis=0.2)
+
+
+def test_mirror_result_is_projected_when_sinkhorn_cannot_balance():
+    """Flows whose support has no total support (here an entry that must vanish) defeat
+    Sinkhorn's linear convergence; the mirror method then projects onto the polytope."""
+    from solvers.mirror import _feasible
+
+    A = graphs.complete(2)
+    prob = mt.PursuerProblem(A, np.full((2, 2), 0.5), np.full(2, 0.5), np.full(2, 0.5))
+    x = prob.from_matrix(np.array([[0.9, 0.1], [0.0, 1.0]]))
+    assert max(restore_feasibility(prob, x, iters=2000).__array__().shape) == prob.m
+    assert max(prob.feasibility(restore_feasibility(prob, x, iters=2000)).values()) > 1e-8
+    y = _feasible(prob, x)
+    assert max(prob.feasibility(y).values()) <= 1e-12
+    assert np.all(y >= 0)

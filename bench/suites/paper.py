@@ -14,7 +14,7 @@ EVADERS = ("rw", "entropy", "fast")
 DESIGN_METHODS = ("sqp/daqp", "sqp/osqp", "sqp/clarabel", "sqp/proxqp", "sqp/piqp",
                   "sqp/quadprog", "sqp/highs", "sqp/cvxopt", "sqp/scs", "sqp/qpalm",
                   "sqp/ecos", "mirror", "slsqp", "slsqp-fd", "trust-constr", "trust-constr-fd",
-                  "ipopt", "ipopt-casadi")
+                  "ipopt", "ipopt-casadi", "slsqp-fd-matrix", "ipopt-casadi-matrix")
 
 SUITE = Suite(
     name="paper",
