@@ -379,7 +379,7 @@ class PursuerProblem:
         (where the reduced gradient must vanish); dense for small problems, LSQR else."""
         free = np.flatnonzero(x > free_tol)
         AF = sp.csr_array(At)[free]
-        if AF.shape[0] * AF.shape[1] <= 2_000_000:
+        if AF.shape[0] * AF.shape[1] <= 200_000:
             return np.linalg.lstsq(AF.toarray(), g[free], rcond=None)[0]
         from scipy.sparse.linalg import lsqr
 

@@ -154,7 +154,9 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
     for it in range(1, max_iter + 1):
         # the cheap estimate (QP duals) first; the exact one (an LP) when it may matter
         kkt = problem.kkt_residual(x, g, multipliers=duals, solve_lp=False)
-        if kkt > tol and (it % 10 == 0 or last_step < 1e-4
+        # (the periodic test guards against backends whose duals are poor; the QP has no
+        # redundant bounds, so good duals are the problem's multipliers)
+        if kkt > tol and ((it % 10 == 0 and kkt <= 1e4 * tol) or last_step < 1e-4
                           or (kkt <= 1e3 * tol and it % 2 == 0)):
             # our iterates' zeros are exact (active-set QP steps): one free-set threshold;
             # finish() checks the result independently with both
@@ -191,6 +193,13 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
             continue
         d = np.clip(res.x, lb, ub)
         duals = None if res.y is None else [res.y]
+        # the QP's equality duals are multipliers *at x* (g + B d - A^T y - z = 0): when
+        # the step is vanishing they certify x itself, one evaluation and no LP earlier
+        if duals is not None:
+            kkt_here = problem.kkt_residual(x, g, multipliers=duals, solve_lp=False)
+            if kkt_here <= tol:
+                kkt, status = kkt_here, "converged"
+                break
         pred = -(g @ d + 0.5 * d @ (B @ d))
         x_t = restore_feasibility(problem, x + d)
         s = x_t - x
