@@ -31,6 +31,7 @@ PLAN = (
     ("slsqp-fd-matrix", "", 5), ("ipopt-casadi-matrix", "", 4),
 )
 SIDES = (3, 4, 5, 6, 8, 10, 20)
+MULTISTART_PEER_SIDES = (8, 10)  # where one start lands SQP and SLSQP in different minima
 
 
 def _job(k: int, method: str, qp_solver: str, starts: int, time_limit: float) -> dict:
@@ -65,6 +66,8 @@ def run_design(sides=SIDES, time_limit: float = 600.0, progress: bool = True,
         plan = [(m, q, 1) for m, q, kmax in PLAN if k <= kmax]
         if k < 20:  # multistart, for the best known value (beyond the limit at 20 x 20)
             plan.append(("sqp", "daqp", 4))
+        if k in MULTISTART_PEER_SIDES:  # the fair peer from the same 4 starts
+            plan.append(("slsqp", "", 4))
         if methods:
             plan = [p for p in plan if p[0] in methods]
         for method, qp, starts in plan:
@@ -125,16 +128,31 @@ def write_report(rows: list[dict], out: Path, time_limit: float,
                  f"| {'' if gap is None else f'{gap:.1e}'} "
                  f"| {'' if r.get('kkt') is None else format(r['kkt'], '.1e')} "
                  f"| {r.get('iterations', '')} |")
-    L += ["", "## Speed-ups of SQP (daqp, one start), time ratio peer / SQP", ""]
     by = {(r["grid"], r["method"], r["qp_solver"], r["starts"]): r for r in rows}
+    L += ["", "## Speed-ups of SQP (daqp, one start), time ratio peer / SQP", ""]
+    L += _speedups(by, rows, 1, PEERS, time_limit)
+    L += ["", "## With 4 starts (the same 4 for both): SQP (daqp) against SLSQP with our "
+          "gradient, best of 4, time ratio peer / SQP", ""]
+    L += _speedups(by, rows, 4, ("slsqp",), time_limit)
+    (out / "design.md").write_text("\n".join(L) + "\n")
+    write_csv(rows, out / "design.csv")
+
+
+PEERS = ("slsqp-fd-matrix", "ipopt-casadi-matrix", "slsqp-fd", "ipopt-casadi", "slsqp", "ipopt",
+         "trust-constr")
+
+
+def _speedups(by: dict, rows: list[dict], starts: int, peers, time_limit: float) -> list[str]:
+    """One line per grid: each peer's time over SQP's, with a note where the objectives
+    differ (a speed-up only counts at equal or better objective)."""
+    out = []
     for grid in dict.fromkeys(r["grid"] for r in rows):
-        ours = by.get((grid, "sqp", "daqp", 1))
+        ours = by.get((grid, "sqp", "daqp", starts))
         if not ours or ours["status"] != "ok":
             continue
         parts = []
-        for peer in ("slsqp-fd-matrix", "ipopt-casadi-matrix", "slsqp-fd", "ipopt-casadi",
-                     "slsqp", "ipopt", "trust-constr"):
-            p = by.get((grid, peer, "", 1))
+        for peer in peers:
+            p = by.get((grid, peer, "", starts))
             if not p:
                 continue
             if p["status"] == "crash":
@@ -151,9 +169,9 @@ def write_report(rows: list[dict], out: Path, time_limit: float,
                     " (**SQP's objective worse**: not a like-for-like speed-up)" if better
                     else "")
             parts.append(f"{peer} {tag}{ratio:.1f}x{note}")
-        L.append(f"- {grid}: SQP {ours['seconds']:.2f} s; " + "; ".join(parts))
-    (out / "design.md").write_text("\n".join(L) + "\n")
-    write_csv(rows, out / "design.csv")
+        if parts:
+            out.append(f"- {grid}: SQP {ours['seconds']:.2f} s; " + "; ".join(parts))
+    return out
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
