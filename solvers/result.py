@@ -73,6 +73,9 @@ class DesignResult:
         if self.verification is not None:
             d["feasible"] = self.verification.feasible
             d["residuals"] = dict(self.verification.residuals)
+        # scalar extras (e.g. a verbatim peer's off-graph residual, the multistart total)
+        d.update({k: v for k, v in self.extras.items()
+                  if isinstance(v, (bool, int, float, str)) and k not in d})
         return d
 
     def __repr__(self) -> str:

@@ -364,3 +364,13 @@ def test_mirror_result_is_projected_when_sinkhorn_cannot_balance():
     y = _feasible(prob, x)
     assert max(prob.feasibility(y).values()) <= 1e-12
     assert np.all(y >= 0)
+
+
+def test_verbatim_peer_reports_what_it_left_off_the_graph():
+    prob = problem("grid:2x3", "rw", uniform=False)
+    res = design_pursuer(prob, method="slsqp-fd-matrix", x0=prob.random_feasible(0))
+    summary = res.summary()
+    assert 0.0 <= summary["off_graph"] <= 1e-8
+    assert summary["total_seconds"] >= res.wall_seconds
+    ours = design_pursuer(prob, qp_solver="daqp", x0=prob.random_feasible(0))
+    assert res.objective == pytest.approx(ours.objective, rel=1e-6)
