@@ -402,7 +402,8 @@ class PursuerProblem:
         c = np.zeros(k + 1)
         c[-1] = 1.0
         res = linprog(c, A_ub=A_ub, b_ub=b_ub, bounds=[(None, None)] * k + [(0, None)],
-                      method="highs")
+                      method="highs", options={"primal_feasibility_tolerance": 1e-10,
+                                               "dual_feasibility_tolerance": 1e-10})
         return res.x[:k] if res.status == 0 else np.zeros(k)
 
     def verify(self, P, tol: float = 1e-8, method: str | None = None) -> Verification:

@@ -93,7 +93,7 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
           time_limit: float | None = None, radius: float = 0.1, qp_eps: float = 1e-10,
           qp_time_limit: float | None = 60.0, record_qps: bool = False, start: str = "",
           refresh: int = 10, newton_switch: float = 0.0, model: str = "eig",
-          callback=None) -> DesignResult:
+          rounding_steps: int = 5, callback=None) -> DesignResult:
     """Run SQP from ``x0`` (feasible, finite objective); see the module docstring.
 
     Parameters
@@ -145,7 +145,7 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
         return _psd(H, 1e-8 * scale)
 
     B = np.eye(m) * scale if hessian in ("bfgs", "hybrid") else exact_model(x)
-    n_acc, newton = 0, hessian == "exact"
+    n_acc, newton, n_round = 0, hessian == "exact", 0
     history, qps = [], []
     qp_solves = qp_failures = 0
     status, kkt, d_prev, duals, last_step = "max_iter", np.inf, None, None, np.inf
@@ -203,11 +203,21 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
         pred = -(g @ d + 0.5 * d @ (B @ d))
         x_t = restore_feasibility(problem, x + d)
         s = x_t - x
-        if pred <= 1e-15 * max(1.0, abs(f)) or not np.any(s):
+        rounding = pred <= 1e-15 * max(1.0, abs(f))
+        if not np.any(s) or (rounding and n_round >= rounding_steps):
             status = "no_progress"
             break
         f_t = problem.objective(x_t)
-        rho = (f - f_t) / pred if np.isfinite(f_t) else -np.inf
+        if rounding:
+            # the model's decrease is below what F resolves: accept a step that does not
+            # measurably increase F and let the KKT residual judge (at most
+            # ``rounding_steps`` such steps in a row)
+            n_round += 1
+            rho = 1.0 if np.isfinite(f_t) and f_t <= f + 1e-14 * max(1.0, abs(f)) \
+                else -np.inf
+        else:
+            n_round = 0
+            rho = (f - f_t) / pred if np.isfinite(f_t) else -np.inf
         step = last_step = float(np.abs(s).max())
         accepted = rho > 1e-4
         if accepted:

@@ -374,3 +374,14 @@ def test_verbatim_peer_reports_what_it_left_off_the_graph():
     assert summary["total_seconds"] >= res.wall_seconds
     ours = design_pursuer(prob, qp_solver="daqp", x0=prob.random_feasible(0))
     assert res.objective == pytest.approx(ours.objective, rel=1e-6)
+
+
+def test_sqp_reaches_tol_where_decreases_fall_below_the_resolution_of_f():
+    """On the 6 x 6 grid the last steps decrease F by less than 1e-15 |F|: SQP used to stop
+    there ("no_progress", KKT 2.7e-8); steps that do not measurably increase F are now
+    accepted and the KKT residual decides."""
+    prob = problem("grid:6x6", "rw", uniform=False)
+    res = design_pursuer(prob, qp_solver="daqp", tol=1e-8)
+    assert res.status == "converged", res.status
+    assert res.kkt_residual <= 1e-8
+    assert res.verification.feasible
