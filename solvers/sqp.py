@@ -115,6 +115,10 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
         Stop when the scaled KKT residual is below ``tol``.
     radius : float
         Initial trust-region radius (entries of ``P`` lie in ``[0, 1]``).
+    rounding_steps : int
+        Where the model's decrease falls below ``1e-15 |F|`` (what ``F`` can resolve), a
+        step that does not increase ``F`` by more than ``1e-14 |F|`` is accepted and the KKT
+        test decides; after this many such steps in a row the run stops (``no_progress``).
     qp_eps : float
         Absolute tolerance passed to the QP backend.
     record_qps : bool
