@@ -198,3 +198,42 @@ def test_bench_hessian_job_compares_both_ways():
     out = _job(4, True)
     assert out["m"] == 64 and out["difference"] < 1e-9 and out["hvp_check"] < 1e-9
     assert out["structured_seconds"] > 0 and out["solves_seconds"] > 0
+
+
+def test_ert_and_basin_summary_by_hand(tmp_path):
+    from bench.basins import ert, summarise, write_report
+
+    assert ert([1.0, 2.0, 3.0], [True, False, True]) == pytest.approx(3.0)
+    assert ert([1.0, 2.0], [False, False]) == np.inf
+
+    def row(method, i, obj, sec, status="ok", feasible=True):
+        return {"grid": "g", "method": method, "qp_solver": "", "index": i, "start": f"s{i}",
+                "status": status, "feasible": feasible, "objective": obj, "seconds": sec}
+
+    rows = [row("sqp", 0, 10.0, 1.0), row("sqp", 1, 10.5, 1.0), row("slsqp", 0, 10.0, 3.0),
+            row("slsqp", 1, 9.0, 3.0, feasible=False),  # infeasible: neither best nor hit
+            row("slsqp", 2, np.nan, 5.0, status="timeout")]
+    fstar, summ = summarise(rows)
+    assert fstar == {"g": 10.0}
+    by = {s["method"]: s for s in summ}
+    assert by["sqp"]["successes"] == 1 and by["sqp"]["ert_seconds"] == pytest.approx(2.0)
+    assert by["slsqp"]["successes"] == 1 and by["slsqp"]["ert_seconds"] == pytest.approx(11.0)
+    assert by["slsqp"]["verified"] == 1 and by["sqp"]["distinct_minima"] == 2
+    # a better value known from elsewhere: no run reaches it
+    _, summ2 = summarise(rows, best={"g": 9.5})
+    assert all(s["successes"] == 0 and s["ert_seconds"] == np.inf for s in summ2)
+    write_report(rows, tmp_path, 60.0, 3)
+    text = (tmp_path / "basins.md").read_text()
+    assert "slsqp 5.5x" in text and "| g | s1 | 10.50000 | infeasible |" in text
+
+
+def test_bench_basins_runs_every_start_in_its_own_process():
+    from bench.basins import run_basins
+    from solvers import starting_points
+    from solvers.cli import build_problem
+
+    rows = run_basins(sides=(3,), n_starts=2, time_limit=60, progress=False,
+                      methods={"sqp"})
+    labels = [lab for lab, _ in starting_points(build_problem("grid:3x3", "rw"), 2)]
+    assert [r["start"] for r in rows] == labels
+    assert all(r["status"] == "ok" and r["feasible"] for r in rows)

@@ -1,0 +1,219 @@
+r"""``meetingtime bench basins``: local minima and the expected time to the best known value.
+
+Problem 1 is nonconvex and, on grids from 6 x 6 up, has many local minima: which one a
+local method reaches from one start is a property of the start *and* of the method's path,
+so a one-start comparison is a coin flip.  This benchmark runs every method from the same
+``N`` starts (:func:`solvers.starting_points` with seed 0: the max-entropy chain, the
+evader's reversal, the best reversible pursuer, then seeded random chains), each start in
+its own process (forked from a preloaded server, :mod:`bench.isolate`) with a wall-clock
+limit, and reports
+
+* the distribution of the local minima each method reaches (best, quartiles, worst);
+* the success rate ``s``: the share of starts that reach the best known value ``F*``
+  within ``1e-6`` relative (``F*`` = the best verified objective of any run here, or the
+  ``--best`` value given);
+* the *expected running time* to ``F*`` (COCO/BBOB's ERT, Hansen et al. 2012, "COCO:
+  performance assessment"): the time of all runs, successful or not, over the number of
+  successes, i.e. the expected wall time of independent restarts until one reaches ``F*``:
+
+      ERT = (Σ_runs t_run) / #successes   (∞ if no run succeeds).
+
+  An ERT ratio between two methods is a speed-up at equal objective that does not depend on
+  which basin one particular start happens to lie in.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import statistics
+import sys
+from datetime import UTC, datetime
+from pathlib import Path
+
+from ._report import commit, machine, write_csv
+from .isolate import forkserver_context, run_isolated
+
+__all__ = ["ert", "run_basins", "summarise"]
+
+# (method, qp_solver, largest grid side it is run at)
+PLAN = (("sqp", "daqp", 10), ("slsqp", "", 10), ("ipopt", "", 8))
+SIDES = (6, 8, 10)
+RTOL = 1e-6
+
+
+def _job(k: int, method: str, qp_solver: str, n_starts: int, index: int,
+         time_limit: float) -> dict:
+    from solvers import design_pursuer, starting_points
+    from solvers.cli import build_problem
+
+    kw = {"qp_solver": qp_solver} if qp_solver else {}
+    design_pursuer(build_problem("grid:2x2", "rw"), method=method, tol=1e-6, **kw)  # warm-up
+    prob = build_problem(f"grid:{k}x{k}", "rw")
+    label, x0 = starting_points(prob, n_starts, seed=0)[index]
+    res = design_pursuer(prob, method=method, x0=x0, starts=1, tol=1e-8,
+                         time_limit=time_limit, **kw)
+    return {"start": label, "objective": res.objective, "solver_status": res.status,
+            "kkt": res.kkt_residual, "feasible": res.verification.feasible,
+            "seconds": res.wall_seconds, "iterations": res.iterations}
+
+
+def run_basins(sides=SIDES, n_starts: int = 20, time_limit: float = 120.0,
+               progress: bool = True, methods=None) -> list[dict]:
+    """Every method of :data:`PLAN` from each of the same ``n_starts`` starts; one row per
+    run (a timeout or crash is a row too, with its wall time)."""
+    ctx = forkserver_context()
+    rows = []
+    for k in sides:
+        for method, qp, kmax in PLAN:
+            if k > kmax or (methods and method not in methods):
+                continue
+            for i in range(n_starts):
+                out = run_isolated(_job, k, method, qp, n_starts, i, time_limit,
+                                   time_limit=time_limit + 30, context=ctx)
+                row = {"grid": f"{k}x{k}", "method": method, "qp_solver": qp, "index": i,
+                       **out}
+                if row["status"] != "ok":
+                    row["seconds"] = row["wall_seconds"]
+                rows.append(row)
+                if progress:
+                    print(f"{row['grid']:6s} {method:6s} {i:3d} {row.get('start', ''):16s} "
+                          f"{row['status']:7s} {row.get('solver_status', ''):12s} "
+                          f"{row['seconds']:8.2f} s {row.get('objective', math.nan):.8f}",
+                          flush=True)
+    return rows
+
+
+def ert(seconds: list[float], success: list[bool]) -> float:
+    """Expected running time to the target: total time of all runs / number of successes."""
+    hits = sum(success)
+    return sum(seconds) / hits if hits else math.inf
+
+
+def _ok(r: dict) -> bool:
+    return r["status"] == "ok" and bool(r.get("feasible")) and \
+        math.isfinite(float(r.get("objective", math.inf)))
+
+
+def summarise(rows: list[dict], best: dict | None = None) -> tuple[dict, list[dict]]:
+    """``(best known per grid, one summary per (grid, method))``."""
+    fstar = dict(best or {})
+    for r in rows:
+        if _ok(r):
+            fstar[r["grid"]] = min(fstar.get(r["grid"], math.inf), float(r["objective"]))
+    out = []
+    for key in dict.fromkeys((r["grid"], r["method"], r["qp_solver"]) for r in rows):
+        rs = [r for r in rows if (r["grid"], r["method"], r["qp_solver"]) == key]
+        f = fstar[key[0]]
+        succ = [_ok(r) and float(r["objective"]) <= f * (1 + RTOL) for r in rs]
+        secs = [float(r["seconds"]) for r in rs]
+        objs = sorted(float(r["objective"]) for r in rs if _ok(r))
+        q = statistics.quantiles(objs, n=4) if len(objs) >= 2 else [math.nan] * 3
+        out.append({"grid": key[0], "method": key[1], "qp_solver": key[2], "runs": len(rs),
+                    "verified": len(objs), "successes": sum(succ),
+                    "success_rate": sum(succ) / len(rs), "mean_seconds": statistics.fmean(secs),
+                    "ert_seconds": ert(secs, succ),
+                    "best": objs[0] if objs else math.nan, "q1": q[0], "median": q[1],
+                    "q3": q[2], "worst": objs[-1] if objs else math.nan,
+                    "distinct_minima": len({round(o, 5) for o in objs})})
+    return fstar, out
+
+
+def write_report(rows: list[dict], out: Path, time_limit: float, n_starts: int,
+                 command: str | None = None, best: dict | None = None) -> None:
+    out.mkdir(parents=True, exist_ok=True)
+    write_csv(rows, out / "basins.csv", keys=["grid", "method", "qp_solver", "index", "start",
+                                              "status", "solver_status", "feasible",
+                                              "objective", "kkt", "seconds", "iterations",
+                                              "wall_seconds", "error"])
+    fstar, summ = summarise(rows, best)
+    L = ["# Local minima and the expected time to the best known value", "",
+         f"Generated by `{command or f'meetingtime bench basins --out {out}'}` on "
+         f"{datetime.now(UTC):%Y-%m-%d %H:%M UTC}, commit `{commit()}`.",
+         f"Machine: {machine()}. Grid k x k vs the RW evader, pi_p = pi_e. Every method runs "
+         f"from the same {n_starts} starts (`solvers.starting_points(problem, {n_starts}, "
+         "seed=0)`: max-entropy chain, evader reversal, best reversible pursuer, then seeded "
+         "random chains), each start in its own process with an untimed 2 x 2 warm-up; "
+         f"KKT tolerance 1e-8; limit {time_limit:g} s per run. F* = the best verified "
+         "objective of any run" + (" or the given --best value" if best else "") +
+         f"; a run succeeds when its verified objective is within {RTOL:g} relative of F*. "
+         "ERT (expected running time, COCO's measure) = total time of all runs / successes: "
+         "the expected wall time of independent restarts until one reaches F*.", "",
+         "| grid | F* | method | QP backend | runs | verified | successes | mean time (s) | "
+         "ERT (s) | best | 25 % | median | 75 % | worst | distinct minima |",
+         "|---|---:|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
+    for s in summ:
+        L.append(f"| {s['grid']} | {fstar[s['grid']]:.6f} | {s['method']} | {s['qp_solver']} "
+                 f"| {s['runs']} | {s['verified']} | {s['successes']} | "
+                 f"{s['mean_seconds']:.2f} | {s['ert_seconds']:.2f} | {s['best']:.6f} | "
+                 f"{s['q1']:.4f} | {s['median']:.4f} | {s['q3']:.4f} | {s['worst']:.4f} | "
+                 f"{s['distinct_minima']} |")
+    L += ["", "## ERT ratios, peer / SQP (daqp): speed-ups at equal objective", ""]
+    for grid in dict.fromkeys(s["grid"] for s in summ):
+        ours = next((s for s in summ if s["grid"] == grid and s["method"] == "sqp"), None)
+        if ours is None:
+            continue
+        parts = []
+        for s in summ:
+            if s["grid"] != grid or s["method"] == "sqp":
+                continue
+            if math.isinf(s["ert_seconds"]):
+                parts.append(f"{s['method']}: no run reached F* "
+                             f"({s['runs'] * s['mean_seconds']:.1f} s spent)")
+            elif math.isinf(ours["ert_seconds"]):
+                parts.append(f"{s['method']}: SQP reached F* from no start")
+            else:
+                per = s["mean_seconds"] / ours["mean_seconds"]
+                parts.append(f"{s['method']} {s['ert_seconds'] / ours['ert_seconds']:.1f}x "
+                             f"(mean time per start {per:.1f}x)")
+        L.append(f"- {grid}: SQP ERT {ours['ert_seconds']:.2f} s "
+                 f"(success {ours['successes']}/{ours['runs']}); " + "; ".join(parts))
+    L += ["", "## Per start (objective reached)", "",
+          "| grid | start | " + " | ".join(dict.fromkeys(s["method"] for s in summ)) + " |",
+          "|---|---|" + "---:|" * len(dict.fromkeys(s["method"] for s in summ))]
+    meths = list(dict.fromkeys(s["method"] for s in summ))
+    for grid in dict.fromkeys(r["grid"] for r in rows):
+        for i in sorted({r["index"] for r in rows if r["grid"] == grid}):
+            cells, label = [], ""
+            for m in meths:
+                r = next((r for r in rows if r["grid"] == grid and r["method"] == m
+                          and r["index"] == i), None)
+                if r is None:
+                    cells.append("")
+                    continue
+                label = r.get("start") or label
+                if not _ok(r):
+                    cells.append("infeasible" if r["status"] == "ok" and not r.get("feasible")
+                                 else r.get("solver_status") or r["status"])
+                    continue
+                hit = float(r["objective"]) <= fstar[grid] * (1 + RTOL)
+                cells.append(("**" if hit else "") + f"{float(r['objective']):.5f}" +
+                             ("**" if hit else ""))
+            L.append(f"| {grid} | {label} | " + " | ".join(cells) + " |")
+    (out / "basins.md").write_text("\n".join(L) + "\n")
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--out", type=Path, default=Path("bench/results"))
+    p.add_argument("--starts", type=int, default=20)
+    p.add_argument("--time-limit", type=float, default=120.0)
+    p.add_argument("--sides", default=",".join(map(str, SIDES)))
+    p.add_argument("--methods", default=None, help="comma-separated subset of the plan")
+    p.add_argument("--best", default=None,
+                   help="best known values from elsewhere, e.g. '10x10=117.3481'")
+    p.add_argument("-q", "--quiet", action="store_true")
+
+
+def _run(args) -> int:
+    methods = set(args.methods.split(",")) if args.methods else None
+    best = {}
+    for item in (args.best.split(",") if args.best else []):
+        grid, _, value = item.partition("=")
+        best[grid.strip()] = float(value)
+    rows = run_basins(tuple(int(s) for s in args.sides.split(",")), args.starts,
+                      args.time_limit, not args.quiet, methods)
+    cmd = "meetingtime bench basins " + " ".join(sys.argv[3:]) if sys.argv[1:3] == \
+        ["bench", "basins"] else None
+    write_report(rows, args.out, args.time_limit, args.starts, command=cmd, best=best)
+    print(f"report: {args.out / 'basins.md'}")
+    return 0
