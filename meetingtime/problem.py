@@ -28,11 +28,13 @@ from .finiteness import finite_pairs
 from .graphs import as_adjacency
 from .linsolve.stein import spectral_basis
 from .meeting import (
+    AUTO_SPARSE_FALLBACK_N,
     MeetingTimes,
     _hvp,
     _value_and_grad,
     _weighted_sum,
     mean_meeting_time,
+    meeting_system,
     solve_meeting_times,
 )
 
@@ -300,6 +302,12 @@ class PursuerProblem:
             self.counters.hvp += m
             self.counters.seconds += time.perf_counter() - t
             return H1 + H1.T
+        system = mt.system
+        if system.method == "krylov" and n <= AUTO_SPARSE_FALLBACK_N:
+            # no structured path (an infeasible iterate, e.g. IPOPT's interior points):
+            # m preconditioned GMRES solves can take minutes; one sparse LU serves all m
+            system = meeting_system(self.to_matrix(x), self.P_e, "sparse", stochastic=False,
+                                    finite=mt.finite)
         H1 = np.empty((m, m))
         chunk = chunk or max(8, min(256, int(2e7 // (n * n))))
         for s in range(0, m, chunk):
@@ -307,7 +315,7 @@ class PursuerProblem:
             Cs = np.zeros((idx.size, n, n))
             Cs[np.arange(idx.size), r[idx], :] = R[c[idx]]
             Cs *= mt.finite[None]
-            Md = mt.system.solve_many(Cs)
+            Md = system.solve_many(Cs)
             Md[:, np.arange(n), np.arange(n)] = 0.0
             Md *= mt.finite[None]
             # (T offdiag(Ṁ_k)^T)[a, b] = Σ_h T[a, h] Ṁ_k[b, h]: one GEMM over the stack

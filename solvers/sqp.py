@@ -88,12 +88,59 @@ def _face_model(H: np.ndarray, A: np.ndarray, x: np.ndarray, floor: float,
     return B
 
 
+def _reduced_qp(B, g, A, lb, ub, fixed, backend, *, max_rounds: int = 5, **kw):
+    r"""The trust-region QP with the variables in ``fixed`` held at ``d_i = 0`` (they sit at
+    the bound ``x_i = 0``, so ``lb_i = 0``), and its certificate for the *full* QP.
+
+    With ``d`` and the equality duals ``y`` of the reduced QP, ``d`` solves the full QP
+    exactly when every fixed bound's multiplier ``z_i = (g + B d - A^T y)_i`` is ``>= 0``
+    (the KKT conditions of the full QP; the free variables satisfy theirs by
+    construction).  Fixed variables with ``z_i < 0`` are released and the reduced QP is
+    solved again (at most ``max_rounds`` times, then the full QP): the answer is the full
+    QP's, from a QP on the free variables only (on 10 x 10 grids about 60 % of the edge
+    variables sit at zero near the end, and the dense backend's set-up is cubic in the
+    size).  Equality rows left empty by the fixing are dropped (their dual is zero).
+    Returns ``(QPResult on all variables, rounds)``.
+    """
+    m = g.size
+    fixed = np.asarray(fixed, bool).copy()
+    seconds = 0.0
+    x0 = kw.pop("initvals", None)
+    for rounds in range(1, max_rounds + 1):
+        free = np.flatnonzero(~fixed)
+        if free.size == m:
+            break
+        AF = A[:, free]
+        rows = np.flatnonzero(np.diff(AF.indptr) > 0) if sp.issparse(AF) else \
+            np.flatnonzero(np.any(AF != 0, axis=1))
+        res = solve_qp(B[np.ix_(free, free)], g[free], AF[rows], np.zeros(rows.size),
+                       lb[free], ub[free], backend,
+                       initvals=None if x0 is None else x0[free], **kw)
+        seconds += res.seconds
+        if not res.found or res.y is None:
+            break
+        d = np.zeros(m)
+        d[free] = res.x
+        y = np.zeros(A.shape[0])
+        y[rows] = res.y
+        z = g + B @ d - A.T @ y
+        scale = max(1.0, float(np.abs(g).max()))
+        release = fixed & (z < -1e-10 * scale)
+        if not release.any():
+            res.x, res.y, res.seconds = d, y, seconds
+            return res, rounds
+        fixed &= ~release
+    res = solve_qp(B, g, A, np.zeros(A.shape[0]), lb, ub, backend, initvals=x0, **kw)
+    res.seconds += seconds
+    return res, max_rounds + 1
+
+
 def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
           hessian: str = "hybrid", tol: float = 1e-8, max_iter: int = 1000,
           time_limit: float | None = None, radius: float = 0.1, qp_eps: float = 1e-10,
           qp_time_limit: float | None = 60.0, record_qps: bool = False, start: str = "",
           refresh: int = 10, newton_switch: float = 0.0, model: str = "eig",
-          rounding_steps: int = 5, callback=None) -> DesignResult:
+          rounding_steps: int = 5, reduce_qp: bool = True, callback=None) -> DesignResult:
     """Run SQP from ``x0`` (feasible, finite objective); see the module docstring.
 
     Parameters
@@ -119,6 +166,11 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
         Where the model's decrease falls below ``1e-15 |F|`` (what ``F`` can resolve), a
         step that does not increase ``F`` by more than ``1e-14 |F|`` is accepted and the KKT
         test decides; after this many such steps in a row the run stops (``no_progress``).
+    reduce_qp : bool
+        Solve each QP on the variables that may move (:func:`_reduced_qp`): the variables
+        at zero whose multiplier (from the last QP's duals) pushes them against the bound
+        are held at zero, and the result is certified for the full QP (released and solved
+        again otherwise), so the step is the full QP's step.
     qp_eps : float
         Absolute tolerance passed to the QP backend.
     record_qps : bool
@@ -151,7 +203,7 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
     B = np.eye(m) * scale if hessian in ("bfgs", "hybrid") else exact_model(x)
     n_acc, newton, n_round = 0, hessian == "exact", 0
     history, qps = [], []
-    qp_solves = qp_failures = 0
+    qp_solves = qp_failures = reduced_rounds = 0
     status, kkt, d_prev, duals, last_step = "max_iter", np.inf, None, None, np.inf
     it = 0
     zeros = np.zeros(A.shape[0])
@@ -181,9 +233,17 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
         if record_qps:
             qps.append({"H": B.copy(), "q": g.copy(), "A": A.copy(), "b": zeros,
                         "lb": lb, "ub": ub})
-        res = solve_qp(B, g, A, zeros, lb, ub, qp_solver, eps_abs=qp_eps,
-                       time_limit=qp_time_limit,
-                       initvals=None if d_prev is None else np.clip(d_prev, lb, ub))
+        qp_kw = {"eps_abs": qp_eps, "time_limit": qp_time_limit,
+                 "initvals": None if d_prev is None else np.clip(d_prev, lb, ub)}
+        fixed = None
+        if reduce_qp and duals is not None:
+            # at zero with a positive reduced cost under the last duals: likely to stay
+            fixed = (x == 0) & (g - A.T @ duals[0] > 0)
+        if fixed is not None and fixed.any():
+            res, rounds = _reduced_qp(B, g, A, lb, ub, fixed, qp_solver, **qp_kw)
+            reduced_rounds += rounds
+        else:
+            res = solve_qp(B, g, A, zeros, lb, ub, qp_solver, **qp_kw)
         timer.qp += res.seconds
         qp_solves += 1
         if not res.found:
@@ -251,4 +311,5 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
     return finish(problem, x, method=NAME, status=status, claimed=f, tol=tol, iterations=it,
                   counters0=c0, timer=timer, qp_solves=qp_solves, qp_failures=qp_failures,
                   qp_solver=qp_solver, start=start, history=history,
-                  extras={"qps": qps} if record_qps else {})
+                  extras={"reduced_qp_rounds": reduced_rounds,
+                          **({"qps": qps} if record_qps else {})})

@@ -385,3 +385,61 @@ def test_sqp_reaches_tol_where_decreases_fall_below_the_resolution_of_f():
     assert res.status == "converged", res.status
     assert res.kkt_residual <= 1e-8
     assert res.verification.feasible
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_reduced_qp_is_the_full_qp_even_when_fixing_the_wrong_variables(seed):
+    """The QP on the free variables (some held at zero) is certified against the full QP's
+    KKT conditions; variables that must move are released, so the step is the full QP's,
+    whatever was fixed (here: every variable at zero, or a random half of them)."""
+    import scipy.sparse as sp
+
+    from solvers.qp import solve_qp
+    from solvers.sqp import _reduced_qp
+
+    prob = problem("grid:4x4", "rw", uniform=False)
+    rng = np.random.default_rng(seed)
+    x = prob.random_feasible(seed)
+    x[rng.random(x.size) < 0.4] = 0.0  # a face of the box (feasibility does not matter here)
+    g = prob.gradient(prob.random_feasible(seed + 100))
+    C = rng.standard_normal((x.size, x.size))
+    B = C @ C.T / x.size + np.eye(x.size)
+    A = sp.csr_array(prob.constraints()[0])
+    lb, ub = np.maximum(-x, -0.2), np.full(x.size, 0.2)
+    full = solve_qp(B, g, A, np.zeros(A.shape[0]), lb, ub, "daqp", eps_abs=1e-12)
+    for fixed in ((x == 0), (x == 0) & (rng.random(x.size) < 0.5)):
+        red, rounds = _reduced_qp(B, g, A, lb, ub, fixed, "daqp", eps_abs=1e-12)
+        assert red.found and rounds >= 1
+        np.testing.assert_allclose(red.x, full.x, atol=1e-8)
+        z = g + B @ red.x - A.T @ red.y  # the full QP's bound multipliers
+        assert np.all(z[np.isclose(red.x, lb)] >= -1e-8)
+        assert np.all(np.abs(z[(red.x > lb + 1e-9) & (red.x < ub - 1e-9)]) <= 1e-7)
+
+
+def test_sqp_with_the_reduced_qp_takes_the_full_qps_path():
+    prob = problem("grid:4x4", "rw", uniform=False)
+    a = design_pursuer(prob, qp_solver="daqp", tol=1e-8, reduce_qp=False)
+    b = design_pursuer(prob, qp_solver="daqp", tol=1e-8)
+    assert b.extras["reduced_qp_rounds"] > 0
+    assert a.iterations == b.iterations and a.status == b.status == "converged"
+    assert abs(a.objective - b.objective) <= 1e-10 * a.objective
+
+
+def test_hessian_at_an_infeasible_iterate_uses_one_factorisation_and_is_exact():
+    """IPOPT's interior iterates have rows off 1: the Krylov system then has no structured
+    Hessian path; the m solves go through one sparse LU (they took minutes by GMRES at
+    8 x 8) and the Hessian still matches differences of the gradient and the HVPs."""
+    A = graphs.parse_graph("grid:3x3")
+    ev = make_evader("rw", A)
+    prob = mt.PursuerProblem(A, ev.P, ev.pi, ev.pi, method="krylov")
+    x = prob.random_feasible(3) * 1.01  # rows sum to 1.01: infeasible
+    rng = np.random.default_rng(1)
+    d = rng.standard_normal(x.size)
+    h = 1e-6
+    with prob.allowing_infeasible():
+        H = prob.hessian(x)
+        gd = (prob.gradient(x + h * d) - prob.gradient(x - h * d)) / (2 * h)
+        hv = prob.hvp(x, d)
+    assert np.allclose(H, H.T)
+    assert np.allclose(H @ d, gd, rtol=1e-5, atol=1e-6 * np.abs(gd).max())
+    assert np.allclose(H @ d, hv, rtol=1e-9, atol=1e-11 * np.abs(hv).max())
