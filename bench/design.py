@@ -73,7 +73,7 @@ def run_design(sides=SIDES, time_limit: float = 600.0, progress: bool = True,
         for method, qp, starts in plan:
             out = run_isolated(_job, k, method, qp, starts, time_limit, time_limit=time_limit + 30)
             row = {"grid": f"{k}x{k}", "method": method, "qp_solver": qp, "starts": starts,
-                   **out}
+                   "limit": time_limit, **out}
             if row["status"] == "timeout":
                 row["seconds"] = row["wall_seconds"]
             rows.append(row)
@@ -85,9 +85,10 @@ def run_design(sides=SIDES, time_limit: float = 600.0, progress: bool = True,
 
 
 def write_report(rows: list[dict], out: Path, time_limit: float,
-                 command: str | None = None, merged: bool = False) -> None:
+                 command: str | None = None, merged: bool = False,
+                 known: dict | None = None) -> None:
     out.mkdir(parents=True, exist_ok=True)
-    best = {}
+    best = dict(known or {})
     for r in rows:
         if r["status"] == "ok" and r.get("feasible"):
             best[r["grid"]] = min(best.get(r["grid"], float("inf")), r["objective"])
@@ -98,7 +99,11 @@ def write_report(rows: list[dict], out: Path, time_limit: float,
          f"Machine: {machine()}. Grid k x k vs the RW evader, pi_p = pi_e. One start "
          f"(the same for every method) unless `starts` says otherwise; limit {time_limit:g} s "
          "per run (timeouts are recorded, not dropped). Objective recomputed by the core "
-         "evaluator; gap = (objective - best known) / best known. KKT tolerance 1e-8 "
+         "evaluator; gap = (objective - best known) / best known, the best known being the "
+         "best verified objective of any run here" + (
+             " or the --best value (" + ", ".join(f"{g} {v:.6f}" for g, v in known.items())
+             + ", found by `meetingtime bench basins`, bench/results/basins.md)"
+             if known else "") + ". KKT tolerance 1e-8 "
          "(1e-6 from 20 x 20 up) for every method; BLAS threads as `design_pursuer` sets "
          "them (one up to n = 100). Each run is preceded, in its process, by an untimed "
          "warm-up solve of the 2 x 2 grid with the same method (imports and one-time library "
@@ -128,6 +133,11 @@ def write_report(rows: list[dict], out: Path, time_limit: float,
                  f"| {'' if gap is None else f'{gap:.1e}'} "
                  f"| {'' if r.get('kkt') is None else format(r['kkt'], '.1e')} "
                  f"| {r.get('iterations', '')} |")
+    other = [r for r in rows if r.get("limit") not in (None, time_limit)]
+    if other:
+        L += ["", "Runs with another time limit (from a --merge file): " + "; ".join(
+            f"{r['grid']} {r['method']} x{r['starts']}: {float(r['limit']):g} s" for r in other)
+            + "."]
     by = {(r["grid"], r["method"], r["qp_solver"], r["starts"]): r for r in rows}
     L += ["", "## Speed-ups of SQP (daqp, one start), time ratio peer / SQP", ""]
     L += _speedups(by, rows, 1, PEERS, time_limit)
@@ -181,6 +191,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--methods", default=None, help="comma-separated subset of the plan")
     p.add_argument("--merge", default=None,
                    help="design.csv of an earlier run: its rows are kept unless rerun here")
+    p.add_argument("--best", default=None,
+                   help="best known values found elsewhere, e.g. '10x10=116.253475'")
     p.add_argument("-q", "--quiet", action="store_true")
 
 
@@ -218,6 +230,9 @@ def _run(args) -> int:
         rows = sorted(old + rows, key=lambda r: order.get(r["grid"], 99))
     cmd = "meetingtime bench design " + " ".join(sys.argv[3:]) if sys.argv[1:3] == \
         ["bench", "design"] else None
-    write_report(rows, args.out, args.time_limit, command=cmd, merged=bool(args.merge))
+    known = {g.strip(): float(v) for g, _, v in
+             (item.partition("=") for item in (args.best.split(",") if args.best else []))}
+    write_report(rows, args.out, args.time_limit, command=cmd, merged=bool(args.merge),
+                 known=known)
     print(f"report: {args.out / 'design.md'}")
     return 0

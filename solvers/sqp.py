@@ -9,7 +9,10 @@ one adjoint solve of the Kronecker system), solves the trust-region QP
 (``x + d <= 1`` is implied by the row sums and ``x + d >= 0``; left out, the QP's
 equality duals are the KKT multipliers of the problem itself)
 
-with a backend chosen by name (:mod:`solvers.qp`).  The constraints are linear, so the
+with a backend chosen by name (:mod:`solvers.qp`), on the variables that may move: those
+at zero whose multiplier under the last QP's duals holds them there are fixed, and the
+reduced QP's answer is certified against the full QP's KKT conditions (:func:`_reduced_qp`),
+so the step is the full QP's at the cost of a smaller one.  The constraints are linear, so the
 QP step keeps feasibility up to the backend's tolerance; :func:`restore_feasibility`
 removes that residue.  ``B`` is a damped BFGS matrix (Powell's damping keeps it positive
 definite), the exact Hessian (assembled from ``m`` batched forward solves,
@@ -140,7 +143,8 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
           time_limit: float | None = None, radius: float = 0.1, qp_eps: float = 1e-10,
           qp_time_limit: float | None = 60.0, record_qps: bool = False, start: str = "",
           refresh: int = 10, newton_switch: float = 0.0, model: str = "eig",
-          rounding_steps: int = 5, reduce_qp: bool = True, callback=None) -> DesignResult:
+          rounding_steps: int = 5, reduce_qp: bool | str = "auto",
+          callback=None) -> DesignResult:
     """Run SQP from ``x0`` (feasible, finite objective); see the module docstring.
 
     Parameters
@@ -166,11 +170,13 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
         Where the model's decrease falls below ``1e-15 |F|`` (what ``F`` can resolve), a
         step that does not increase ``F`` by more than ``1e-14 |F|`` is accepted and the KKT
         test decides; after this many such steps in a row the run stops (``no_progress``).
-    reduce_qp : bool
+    reduce_qp : bool or "auto"
         Solve each QP on the variables that may move (:func:`_reduced_qp`): the variables
         at zero whose multiplier (from the last QP's duals) pushes them against the bound
         are held at zero, and the result is certified for the full QP (released and solved
-        again otherwise), so the step is the full QP's step.
+        again otherwise), so the step is the full QP's step.  ``"auto"``: from ``m >= 100``
+        edge variables (below, a dense QP takes well under a millisecond and the
+        bookkeeping costs more than it saves).
     qp_eps : float
         Absolute tolerance passed to the QP backend.
     record_qps : bool
@@ -193,6 +199,10 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
         raise UnknownMethodError(f"unknown Hessian model {model!r}; use 'eig', 'face' or "
                                  "'face-clip'")
     A_dense = A.toarray() if model != "eig" else None
+    if reduce_qp not in (True, False, "auto"):
+        raise UnknownMethodError(f"reduce_qp must be True, False or 'auto', not {reduce_qp!r}")
+    if reduce_qp == "auto":
+        reduce_qp = m >= 100
 
     def exact_model(x_):
         H = problem.hessian(x_)

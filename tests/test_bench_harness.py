@@ -237,3 +237,21 @@ def test_bench_basins_runs_every_start_in_its_own_process():
     labels = [lab for lab, _ in starting_points(build_problem("grid:3x3", "rw"), 2)]
     assert [r["start"] for r in rows] == labels
     assert all(r["status"] == "ok" and r["feasible"] for r in rows)
+
+
+def test_design_report_speedups_respect_the_objective_and_a_known_best(tmp_path):
+    from bench.design import write_report as write_design
+
+    def row(method, qp, sec, obj, limit=600.0, solver_status="converged"):
+        return {"grid": "10x10", "method": method, "qp_solver": qp, "starts": 1, "status": "ok",
+                "solver_status": solver_status, "feasible": True, "seconds": sec,
+                "objective": obj, "limit": limit, "kkt": 1e-9, "iterations": 10}
+
+    rows = [row("sqp", "daqp", 2.0, 100.0), row("slsqp", "", 9.0, 100.0),
+            row("ipopt", "", 8.0, 99.0, limit=1200.0)]
+    write_design(rows, tmp_path, 600.0, known={"10x10": 98.0})
+    text = (tmp_path / "design.md").read_text()
+    assert "slsqp 4.5x; ipopt 4.0x (**SQP's objective worse**" in text
+    assert "10x10 ipopt x1: 1200 s" in text
+    # the gap is measured against the known best (98), not the best run (99)
+    assert "| 2.0e-02 |" in text and "| 1.0e-02 |" in text

@@ -419,7 +419,7 @@ def test_reduced_qp_is_the_full_qp_even_when_fixing_the_wrong_variables(seed):
 def test_sqp_with_the_reduced_qp_takes_the_full_qps_path():
     prob = problem("grid:4x4", "rw", uniform=False)
     a = design_pursuer(prob, qp_solver="daqp", tol=1e-8, reduce_qp=False)
-    b = design_pursuer(prob, qp_solver="daqp", tol=1e-8)
+    b = design_pursuer(prob, qp_solver="daqp", tol=1e-8, reduce_qp=True)
     assert b.extras["reduced_qp_rounds"] > 0
     assert a.iterations == b.iterations and a.status == b.status == "converged"
     assert abs(a.objective - b.objective) <= 1e-10 * a.objective
