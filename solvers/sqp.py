@@ -33,7 +33,7 @@ import scipy.sparse as sp
 
 from meetingtime import EvalCounters, PursuerProblem, UnknownMethodError
 
-from .qp import solve_qp
+from .qp import get_backend, solve_qp
 from .result import DesignResult, Timer, finish, restore_feasibility
 
 NAME = "sqp"
@@ -176,7 +176,10 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
         are held at zero, and the result is certified for the full QP (released and solved
         again otherwise), so the step is the full QP's step.  ``"auto"``: from ``m >= 100``
         edge variables (below, a dense QP takes well under a millisecond and the
-        bookkeeping costs more than it saves).
+        bookkeeping costs more than it saves) with an active-set backend (``daqp``,
+        ``quadprog``: exact zeros and multipliers; an interior-point or ADMM backend's
+        inexact multipliers release fixed variables needlessly, one more QP each time —
+        osqp at 6 x 6 took 15 s instead of 3.6 s).
     qp_eps : float
         Absolute tolerance passed to the QP backend.
     record_qps : bool
@@ -202,7 +205,7 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
     if reduce_qp not in (True, False, "auto"):
         raise UnknownMethodError(f"reduce_qp must be True, False or 'auto', not {reduce_qp!r}")
     if reduce_qp == "auto":
-        reduce_qp = m >= 100
+        reduce_qp = m >= 100 and get_backend(qp_solver).ACTIVE_SET
 
     def exact_model(x_):
         H = problem.hessian(x_)

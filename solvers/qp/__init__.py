@@ -3,7 +3,8 @@
 Every backend is driven through :func:`qpsolvers.solve_problem` with one uniform call,
 :func:`solve_qp`; a module says whether the backend takes sparse matrices, whether it
 uses a warm start (``initvals``), and how our tolerance and time-limit settings map onto
-its own option names (after qpbenchmark's ``SolverSettings``).
+its own option names (after qpbenchmark's ``SolverSettings``), and whether it is an active-set
+method with exact zeros and multipliers (``ACTIVE_SET``).
 """
 
 from __future__ import annotations

@@ -6,6 +6,7 @@ solver settings.
 
 NAME = "clarabel"
 SPARSE = True
+ACTIVE_SET = False  # active set with exact zeros: sqp's reduced QPs by default
 WARM_START = False
 
 

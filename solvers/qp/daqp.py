@@ -6,6 +6,7 @@ solver settings.
 
 NAME = "daqp"
 SPARSE = False
+ACTIVE_SET = True  # active set with exact zeros: sqp's reduced QPs by default
 WARM_START = False
 
 

@@ -6,6 +6,7 @@ solver settings.
 
 NAME = "ecos"
 SPARSE = False
+ACTIVE_SET = False  # active set with exact zeros: sqp's reduced QPs by default
 WARM_START = False
 
 

@@ -7,6 +7,7 @@ solver settings.
 
 NAME = "quadprog"
 SPARSE = False
+ACTIVE_SET = True  # active set with exact zeros: sqp's reduced QPs by default
 WARM_START = False
 
 
