@@ -59,8 +59,27 @@ def tolerance(k: int) -> float:
     return 1e-6 if k >= 20 else 1e-8
 
 
+def _time_cell(r: dict) -> str:
+    """The run's time; for repeated runs the median with the range."""
+    t = f"{r.get('seconds', 0):.2f}"
+    if int(r.get("repeats") or 1) > 1 and r.get("seconds_min") is not None:
+        t += f" ({float(r['seconds_min']):.2f}–{float(r['seconds_max']):.2f}, {r['repeats']} runs)"
+    return t
+
+
+def _median_run(outs: list[dict]) -> dict:
+    """Of repeated runs, the one with the median time (the machine is noisy), with the
+    spread and the repeat count; a run that did not finish is kept as it is (a timeout or
+    crash is not averaged away)."""
+    if len(outs) == 1 or any(o["status"] != "ok" for o in outs):
+        return next((o for o in outs if o["status"] != "ok"), outs[0]) | {"repeats": len(outs)}
+    times = sorted(float(o["seconds"]) for o in outs)
+    med = sorted(outs, key=lambda o: float(o["seconds"]))[(len(outs) - 1) // 2]
+    return med | {"repeats": len(outs), "seconds_min": times[0], "seconds_max": times[-1]}
+
+
 def run_design(sides=SIDES, time_limit: float = 600.0, progress: bool = True,
-               methods=None) -> list[dict]:
+               methods=None, repeat: int = 1) -> list[dict]:
     rows = []
     for k in sides:
         plan = [(m, q, 1) for m, q, kmax in PLAN if k <= kmax]
@@ -71,7 +90,9 @@ def run_design(sides=SIDES, time_limit: float = 600.0, progress: bool = True,
         if methods:
             plan = [p for p in plan if p[0] in methods]
         for method, qp, starts in plan:
-            out = run_isolated(_job, k, method, qp, starts, time_limit, time_limit=time_limit + 30)
+            outs = [run_isolated(_job, k, method, qp, starts, time_limit,
+                                 time_limit=time_limit + 30) for _ in range(repeat)]
+            out = _median_run(outs)
             row = {"grid": f"{k}x{k}", "method": method, "qp_solver": qp, "starts": starts,
                    "limit": time_limit, **out}
             if row["status"] == "timeout":
@@ -128,7 +149,7 @@ def write_report(rows: list[dict], out: Path, time_limit: float,
             st += f": {str(r['error'])[:90]}"
         feas = "" if r["status"] != "ok" else ("yes" if r.get("feasible") else "**no**")
         L.append(f"| {r['grid']} | {r['method']} | {r['qp_solver']} | {r['starts']} | {st} "
-                 f"| {feas} | {r.get('seconds', 0):.2f} | {r.get('eval_seconds', 0):.2f} "
+                 f"| {feas} | {_time_cell(r)} | {r.get('eval_seconds', 0):.2f} "
                  f"| {r.get('qp_seconds', 0):.2f} | {'' if obj is None else f'{obj:.8f}'} "
                  f"| {'' if gap is None else f'{gap:.1e}'} "
                  f"| {'' if r.get('kkt') is None else format(r['kkt'], '.1e')} "
@@ -191,6 +212,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--methods", default=None, help="comma-separated subset of the plan")
     p.add_argument("--merge", default=None,
                    help="design.csv of an earlier run: its rows are kept unless rerun here")
+    p.add_argument("--repeat", type=int, default=1,
+                   help="run each job this many times and keep the median time")
     p.add_argument("--best", default=None,
                    help="best known values found elsewhere, e.g. '10x10=116.253475'")
     p.add_argument("-q", "--quiet", action="store_true")
@@ -207,7 +230,8 @@ def _load_csv(path: Path) -> list[dict]:
                         out[k] = ""
                     continue
                 try:
-                    out[k] = int(v) if k in ("starts", "iterations", "nfev", "ngev", "n", "m") \
+                    out[k] = int(v) if k in ("starts", "iterations", "nfev", "ngev", "n",
+                                             "m", "repeats") \
                         else float(v) if k not in ("grid", "method", "qp_solver", "status",
                                                    "solver_status", "error", "feasible") else v
                 except ValueError:
@@ -220,7 +244,7 @@ def _load_csv(path: Path) -> list[dict]:
 def _run(args) -> int:
     methods = set(args.methods.split(",")) if args.methods else None
     rows = run_design(tuple(int(s) for s in args.sides.split(",")), args.time_limit,
-                      not args.quiet, methods)
+                      not args.quiet, methods, args.repeat)
     if args.merge:  # write the CSV of this run first, so nothing is lost if the merge fails
         write_report(rows, args.out / "partial", args.time_limit)
         key = lambda r: (r["grid"], r["method"], r.get("qp_solver") or "", int(r["starts"]))  # noqa: E731

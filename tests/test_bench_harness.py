@@ -255,3 +255,14 @@ def test_design_report_speedups_respect_the_objective_and_a_known_best(tmp_path)
     assert "10x10 ipopt x1: 1200 s" in text
     # the gap is measured against the known best (98), not the best run (99)
     assert "| 2.0e-02 |" in text and "| 1.0e-02 |" in text
+
+
+def test_design_repeats_keep_the_median_and_never_average_a_failure_away():
+    from bench.design import _median_run, _time_cell
+
+    ok = [{"status": "ok", "seconds": s, "objective": 1.0} for s in (3.0, 1.0, 2.0)]
+    med = _median_run(ok)
+    assert med["seconds"] == 2.0 and med["seconds_min"] == 1.0 and med["seconds_max"] == 3.0
+    assert _time_cell(med) == "2.00 (1.00–3.00, 3 runs)"
+    bad = _median_run([ok[0], {"status": "timeout", "seconds": 9.0}, ok[1]])
+    assert bad["status"] == "timeout" and bad["repeats"] == 3
