@@ -178,8 +178,8 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
         edge variables (below, a dense QP takes well under a millisecond and the
         bookkeeping costs more than it saves) with an active-set backend (``daqp``,
         ``quadprog``: exact zeros and multipliers; an interior-point or ADMM backend's
-        inexact multipliers release fixed variables needlessly, one more QP each time —
-        osqp at 6 x 6 took 15 s instead of 3.6 s).
+        inexact multipliers release fixed variables needlessly, one more QP each time: with
+        osqp the 6 x 6 run took several times longer).
     qp_eps : float
         Absolute tolerance passed to the QP backend.
     record_qps : bool

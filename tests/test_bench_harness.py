@@ -219,6 +219,11 @@ def test_ert_and_basin_summary_by_hand(tmp_path):
     assert by["sqp"]["successes"] == 1 and by["sqp"]["ert_seconds"] == pytest.approx(2.0)
     assert by["slsqp"]["successes"] == 1 and by["slsqp"]["ert_seconds"] == pytest.approx(11.0)
     assert by["slsqp"]["verified"] == 1 and by["sqp"]["distinct_minima"] == 2
+    # within 1 % of F*: 10.05 counts there, not at 1e-6
+    _, summ3 = summarise([*rows, row("sqp", 2, 10.05, 1.0)])
+    s3 = {s["method"]: s for s in summ3}["sqp"]
+    assert s3["successes"] == 1 and s3["successes_loose"] == 2
+    assert s3["ert_loose_seconds"] == pytest.approx(1.5)
     # a better value known from elsewhere: no run reaches it
     _, summ2 = summarise(rows, best={"g": 9.5})
     assert all(s["successes"] == 0 and s["ert_seconds"] == np.inf for s in summ2)
