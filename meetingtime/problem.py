@@ -303,7 +303,8 @@ class PursuerProblem:
             self.counters.seconds += time.perf_counter() - t
             return H1 + H1.T
         system = mt.system
-        if system.method == "krylov" and n <= AUTO_SPARSE_FALLBACK_N:
+        if system.method == "krylov" and n <= AUTO_SPARSE_FALLBACK_N and \
+                not getattr(system, "has_rank_one_contractions", False):
             # no structured path (an infeasible iterate, e.g. IPOPT's interior points):
             # m preconditioned GMRES solves can take minutes; one sparse LU serves all m
             system = meeting_system(self.to_matrix(x), self.P_e, "sparse", stochastic=False,
