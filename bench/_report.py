@@ -8,7 +8,38 @@ import platform
 import subprocess
 from pathlib import Path
 
-__all__ = ["commit", "machine", "write_csv"]
+__all__ = ["best_known_values", "commit", "machine", "positive_int", "write_csv"]
+
+
+def best_known_values(text: str) -> dict[str, float]:
+    """``--best`` values, ``"8x8=73.926,10x10=116.0"`` -> ``{"8x8": 73.926, ...}`` (an
+    argparse ``type``: a malformed item is a clear usage error, not a traceback)."""
+    import argparse
+
+    out = {}
+    for item in filter(None, (s.strip() for s in text.split(","))):
+        grid, sep, value = item.partition("=")
+        try:
+            if not sep or not grid.strip():
+                raise ValueError
+            out[grid.strip()] = float(value)
+        except ValueError:
+            raise argparse.ArgumentTypeError(
+                f"{item!r} is not GRID=VALUE (e.g. '10x10=116.0028')") from None
+    return out
+
+
+def positive_int(text: str) -> int:
+    """An argparse ``type`` for counts (starts, repeats): an integer >= 1."""
+    import argparse
+
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, not {text!r}")
+    return value
 
 
 def machine() -> str:

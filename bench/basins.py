@@ -31,7 +31,7 @@ import sys
 from datetime import UTC, datetime
 from pathlib import Path
 
-from ._report import commit, machine, write_csv
+from ._report import best_known_values, commit, machine, positive_int, write_csv
 from .isolate import forkserver_context, run_isolated
 
 __all__ = ["ert", "run_basins", "summarise"]
@@ -217,11 +217,11 @@ def write_report(rows: list[dict], out: Path, time_limit: float, n_starts: int,
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", type=Path, default=Path("bench/results"))
-    p.add_argument("--starts", type=int, default=20)
+    p.add_argument("--starts", type=positive_int, default=20)
     p.add_argument("--time-limit", type=float, default=120.0)
     p.add_argument("--sides", default=",".join(map(str, SIDES)))
     p.add_argument("--methods", default=None, help="comma-separated subset of the plan")
-    p.add_argument("--best", default=None,
+    p.add_argument("--best", type=best_known_values, default={},
                    help="best known values from elsewhere, e.g. '10x10=117.3481'")
     p.add_argument("--merge", default=None,
                    help="basins.csv of an earlier run: its rows are kept unless rerun here")
@@ -247,13 +247,14 @@ def load_rows(path: Path) -> list[dict]:
 
 def _run(args) -> int:
     methods = set(args.methods.split(",")) if args.methods else None
-    best = {}
-    for item in (args.best.split(",") if args.best else []):
-        grid, _, value = item.partition("=")
-        best[grid.strip()] = float(value)
+    best = args.best
     args.out.mkdir(parents=True, exist_ok=True)
     cmd = "meetingtime bench basins " + " ".join(sys.argv[3:]) if sys.argv[1:3] == \
         ["bench", "basins"] else None
+    for path in (args.from_csv, args.merge):
+        if path and not Path(path).is_file():
+            print(f"meetingtime bench basins: error: no such CSV file: {path}", file=sys.stderr)
+            return 2
     if args.from_csv:
         rows = load_rows(args.from_csv)
         write_report(rows, args.out, args.time_limit, args.starts, command=cmd, best=best,

@@ -18,7 +18,7 @@ import sys
 from datetime import UTC, datetime
 from pathlib import Path
 
-from ._report import commit, machine, write_csv
+from ._report import best_known_values, commit, machine, positive_int, write_csv
 from .isolate import run_isolated
 
 __all__ = ["run_design"]
@@ -212,9 +212,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--methods", default=None, help="comma-separated subset of the plan")
     p.add_argument("--merge", default=None,
                    help="design.csv of an earlier run: its rows are kept unless rerun here")
-    p.add_argument("--repeat", type=int, default=1,
+    p.add_argument("--repeat", type=positive_int, default=1,
                    help="run each job this many times and keep the median time")
-    p.add_argument("--best", default=None,
+    p.add_argument("--best", type=best_known_values, default={},
                    help="best known values found elsewhere, e.g. '10x10=116.253475'")
     p.add_argument("-q", "--quiet", action="store_true")
 
@@ -254,8 +254,7 @@ def _run(args) -> int:
         rows = sorted(old + rows, key=lambda r: order.get(r["grid"], 99))
     cmd = "meetingtime bench design " + " ".join(sys.argv[3:]) if sys.argv[1:3] == \
         ["bench", "design"] else None
-    known = {g.strip(): float(v) for g, _, v in
-             (item.partition("=") for item in (args.best.split(",") if args.best else []))}
+    known = args.best
     write_report(rows, args.out, args.time_limit, command=cmd, merged=bool(args.merge),
                  known=known)
     print(f"report: {args.out / 'design.md'}")

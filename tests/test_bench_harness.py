@@ -271,3 +271,30 @@ def test_design_repeats_keep_the_median_and_never_average_a_failure_away():
     assert _time_cell(med) == "2.00 (1.00–3.00, 3 runs)"
     bad = _median_run([ok[0], {"status": "timeout", "seconds": 9.0}, ok[1]])
     assert bad["status"] == "timeout" and bad["repeats"] == 3
+
+
+@pytest.mark.parametrize("argv", [["basins", "--best", "10x10"], ["basins", "--best", "=3"],
+                                  ["design", "--best", "8x8=abc"], ["design", "--repeat", "0"],
+                                  ["basins", "--starts", "-2"]])
+def test_bench_options_reject_bad_values_with_a_usage_error(argv, capsys):
+    from meetingtime.cli import main
+
+    with pytest.raises(SystemExit) as exc:
+        main(["bench", *argv])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert "GRID=VALUE" in err or "positive integer" in err
+
+
+def test_best_known_values_parses_several_grids():
+    from bench._report import best_known_values
+
+    assert best_known_values("8x8=73.9, 10x10=116.0") == {"8x8": 73.9, "10x10": 116.0}
+
+
+def test_bench_basins_names_a_missing_csv(capsys, tmp_path):
+    from meetingtime.cli import main
+
+    assert main(["bench", "basins", "--from-csv", str(tmp_path / "no.csv"),
+                 "--out", str(tmp_path)]) == 2
+    assert "no such CSV file" in capsys.readouterr().err
