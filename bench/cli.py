@@ -4,7 +4,17 @@ from __future__ import annotations
 
 from types import SimpleNamespace
 
-from . import basins, bounds, design, harness_cli, hessian, linsolve, qp_replay, relaxations
+from . import (
+    basins,
+    bounds,
+    design,
+    harness_cli,
+    hessian,
+    hopping,
+    linsolve,
+    qp_replay,
+    relaxations,
+)
 
 # name -> (module with add_arguments and _run, help)
 COMMANDS = {
@@ -18,6 +28,7 @@ COMMANDS = {
     "relaxations": (relaxations, "convex special cases: methods and solvers"),
     "design": (design, "our SQP against the peers on grids"),
     "basins": (basins, "local minima over many starts; expected time to the best known"),
+    "hopping": (hopping, "basin hopping against random restarts, ERT under a time budget"),
     "qp": (qp_replay, "the SQP's QP subproblems replayed across backends"),
     "hessian": (hessian, "the exact Hessian: structured contraction vs m solves"),
 }

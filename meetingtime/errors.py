@@ -48,6 +48,10 @@ class UnknownMethodError(MeetingTimeError):
     """A method, backend or model name is not registered."""
 
 
+class InvalidOptionError(MeetingTimeError):
+    """An option's value is out of its range (e.g. a negative number of hops)."""
+
+
 class MemoryBudgetError(MeetingTimeError):
     """A method would need more memory than allowed; the message names one that fits."""
 

@@ -12,6 +12,7 @@ from threadpoolctl import threadpool_limits
 from meetingtime import PursuerProblem, UnknownMethodError, is_reversible
 
 from . import ipopt_casadi, mirror, scipy_methods, sqp
+from .hopping import basin_hopping, check_options
 from .result import DesignResult, restore_feasibility
 
 __all__ = ["METHODS", "available_methods", "design_pursuer", "starting_points"]
@@ -78,6 +79,7 @@ def starting_points(problem: PursuerProblem, starts: int, seed: int = 0):
 def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str = "osqp",
                    starts: int = 1, seed: int = 0, x0=None, tol: float = 1e-8,
                    time_limit: float | None = None, blas_threads: int | str | None = "auto",
+                   hops: int = 0, hop_alpha: float = 0.8, hop_patience: int | None = None,
                    **options) -> DesignResult:
     """Design the pursuer minimising the mean meeting time (Problem 1).
 
@@ -101,6 +103,15 @@ def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str 
         costs more than it saves (compare ``meetingtime design --graph grid:4x4 --method
         sqp --qp-solver daqp --blas-threads auto`` and ``--blas-threads none``) — and
         the library default above; ``None`` leaves the default.
+    hops : int
+        Monotonic basin hopping after each start (:func:`solvers.hopping.basin_hopping`):
+        ``hops`` times, perturb the best minimum of that start towards a random feasible
+        chain (weight ``hop_alpha``; ``1`` is a random restart) and solve again with the
+        same method, keeping the lower verified minimum.  0: plain multistart.
+    hop_alpha : float
+        Weight of the random chain in a hop, ``0 < hop_alpha <= 1``.
+    hop_patience : int, optional
+        End a start's hopping after this many hops in a row without a new best.
 
     Returns
     -------
@@ -113,6 +124,7 @@ def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str 
     if method not in METHODS:
         raise UnknownMethodError(f"unknown method {method!r}; available: {available_methods()}")
     mod, fixed = METHODS[method]
+    check_options(hops, hop_alpha, hop_patience)
     if mod is ipopt_casadi and not ipopt_casadi.available():
         raise UnknownMethodError("IPOPT needs casadi (pip install casadi)")
     t0 = time.perf_counter()
@@ -134,21 +146,34 @@ def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str 
     if blas_threads == "auto":
         blas_threads = 1 if problem.n <= BLAS_SINGLE_THREAD_MAX_N else None
     with threadpool_limits(limits=blas_threads, user_api="blas"):
-        best = _run_starts(problem, mod, pts, kw, time_limit, t0)
+        best = _run_starts(problem, mod, pts, kw, time_limit, t0,
+                           hopping={"hops": hops, "alpha": hop_alpha,
+                                    "patience": hop_patience, "seed": seed})
     best.extras["total_seconds"] = time.perf_counter() - t0
     return best
 
 
-def _run_starts(problem, mod, pts, kw, time_limit, t0) -> DesignResult:
+def _run_starts(problem, mod, pts, kw, time_limit, t0, hopping) -> DesignResult:
     best, best_ok, summaries = None, False, []
-    for label, x in pts:
+    for i, (label, x) in enumerate(pts):
         left = None if time_limit is None else time_limit - (time.perf_counter() - t0)
         if left is not None and left <= 0 and best is not None:
             break  # the first start always runs
-        res = mod.solve(problem, x, time_limit=left, start=label, **kw)
+        t_start = time.perf_counter()
+        if hopping["hops"] > 0:
+            def local(x_, limit, label=label):
+                return mod.solve(problem, x_, time_limit=limit, start=label, **kw)
+
+            res = basin_hopping(problem, local, x, hops=hopping["hops"],
+                                alpha=hopping["alpha"], patience=hopping["patience"],
+                                seed=(hopping["seed"], i), time_limit=left)
+        else:
+            res = mod.solve(problem, x, time_limit=left, start=label, **kw)
         summaries.append({"start": label, "objective": res.objective, "status": res.status,
-                          "kkt": res.kkt_residual, "seconds": res.wall_seconds,
-                          "feasible": res.verification.feasible})
+                          "kkt": res.kkt_residual, "seconds": time.perf_counter() - t_start,
+                          "feasible": res.verification.feasible,
+                          **({"hops": res.extras["hopping"]["hops"]}
+                             if "hopping" in res.extras else {})})
         ok = res.verification.feasible and np.isfinite(res.objective)
         if best is None or (ok and (not best_ok or res.objective < best.objective)):
             best, best_ok = res, ok

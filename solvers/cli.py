@@ -54,7 +54,8 @@ def _cmd(args) -> int:
     res = design_pursuer(prob, method=args.method, qp_solver=args.qp_solver,
                          starts=args.starts, seed=args.seed, tol=args.tol,
                          time_limit=args.time_limit,
-                         blas_threads=args.blas_threads)
+                         blas_threads=args.blas_threads, hops=args.hops,
+                         hop_alpha=args.hop_alpha, hop_patience=args.hop_patience)
     if args.save:
         p = Path(args.save)
         if p.suffix == ".csv":
@@ -70,7 +71,10 @@ def _cmd(args) -> int:
     v = res.verification
     print(f"{prob.name}: n = {prob.n}, {prob.m} edge variables")
     print(f"method {res.method}" + (f" (QP backend {res.qp_solver})" if res.qp_solver else "")
-          + f", {len(res.extras.get('starts', []))} start(s), best from {res.start!r}")
+          + f", {len(res.extras.get('starts', []))} start(s), best from {res.start!r}"
+          + (f", {res.extras['hopping']['hops']} hop(s) "
+             f"({res.extras['hopping']['accepted']} improved)" if "hopping" in res.extras
+             else ""))
     print(f"mean meeting time {res.objective:.10g}  (status {res.status}, KKT residual "
           f"{res.kkt_residual:.1e}, feasible {v.feasible})")
     print(f"time {res.wall_seconds:.3f} s: evaluation {res.eval_seconds:.3f} s, "
@@ -94,6 +98,13 @@ def register(subparsers) -> None:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--tol", type=float, default=1e-8)
     p.add_argument("--time-limit", type=float, default=None)
+    p.add_argument("--hops", type=int, default=0,
+                   help="basin-hopping steps after each start (solvers.hopping); with "
+                        "--time-limit, e.g. --hops 1000000 --time-limit 60")
+    p.add_argument("--hop-alpha", type=float, default=0.8,
+                   help="weight of the random chain in a hop (1: random restarts)")
+    p.add_argument("--hop-patience", type=int, default=None,
+                   help="end a start's hopping after this many hops without a new best")
     p.add_argument("--save", default=None, help="write P_p to .npy or .csv")
     p.add_argument("--eval-method", default="auto",
                    choices=["auto", "dense", "sparse", "krylov"],

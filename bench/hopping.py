@@ -1,0 +1,248 @@
+r"""``meetingtime bench hopping``: basin hopping against random restarts, under a time budget.
+
+Every configuration (a local method and the hop weight ``α`` of
+:func:`solvers.hopping.basin_hopping`; ``α = 1`` is independent random restarts) runs ``R``
+times on each grid, replicate ``r`` from the same start (``solvers.starting_points(problem,
+R, seed=0)[r]``) with the same perturbation seed, each run in its own process with a
+wall-clock budget ``B`` (``design_pursuer(..., hops=10**6, time_limit=B)``).  Each run
+records the time at which its best verified local minimum first came within ``1e-6``
+(and within 1 %) of ``F*``, the best verified objective of any run here or the ``--best``
+value.  The expected running time to ``F*`` (COCO's ERT for budgeted runs) is
+
+    ERT = (Σ_runs (t_hit if the run hit F*, else the time it used)) / #hits,
+
+the expected wall time until some run of that configuration reaches ``F*``; the ratio of
+two configurations' ERTs is a speed-up at equal objective.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import math
+import statistics
+import sys
+from concurrent.futures import ThreadPoolExecutor
+from datetime import UTC, datetime
+from pathlib import Path
+
+from ._report import best_known_values, commit, machine, positive_int, write_csv
+from .isolate import forkserver_context, run_isolated
+
+__all__ = ["hit_time", "run_hopping", "summarise"]
+
+# (method, qp_solver, hop weight alpha)
+PLAN = (("sqp", "daqp", 0.8), ("sqp", "daqp", 1.0), ("slsqp", "", 0.8), ("slsqp", "", 1.0))
+BUDGET = {6: 15.0, 8: 40.0, 10: 90.0}  # seconds per run
+RTOL, RTOL_LOOSE = 1e-6, 1e-2
+
+
+def _job(k: int, method: str, qp_solver: str, alpha: float, n_runs: int, index: int,
+         budget: float) -> dict:
+    from solvers import design_pursuer, starting_points
+    from solvers.cli import build_problem
+
+    kw = {"qp_solver": qp_solver} if qp_solver else {}
+    design_pursuer(build_problem("grid:2x2", "rw"), method=method, tol=1e-6, **kw)  # warm-up
+    prob = build_problem(f"grid:{k}x{k}", "rw")
+    label, x0 = starting_points(prob, n_runs, seed=0)[index]
+    res = design_pursuer(prob, method=method, x0=x0, starts=1, seed=index, tol=1e-8,
+                         time_limit=budget, hops=10**6, hop_alpha=alpha, **kw)
+    hop = res.extras["hopping"]
+    # the improvements only: (seconds since the start of the run, best verified so far)
+    traj = [(h["seconds"], h["best"]) for h in hop["history"] if h["accepted"]]
+    return {"start": label, "objective": res.objective, "solver_status": res.status,
+            "kkt": res.kkt_residual, "feasible": res.verification.feasible,
+            "seconds": hop["seconds"], "hops": hop["hops"], "accepted": hop["accepted"],
+            "trajectory": ";".join(f"{t:.3f}:{f:.10f}" for t, f in traj)}
+
+
+CSV_KEYS = ["grid", "method", "qp_solver", "alpha", "index", "start", "status",
+            "solver_status", "feasible", "objective", "kkt", "seconds", "hops", "accepted",
+            "trajectory", "wall_seconds", "error"]
+
+
+def run_hopping(sides=tuple(BUDGET), n_runs: int = 5, budget: dict | None = None,
+                workers: int = 1, progress: bool = True, checkpoint: Path | None = None,
+                plan=PLAN) -> list[dict]:
+    """One row per (grid, configuration, replicate); ``workers`` runs at a time."""
+    budget = {**BUDGET, **(budget or {})}
+    ctx = forkserver_context()
+    jobs = [(k, m, q, a, i) for k in sides for (m, q, a) in plan for i in range(n_runs)]
+    rows: list[dict] = []
+
+    def one(job):
+        k, m, q, a, i = job
+        out = run_isolated(_job, k, m, q, a, n_runs, i, budget[k],
+                           time_limit=2 * budget[k] + 60, context=ctx)
+        row = {"grid": f"{k}x{k}", "method": m, "qp_solver": q, "alpha": a, "index": i,
+               **out}
+        if row["status"] != "ok":
+            row["seconds"] = row["wall_seconds"]
+        rows.append(row)
+        if checkpoint is not None:
+            write_csv(rows, checkpoint, keys=CSV_KEYS)
+        if progress:
+            print(f"{row['grid']:6s} {m:6s} a={a:<4g} {i:3d} {row['status']:7s} "
+                  f"{row.get('hops', '')!s:>4} hops {row['seconds']:7.1f} s "
+                  f"{row.get('objective', math.nan):.8f}", flush=True)
+        return row
+
+    with ThreadPoolExecutor(max_workers=workers) as pool:
+        list(pool.map(one, jobs))
+    order = {j: n for n, j in enumerate(jobs)}
+    return sorted(rows, key=lambda r: order[(int(r["grid"].split("x")[0]), r["method"],
+                                              r["qp_solver"], r["alpha"], r["index"])])
+
+
+def trajectory(row: dict) -> list[tuple[float, float]]:
+    text = row.get("trajectory") or ""
+    return [(float(t), float(f)) for t, f in (p.split(":") for p in text.split(";") if p)]
+
+
+def hit_time(row: dict, target: float) -> float:
+    """Seconds until the run's best verified minimum was ``<= target`` (inf if never)."""
+    if row["status"] != "ok" or not row.get("feasible"):
+        return math.inf
+    return next((t for t, f in trajectory(row) if f <= target), math.inf)
+
+
+def _ert(rows: list[dict], target: float) -> tuple[int, float]:
+    hits = [hit_time(r, target) for r in rows]
+    n = sum(math.isfinite(h) for h in hits)
+    used = sum(h if math.isfinite(h) else float(r["seconds"])
+               for h, r in zip(hits, rows, strict=True))
+    return n, (used / n if n else math.inf)
+
+
+def summarise(rows: list[dict], best: dict | None = None) -> tuple[dict, list[dict]]:
+    """``(F* per grid, one summary per (grid, method, qp_solver, alpha))``."""
+    fstar = dict(best or {})
+    for r in rows:
+        if r["status"] == "ok" and r.get("feasible") and math.isfinite(float(r["objective"])):
+            fstar[r["grid"]] = min(fstar.get(r["grid"], math.inf), float(r["objective"]))
+    out = []
+    for key in dict.fromkeys((r["grid"], r["method"], r["qp_solver"], r["alpha"])
+                             for r in rows):
+        rs = [r for r in rows if (r["grid"], r["method"], r["qp_solver"], r["alpha"]) == key]
+        f = fstar[key[0]]
+        hits, ert = _ert(rs, f * (1 + RTOL))
+        hits_l, ert_l = _ert(rs, f * (1 + RTOL_LOOSE))
+        objs = sorted(float(r["objective"]) for r in rs
+                      if r["status"] == "ok" and r.get("feasible"))
+        out.append({"grid": key[0], "method": key[1], "qp_solver": key[2], "alpha": key[3],
+                    "runs": len(rs), "hits": hits, "ert_seconds": ert, "hits_loose": hits_l,
+                    "ert_loose_seconds": ert_l,
+                    "budget": max(float(r["seconds"]) for r in rs),
+                    "mean_hops": statistics.fmean(int(r.get("hops") or 0) for r in rs),
+                    "best": objs[0] if objs else math.nan,
+                    "median": statistics.median(objs) if objs else math.nan,
+                    "worst": objs[-1] if objs else math.nan})
+    return fstar, out
+
+
+def _label(s: dict) -> str:
+    name = f"{s['method']} ({s['qp_solver']})" if s["qp_solver"] else s["method"]
+    return name + (" restarts" if float(s["alpha"]) == 1 else f" hopping α={s['alpha']:g}")
+
+
+def write_report(rows: list[dict], out: Path, n_runs: int, workers: int,
+                 command: str | None = None, best: dict | None = None) -> None:
+    out.mkdir(parents=True, exist_ok=True)
+    write_csv(rows, out / "hopping.csv", keys=CSV_KEYS)
+    fstar, summ = summarise(rows, best)
+    L = ["# Basin hopping against random restarts, with a time budget", "",
+         f"Generated by `{command or f'meetingtime bench hopping --out {out}'}` on "
+         f"{datetime.now(UTC):%Y-%m-%d %H:%M UTC}, commit `{commit()}`.",
+         f"Machine: {machine()}; {workers} run(s) at a time, each in its own process "
+         "(single-threaded BLAS). Grid k x k vs the RW evader, pi_p = pi_e, KKT tolerance "
+         f"1e-8. Each configuration runs {n_runs} times per grid; replicate r starts from "
+         "`solvers.starting_points(problem, R, seed=0)[r]` with hop seed r, the same for "
+         "every configuration. `hopping α` is `design_pursuer(..., hops=10**6, "
+         "hop_alpha=α, time_limit=budget)` (monotonic basin hopping, "
+         "`solvers.hopping`); `restarts` is the same with α = 1 (each hop a new random "
+         "chain). F* = the best verified objective of any run" +
+         (" or the given --best value" if best else "") + "; a hit = the run's best "
+         f"verified minimum within {RTOL:g} (and {RTOL_LOOSE:g}) relative of F*. ERT = "
+         "(time to the hit, or the whole run if none, summed over runs) / hits.", "",
+         "| grid | F* | configuration | runs | budget (s) | hops per run | hits | ERT (s) | "
+         "hits 1 % | ERT 1 % (s) | best | median | worst |",
+         "|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
+    for s in summ:
+        L.append(f"| {s['grid']} | {fstar[s['grid']]:.6f} | {_label(s)} | {s['runs']} | "
+                 f"{s['budget']:.0f} | {s['mean_hops']:.1f} | {s['hits']} | "
+                 f"{s['ert_seconds']:.1f} | {s['hits_loose']} | {s['ert_loose_seconds']:.1f} "
+                 f"| {s['best']:.6f} | {s['median']:.6f} | {s['worst']:.6f} |")
+    L += ["", "## ERT ratios against SQP with hopping (the first configuration)", ""]
+    for grid in dict.fromkeys(s["grid"] for s in summ):
+        ss = [s for s in summ if s["grid"] == grid]
+        ours, parts = ss[0], []
+        for s in ss[1:]:
+            for tag, kk in (("F*", "ert_seconds"), ("1 %", "ert_loose_seconds")):
+                a, b = ours[kk], s[kk]
+                parts.append(f"{_label(s)} to {tag}: " + (
+                    f"{b / a:.1f}x" if math.isfinite(a) and math.isfinite(b) else
+                    "neither reached it" if math.isinf(a) and math.isinf(b) else
+                    "only the peer reached it" if math.isinf(a) else
+                    f"never (SQP hopping ERT {a:.1f} s)"))
+        L.append(f"- {grid} ({_label(ours)}: ERT {ours['ert_seconds']:.1f} s to F*, "
+                 f"{ours['ert_loose_seconds']:.1f} s to 1 %): " + "; ".join(parts))
+    (out / "hopping.md").write_text("\n".join(L) + "\n")
+
+
+def load_rows(path: Path) -> list[dict]:
+    rows = []
+    with Path(path).open() as fh:
+        for r in csv.DictReader(fh):
+            r = dict(r)
+            for k in ("objective", "kkt", "seconds", "wall_seconds", "alpha"):
+                r[k] = float(r[k]) if r.get(k) not in (None, "") else math.nan
+            r["index"], r["feasible"] = int(r["index"]), r["feasible"] == "True"
+            rows.append(r)
+    return rows
+
+
+def _budgets(text: str) -> dict:
+    try:
+        return {int(k.split("x")[0]): float(v)
+                for k, v in (p.split("=") for p in text.split(",") if p)}
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"budgets look like '8=40,10=90', not {text!r}") from None
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--out", type=Path, default=Path("bench/results"))
+    p.add_argument("--runs", type=positive_int, default=5)
+    p.add_argument("--sides", default=",".join(map(str, BUDGET)))
+    p.add_argument("--budget", type=_budgets, default={},
+                   help="seconds per run by grid side, e.g. '8=40,10=90'")
+    p.add_argument("--workers", type=positive_int, default=1)
+    p.add_argument("--best", type=best_known_values, default={},
+                   help="best known values from elsewhere, e.g. '10x10=116.0028'")
+    p.add_argument("--from-csv", default=None,
+                   help="write the report of a hopping.csv without running anything")
+    p.add_argument("-q", "--quiet", action="store_true")
+
+
+def _run(args) -> int:
+    cmd = "meetingtime bench hopping " + " ".join(sys.argv[3:]) if sys.argv[1:3] == \
+        ["bench", "hopping"] else None
+    if args.from_csv:
+        if not Path(args.from_csv).is_file():
+            print(f"meetingtime bench hopping: error: no such CSV file: {args.from_csv}",
+                  file=sys.stderr)
+            return 2
+        rows = load_rows(args.from_csv)
+    else:
+        sides = tuple(int(s) for s in args.sides.split(","))
+        missing = [k for k in sides if k not in {**BUDGET, **args.budget}]
+        if missing:
+            print(f"meetingtime bench hopping: error: no budget for side(s) {missing}; "
+                  "give --budget", file=sys.stderr)
+            return 2
+        args.out.mkdir(parents=True, exist_ok=True)
+        rows = run_hopping(sides, args.runs, args.budget, args.workers, not args.quiet,
+                           checkpoint=args.out / "hopping.partial.csv")
+    write_report(rows, args.out, args.runs, args.workers, command=cmd, best=args.best)
+    print(f"report: {args.out / 'hopping.md'}")
+    return 0

@@ -1,0 +1,149 @@
+r"""Monotonic basin hopping around any local design method (``scipy.optimize.basinhopping``).
+
+Problem 1 has many local minima (``bench/results/basins.md``: 9, 17–18 and 32–36 distinct
+minima from 20, 20 and 40 random starts on the 6 x 6, 8 x 8 and 10 x 10 grids).  Basin
+hopping (Wales & Doye 1997; the monotonic variant, temperature ``T = 0``, of Leary 2000)
+alternates a *perturbation* of the best local minimum found so far with a local solve from
+the perturbed point, and keeps the new minimum only if it is lower.  The perturbation here
+is the convex combination with a random feasible chain,
+
+    x' = (1 - α) x* + α x_rand,          x_rand = ``problem.random_feasible(seed_k)``,
+
+which is feasible because the constraint set of Problem 1 is convex (``P 1 = 1``,
+``π_p^T P = π_p^T``, ``P >= 0`` on the edges), has every edge of the graph positive (so
+every support the local method may then reach is reachable), and keeps ``1 - α`` of the
+incumbent.  ``α = 1`` is independent random restarts.  The local method is any of
+:data:`solvers.api.METHODS` (``sqp``, ``slsqp``, ``ipopt``, ...), so the peers get the same
+globalisation.  A local result is accepted only if it claims convergence *and* passes the
+independent feasibility check (``problem.verify``); its objective is the core evaluator's.
+
+The stepping, acceptance and bookkeeping are SciPy's (``basinhopping`` with a custom
+``take_step`` and a custom local minimiser); this module only supplies the chain
+perturbation, the time limit and the record of every hop.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import scipy.optimize as so
+
+from meetingtime import InvalidOptionError, PursuerProblem
+
+from .result import DesignResult, restore_feasibility
+
+__all__ = ["IMPROVE_RTOL", "ChainPerturbation", "basin_hopping", "check_options"]
+
+IMPROVE_RTOL = 1e-9  # a hop's minimum replaces the incumbent only if lower by this (relative)
+
+
+class ChainPerturbation:
+    """``take_step`` for ``basinhopping``: ``x -> (1 - α) x + α x_rand`` (feasible).
+
+    The attribute is called ``alpha``, not ``stepsize``: SciPy adapts a ``stepsize``
+    towards an acceptance rate of one half, which monotonic hopping never has.
+    """
+
+    def __init__(self, problem: PursuerProblem, alpha: float, rng: np.random.Generator):
+        self.problem, self.alpha, self.rng = problem, float(alpha), rng
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        noise = self.problem.random_feasible(int(self.rng.integers(2**31 - 1)))
+        return restore_feasibility(self.problem, (1 - self.alpha) * x + self.alpha * noise)
+
+
+def check_options(hops: int, alpha: float, patience: int | None) -> None:
+    """Raise :class:`meetingtime.InvalidOptionError` for hopping options out of range."""
+    if not 0 < alpha <= 1:
+        raise InvalidOptionError(f"hop alpha must lie in (0, 1], not {alpha!r}")
+    if hops < 0:
+        raise InvalidOptionError(f"the number of hops must be >= 0, not {hops}")
+    if patience is not None and patience < 1:
+        raise InvalidOptionError(f"hop patience must be >= 1 (or None), not {patience}")
+
+
+def basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops: int,
+                  alpha: float = 0.8, patience: int | None = None, seed=0,
+                  time_limit: float | None = None) -> DesignResult:
+    """Monotonic basin hopping from ``x0`` with the local method ``local``.
+
+    Parameters
+    ----------
+    local : callable
+        ``local(x0, time_limit) -> DesignResult`` (one run of a design method).
+    hops : int
+        Perturbations after the first local solve (``hops + 1`` local solves at most).
+    alpha : float
+        Weight of the random chain in the perturbation, ``0 < α <= 1``.
+    patience : int, optional
+        Stop after this many hops in a row without a new best (SciPy's ``niter_success``).
+    seed : int or sequence of int
+        Seed of the perturbations (``numpy.random.default_rng(seed)``).
+    time_limit : float, optional
+        Wall-clock budget for all the local solves; the hop that exceeds it is the last.
+
+    Returns
+    -------
+    DesignResult
+        The local result with the lowest verified objective, with ``extras["hopping"]``:
+        ``hops`` (done), ``accepted``, ``message``, ``seconds`` (all hops), ``nfev`` and
+        ``ngev`` (all hops) and ``history``: one record per local solve (``hop``,
+        ``objective``, ``status``, ``accepted``, ``best``, ``seconds`` since the start).
+    """
+    check_options(hops, alpha, patience)
+    t0 = time.perf_counter()
+    rng = np.random.default_rng(seed)
+    history: list[dict] = []
+    first: list[DesignResult] = []  # the first local result
+    last: list[DesignResult] = []   # the latest local result
+    best: list[DesignResult] = []   # the incumbent (the last accepted one)
+
+    def left() -> float | None:
+        return None if time_limit is None else max(0.0, time_limit - (time.perf_counter() - t0))
+
+    def minimizer(fun, x, *args, **kwargs):
+        res = local(np.asarray(x, float), left())
+        ok = res.success and res.verification.feasible and np.isfinite(res.objective)
+        last[:] = [res]
+        first[:] = first or [res]
+        history.append({"hop": len(history), "objective": res.objective, "status": res.status,
+                        "accepted": None, "seconds": time.perf_counter() - t0,
+                        "nfev": res.nfev, "ngev": res.ngev})
+        return so.OptimizeResult(x=problem.from_matrix(res.P),
+                                 fun=res.objective if ok else np.inf, success=ok,
+                                 nfev=res.nfev, njev=res.ngev)
+
+    def lower(f_new, x_new, f_old, x_old):
+        # a new minimum only if lower by more than rounding: the same minimum reached
+        # again (equal up to 1e-13) is not a move
+        if not np.isfinite(f_new):
+            return False
+        return bool(not np.isfinite(f_old) or f_new < f_old - IMPROVE_RTOL * abs(f_old))
+
+    def callback(x, f, accept):
+        if accept and np.isfinite(f):
+            best[:] = last
+        history[-1]["accepted"] = bool(accept and np.isfinite(f))
+        history[-1]["best"] = best[0].objective if best else np.inf
+        return time_limit is not None and time.perf_counter() - t0 >= time_limit
+
+    out = so.basinhopping(
+        lambda x: np.inf, x0, niter=hops, T=0.0,
+        minimizer_kwargs={"method": minimizer}, accept_test=lower,
+        take_step=ChainPerturbation(problem, alpha, rng), callback=callback,
+        niter_success=None if patience is None else patience - 1,
+        # SciPy's Metropolis test draws from its own stream (at T = 0 its draws decide
+        # nothing): the perturbations are those of ``default_rng(seed)`` alone
+        rng=np.random.default_rng(np.random.SeedSequence(seed).spawn(1)[0]),
+    )
+    # nothing verified and converged: the first local result, as a single run would give
+    res = best[0] if best else first[0]
+    res.extras["hopping"] = {
+        "hops": len(history) - 1, "alpha": alpha,
+        "accepted": sum(bool(h["accepted"]) for h in history[1:]),
+        "message": " ".join(out.message), "seconds": time.perf_counter() - t0,
+        "nfev": sum(h["nfev"] for h in history), "ngev": sum(h["ngev"] for h in history),
+        "history": history,
+    }
+    return res

@@ -1,0 +1,174 @@
+"""Basin hopping (solvers.hopping) and its benchmark (bench.hopping)."""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import meetingtime as mt
+from meetingtime import graphs
+from meetingtime.cli import main
+from relaxations import make_evader
+from solvers import design_pursuer, sqp
+from solvers.hopping import ChainPerturbation, basin_hopping
+from solvers.result import restore_feasibility
+
+
+def problem(graph, evader="rw"):
+    A = graphs.parse_graph(graph)
+    ev = make_evader(evader, A)
+    return mt.PursuerProblem(A, ev.P, ev.pi, ev.pi)
+
+
+PROB4 = problem("grid:4x4")
+
+
+@settings(max_examples=25, deadline=None)
+@given(alpha=st.floats(0.01, 1.0), seed=st.integers(0, 2**31 - 2))
+def test_perturbation_is_feasible_and_has_every_edge(alpha, seed):
+    prob = PROB4
+    x = prob.from_matrix(sqp.solve(prob, prob.random_feasible(1), qp_solver="daqp",
+                                   tol=1e-6).P)
+    xp = ChainPerturbation(prob, alpha, np.random.default_rng(seed))(x.copy())
+    P = prob.to_matrix(xp)
+    assert np.abs(P.sum(1) - 1).max() < 1e-12
+    assert np.abs(prob.pi_p @ P - prob.pi_p).max() < 1e-12
+    assert xp.min() > 0  # every edge of the graph positive: any support is reachable
+    assert np.all(P[~prob.adjacency] == 0)
+
+
+def test_alpha_one_is_random_restarts_with_the_same_seeds():
+    prob = problem("grid:4x4")
+    runs = []
+
+    def local(x, limit):
+        runs.append(x.copy())
+        return sqp.solve(prob, x, qp_solver="daqp", tol=1e-8, time_limit=limit)
+
+    res = basin_hopping(prob, local, prob.random_feasible(0), hops=3, alpha=1.0, seed=7)
+    # the same random chains, drawn from the same generator
+    rng = np.random.default_rng(7)
+    for x in runs[1:]:
+        expect = restore_feasibility(prob, prob.random_feasible(int(rng.integers(2**31 - 1))))
+        assert np.allclose(x, expect, atol=1e-12)
+    hist = res.extras["hopping"]["history"]
+    assert len(hist) == 4 and res.extras["hopping"]["hops"] == 3
+    # the result is the best verified local minimum of the four, and "best" never rises
+    objs = [h["objective"] for h in hist]
+    assert res.objective == pytest.approx(min(objs), rel=1e-12)
+    bests = [h["best"] for h in hist]
+    assert all(b1 >= b2 for b1, b2 in itertools.pairwise(bests))
+    assert all(h["accepted"] == (i == 0 or h["objective"] < bests[i - 1] * (1 - 1e-9))
+               for i, h in enumerate(hist))
+
+
+def test_unconverged_or_infeasible_local_results_are_never_kept():
+    prob = problem("grid:3x3")
+    calls = []
+
+    def local(x, limit):
+        res = sqp.solve(prob, x, qp_solver="daqp", tol=1e-8)
+        calls.append(res)
+        if len(calls) == 2:  # a lower objective that does not claim convergence
+            return dataclasses.replace(res, objective=res.objective - 1.0, success=False,
+                                       status="max_iter")
+        if len(calls) == 3:  # a lower objective from a chain that fails verification
+            ver = dataclasses.replace(res.verification, feasible=False)
+            return dataclasses.replace(res, objective=res.objective - 2.0, verification=ver)
+        return res
+
+    res = basin_hopping(prob, local, prob.random_feasible(0), hops=3, alpha=0.5, seed=0)
+    assert len(calls) == 4
+    assert res.success and res.verification.feasible
+    assert res.objective == pytest.approx(min(calls[0].objective, calls[3].objective))
+    hist = res.extras["hopping"]["history"]
+    assert hist[1]["accepted"] is False and hist[2]["accepted"] is False
+
+
+def test_patience_and_time_limit_end_the_hopping():
+    prob = problem("grid:3x3")  # one minimum: no hop improves on it
+
+    def local(x, limit):
+        return sqp.solve(prob, x, qp_solver="daqp", tol=1e-8, time_limit=limit)
+
+    res = basin_hopping(prob, local, prob.random_feasible(0), hops=50, alpha=0.8,
+                        patience=3, seed=0)
+    assert res.extras["hopping"]["hops"] == 3
+    res = basin_hopping(prob, local, prob.random_feasible(0), hops=10**6, alpha=0.8,
+                        seed=0, time_limit=0.5)
+    assert 0.5 <= res.extras["hopping"]["seconds"] < 5.0
+    assert res.success
+
+
+def test_hopping_finds_a_lower_minimum_than_its_start_on_6x6():
+    prob = problem("grid:6x6")
+    one = design_pursuer(prob, method="sqp", qp_solver="daqp")
+    hop = design_pursuer(problem("grid:6x6"), method="sqp", qp_solver="daqp", hops=40,
+                         hop_alpha=1.0, seed=0)
+    # from the max-entropy start SQP stops at 40.636; random restarts reach 40.362
+    # (bench/results/basins.md: 2 of 20)
+    assert one.objective > 40.6
+    assert hop.objective < one.objective - 0.1
+    assert hop.extras["starts"][0]["hops"] >= 1 and hop.verification.feasible
+
+
+def test_bad_hopping_options_are_clear_errors():
+    prob = problem("grid:3x3")
+    for kw in ({"hop_alpha": 0.0}, {"hop_alpha": 1.5}, {"hops": -1},
+               {"hops": 2, "hop_patience": 0}):
+        with pytest.raises(mt.InvalidOptionError):
+            design_pursuer(prob, method="sqp", qp_solver="daqp", **{"hops": 1, **kw})
+    assert issubclass(mt.InvalidOptionError, ValueError)
+
+
+def test_cli_design_with_hops(capsys):
+    assert main(["design", "--graph", "grid:3x3", "--qp-solver", "daqp", "--hops", "2"]) == 0
+    assert "2 hop(s)" in capsys.readouterr().out
+
+
+def test_hit_times_and_ert_by_hand(tmp_path):
+    from bench.hopping import hit_time, summarise, write_report
+
+    def row(method, alpha, i, traj, sec, status="ok", feasible=True):
+        return {"grid": "g", "method": method, "qp_solver": "", "alpha": alpha, "index": i,
+                "status": status, "feasible": feasible,
+                "objective": traj[-1][1] if traj else np.nan, "seconds": sec,
+                "hops": len(traj), "trajectory": ";".join(f"{t}:{f}" for t, f in traj)}
+
+    rows = [row("sqp", 0.8, 0, [(1.0, 12.0), (4.0, 10.0)], 10.0),
+            row("sqp", 0.8, 1, [(1.0, 11.0), (3.0, 10.05)], 10.0),
+            row("slsqp", 0.8, 0, [(2.0, 10.0)], 10.0),
+            row("slsqp", 0.8, 1, [(1.0, 9.0)], 10.0, feasible=False)]  # neither F* nor a hit
+    assert hit_time(rows[0], 10.0) == 4.0 and hit_time(rows[1], 10.0) == np.inf
+    assert hit_time(rows[3], 100.0) == np.inf
+    fstar, summ = summarise(rows)
+    assert fstar == {"g": 10.0}
+    by = {s["method"]: s for s in summ}
+    # sqp: hit at 4 s, the other run used all 10 s -> 14 / 1; within 1 %: 4 + 3 over 2
+    assert by["sqp"]["hits"] == 1 and by["sqp"]["ert_seconds"] == pytest.approx(14.0)
+    assert by["sqp"]["hits_loose"] == 2 and by["sqp"]["ert_loose_seconds"] == pytest.approx(3.5)
+    assert by["slsqp"]["hits"] == 1 and by["slsqp"]["ert_seconds"] == pytest.approx(12.0)
+    _, summ2 = summarise(rows, best={"g": 9.5})
+    assert all(s["hits"] == 0 and s["ert_seconds"] == np.inf for s in summ2)
+    write_report(rows, tmp_path, n_runs=2, workers=1)
+    text = (tmp_path / "hopping.md").read_text()
+    assert "| g | 10.000000 | sqp hopping α=0.8 | 2 |" in text
+    assert "slsqp hopping α=0.8 to F*: 0.9x" in text
+
+
+def test_the_same_minimum_again_is_not_an_improvement():
+    prob = problem("grid:3x3")
+    base = sqp.solve(prob, prob.random_feasible(0), qp_solver="daqp", tol=1e-8)
+    k = [0]
+
+    def local(x, limit):  # every hop "lower" by rounding only (1e-13 relative)
+        k[0] += 1
+        return dataclasses.replace(base, objective=base.objective * (1 - 1e-13 * k[0]))
+
+    res = basin_hopping(prob, local, prob.random_feasible(0), hops=20, patience=2, seed=0)
+    assert res.extras["hopping"]["hops"] == 2 and res.extras["hopping"]["accepted"] == 0
