@@ -62,14 +62,22 @@ CSV_KEYS = ["grid", "method", "qp_solver", "alpha", "index", "start", "status",
             "trajectory", "wall_seconds", "error"]
 
 
+def _key(r: dict) -> tuple:
+    return (int(str(r["grid"]).split("x")[0]), r["method"], r["qp_solver"], float(r["alpha"]),
+            int(r["index"]))
+
+
 def run_hopping(sides=tuple(BUDGET), n_runs: int = 5, budget: dict | None = None,
                 workers: int = 1, progress: bool = True, checkpoint: Path | None = None,
-                plan=PLAN) -> list[dict]:
-    """One row per (grid, configuration, replicate); ``workers`` runs at a time."""
+                plan=PLAN, done: list[dict] | None = None) -> list[dict]:
+    """One row per (grid, configuration, replicate); ``workers`` runs at a time.  Rows of
+    ``done`` (an earlier run's, same starts and seeds) are kept and not rerun."""
     budget = {**BUDGET, **(budget or {})}
     ctx = forkserver_context()
-    jobs = [(k, m, q, a, i) for k in sides for (m, q, a) in plan for i in range(n_runs)]
-    rows: list[dict] = []
+    jobs = [(k, m, q, float(a), i) for k in sides for (m, q, a) in plan
+            for i in range(n_runs)]
+    kept = {_key(r): r for r in done or [] if _key(r) in set(jobs)}
+    rows: list[dict] = list(kept.values())
 
     def one(job):
         k, m, q, a, i = job
@@ -89,10 +97,9 @@ def run_hopping(sides=tuple(BUDGET), n_runs: int = 5, budget: dict | None = None
         return row
 
     with ThreadPoolExecutor(max_workers=workers) as pool:
-        list(pool.map(one, jobs))
+        list(pool.map(one, [j for j in jobs if j not in kept]))
     order = {j: n for n, j in enumerate(jobs)}
-    return sorted(rows, key=lambda r: order[(int(r["grid"].split("x")[0]), r["method"],
-                                              r["qp_solver"], r["alpha"], r["index"])])
+    return sorted(rows, key=lambda r: order[_key(r)])
 
 
 def trajectory(row: dict) -> list[tuple[float, float]]:
@@ -219,6 +226,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--workers", type=positive_int, default=1)
     p.add_argument("--best", type=best_known_values, default={},
                    help="best known values from elsewhere, e.g. '10x10=116.0028'")
+    p.add_argument("--merge", default=None,
+                   help="hopping.csv of an earlier run: its rows are kept, not rerun")
     p.add_argument("--from-csv", default=None,
                    help="write the report of a hopping.csv without running anything")
     p.add_argument("-q", "--quiet", action="store_true")
@@ -227,11 +236,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def _run(args) -> int:
     cmd = "meetingtime bench hopping " + " ".join(sys.argv[3:]) if sys.argv[1:3] == \
         ["bench", "hopping"] else None
-    if args.from_csv:
-        if not Path(args.from_csv).is_file():
-            print(f"meetingtime bench hopping: error: no such CSV file: {args.from_csv}",
+    for path in (args.from_csv, args.merge):
+        if path and not Path(path).is_file():
+            print(f"meetingtime bench hopping: error: no such CSV file: {path}",
                   file=sys.stderr)
             return 2
+    if args.from_csv:
         rows = load_rows(args.from_csv)
     else:
         sides = tuple(int(s) for s in args.sides.split(","))
@@ -242,7 +252,8 @@ def _run(args) -> int:
             return 2
         args.out.mkdir(parents=True, exist_ok=True)
         rows = run_hopping(sides, args.runs, args.budget, args.workers, not args.quiet,
-                           checkpoint=args.out / "hopping.partial.csv")
+                           checkpoint=args.out / "hopping.partial.csv",
+                           done=load_rows(args.merge) if args.merge else None)
     write_report(rows, args.out, args.runs, args.workers, command=cmd, best=args.best)
     print(f"report: {args.out / 'hopping.md'}")
     return 0
