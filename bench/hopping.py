@@ -34,7 +34,7 @@ __all__ = ["hit_time", "run_hopping", "summarise"]
 # (method, qp_solver, hop weight alpha)
 PLAN = (("sqp", "daqp", 0.8), ("sqp", "daqp", 1.0), ("slsqp", "", 0.8), ("slsqp", "", 1.0))
 BUDGET = {6: 15.0, 8: 40.0, 10: 90.0}  # seconds per run
-RTOL, RTOL_LOOSE = 1e-6, 1e-2
+RTOL, RTOL_MID, RTOL_LOOSE = 1e-6, 1e-3, 1e-2  # targets: F* within these (relative)
 
 
 def _job(k: int, method: str, qp_solver: str, alpha: float, n_runs: int, index: int,
@@ -134,12 +134,13 @@ def summarise(rows: list[dict], best: dict | None = None) -> tuple[dict, list[di
         rs = [r for r in rows if (r["grid"], r["method"], r["qp_solver"], r["alpha"]) == key]
         f = fstar[key[0]]
         hits, ert = _ert(rs, f * (1 + RTOL))
+        hits_m, ert_m = _ert(rs, f * (1 + RTOL_MID))
         hits_l, ert_l = _ert(rs, f * (1 + RTOL_LOOSE))
         objs = sorted(float(r["objective"]) for r in rs
                       if r["status"] == "ok" and r.get("feasible"))
         out.append({"grid": key[0], "method": key[1], "qp_solver": key[2], "alpha": key[3],
-                    "runs": len(rs), "hits": hits, "ert_seconds": ert, "hits_loose": hits_l,
-                    "ert_loose_seconds": ert_l,
+                    "runs": len(rs), "hits": hits, "ert_seconds": ert, "hits_mid": hits_m,
+                    "ert_mid_seconds": ert_m, "hits_loose": hits_l, "ert_loose_seconds": ert_l,
                     "budget": max(float(r["seconds"]) for r in rs),
                     "mean_hops": statistics.fmean(int(r.get("hops") or 0) for r in rs),
                     "best": objs[0] if objs else math.nan,
@@ -148,9 +149,13 @@ def summarise(rows: list[dict], best: dict | None = None) -> tuple[dict, list[di
     return fstar, out
 
 
+def _globalisation(alpha: float) -> str:
+    return "restarts" if float(alpha) == 1 else f"hopping α={float(alpha):g}"
+
+
 def _label(s: dict) -> str:
     name = f"{s['method']} ({s['qp_solver']})" if s["qp_solver"] else s["method"]
-    return name + (" restarts" if float(s["alpha"]) == 1 else f" hopping α={s['alpha']:g}")
+    return f"{name} {_globalisation(s['alpha'])}"
 
 
 def write_report(rows: list[dict], out: Path, n_runs: int, workers: int,
@@ -163,37 +168,53 @@ def write_report(rows: list[dict], out: Path, n_runs: int, workers: int,
          f"{datetime.now(UTC):%Y-%m-%d %H:%M UTC}, commit `{commit()}`.",
          f"Machine: {machine()}; {workers} run(s) at a time, each in its own process "
          "(single-threaded BLAS). Grid k x k vs the RW evader, pi_p = pi_e, KKT tolerance "
-         f"1e-8. Each configuration runs {n_runs} times per grid; replicate r starts from "
+         f"1e-8. Each configuration runs R times per grid (`runs`; R = {n_runs} in the last run); "
+         "replicate r starts from "
          "`solvers.starting_points(problem, R, seed=0)[r]` with hop seed r, the same for "
          "every configuration. `hopping α` is `design_pursuer(..., hops=10**6, "
          "hop_alpha=α, time_limit=budget)` (monotonic basin hopping, "
          "`solvers.hopping`); `restarts` is the same with α = 1 (each hop a new random "
          "chain). F* = the best verified objective of any run" +
          (" or the given --best value" if best else "") + "; a hit = the run's best "
-         f"verified minimum within {RTOL:g} (and {RTOL_LOOSE:g}) relative of F*. ERT = "
+         f"verified minimum within {RTOL:g} (and {RTOL_MID:g}, {RTOL_LOOSE:g}) relative of "
+         "F*. ERT = "
          "(time to the hit, or the whole run if none, summed over runs) / hits.", "",
          "| grid | F* | configuration | runs | budget (s) | hops per run | hits | ERT (s) | "
-         "hits 1 % | ERT 1 % (s) | best | median | worst |",
-         "|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
+         "hits 0.1 % | ERT 0.1 % (s) | hits 1 % | ERT 1 % (s) | best | median | worst |",
+         "|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
     for s in summ:
         L.append(f"| {s['grid']} | {fstar[s['grid']]:.6f} | {_label(s)} | {s['runs']} | "
                  f"{s['budget']:.0f} | {s['mean_hops']:.1f} | {s['hits']} | "
-                 f"{s['ert_seconds']:.1f} | {s['hits_loose']} | {s['ert_loose_seconds']:.1f} "
+                 f"{s['ert_seconds']:.1f} | {s['hits_mid']} | {s['ert_mid_seconds']:.1f} | "
+                 f"{s['hits_loose']} | {s['ert_loose_seconds']:.1f} "
                  f"| {s['best']:.6f} | {s['median']:.6f} | {s['worst']:.6f} |")
-    L += ["", "## ERT ratios against SQP with hopping (the first configuration)", ""]
+    L += ["", "## SLSQP against SQP with the same globalisation: ERT ratio SLSQP / SQP", ""]
     for grid in dict.fromkeys(s["grid"] for s in summ):
-        ss = [s for s in summ if s["grid"] == grid]
-        ours, parts = ss[0], []
-        for s in ss[1:]:
-            for tag, kk in (("F*", "ert_seconds"), ("1 %", "ert_loose_seconds")):
-                a, b = ours[kk], s[kk]
-                parts.append(f"{_label(s)} to {tag}: " + (
-                    f"{b / a:.1f}x" if math.isfinite(a) and math.isfinite(b) else
-                    "neither reached it" if math.isinf(a) and math.isinf(b) else
-                    "only the peer reached it" if math.isinf(a) else
-                    f"never (SQP hopping ERT {a:.1f} s)"))
-        L.append(f"- {grid} ({_label(ours)}: ERT {ours['ert_seconds']:.1f} s to F*, "
-                 f"{ours['ert_loose_seconds']:.1f} s to 1 %): " + "; ".join(parts))
+        for alpha in dict.fromkeys(s["alpha"] for s in summ if s["grid"] == grid):
+            same = [s for s in summ if s["grid"] == grid and s["alpha"] == alpha]
+            ours = next((s for s in same if s["method"] == "sqp"), None)
+            if ours is None:
+                continue
+            for s in same:
+                if s is ours:
+                    continue
+                parts = []
+                for tag, kk, hk in (("F*", "ert_seconds", "hits"),
+                                    ("0.1 %", "ert_mid_seconds", "hits_mid"),
+                                    ("1 %", "ert_loose_seconds", "hits_loose")):
+                    a, b = ours[kk], s[kk]
+                    parts.append(f"to {tag}: " + (
+                        f"{b / a:.1f}x ({a:.1f} s vs {b:.1f} s)"
+                        if math.isfinite(a) and math.isfinite(b) else
+                        "neither reached it" if math.isinf(a) and math.isinf(b) else
+                        f"only {s['method']} reached it ({s[hk]}/{s['runs']} runs)"
+                        if math.isinf(a) else
+                        f"only SQP reached it ({ours[hk]}/{ours['runs']} runs, ERT {a:.1f} s; "
+                        f"{s['method']} none in {s['runs']} x {s['budget']:.0f} s)"))
+                per = (ours["mean_hops"] + 1) / (s["mean_hops"] + 1)
+                L.append(f"- {grid}, {_globalisation(alpha)}: " + "; ".join(parts)
+                         + f"; local solves per run {ours['mean_hops'] + 1:.1f} vs "
+                         f"{s['mean_hops'] + 1:.1f} ({per:.1f}x)")
     (out / "hopping.md").write_text("\n".join(L) + "\n")
 
 

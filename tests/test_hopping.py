@@ -153,12 +153,14 @@ def test_hit_times_and_ert_by_hand(tmp_path):
     assert by["sqp"]["hits"] == 1 and by["sqp"]["ert_seconds"] == pytest.approx(14.0)
     assert by["sqp"]["hits_loose"] == 2 and by["sqp"]["ert_loose_seconds"] == pytest.approx(3.5)
     assert by["slsqp"]["hits"] == 1 and by["slsqp"]["ert_seconds"] == pytest.approx(12.0)
+    # within 0.1 %: 10.05 is 0.5 % off, so still one hit
+    assert by["sqp"]["hits_mid"] == 1 and by["sqp"]["ert_mid_seconds"] == pytest.approx(14.0)
     _, summ2 = summarise(rows, best={"g": 9.5})
     assert all(s["hits"] == 0 and s["ert_seconds"] == np.inf for s in summ2)
     write_report(rows, tmp_path, n_runs=2, workers=1)
     text = (tmp_path / "hopping.md").read_text()
     assert "| g | 10.000000 | sqp hopping α=0.8 | 2 |" in text
-    assert "slsqp hopping α=0.8 to F*: 0.9x" in text
+    assert "- g, hopping α=0.8: to F*: 0.9x (14.0 s vs 12.0 s)" in text
 
 
 def test_the_same_minimum_again_is_not_an_improvement():
