@@ -179,7 +179,7 @@ def write_report(rows: list[dict], out: Path, n_runs: int, workers: int,
          f"verified minimum within {RTOL:g} (and {RTOL_MID:g}, {RTOL_LOOSE:g}) relative of "
          "F*. ERT = "
          "(time to the hit, or the whole run if none, summed over runs) / hits.", "",
-         "| grid | F* | configuration | runs | budget (s) | hops per run | hits | ERT (s) | "
+         "| grid | F* | configuration | runs | longest run (s) | hops per run | hits | ERT (s) | "
          "hits 0.1 % | ERT 0.1 % (s) | hits 1 % | ERT 1 % (s) | best | median | worst |",
          "|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
     for s in summ:

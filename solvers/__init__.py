@@ -6,6 +6,8 @@
   objective) and IPOPT through CasADi (``ipopt``: our gradient; ``ipopt-casadi``: the
   paper-literal symbolic model); ``slsqp-fd-matrix`` and ``ipopt-casadi-matrix`` take
   Problem 1 verbatim, over all ``n²`` entries of ``P_p``.
+- :func:`basin_hopping` — monotonic basin hopping around any of those methods
+  (``design_pursuer(..., hops=K, hop_alpha=α, time_limit=T)``).
 - :func:`build_problem` — an instance from a graph spec and an evader name (the paper's
   convention ``pi_p = pi_e``).
 - :func:`fast_evader` — the paper's fast evader (minimum Kemeny constant over all chains).
@@ -17,6 +19,7 @@ from meetingtime import PursuerProblem
 from .api import METHODS, available_methods, design_pursuer, starting_points
 from .cli import build_problem
 from .evaders import fast_evader
+from .hopping import basin_hopping
 from .qp import available_backends
 from .result import DesignResult
 
@@ -26,6 +29,7 @@ __all__ = [
     "PursuerProblem",
     "available_backends",
     "available_methods",
+    "basin_hopping",
     "build_problem",
     "design_pursuer",
     "fast_evader",
