@@ -66,6 +66,8 @@ def _cmd(args) -> int:
         out = res.summary()
         out["P"] = res.P.tolist()
         out["starts"] = res.extras.get("starts", [])
+        if "hopping" in res.extras:  # every local solve: objective, status, time, accepted
+            out["hopping"] = res.extras["hopping"]
         print(json.dumps(out, default=float))
         return 0
     v = res.verification

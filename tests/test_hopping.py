@@ -127,8 +127,14 @@ def test_bad_hopping_options_are_clear_errors():
 
 
 def test_cli_design_with_hops(capsys):
+    import json
+
     assert main(["design", "--graph", "grid:3x3", "--qp-solver", "daqp", "--hops", "2"]) == 0
     assert "2 hop(s)" in capsys.readouterr().out
+    assert main(["design", "--graph", "grid:3x3", "--qp-solver", "daqp", "--hops", "2",
+                 "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["hopping"]["hops"] == 2 and len(out["hopping"]["history"]) == 3
 
 
 def test_hit_times_and_ert_by_hand(tmp_path):
