@@ -107,7 +107,10 @@ def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str 
         Monotonic basin hopping after each start (:func:`solvers.hopping.basin_hopping`):
         ``hops`` times, perturb the best minimum of that start towards a random feasible
         chain (weight ``hop_alpha``; ``1`` is a random restart) and solve again with the
-        same method, keeping the lower verified minimum.  0: plain multistart.
+        same method, keeping the lower verified minimum.  0: plain multistart.  The
+        starts run in turn and share ``time_limit``: with many hops the first start's
+        hopping may use the whole budget (``hops=10**6, time_limit=T``: hop for ``T``
+        seconds from the first start).
     hop_alpha : float
         Weight of the random chain in a hop, ``0 < hop_alpha <= 1``.
     hop_patience : int, optional
