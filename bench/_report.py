@@ -70,3 +70,20 @@ def write_csv(rows: list[dict], path: Path, keys: list[str] | None = None) -> No
         w = csv.DictWriter(fh, fieldnames=keys, extrasaction="ignore")
         w.writeheader()
         w.writerows(rows)
+
+
+def run_row(fn, *args, key: dict, time_limit: float, context, rows: list,
+            checkpoint: Path | None = None, csv_keys: list[str] | None = None) -> dict:
+    """One isolated run (:func:`bench.isolate.run_isolated`) as a results row: ``key`` and
+    ``fn``'s dict; a timeout or crash keeps its wall time as ``seconds``.  The row is
+    appended to ``rows`` and, with ``checkpoint``, all rows so far are rewritten to that CSV
+    (nothing is lost if a sweep is stopped)."""
+    from .isolate import run_isolated
+
+    row = {**key, **run_isolated(fn, *args, time_limit=time_limit, context=context)}
+    if row["status"] != "ok":
+        row["seconds"] = row["wall_seconds"]
+    rows.append(row)
+    if checkpoint is not None:
+        write_csv(rows, checkpoint, keys=csv_keys)
+    return row

@@ -31,8 +31,8 @@ import sys
 from datetime import UTC, datetime
 from pathlib import Path
 
-from ._report import best_known_values, commit, machine, positive_int, write_csv
-from .isolate import forkserver_context, run_isolated
+from ._report import best_known_values, commit, machine, positive_int, run_row, write_csv
+from .isolate import forkserver_context
 
 __all__ = ["ert", "run_basins", "summarise"]
 
@@ -77,15 +77,11 @@ def run_basins(sides=SIDES, n_starts: int = 20, time_limit: float = 120.0,
             if k > kmax or (methods and method not in methods):
                 continue
             for i in range(n_starts):
-                out = run_isolated(_job, k, method, qp, n_starts, i, time_limit,
-                                   time_limit=time_limit + 30, context=ctx)
-                row = {"grid": f"{k}x{k}", "method": method, "qp_solver": qp, "index": i,
-                       **out}
-                if row["status"] != "ok":
-                    row["seconds"] = row["wall_seconds"]
-                rows.append(row)
-                if checkpoint is not None:
-                    write_csv(rows, checkpoint, keys=CSV_KEYS)
+                row = run_row(_job, k, method, qp, n_starts, i, time_limit,
+                              key={"grid": f"{k}x{k}", "method": method, "qp_solver": qp,
+                                   "index": i},
+                              time_limit=time_limit + 30, context=ctx, rows=rows,
+                              checkpoint=checkpoint, csv_keys=CSV_KEYS)
                 if progress:
                     print(f"{row['grid']:6s} {method:6s} {i:3d} {row.get('start', ''):16s} "
                           f"{row['status']:7s} {row.get('solver_status', ''):12s} "

@@ -26,8 +26,8 @@ from concurrent.futures import ThreadPoolExecutor
 from datetime import UTC, datetime
 from pathlib import Path
 
-from ._report import best_known_values, commit, machine, positive_int, write_csv
-from .isolate import forkserver_context, run_isolated
+from ._report import best_known_values, commit, machine, positive_int, run_row, write_csv
+from .isolate import forkserver_context
 
 __all__ = ["hit_time", "run_hopping", "summarise"]
 
@@ -81,15 +81,11 @@ def run_hopping(sides=tuple(BUDGET), n_runs: int = 5, budget: dict | None = None
 
     def one(job):
         k, m, q, a, i = job
-        out = run_isolated(_job, k, m, q, a, n_runs, i, budget[k],
-                           time_limit=2 * budget[k] + 60, context=ctx)
-        row = {"grid": f"{k}x{k}", "method": m, "qp_solver": q, "alpha": a, "index": i,
-               **out}
-        if row["status"] != "ok":
-            row["seconds"] = row["wall_seconds"]
-        rows.append(row)
-        if checkpoint is not None:
-            write_csv(rows, checkpoint, keys=CSV_KEYS)
+        row = run_row(_job, k, m, q, a, n_runs, i, budget[k],
+                      key={"grid": f"{k}x{k}", "method": m, "qp_solver": q, "alpha": a,
+                           "index": i},
+                      time_limit=2 * budget[k] + 60, context=ctx, rows=rows,
+                      checkpoint=checkpoint, csv_keys=CSV_KEYS)
         if progress:
             print(f"{row['grid']:6s} {m:6s} a={a:<4g} {i:3d} {row['status']:7s} "
                   f"{row.get('hops', '')!s:>4} hops {row['seconds']:7.1f} s "
