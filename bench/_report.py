@@ -42,6 +42,19 @@ def positive_int(text: str) -> int:
     return value
 
 
+def grid_sides(text: str) -> tuple[int, ...]:
+    """An argparse ``type`` for ``--sides``: comma-separated grid sides, each >= 2."""
+    import argparse
+
+    try:
+        sides = tuple(int(t) for t in text.split(","))
+    except ValueError:
+        sides = ()
+    if not sides or min(sides) < 2:
+        raise argparse.ArgumentTypeError(f"expected grid sides like '6,8,10', not {text!r}")
+    return sides
+
+
 def machine() -> str:
     """CPU model, core count and Python version (what every report header states)."""
     cpu = platform.processor() or platform.machine()

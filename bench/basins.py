@@ -31,7 +31,15 @@ import sys
 from datetime import UTC, datetime
 from pathlib import Path
 
-from ._report import best_known_values, commit, machine, positive_int, run_row, write_csv
+from ._report import (
+    best_known_values,
+    commit,
+    grid_sides,
+    machine,
+    positive_int,
+    run_row,
+    write_csv,
+)
 from .isolate import forkserver_context
 
 __all__ = ["ert", "run_basins", "summarise"]
@@ -215,7 +223,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", type=Path, default=Path("bench/results"))
     p.add_argument("--starts", type=positive_int, default=20)
     p.add_argument("--time-limit", type=float, default=120.0)
-    p.add_argument("--sides", default=",".join(map(str, SIDES)))
+    p.add_argument("--sides", type=grid_sides, default=SIDES)
     p.add_argument("--methods", default=None, help="comma-separated subset of the plan")
     p.add_argument("--best", type=best_known_values, default={},
                    help="best known values from elsewhere, e.g. '10x10=117.3481'")
@@ -257,7 +265,7 @@ def _run(args) -> int:
                      merged=True)
         print(f"report: {args.out / 'basins.md'}")
         return 0
-    rows = run_basins(tuple(int(s) for s in args.sides.split(",")), args.starts,
+    rows = run_basins(args.sides, args.starts,
                       args.time_limit, not args.quiet, methods,
                       checkpoint=args.out / "basins.partial.csv")
     if args.merge:  # (this run's rows are in basins.partial.csv already)

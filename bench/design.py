@@ -18,7 +18,7 @@ import sys
 from datetime import UTC, datetime
 from pathlib import Path
 
-from ._report import best_known_values, commit, machine, positive_int, write_csv
+from ._report import best_known_values, commit, grid_sides, machine, positive_int, write_csv
 from .isolate import run_isolated
 
 __all__ = ["run_design"]
@@ -208,7 +208,7 @@ def _speedups(by: dict, rows: list[dict], starts: int, peers, time_limit: float)
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", type=Path, default=Path("bench/results"))
     p.add_argument("--time-limit", type=float, default=600.0)
-    p.add_argument("--sides", default=",".join(map(str, SIDES)))
+    p.add_argument("--sides", type=grid_sides, default=SIDES)
     p.add_argument("--methods", default=None, help="comma-separated subset of the plan")
     p.add_argument("--merge", default=None,
                    help="design.csv of an earlier run: its rows are kept unless rerun here")
@@ -243,7 +243,7 @@ def _load_csv(path: Path) -> list[dict]:
 
 def _run(args) -> int:
     methods = set(args.methods.split(",")) if args.methods else None
-    rows = run_design(tuple(int(s) for s in args.sides.split(",")), args.time_limit,
+    rows = run_design(args.sides, args.time_limit,
                       not args.quiet, methods, args.repeat)
     if args.merge:  # write the CSV of this run first, so nothing is lost if the merge fails
         write_report(rows, args.out / "partial", args.time_limit)

@@ -14,7 +14,7 @@ import argparse
 from datetime import UTC, datetime
 from pathlib import Path
 
-from ._report import commit, machine, write_csv
+from ._report import commit, grid_sides, machine, write_csv
 from .isolate import run_isolated
 
 __all__ = ["run_hessian"]
@@ -90,14 +90,14 @@ def write_report(rows, out: Path, solves_max_n: int) -> None:
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", type=Path, default=Path("bench/results"))
-    p.add_argument("--sides", default=",".join(map(str, SIDES)))
+    p.add_argument("--sides", type=grid_sides, default=SIDES)
     p.add_argument("--solves-max-n", type=int, default=200,
                    help="also time the m-solve Hessian up to this n")
     p.add_argument("-q", "--quiet", action="store_true")
 
 
 def _run(args) -> int:
-    rows = run_hessian(tuple(int(s) for s in args.sides.split(",")), args.solves_max_n,
+    rows = run_hessian(args.sides, args.solves_max_n,
                        progress=not args.quiet)
     write_report(rows, args.out, args.solves_max_n)
     print(f"report: {args.out / 'hessian.md'}")

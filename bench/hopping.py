@@ -26,7 +26,15 @@ from concurrent.futures import ThreadPoolExecutor
 from datetime import UTC, datetime
 from pathlib import Path
 
-from ._report import best_known_values, commit, machine, positive_int, run_row, write_csv
+from ._report import (
+    best_known_values,
+    commit,
+    grid_sides,
+    machine,
+    positive_int,
+    run_row,
+    write_csv,
+)
 from .isolate import forkserver_context
 
 __all__ = ["hit_time", "run_hopping", "summarise"]
@@ -137,7 +145,7 @@ def summarise(rows: list[dict], best: dict | None = None) -> tuple[dict, list[di
         out.append({"grid": key[0], "method": key[1], "qp_solver": key[2], "alpha": key[3],
                     "runs": len(rs), "hits": hits, "ert_seconds": ert, "hits_mid": hits_m,
                     "ert_mid_seconds": ert_m, "hits_loose": hits_l, "ert_loose_seconds": ert_l,
-                    "budget": max(float(r["seconds"]) for r in rs),
+                    "longest_seconds": max(float(r["seconds"]) for r in rs),
                     "mean_hops": statistics.fmean(int(r.get("hops") or 0) for r in rs),
                     "best": objs[0] if objs else math.nan,
                     "median": statistics.median(objs) if objs else math.nan,
@@ -180,7 +188,7 @@ def write_report(rows: list[dict], out: Path, n_runs: int, workers: int,
          "|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
     for s in summ:
         L.append(f"| {s['grid']} | {fstar[s['grid']]:.6f} | {_label(s)} | {s['runs']} | "
-                 f"{s['budget']:.0f} | {s['mean_hops']:.1f} | {s['hits']} | "
+                 f"{s['longest_seconds']:.0f} | {s['mean_hops']:.1f} | {s['hits']} | "
                  f"{s['ert_seconds']:.1f} | {s['hits_mid']} | {s['ert_mid_seconds']:.1f} | "
                  f"{s['hits_loose']} | {s['ert_loose_seconds']:.1f} "
                  f"| {s['best']:.6f} | {s['median']:.6f} | {s['worst']:.6f} |")
@@ -206,7 +214,8 @@ def write_report(rows: list[dict], out: Path, n_runs: int, workers: int,
                         f"only {s['method']} reached it ({s[hk]}/{s['runs']} runs)"
                         if math.isinf(a) else
                         f"only SQP reached it ({ours[hk]}/{ours['runs']} runs, ERT {a:.1f} s; "
-                        f"{s['method']} none in {s['runs']} x {s['budget']:.0f} s)"))
+                        f"{s['method']} none in {s['runs']} runs of up to "
+                        f"{s['longest_seconds']:.0f} s)"))
                 per = (ours["mean_hops"] + 1) / (s["mean_hops"] + 1)
                 L.append(f"- {grid}, {_globalisation(alpha)}: " + "; ".join(parts)
                          + f"; local solves per run {ours['mean_hops'] + 1:.1f} vs "
@@ -228,16 +237,20 @@ def load_rows(path: Path) -> list[dict]:
 
 def _budgets(text: str) -> dict:
     try:
-        return {int(k.split("x")[0]): float(v)
-                for k, v in (p.split("=") for p in text.split(",") if p)}
+        out = {int(k.split("x")[0]): float(v)
+               for k, v in (p.split("=") for p in text.split(",") if p)}
     except ValueError:
-        raise argparse.ArgumentTypeError(f"budgets look like '8=40,10=90', not {text!r}") from None
+        out = {}
+    if not out or min(out.values()) <= 0:
+        raise argparse.ArgumentTypeError(
+            f"budgets look like '8=40,10=90' (positive seconds), not {text!r}")
+    return out
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", type=Path, default=Path("bench/results"))
     p.add_argument("--runs", type=positive_int, default=5)
-    p.add_argument("--sides", default=",".join(map(str, BUDGET)))
+    p.add_argument("--sides", type=grid_sides, default=tuple(BUDGET))
     p.add_argument("--budget", type=_budgets, default={},
                    help="seconds per run by grid side, e.g. '8=40,10=90'")
     p.add_argument("--workers", type=positive_int, default=1)
@@ -261,7 +274,7 @@ def _run(args) -> int:
     if args.from_csv:
         rows = load_rows(args.from_csv)
     else:
-        sides = tuple(int(s) for s in args.sides.split(","))
+        sides = args.sides
         missing = [k for k in sides if k not in {**BUDGET, **args.budget}]
         if missing:
             print(f"meetingtime bench hopping: error: no budget for side(s) {missing}; "

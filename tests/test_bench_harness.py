@@ -275,7 +275,10 @@ def test_design_repeats_keep_the_median_and_never_average_a_failure_away():
 
 @pytest.mark.parametrize("argv", [["basins", "--best", "10x10"], ["basins", "--best", "=3"],
                                   ["design", "--best", "8x8=abc"], ["design", "--repeat", "0"],
-                                  ["basins", "--starts", "-2"]])
+                                  ["basins", "--starts", "-2"], ["design", "--sides", "4,x"],
+                                  ["hopping", "--sides", "1"], ["hessian", "--sides", ""],
+                                  ["hopping", "--budget", "8=-5"], ["hopping", "--budget", "8"],
+                                  ["hopping", "--runs", "0"]])
 def test_bench_options_reject_bad_values_with_a_usage_error(argv, capsys):
     from meetingtime.cli import main
 
@@ -283,7 +286,8 @@ def test_bench_options_reject_bad_values_with_a_usage_error(argv, capsys):
         main(["bench", *argv])
     assert exc.value.code == 2
     err = capsys.readouterr().err
-    assert "GRID=VALUE" in err or "positive integer" in err
+    assert any(t in err for t in ("GRID=VALUE", "positive integer", "grid sides like",
+                                  "budgets look like"))
 
 
 def test_best_known_values_parses_several_grids():
