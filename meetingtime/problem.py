@@ -159,15 +159,19 @@ class PursuerProblem:
     def constraints(self) -> tuple[sp.csr_array, np.ndarray]:
         """``(A_eq, b_eq)``: ``n`` row sums then ``n - 1`` stationarity equations (the last,
         dependent one left out); bounds are ``0 <= x <= 1``."""
-        if self._constraints is None:  # fixed by the problem: built once (copies returned)
+        A, b, _ = self._constraint_matrices()
+        return A.copy(), b.copy()
+
+    def _constraint_matrices(self) -> tuple[sp.csr_array, np.ndarray, sp.csr_array]:
+        """``(A_eq, b_eq, A_eq^T)``, built once (fixed by the problem; not to be modified)."""
+        if self._constraints is None:
             n, m, r, c = self.n, self.m, self.rows, self.cols
             rows_sum = sp.csr_array((np.ones(m), (r, np.arange(m))), shape=(n, m))
             stat = sp.csr_array((self.pi_p[r], (c, np.arange(m))), shape=(n, m))
             A = sp.vstack([rows_sum, stat[: n - 1]], format="csr")
             b = np.concatenate([np.ones(n), self.pi_p[: n - 1]])
             self._constraints = (A, b, A.T.tocsr())
-        A, b, _ = self._constraints
-        return A.copy(), b.copy()
+        return self._constraints
 
     def feasibility(self, x: np.ndarray) -> dict:
         """Residuals of the *full* constraint set (both equality blocks, all ``n`` rows)."""
@@ -347,8 +351,9 @@ class PursuerProblem:
         variables ``x_i > 1e-9`` or ``x_i > 1e-6``, the better of the two); any
         ``multipliers`` given (e.g. a QP's equality duals) are tried as further candidates
         only.  Primal feasibility residuals are included.  ``solve_lp=False`` skips the LP
-        and uses the given multipliers only (a cheap upper bound, for inner loops);
-        ``free_tols`` are the free-set thresholds tried (one LP each).  ``accept_below``
+        and uses the given multipliers only, or the least-squares multipliers of the free
+        set if none are given (a cheap upper bound, for inner loops); ``free_tols`` are the
+        free-set thresholds tried (one LP each).  ``accept_below``
         (for an optimizer's stopping test): first try the cheap candidates (the given
         multipliers and the least-squares multipliers of the free set
         ``x_i > free_tols[0]``) and skip the LPs if one of them already certifies a
@@ -359,8 +364,7 @@ class PursuerProblem:
             value, g = self.value_and_gradient(x)
             if not np.isfinite(value):
                 return np.inf
-        self.constraints()
-        At = self._constraints[2]
+        At = self._constraint_matrices()[2]
         scale = max(1.0, float(np.abs(g).max()))
         gs = g / scale
 
@@ -376,8 +380,12 @@ class PursuerProblem:
                 return best
         # two free-set thresholds: exact zeros (active-set solvers) and interior-point
         # iterates whose "zeros" are small positive numbers
-        cands = ([self._violation_minimising_multipliers(At, gs, x, t) for t in free_tols]
-                 if solve_lp or multipliers is None else [])
+        if solve_lp:
+            cands = [self._violation_minimising_multipliers(At, gs, x, t) for t in free_tols]
+        elif not given:  # the cheap bound with no candidates: least-squares multipliers
+            cands = [self._least_squares_multipliers(At, gs, x, free_tols[0])]
+        else:
+            cands = []
         cands.extend(given)
         best = min(natural(lam) for lam in cands)
         return max(best, max(self.feasibility(x).values()))

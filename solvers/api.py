@@ -65,7 +65,7 @@ def starting_points(problem: PursuerProblem, starts: int, seed: int = 0):
     # deterministic starts are symmetric and may sit on symmetric saddle points: mix in 5 %
     # of a random chain (seeded) so that the method can leave the symmetric subspace
     rng_pts = []
-    for i, (label, x) in enumerate(pts):
+    for i, (label, x) in enumerate(pts[:max(1, starts)]):  # (only the starts returned)
         noise = problem.random_feasible(10_000 + seed + i)
         rng_pts.append((label, restore_feasibility(problem, 0.95 * x + 0.05 * noise)))
     pts = rng_pts

@@ -120,7 +120,9 @@ def finish(problem: PursuerProblem, x: np.ndarray, *, method: str, status: str,
     nfev, ngev, nhev = c.f - counters0.f, c.grad - counters0.grad, c.hvp - counters0.hvp
     P = problem.to_matrix(x)
     ver = problem.verify(P, tol=max(1e-8, 10 * tol))
-    kkt = (problem.kkt_residual(x, multipliers=multipliers)
+    # any multipliers bound the residual from above: the LPs only when the cheap
+    # candidates (the method's own, least squares) do not already certify ``tol``
+    kkt = (problem.kkt_residual(x, multipliers=multipliers, accept_below=tol)
            if np.isfinite(ver.objective) else np.inf)
     wall = timer.elapsed()
     if success is None:

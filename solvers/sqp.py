@@ -323,6 +323,6 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
         status = "converged"  # the exact first-order test passes where the cheap one did not
     return finish(problem, x, method=NAME, status=status, claimed=f, tol=tol, iterations=it,
                   counters0=c0, timer=timer, qp_solves=qp_solves, qp_failures=qp_failures,
-                  qp_solver=qp_solver, start=start, history=history,
+                  qp_solver=qp_solver, start=start, history=history, multipliers=duals,
                   extras={"reduced_qp_rounds": reduced_rounds,
                           **({"qps": qps} if record_qps else {})})

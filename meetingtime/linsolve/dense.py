@@ -28,13 +28,13 @@ def kronecker_matrix(P_p, P_e, finite: np.ndarray) -> np.ndarray:
     n = P_p.shape[0]
     Pd = P_p.toarray() if sp.issparse(P_p) else np.asarray(P_p)
     Qd = P_e.toarray() if sp.issparse(P_e) else np.asarray(P_e)
-    K = np.kron(Qd, Pd)
+    # -(P_e ⊗ P_p): entry (i + n j, k + n l) = -P_e[j, l] P_p[i, k]
+    K = (Qd[:, None, :, None] * -Pd[None, :, None, :]).reshape(n * n, n * n)
     u = finite.ravel(order="F")
-    off = u & ~np.eye(n, dtype=bool).ravel(order="F")
-    K[~u, :] = 0.0
-    K[:, ~off] = 0.0
-    K *= -1.0
-    K[np.diag_indices(n * n)] += 1.0
+    if not u.all():
+        K[~u, :] = 0.0
+    K[:, ~(u & ~np.eye(n, dtype=bool).ravel(order="F"))] = 0.0
+    K.flat[:: n * n + 1] += 1.0
     return K
 
 
