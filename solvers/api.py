@@ -80,6 +80,7 @@ def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str 
                    starts: int = 1, seed: int = 0, x0=None, tol: float = 1e-8,
                    time_limit: float | None = None, blas_threads: int | str | None = "auto",
                    hops: int = 0, hop_alpha: float = 0.8, hop_patience: int | None = None,
+                   hop_radius: int | None = None,
                    **options) -> DesignResult:
     """Design the pursuer minimising the mean meeting time (Problem 1).
 
@@ -115,6 +116,11 @@ def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str 
         Weight of the random chain in a hop, ``0 < hop_alpha <= 1``.
     hop_patience : int, optional
         End a start's hopping after this many hops in a row without a new best.
+    hop_radius : int, optional
+        ``None``: a hop mixes the whole chain with a random one (weight ``hop_alpha``).
+        ``r``: a hop redraws the flows within graph distance ``r`` of a random node and
+        mixes ``hop_alpha`` (small, e.g. 0.02) of a random chain in elsewhere
+        (:class:`solvers.hopping.BallPerturbation`).
 
     Returns
     -------
@@ -127,7 +133,7 @@ def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str 
     if method not in METHODS:
         raise UnknownMethodError(f"unknown method {method!r}; available: {available_methods()}")
     mod, fixed = METHODS[method]
-    check_options(hops, hop_alpha, hop_patience)
+    check_options(hops, hop_alpha, hop_patience, hop_radius)
     if mod is ipopt_casadi and not ipopt_casadi.available():
         raise UnknownMethodError("IPOPT needs casadi (pip install casadi)")
     t0 = time.perf_counter()
@@ -151,7 +157,8 @@ def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str 
     with threadpool_limits(limits=blas_threads, user_api="blas"):
         best = _run_starts(problem, mod, pts, kw, time_limit, t0,
                            hopping={"hops": hops, "alpha": hop_alpha,
-                                    "patience": hop_patience, "seed": seed})
+                                    "patience": hop_patience, "seed": seed,
+                                    "radius": hop_radius})
     best.extras["total_seconds"] = time.perf_counter() - t0
     return best
 
@@ -169,7 +176,8 @@ def _run_starts(problem, mod, pts, kw, time_limit, t0, hopping) -> DesignResult:
 
             res = basin_hopping(problem, local, x, hops=hopping["hops"],
                                 alpha=hopping["alpha"], patience=hopping["patience"],
-                                seed=(hopping["seed"], i), time_limit=left)
+                                seed=(hopping["seed"], i), time_limit=left,
+                                radius=hopping["radius"])
         else:
             res = mod.solve(problem, x, time_limit=left, start=label, **kw)
         summaries.append({"start": label, "objective": res.objective, "status": res.status,

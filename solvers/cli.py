@@ -55,7 +55,8 @@ def _cmd(args) -> int:
                          starts=args.starts, seed=args.seed, tol=args.tol,
                          time_limit=args.time_limit,
                          blas_threads=args.blas_threads, hops=args.hops,
-                         hop_alpha=args.hop_alpha, hop_patience=args.hop_patience)
+                         hop_alpha=args.hop_alpha, hop_patience=args.hop_patience,
+                         hop_radius=args.hop_radius)
     if args.save:
         p = Path(args.save)
         if p.suffix == ".csv":
@@ -107,6 +108,9 @@ def register(subparsers) -> None:
                    help="weight of the random chain in a hop (1: random restarts)")
     p.add_argument("--hop-patience", type=int, default=None,
                    help="end a start's hopping after this many hops without a new best")
+    p.add_argument("--hop-radius", type=int, default=None,
+                   help="ball move: redraw the flows within this graph distance of a "
+                        "random node, --hop-alpha (e.g. 0.02) of a random chain elsewhere")
     p.add_argument("--save", default=None, help="write P_p to .npy or .csv")
     p.add_argument("--eval-method", default="auto",
                    choices=["auto", "dense", "sparse", "krylov"],

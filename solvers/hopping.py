@@ -12,7 +12,24 @@ is the convex combination with a random feasible chain,
 which is feasible because the constraint set of Problem 1 is convex (``P 1 = 1``,
 ``π_p^T P = π_p^T``, ``P >= 0`` on the edges), has every edge of the graph positive (so
 every support the local method may then reach is reachable), and keeps ``1 - α`` of the
-incumbent.  ``α = 1`` is independent random restarts.  The local method is any of
+incumbent.  ``α = 1`` is independent random restarts.
+
+The local minima of the grid problems are circulations of flow in which most nodes send
+most of their mass one way (the best 6 x 6 pursuer found, 40.362064, is deterministic at 12
+of its 36 nodes), and two of them may differ in a region of the graph only.  The *ball* move
+(``radius = r``, :class:`BallPerturbation`) redraws the flows only near a random node ``c``
+and keeps the rest of the incumbent: in flow coordinates ``F = Π_p P`` (row and column
+sums ``π_p``),
+
+    W_e = F_rand,e                      on the edges with an end within distance r of c,
+    W_e = (1 - α) F*_e + α F_rand,e     elsewhere,
+
+then Sinkhorn scaling of ``W`` to row and column sums ``π_p`` (:func:`balance_flows`) gives
+the feasible chain ``P' = Π_p^{-1} W'``; ``α`` (small, e.g. 0.02) keeps every edge
+positive.  This is the "large neighbourhood" move of local search.  With the whole graph
+as the ball it is a restart; with the empty ball (``radius=None``) it is the move above.
+
+The local method is any of
 :data:`solvers.api.METHODS` (``sqp``, ``slsqp``, ``ipopt``, ...), so the peers get the same
 globalisation.  A local result is accepted only if it claims convergence *and* passes the
 independent feasibility check (``problem.verify``); its objective is the core evaluator's.
@@ -30,10 +47,12 @@ import numpy as np
 import scipy.optimize as so
 
 from meetingtime import InvalidOptionError, PursuerProblem
+from meetingtime.problem import balance_flows
 
 from .result import DesignResult, restore_feasibility
 
-__all__ = ["IMPROVE_RTOL", "ChainPerturbation", "basin_hopping", "check_options"]
+__all__ = ["IMPROVE_RTOL", "BallPerturbation", "ChainPerturbation", "basin_hopping",
+           "check_options"]
 
 IMPROVE_RTOL = 1e-9  # a hop's minimum replaces the incumbent only if lower by this (relative)
 
@@ -53,8 +72,35 @@ class ChainPerturbation:
         return restore_feasibility(self.problem, (1 - self.alpha) * x + self.alpha * noise)
 
 
-def check_options(hops: int, alpha: float, patience: int | None) -> None:
+class BallPerturbation:
+    """``take_step`` for ``basinhopping``: redraw the flows near a random node (see the
+    module docstring); ``α`` of the random flows elsewhere."""
+
+    def __init__(self, problem: PursuerProblem, alpha: float, radius: int,
+                 rng: np.random.Generator):
+        from scipy.sparse.csgraph import shortest_path
+
+        self.problem, self.alpha, self.radius, self.rng = problem, float(alpha), radius, rng
+        # hop distances on the graph (self-loops do not shorten any path)
+        self.distance = shortest_path(problem.adjacency.astype(float), unweighted=True)
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        p, pi = self.problem, self.problem.pi_p
+        ball = self.distance[int(self.rng.integers(p.n))] <= self.radius
+        F = pi[:, None] * p.to_matrix(x)
+        F_rand = pi[:, None] * p.to_matrix(
+            p.random_feasible(int(self.rng.integers(2**31 - 1))))
+        near = (ball[:, None] | ball[None, :]) & p.adjacency
+        W = np.where(near, F_rand, (1 - self.alpha) * F + self.alpha * F_rand)
+        return restore_feasibility(p, p.from_matrix(balance_flows(W, pi) / pi[:, None]))
+
+
+def check_options(hops: int, alpha: float, patience: int | None,
+                  radius: int | None = None) -> None:
     """Raise :class:`meetingtime.InvalidOptionError` for hopping options out of range."""
+    if radius is not None and (isinstance(radius, bool) or not isinstance(radius, int | np.integer)
+                               or radius < 0):
+        raise InvalidOptionError(f"hop radius must be an integer >= 0 (or None), not {radius!r}")
     if not 0 < alpha <= 1:
         raise InvalidOptionError(f"hop alpha must lie in (0, 1], not {alpha!r}")
     if hops < 0:
@@ -65,7 +111,7 @@ def check_options(hops: int, alpha: float, patience: int | None) -> None:
 
 def basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops: int,
                   alpha: float = 0.8, patience: int | None = None, seed=0,
-                  time_limit: float | None = None) -> DesignResult:
+                  time_limit: float | None = None, radius: int | None = None) -> DesignResult:
     """Monotonic basin hopping from ``x0`` with the local method ``local``.
 
     Parameters
@@ -75,7 +121,12 @@ def basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops: int,
     hops : int
         Perturbations after the first local solve (``hops + 1`` local solves at most).
     alpha : float
-        Weight of the random chain in the perturbation, ``0 < α <= 1``.
+        Weight of the random chain in the perturbation, ``0 < α <= 1`` (outside the ball,
+        for the ball move).
+    radius : int, optional
+        ``None``: the convex combination with a random chain (:class:`ChainPerturbation`).
+        ``r >= 0``: the ball move (:class:`BallPerturbation`), flows redrawn within graph
+        distance ``r`` of a random node.
     patience : int, optional
         Stop after this many hops in a row without a new best (SciPy's ``niter_success``).
     seed : int or sequence of int
@@ -91,7 +142,7 @@ def basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops: int,
         ``ngev`` (all hops) and ``history``: one record per local solve (``hop``,
         ``objective``, ``status``, ``accepted``, ``best``, ``seconds`` since the start).
     """
-    check_options(hops, alpha, patience)
+    check_options(hops, alpha, patience, radius)
     t0 = time.perf_counter()
     rng = np.random.default_rng(seed)
     history: list[dict] = []
@@ -131,7 +182,8 @@ def basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops: int,
     out = so.basinhopping(
         lambda x: np.inf, x0, niter=hops, T=0.0,
         minimizer_kwargs={"method": minimizer}, accept_test=lower,
-        take_step=ChainPerturbation(problem, alpha, rng), callback=callback,
+        take_step=ChainPerturbation(problem, alpha, rng) if radius is None else
+        BallPerturbation(problem, alpha, radius, rng), callback=callback,
         niter_success=None if patience is None else patience - 1,
         # SciPy's Metropolis test draws from its own stream (at T = 0 its draws decide
         # nothing): the perturbations are those of ``default_rng(seed)`` alone
@@ -140,7 +192,7 @@ def basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops: int,
     # nothing verified and converged: the first local result, as a single run would give
     res = best[0] if best else first[0]
     res.extras["hopping"] = {
-        "hops": len(history) - 1, "alpha": alpha,
+        "hops": len(history) - 1, "alpha": alpha, "radius": radius,
         "accepted": sum(bool(h["accepted"]) for h in history[1:]),
         "message": " ".join(out.message), "seconds": time.perf_counter() - t0,
         "nfev": sum(h["nfev"] for h in history), "ngev": sum(h["ngev"] for h in history),

@@ -15,7 +15,7 @@ from meetingtime import graphs
 from meetingtime.cli import main
 from relaxations import make_evader
 from solvers import design_pursuer, sqp
-from solvers.hopping import ChainPerturbation, basin_hopping
+from solvers.hopping import BallPerturbation, ChainPerturbation, basin_hopping
 from solvers.result import restore_feasibility
 
 
@@ -40,6 +40,39 @@ def test_perturbation_is_feasible_and_has_every_edge(alpha, seed):
     assert np.abs(prob.pi_p @ P - prob.pi_p).max() < 1e-12
     assert xp.min() > 0  # every edge of the graph positive: any support is reachable
     assert np.all(P[~prob.adjacency] == 0)
+
+
+@settings(max_examples=25, deadline=None)
+@given(alpha=st.floats(0.001, 0.5), radius=st.integers(0, 3), seed=st.integers(0, 2**31 - 2))
+def test_ball_move_is_feasible_and_has_every_edge(alpha, radius, seed):
+    prob = PROB4
+    x = prob.from_matrix(sqp.solve(prob, prob.random_feasible(1), qp_solver="daqp",
+                                   tol=1e-6).P)
+    move = BallPerturbation(prob, alpha, radius, np.random.default_rng(seed))
+    xp = move(x.copy())
+    P = prob.to_matrix(xp)
+    assert np.abs(P.sum(1) - 1).max() < 1e-12
+    assert np.abs(prob.pi_p @ P - prob.pi_p).max() < 1e-12
+    assert xp.min() > 0 and np.all(P[~prob.adjacency] == 0)
+    # the ball is the centre's neighbourhood in hop distance
+    centre = int(np.random.default_rng(seed).integers(prob.n))  # the move's first draw
+    d = move.distance[centre]
+    assert d[centre] == 0 and np.all(d[prob.adjacency[centre]] <= 1)
+
+
+def test_ball_move_changes_the_chain_near_its_centre_only():
+    # on a long ring a radius-1 ball is 3 nodes of 24: most rows keep ~(1 - α) of their flow
+    prob = problem("ring:24")
+    x = prob.random_feasible(3)
+    move = BallPerturbation(prob, 1e-6, 1, np.random.default_rng(5))
+    xp = move(x.copy())
+    centre = int(np.random.default_rng(5).integers(prob.n))
+    P, P0 = prob.to_matrix(xp), prob.to_matrix(x)
+    change = np.abs(P - P0).sum(1)
+    near = move.distance[centre] <= 2
+    assert change[near].max() > 1e-2  # the ball was redrawn
+    # far from it only the rescaling that restores the column sums acts: small
+    assert change[~near].max() < 0.5 * change[near].max()
 
 
 def test_alpha_one_is_random_restarts_with_the_same_seeds():
@@ -120,7 +153,8 @@ def test_hopping_finds_a_lower_minimum_than_its_start_on_6x6():
 def test_bad_hopping_options_are_clear_errors():
     prob = problem("grid:3x3")
     for kw in ({"hop_alpha": 0.0}, {"hop_alpha": 1.5}, {"hops": -1},
-               {"hops": 2, "hop_patience": 0}):
+               {"hops": 2, "hop_patience": 0}, {"hops": 2, "hop_radius": -1},
+               {"hops": 2, "hop_radius": 1.5}):
         with pytest.raises(mt.InvalidOptionError):
             design_pursuer(prob, method="sqp", qp_solver="daqp", **{"hops": 1, **kw})
     assert issubclass(mt.InvalidOptionError, ValueError)
