@@ -1,7 +1,8 @@
 r"""``meetingtime bench hopping``: basin hopping against random restarts, under a time budget.
 
-Every configuration (a local method and the hop weight ``α`` of
-:func:`solvers.hopping.basin_hopping`; ``α = 1`` is independent random restarts) runs ``R``
+Every configuration (a local method, the hop weight ``α`` of
+:func:`solvers.hopping.basin_hopping` — ``α = 1`` is independent random restarts — and the
+move: the whole chain mixed with a random one, or the ball move of radius ``r``) runs ``R``
 times on each grid, replicate ``r`` from the same start (``solvers.starting_points(problem,
 R, seed=0)[r]``) with the same perturbation seed, each run in its own process with a
 wall-clock budget ``B`` (``design_pursuer(..., hops=10**6, time_limit=B)``).  Each run
@@ -39,14 +40,15 @@ from .isolate import forkserver_context
 
 __all__ = ["hit_time", "run_hopping", "summarise"]
 
-# (method, qp_solver, hop weight alpha)
-PLAN = (("sqp", "daqp", 0.8), ("sqp", "daqp", 1.0), ("slsqp", "", 0.8), ("slsqp", "", 1.0))
+# (method, qp_solver, hop weight alpha, ball radius or None: the whole chain mixed)
+PLAN = (("sqp", "daqp", 0.8, None), ("sqp", "daqp", 1.0, None), ("sqp", "daqp", 0.02, 2),
+        ("slsqp", "", 0.8, None), ("slsqp", "", 1.0, None), ("slsqp", "", 0.02, 2))
 BUDGET = {6: 15.0, 8: 40.0, 10: 90.0}  # seconds per run
 RTOL, RTOL_MID, RTOL_LOOSE = 1e-6, 1e-3, 1e-2  # targets: F* within these (relative)
 
 
-def _job(k: int, method: str, qp_solver: str, alpha: float, n_runs: int, index: int,
-         budget: float) -> dict:
+def _job(k: int, method: str, qp_solver: str, alpha: float, radius: int | None, n_runs: int,
+         index: int, budget: float) -> dict:
     from solvers import design_pursuer, starting_points
     from solvers.cli import build_problem
 
@@ -55,7 +57,8 @@ def _job(k: int, method: str, qp_solver: str, alpha: float, n_runs: int, index: 
     prob = build_problem(f"grid:{k}x{k}", "rw")
     label, x0 = starting_points(prob, n_runs, seed=0)[index]
     res = design_pursuer(prob, method=method, x0=x0, starts=1, seed=index, tol=1e-8,
-                         time_limit=budget, hops=10**6, hop_alpha=alpha, **kw)
+                         time_limit=budget, hops=10**6, hop_alpha=alpha, hop_radius=radius,
+                         **kw)
     hop = res.extras["hopping"]
     # the improvements only: (seconds since the start of the run, best verified so far)
     traj = [(h["seconds"], h["best"]) for h in hop["history"] if h["accepted"]]
@@ -65,14 +68,19 @@ def _job(k: int, method: str, qp_solver: str, alpha: float, n_runs: int, index: 
             "trajectory": ";".join(f"{t:.3f}:{f:.10f}" for t, f in traj)}
 
 
-CSV_KEYS = ["grid", "method", "qp_solver", "alpha", "index", "start", "status",
+CSV_KEYS = ["grid", "method", "qp_solver", "alpha", "radius", "index", "start", "status",
             "solver_status", "feasible", "objective", "kkt", "seconds", "hops", "accepted",
             "trajectory", "wall_seconds", "error"]
 
 
+def _radius(value) -> int | None:
+    """The ball radius of a row (``None``, or an empty CSV cell: the whole-chain move)."""
+    return None if value in (None, "") else int(value)
+
+
 def _key(r: dict) -> tuple:
     return (int(str(r["grid"]).split("x")[0]), r["method"], r["qp_solver"], float(r["alpha"]),
-            int(r["index"]))
+            _radius(r.get("radius")), int(r["index"]))
 
 
 def run_hopping(sides=tuple(BUDGET), n_runs: int = 5, budget: dict | None = None,
@@ -82,20 +90,20 @@ def run_hopping(sides=tuple(BUDGET), n_runs: int = 5, budget: dict | None = None
     ``done`` (an earlier run's, same starts and seeds) are kept and not rerun."""
     budget = {**BUDGET, **(budget or {})}
     ctx = forkserver_context()
-    jobs = [(k, m, q, float(a), i) for k in sides for (m, q, a) in plan
+    jobs = [(k, m, q, float(a), _radius(rad), i) for k in sides for (m, q, a, rad) in plan
             for i in range(n_runs)]
     kept = {_key(r): r for r in done or [] if _key(r) in set(jobs)}
     rows: list[dict] = list(kept.values())
 
     def one(job):
-        k, m, q, a, i = job
-        row = run_row(_job, k, m, q, a, n_runs, i, budget[k],
+        k, m, q, a, rad, i = job
+        row = run_row(_job, k, m, q, a, rad, n_runs, i, budget[k],
                       key={"grid": f"{k}x{k}", "method": m, "qp_solver": q, "alpha": a,
-                           "index": i},
+                           "radius": "" if rad is None else rad, "index": i},
                       time_limit=2 * budget[k] + 60, context=ctx, rows=rows,
                       checkpoint=checkpoint, csv_keys=CSV_KEYS)
         if progress:
-            print(f"{row['grid']:6s} {m:6s} a={a:<4g} {i:3d} {row['status']:7s} "
+            print(f"{row['grid']:6s} {m:6s} a={a:<4g} r={rad!s:4s} {i:3d} {row['status']:7s} "
                   f"{row.get('hops', '')!s:>4} hops {row['seconds']:7.1f} s "
                   f"{row.get('objective', math.nan):.8f}", flush=True)
         return row
@@ -127,15 +135,17 @@ def _ert(rows: list[dict], target: float) -> tuple[int, float]:
 
 
 def summarise(rows: list[dict], best: dict | None = None) -> tuple[dict, list[dict]]:
-    """``(F* per grid, one summary per (grid, method, qp_solver, alpha))``."""
+    """``(F* per grid, one summary per (grid, method, qp_solver, alpha, radius))``."""
     fstar = dict(best or {})
     for r in rows:
         if r["status"] == "ok" and r.get("feasible") and math.isfinite(float(r["objective"])):
             fstar[r["grid"]] = min(fstar.get(r["grid"], math.inf), float(r["objective"]))
     out = []
-    for key in dict.fromkeys((r["grid"], r["method"], r["qp_solver"], r["alpha"])
-                             for r in rows):
-        rs = [r for r in rows if (r["grid"], r["method"], r["qp_solver"], r["alpha"]) == key]
+    def config(r):
+        return (r["grid"], r["method"], r["qp_solver"], r["alpha"], _radius(r.get("radius")))
+
+    for key in dict.fromkeys(config(r) for r in rows):
+        rs = [r for r in rows if config(r) == key]
         f = fstar[key[0]]
         hits, ert = _ert(rs, f * (1 + RTOL))
         hits_m, ert_m = _ert(rs, f * (1 + RTOL_MID))
@@ -143,6 +153,7 @@ def summarise(rows: list[dict], best: dict | None = None) -> tuple[dict, list[di
         objs = sorted(float(r["objective"]) for r in rs
                       if r["status"] == "ok" and r.get("feasible"))
         out.append({"grid": key[0], "method": key[1], "qp_solver": key[2], "alpha": key[3],
+                    "radius": key[4],
                     "runs": len(rs), "hits": hits, "ert_seconds": ert, "hits_mid": hits_m,
                     "ert_mid_seconds": ert_m, "hits_loose": hits_l, "ert_loose_seconds": ert_l,
                     "longest_seconds": max(float(r["seconds"]) for r in rs),
@@ -153,13 +164,15 @@ def summarise(rows: list[dict], best: dict | None = None) -> tuple[dict, list[di
     return fstar, out
 
 
-def _globalisation(alpha: float) -> str:
+def _globalisation(alpha: float, radius: int | None = None) -> str:
+    if radius is not None:
+        return f"ball hopping r={radius} α={float(alpha):g}"
     return "restarts" if float(alpha) == 1 else f"hopping α={float(alpha):g}"
 
 
 def _label(s: dict) -> str:
     name = f"{s['method']} ({s['qp_solver']})" if s["qp_solver"] else s["method"]
-    return f"{name} {_globalisation(s['alpha'])}"
+    return f"{name} {_globalisation(s['alpha'], s['radius'])}"
 
 
 def write_report(rows: list[dict], out: Path, n_runs: int, workers: int,
@@ -178,7 +191,9 @@ def write_report(rows: list[dict], out: Path, n_runs: int, workers: int,
          "every configuration. `hopping α` is `design_pursuer(..., hops=10**6, "
          "hop_alpha=α, time_limit=budget)` (monotonic basin hopping, "
          "`solvers.hopping`); `restarts` is the same with α = 1 (each hop a new random "
-         "chain). F* = the best verified objective of any run" +
+         "chain); `ball hopping r α` adds `hop_radius=r` (each hop redraws the flows within "
+         "graph distance r of a random node and mixes α of a random chain in elsewhere). "
+         "F* = the best verified objective of any run" +
          (" or the given --best value" if best else "") + "; a hit = the run's best "
          f"verified minimum within {RTOL:g} (and {RTOL_MID:g}, {RTOL_LOOSE:g}) relative of "
          "F*. ERT = "
@@ -194,8 +209,9 @@ def write_report(rows: list[dict], out: Path, n_runs: int, workers: int,
                  f"| {s['best']:.6f} | {s['median']:.6f} | {s['worst']:.6f} |")
     L += ["", "## SLSQP against SQP with the same globalisation: ERT ratio SLSQP / SQP", ""]
     for grid in dict.fromkeys(s["grid"] for s in summ):
-        for alpha in dict.fromkeys(s["alpha"] for s in summ if s["grid"] == grid):
-            same = [s for s in summ if s["grid"] == grid and s["alpha"] == alpha]
+        for glob in dict.fromkeys((s["alpha"], s["radius"]) for s in summ
+                                  if s["grid"] == grid):
+            same = [s for s in summ if s["grid"] == grid and (s["alpha"], s["radius"]) == glob]
             ours = next((s for s in same if s["method"] == "sqp"), None)
             if ours is None:
                 continue
@@ -217,7 +233,7 @@ def write_report(rows: list[dict], out: Path, n_runs: int, workers: int,
                         f"{s['method']} none in {s['runs']} runs of up to "
                         f"{s['longest_seconds']:.0f} s)"))
                 per = (ours["mean_hops"] + 1) / (s["mean_hops"] + 1)
-                L.append(f"- {grid}, {_globalisation(alpha)}: " + "; ".join(parts)
+                L.append(f"- {grid}, {_globalisation(*glob)}: " + "; ".join(parts)
                          + f"; local solves per run {ours['mean_hops'] + 1:.1f} vs "
                          f"{s['mean_hops'] + 1:.1f} ({per:.1f}x)")
     (out / "hopping.md").write_text("\n".join(L) + "\n")
@@ -231,6 +247,7 @@ def load_rows(path: Path) -> list[dict]:
             for k in ("objective", "kkt", "seconds", "wall_seconds", "alpha"):
                 r[k] = float(r[k]) if r.get(k) not in (None, "") else math.nan
             r["index"], r["feasible"] = int(r["index"]), r["feasible"] == "True"
+            r["radius"] = _radius(r.get("radius"))  # absent in older CSVs: the whole chain
             rows.append(r)
     return rows
 

@@ -201,6 +201,21 @@ def test_hit_times_and_ert_by_hand(tmp_path):
     text = (tmp_path / "hopping.md").read_text()
     assert "| g | 10.000000 | sqp hopping α=0.8 | 2 |" in text
     assert "- g, hopping α=0.8: to F*: 0.9x (14.0 s vs 12.0 s)" in text
+    # the ball move at the same α is another configuration (CSV: radius cell empty = None)
+    ball = [{**row("sqp", 0.8, 0, [(5.0, 10.0)], 10.0), "radius": 2},
+            {**row("slsqp", 0.8, 0, [(1.0, 10.5)], 10.0), "radius": "2"}]
+    _, summ3 = summarise(rows + ball)
+    assert len(summ3) == 4
+    b = next(s for s in summ3 if s["radius"] == 2 and s["method"] == "sqp")
+    assert b["runs"] == 1 and b["ert_seconds"] == pytest.approx(5.0)
+    write_report(rows + ball, tmp_path, n_runs=2, workers=1)
+    text = (tmp_path / "hopping.md").read_text()
+    assert "| g | 10.000000 | sqp ball hopping r=2 α=0.8 | 1 |" in text
+    assert "- g, ball hopping r=2 α=0.8: to F*: only SQP reached it" in text
+    from bench.hopping import load_rows
+
+    back = load_rows(tmp_path / "hopping.csv")
+    assert sorted(str(r["radius"]) for r in back) == ["2", "2", "None", "None", "None", "None"]
 
 
 def test_the_same_minimum_again_is_not_an_improvement():
