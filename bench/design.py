@@ -123,7 +123,8 @@ def write_report(rows: list[dict], out: Path, time_limit: float,
          "evaluator; gap = (objective - best known) / best known, the best known being the "
          "best verified objective of any run here" + (
              " or the --best value (" + ", ".join(f"{g} {v:.6f}" for g, v in known.items())
-             + ", found by `meetingtime bench basins`, bench/results/basins.md)"
+             + ", found by `meetingtime bench basins` or `bench hopping`, "
+             "bench/results/basins.md and hopping.md)"
              if known else "") + ". KKT tolerance 1e-8 "
          "(1e-6 from 20 x 20 up) for every method; BLAS threads as `design_pursuer` sets "
          "them (one up to n = 100). Each run is preceded, in its process, by an untimed "
