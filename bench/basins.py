@@ -180,13 +180,16 @@ def write_report(rows: list[dict], out: Path, time_limit: float, n_starts: int,
                 parts.append(f"{s['method']}: no run reached F* "
                              f"({s['runs'] * s['mean_seconds']:.1f} s spent)")
             elif math.isinf(ours["ert_seconds"]):
-                parts.append(f"{s['method']}: SQP reached F* from no start")
+                parts.append(f"{s['method']} ERT {s['ert_seconds']:.2f} s "
+                             f"(success {s['successes']}/{s['runs']})")
             else:
                 per = s["mean_seconds"] / ours["mean_seconds"]
                 parts.append(f"{s['method']} {s['ert_seconds'] / ours['ert_seconds']:.1f}x "
                              f"(mean time per start {per:.1f}x)")
-        L.append(f"- {grid}: SQP ERT {ours['ert_seconds']:.2f} s "
-                 f"(success {ours['successes']}/{ours['runs']}); " + "; ".join(parts))
+        head = (f"SQP ERT {ours['ert_seconds']:.2f} s" if math.isfinite(ours["ert_seconds"])
+                else "SQP reached F* from no start")
+        L.append(f"- {grid}: {head} (success {ours['successes']}/{ours['runs']}); "
+                 + "; ".join(parts))
         loose = [f"{s['method']} {s['ert_loose_seconds'] / ours['ert_loose_seconds']:.1f}x"
                  for s in summ if s["grid"] == grid and s["method"] != "sqp"
                  and math.isfinite(s["ert_loose_seconds"])
