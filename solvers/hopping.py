@@ -24,7 +24,7 @@ sums ``π_p``),
     W_e = F_rand,e                      on the edges with an end within distance r of c,
     W_e = (1 - α) F*_e + α F_rand,e     elsewhere,
 
-then Sinkhorn scaling of ``W`` to row and column sums ``π_p`` (:func:`balance_flows`) gives
+then Sinkhorn scaling of ``W`` to row and column sums ``π_p`` (``restore_feasibility``) gives
 the feasible chain ``P' = Π_p^{-1} W'``; ``α`` (small, e.g. 0.02) keeps every edge
 positive.  This is the "large neighbourhood" move of local search.  With the whole graph
 as the ball it is a restart; with the empty ball (``radius=None``) it is the move above.
@@ -47,7 +47,6 @@ import numpy as np
 import scipy.optimize as so
 
 from meetingtime import InvalidOptionError, PursuerProblem
-from meetingtime.problem import balance_flows
 
 from .result import DesignResult, restore_feasibility
 
@@ -92,7 +91,8 @@ class BallPerturbation:
             p.random_feasible(int(self.rng.integers(2**31 - 1))))
         near = (ball[:, None] | ball[None, :]) & p.adjacency
         W = np.where(near, F_rand, (1 - self.alpha) * F + self.alpha * F_rand)
-        return restore_feasibility(p, p.from_matrix(balance_flows(W, pi) / pi[:, None]))
+        # Sinkhorn to convergence (W is far from balanced near the ball)
+        return restore_feasibility(p, p.from_matrix(W / pi[:, None]), iters=100_000)
 
 
 def check_options(hops: int, alpha: float, patience: int | None,
