@@ -14,6 +14,7 @@ from . import (
     linsolve,
     qp_replay,
     relaxations,
+    symmetry,
 )
 
 # name -> (module with add_arguments and _run, help)
@@ -31,6 +32,7 @@ COMMANDS = {
     "hopping": (hopping, "basin hopping against random restarts, ERT under a time budget"),
     "qp": (qp_replay, "the SQP's QP subproblems replayed across backends"),
     "hessian": (hessian, "the exact Hessian: structured contraction vs m solves"),
+    "symmetry": (symmetry, "local solves from symmetric starts and in fixed subspaces"),
 }
 
 

@@ -31,7 +31,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
-from meetingtime import EvalCounters, PursuerProblem, UnknownMethodError
+from meetingtime import EvalCounters, InvalidOptionError, PursuerProblem, UnknownMethodError
 
 from .qp import get_backend, solve_qp
 from .result import DesignResult, Timer, finish, restore_feasibility
@@ -138,13 +138,52 @@ def _reduced_qp(B, g, A, lb, ub, fixed, backend, *, max_rounds: int = 5, **kw):
     return res, max_rounds + 1
 
 
+class _Subspace:
+    r"""The trust-region QP on the subspace ``Fix(T) = {S z}`` of a symmetry ``T``:
+
+        min_dz (S^T g)^T dz + ½ dz^T (S^T B S) dz   s.t.  (A_eq S)_I dz = 0,
+        max_{e ∈ o} lb_e / S_eo <= dz_o <= min_{e ∈ o} ub_e / S_eo,
+
+    with ``I`` a set of independent rows of ``A_eq S`` (pivoted QR; the symmetry makes row
+    sums and stationarity equations coincide).  Returns the step ``d = S dz`` and no
+    equality duals (they are multipliers of the restricted problem only)."""
+
+    def __init__(self, symmetry, A):
+        import scipy.linalg as sla
+
+        self.S = symmetry.basis
+        self.St = sp.csr_array(self.S.T)
+        AS = (A @ self.S).toarray()
+        _, R, piv = sla.qr(AS.T, mode="economic", pivoting=True)
+        diag = np.abs(np.diag(R))
+        rank = int((diag > 1e-10 * max(diag.max(initial=0.0), 1e-300)).sum())
+        self.A = sp.csr_array(AS[np.sort(piv[:rank])])
+        self.col = self.S.indices  # orbit of each edge (one entry per row of S)
+        self.s = self.S.data
+
+    def solve(self, B, g, lb, ub, backend, **kw):
+        k = self.S.shape[1]
+        lbz = np.full(k, -np.inf)
+        ubz = np.full(k, np.inf)
+        np.maximum.at(lbz, self.col, lb / self.s)
+        np.minimum.at(ubz, self.col, ub / self.s)
+        Bz = (self.St @ (self.St @ B).T).T
+        kw.pop("initvals", None)
+        res = solve_qp((Bz + Bz.T) / 2, self.St @ g, self.A, np.zeros(self.A.shape[0]),
+                       lbz, np.maximum(ubz, lbz), backend, **kw)
+        if res.found:
+            res.x = self.S @ res.x
+        res.y = None
+        return res
+
+
 def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
           hessian: str = "hybrid", tol: float = 1e-8, max_iter: int = 1000,
           time_limit: float | None = None, radius: float = 0.1, qp_eps: float = 1e-10,
           qp_time_limit: float | None = 60.0, record_qps: bool = False, start: str = "",
           refresh: int = 10, newton_switch: float = 0.0, model: str = "eig",
           rounding_steps: int = 5, reduce_qp: bool | str = "auto",
-          callback=None) -> DesignResult:
+          symmetry=None, callback=None) -> DesignResult:
     """Run SQP from ``x0`` (feasible, finite objective); see the module docstring.
 
     Parameters
@@ -185,13 +224,27 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
     record_qps : bool
         Keep every QP subproblem in ``extras["qps"]`` (the ``qp`` benchmark suite replays
         them across backends).
+    symmetry : meetingtime.symmetry.EdgeSymmetry, optional
+        Search the subspace fixed by this symmetry of ``F`` only: the start is symmetrized,
+        each QP is posed on the orbit variables ``z`` (``d = S dz``, :attr:`EdgeSymmetry.basis`;
+        the equalities ``A_eq S dz = 0`` with their dependent rows dropped), and every trial
+        point is symmetrized after the feasibility restoration.  The KKT test is the whole
+        problem's (a first-order point of the restricted problem is one of the whole
+        problem, :mod:`meetingtime.symmetry`).
     """
     timer = Timer()
     c0 = EvalCounters(**vars(problem.counters))
     A, _ = problem.constraints()
     A = sp.csr_array(A)
     m = problem.m
+    if symmetry is not None and np.shape(getattr(symmetry, "sigma", None)) != (m,):
+        raise InvalidOptionError("symmetry must be an EdgeSymmetry of this problem "
+                                 "(meetingtime.symmetry.landscape_symmetries)")
+    sub = None if symmetry is None else _Subspace(symmetry, A)
     x = restore_feasibility(problem, np.asarray(x0, float))
+    if sub is not None:
+        x = symmetry.symmetrize(x)
+        reduce_qp = False
     f, g = problem.value_and_gradient(x)
     if not np.isfinite(f):
         return finish(problem, x, method=NAME, status="infinite_start", claimed=f, tol=tol,
@@ -252,7 +305,9 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
         if reduce_qp and duals is not None:
             # at zero with a positive reduced cost under the last duals: likely to stay
             fixed = (x == 0) & (g - A.T @ duals[0] > 0)
-        if fixed is not None and fixed.any():
+        if sub is not None:
+            res = sub.solve(B, g, lb, ub, qp_solver, **qp_kw)
+        elif fixed is not None and fixed.any():
             res, rounds = _reduced_qp(B, g, A, lb, ub, fixed, qp_solver, **qp_kw)
             reduced_rounds += rounds
         else:
@@ -279,6 +334,8 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
                 break
         pred = -(g @ d + 0.5 * d @ (B @ d))
         x_t = restore_feasibility(problem, x + d)
+        if sub is not None:
+            x_t = symmetry.symmetrize(x_t)
         s = x_t - x
         rounding = pred <= 1e-15 * max(1.0, abs(f))
         if not np.any(s) or (rounding and n_round >= rounding_steps):

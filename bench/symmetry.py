@@ -1,0 +1,246 @@
+r"""``meetingtime bench symmetry``: local solves from symmetric starts and in fixed subspaces.
+
+The objective is invariant under the landscape symmetries of :mod:`meetingtime.symmetry`
+(graph automorphisms fixing the evader, composed or not with time reversal).  On each grid,
+from the same ``N`` random feasible chains (``problem.random_feasible(s)``, ``s < N``), SQP
+(daqp) runs
+
+* ``whole``: on the whole problem from the chain itself;
+* ``start C``: on the whole problem from the chain symmetrized by the class representative
+  ``C`` (``(x + T x) / 2``);
+* ``restricted C``: on the fixed subspace of ``C`` only (``symmetry=C``), then on the whole
+  problem from the restricted minimum (a first-order point of the whole problem, so the
+  second solve usually stops at once; it can only go lower).
+
+Each configuration runs in its own process (untimed 2 x 2 warm-up) with all its starts; the
+report gives, per configuration, the distribution of the minima, the hits (within ``1e-6``
+of ``F*``, the best of any run or ``--best``) and the mean time per start.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import math
+import statistics
+import sys
+import time
+from concurrent.futures import ThreadPoolExecutor
+from datetime import UTC, datetime
+from pathlib import Path
+
+from ._report import (
+    best_known_values,
+    commit,
+    grid_sides,
+    machine,
+    positive_int,
+    run_row,
+    write_csv,
+)
+from .isolate import forkserver_context
+
+__all__ = ["run_symmetry", "summarise"]
+
+RTOL = 1e-6
+FIXED_TOL = 1e-5  # a minimum within this of T x (max norm) counts as fixed by T
+CSV_KEYS = ["grid", "mode", "symmetry", "index", "status", "objective", "restricted",
+            "kkt", "feasible", "asymmetry", "seconds", "iterations", "fixed_by",
+            "wall_seconds", "error"]
+
+
+def _job(k: int, mode: str, name: str, n_starts: int) -> dict:
+    from meetingtime.symmetry import class_members, landscape_symmetries, symmetry_classes
+    from solvers import design_pursuer
+    from solvers.cli import build_problem
+
+    design_pursuer(build_problem("grid:2x2", "rw"), method="sqp", qp_solver="daqp", tol=1e-6)
+    prob = build_problem(f"grid:{k}x{k}", "rw")
+    syms = landscape_symmetries(prob)
+    classes = symmetry_classes(prob, syms)
+    members = {c.name: class_members(prob, c, syms) for c in classes}
+    sym = {c.name: c for c in classes}.get(name) if name else None
+    out = []
+    for s in range(n_starts):
+        t = time.perf_counter()
+        x = prob.random_feasible(s)
+        restricted = math.nan
+        if mode == "start":
+            x = sym.symmetrize(x)
+        if mode == "restricted":
+            r0 = design_pursuer(prob, method="sqp", qp_solver="daqp", x0=x, tol=1e-8,
+                                symmetry=sym)
+            restricted, x = r0.objective, prob.from_matrix(r0.P)
+        res = design_pursuer(prob, method="sqp", qp_solver="daqp", x0=x, tol=1e-8)
+        xr = prob.from_matrix(res.P)
+        out.append({"index": s, "objective": res.objective, "restricted": restricted,
+                    "kkt": res.kkt_residual, "feasible": res.verification.feasible,
+                    "asymmetry": sym.asymmetry(xr) if sym is not None else math.nan,
+                    # which classes fix the minimum (a conjugate of each may fix it instead)
+                    "fixed_by": ";".join(
+                        f"{c}:{min(t.asymmetry(xr) for t in ms):.1e}"
+                        for c, ms in members.items()),
+                    "seconds": time.perf_counter() - t, "iterations": res.iterations})
+    return {"starts": out}
+
+
+def run_symmetry(sides=(8, 10), n_starts: int = 16, workers: int = 1,
+                 progress: bool = True, checkpoint: Path | None = None) -> list[dict]:
+    """One row per (grid, configuration, start)."""
+    from meetingtime.symmetry import symmetry_classes
+    from solvers.cli import build_problem
+
+    ctx = forkserver_context()
+    jobs = []
+    for k in sides:
+        names = [c.name for c in symmetry_classes(build_problem(f"grid:{k}x{k}", "rw"))]
+        jobs += [(k, "whole", "")] + [(k, mode, c) for c in names
+                                      for mode in ("start", "restricted")]
+    rows: list[dict] = []
+    done: list[dict] = []
+
+    def one(job):
+        k, mode, name = job
+        row = run_row(_job, k, mode, name, n_starts,
+                      key={"grid": f"{k}x{k}", "mode": mode, "symmetry": name},
+                      time_limit=120 * n_starts + 60, context=ctx, rows=done)
+        if row["status"] == "ok":
+            new = [{"grid": row["grid"], "mode": mode, "symmetry": name, "status": "ok",
+                    "wall_seconds": row["wall_seconds"], **s} for s in row["starts"]]
+        else:
+            new = [{"grid": row["grid"], "mode": mode, "symmetry": name,
+                    "status": row["status"], "error": row.get("error", ""),
+                    "wall_seconds": row["wall_seconds"], "index": ""}]
+        rows.extend(new)
+        if checkpoint is not None:
+            write_csv(rows, checkpoint, keys=CSV_KEYS)
+        if progress:
+            best = min((r["objective"] for r in new if r.get("objective") is not None),
+                       default=math.nan)
+            print(f"{row['grid']:6s} {mode:10s} {name:14s} {row['status']:7s} "
+                  f"best {best:.8f}", flush=True)
+
+    with ThreadPoolExecutor(max_workers=workers) as pool:
+        list(pool.map(one, jobs))
+    order = {(f"{k}x{k}", m, c): i for i, (k, m, c) in enumerate(jobs)}
+    return sorted(rows, key=lambda r: (order[(r["grid"], r["mode"], r["symmetry"])],
+                                       r["index"] if r["index"] != "" else -1))
+
+
+def summarise(rows: list[dict], best: dict[str, float] | None = None) -> list[dict]:
+    """Per (grid, configuration): hits to ``F*``, best/median/worst, mean seconds."""
+    fstar = dict(best or {})
+    for r in rows:
+        if r["status"] == "ok" and r.get("feasible"):
+            fstar[r["grid"]] = min(fstar.get(r["grid"], math.inf), r["objective"])
+    out = []
+    for key in dict.fromkeys((r["grid"], r["mode"], r["symmetry"]) for r in rows):
+        rs = [r for r in rows if (r["grid"], r["mode"], r["symmetry"]) == key]
+        ok = [r for r in rs if r["status"] == "ok" and r.get("feasible")]
+        objs = sorted(r["objective"] for r in ok)
+        F = fstar[key[0]]
+        out.append({
+            "grid": key[0], "mode": key[1], "symmetry": key[2], "runs": len(rs),
+            "failed": len(rs) - len(ok), "fstar": F,
+            "hits": sum(o <= F * (1 + RTOL) for o in objs),
+            "best": objs[0] if objs else math.nan,
+            "median": statistics.median(objs) if objs else math.nan,
+            "worst": objs[-1] if objs else math.nan,
+            "distinct": len({round(o, 6) for o in objs}),
+            "seconds": statistics.fmean(r["seconds"] for r in ok) if ok else math.nan,
+            "asymmetry": max((r["asymmetry"] for r in ok if not math.isnan(r["asymmetry"])),
+                             default=math.nan),
+        })
+    return out
+
+
+def write_report(rows: list[dict], out: Path, n_starts: int, workers: int,
+                 command: str | None = None, best: dict | None = None) -> None:
+    write_csv(rows, out / "symmetry.csv", keys=CSV_KEYS)
+    summ = summarise(rows, best)
+    stamp = datetime.now(UTC).strftime("%Y-%m-%d %H:%M UTC")
+    L = ["# Symmetric starts and fixed-subspace searches", "",
+         f"Generated by `{command or 'meetingtime bench symmetry'}` on {stamp}, commit "
+         f"`{commit()}`.",
+         f"Machine: {machine()}; {workers} configuration(s) at a time, each in its own "
+         "process. Grid k x k vs the RW evader, pi_p = pi_e, SQP (daqp), KKT tolerance 1e-8. "
+         f"Every configuration starts from the same {n_starts} random feasible chains "
+         "(`problem.random_feasible(s)`). `whole`: SQP on the whole problem from the chain; "
+         "`start C`: from the chain symmetrized by the symmetry class C "
+         "(`meetingtime.symmetry.symmetry_classes`: `gJ` an automorphism of the grid, "
+         "`+reversal` composed with time reversal, `reversal` alone); `restricted C`: SQP "
+         "on the subspace fixed by C (`design_pursuer(..., symmetry=C)`), then on the whole "
+         "problem from that minimum. Objectives are the whole problem's, recomputed by the "
+         "core evaluator; a hit is within 1e-6 of F* (the best of any run here or the "
+         "--best value). `asymmetry` is max |x - T x| of the final chains (0 up to rounding: "
+         "the whole-problem solve kept the symmetry). Time per start includes both solves.",
+         "",
+         "| grid | F* | configuration | runs | hits | best | median | worst | distinct "
+         "minima | final asymmetry | mean time per start (s) |",
+         "|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
+    for s in summ:
+        conf = s["mode"] if not s["symmetry"] else f"{s['mode']} {s['symmetry']}"
+        asym = f"{s['asymmetry']:.1e}" if s["mode"] != "whole" and \
+            not math.isnan(s["asymmetry"]) else ""
+        L.append(f"| {s['grid']} | {s['fstar']:.6f} | {conf} | {s['runs']}"
+                 f"{' (' + str(s['failed']) + ' failed)' if s['failed'] else ''} | "
+                 f"{s['hits']} | {s['best']:.6f} | {s['median']:.6f} | {s['worst']:.6f} | "
+                 f"{s['distinct']} | {asym} | {s['seconds']:.2f} |")
+    L += ["", "## Which symmetry classes fix the best minimum found", ""]
+    for grid in dict.fromkeys(r["grid"] for r in rows):
+        ok = [r for r in rows if r["grid"] == grid and r["status"] == "ok" and r.get("feasible")]
+        if not ok:
+            continue
+        b = min(ok, key=lambda r: r["objective"])
+        vals = dict(p.split(":") for p in (b.get("fixed_by") or "").split(";") if p)
+        fixed = [f"{c} ({float(v):.0e})" for c, v in vals.items() if float(v) <= FIXED_TOL]
+        conf = b["mode"] if not b["symmetry"] else f"{b['mode']} {b['symmetry']}"
+        L.append(f"- {grid}: {b['objective']:.8f} (`{conf}`, start {b['index']}): fixed by "
+                 + (", ".join(fixed) if fixed else "no class")
+                 + " (in parentheses the smallest max |x - T x| over the class's members; "
+                 f"fixed: <= {FIXED_TOL:g}, entries of P_p lie in [0, 1])")
+    (out / "symmetry.md").write_text("\n".join(L) + "\n")
+
+
+def load_rows(path) -> list[dict]:
+    num = {"objective", "restricted", "kkt", "asymmetry", "seconds", "wall_seconds"}
+    rows = []
+    with open(path, newline="") as f:
+        for r in csv.DictReader(f):
+            for k in num:
+                r[k] = float(r[k]) if r.get(k) not in (None, "") else math.nan
+            r["feasible"] = r.get("feasible") == "True"
+            r["index"] = int(r["index"]) if r.get("index") not in (None, "") else ""
+            r["iterations"] = int(r["iterations"]) if r.get("iterations") else 0
+            rows.append(r)
+    return rows
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--out", type=Path, default=Path("bench/results"))
+    p.add_argument("--starts", type=positive_int, default=16)
+    p.add_argument("--sides", type=grid_sides, default=(8, 10))
+    p.add_argument("--workers", type=positive_int, default=1)
+    p.add_argument("--best", type=best_known_values, default={},
+                   help="best known values from elsewhere, e.g. '10x10=116.0028'")
+    p.add_argument("--from-csv", default=None,
+                   help="write the report of a symmetry.csv without running anything")
+    p.add_argument("-q", "--quiet", action="store_true")
+
+
+def _run(args) -> int:
+    cmd = "meetingtime bench symmetry " + " ".join(sys.argv[3:]) if sys.argv[1:3] == \
+        ["bench", "symmetry"] else None
+    if args.from_csv and not Path(args.from_csv).is_file():
+        print(f"meetingtime bench symmetry: error: no such CSV file: {args.from_csv}",
+              file=sys.stderr)
+        return 2
+    args.out.mkdir(parents=True, exist_ok=True)
+    if args.from_csv:
+        rows = load_rows(args.from_csv)
+    else:
+        rows = run_symmetry(args.sides, args.starts, args.workers, not args.quiet,
+                            checkpoint=args.out / "symmetry.partial.csv")
+    write_report(rows, args.out, args.starts, args.workers, command=cmd, best=args.best)
+    print(f"report: {args.out / 'symmetry.md'}")
+    return 0

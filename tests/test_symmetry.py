@@ -1,0 +1,129 @@
+"""Landscape symmetries of the pursuer problem (meetingtime.symmetry) and the SQP restricted
+to a symmetry's fixed subspace."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import normalise
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import meetingtime as mt
+from meetingtime import graphs
+from meetingtime.symmetry import landscape_symmetries, symmetry_classes
+from relaxations import make_evader
+from solvers import design_pursuer
+
+
+def problem(graph, evader="rw"):
+    A = graphs.parse_graph(graph)
+    ev = make_evader(evader, A)
+    return mt.PursuerProblem(A, ev.P, ev.pi, ev.pi)
+
+
+def reverse(P, pi):
+    return (P.T * pi[None, :]) / pi[:, None]
+
+
+@settings(max_examples=30, deadline=None)
+@given(n=st.integers(2, 7), seed=st.integers(0, 2**31 - 2))
+def test_time_reversal_of_both_chains_keeps_the_mean_meeting_time(n, seed):
+    # the stationarity argument of meetingtime.symmetry, for non-reversible evaders too
+    rng = np.random.default_rng(seed)
+    P_p = normalise(0.05 + rng.random((n, n)) * (rng.random((n, n)) < 0.7) + np.eye(n))
+    P_e = normalise(0.05 + rng.random((n, n)))
+    pi_p, pi_e = mt.stationary_distribution(P_p), mt.stationary_distribution(P_e)
+    F = mt.mean_meeting_time(P_p, P_e, pi_p, pi_e)
+    F_rev = mt.mean_meeting_time(reverse(P_p, pi_p), reverse(P_e, pi_e), pi_p, pi_e)
+    assert F_rev == pytest.approx(F, rel=1e-10)
+    # and the reversal of the pursuer alone does change F in general (the test can fail)
+    if n >= 3:
+        F_one = mt.mean_meeting_time(reverse(P_p, pi_p), P_e, pi_p, pi_e)
+        assert not np.isclose(F_one, F, rtol=1e-10) or np.allclose(P_e, reverse(P_e, pi_e))
+
+
+@settings(max_examples=15, deadline=None)
+@given(graph=st.sampled_from(["grid:3x3", "grid:3x4", "ring:5", "ring:6", "complete:4",
+                              "grid:4x4"]),
+       evader=st.sampled_from(["rw", "entropy"]), seed=st.integers(0, 2**31 - 2))
+def test_every_landscape_symmetry_keeps_F_and_feasibility(graph, evader, seed):
+    prob = problem(graph, evader)
+    syms = landscape_symmetries(prob)
+    assert syms and any(s.reversal for s in syms)  # reversible evaders: reversal at least
+    x = prob.random_feasible(seed)
+    F = prob.objective(x)
+    for s in syms:
+        Tx = s.apply(x)
+        assert np.allclose(s.apply(Tx), x, atol=1e-13)               # an involution
+        assert max(prob.feasibility(Tx).values()) < 1e-12
+        assert prob.objective(Tx) == pytest.approx(F, rel=1e-10)
+        xs = s.symmetrize(x)
+        assert s.asymmetry(xs) < 1e-13
+        S = s.basis
+        assert np.allclose(S @ s.coordinates(xs), xs, atol=1e-14)
+        assert np.all(S.data > 0) and np.all(np.diff(S.indptr) == 1)
+
+
+def test_a_nonsymmetric_map_is_not_a_symmetry():
+    # the evader's own chain must be preserved: a random non-symmetric evader on the 3 x 3
+    # grid leaves only the maps that fix it (here: none, so no symmetry at all)
+    A = graphs.parse_graph("grid:3x3")
+    rng = np.random.default_rng(0)
+    P_e = normalise(np.where(A, 0.1 + rng.random(A.shape), 0.0))
+    pi = mt.stationary_distribution(P_e)
+    prob = mt.PursuerProblem(A, P_e, pi, pi)
+    assert landscape_symmetries(prob) == []
+    x = prob.random_feasible(0)
+    Rx = prob.from_matrix(reverse(prob.to_matrix(x), prob.pi_p))
+    assert not np.isclose(prob.objective(Rx), prob.objective(x), rtol=1e-8)
+
+
+@pytest.mark.parametrize("graph,count,classes", [
+    ("grid:4x4", 11, 7),   # D4: 5 involutions, each with and without reversal, + reversal
+    ("ring:6", 15, 7),     # D6: 7 involutions (two classes of reflections, the half turn)
+    ("grid:3x4", 7, 7),    # D2: 3 involutions, pairwise non-conjugate
+])
+def test_symmetry_counts_follow_the_automorphism_groups(graph, count, classes):
+    prob = problem(graph)
+    syms = landscape_symmetries(prob)
+    assert len(syms) == count
+    assert len(symmetry_classes(prob, syms)) == classes
+
+
+def test_restricted_sqp_stays_symmetric_and_is_a_kkt_point_of_the_whole_problem():
+    prob = problem("grid:4x4")
+    for s in symmetry_classes(prob):
+        res = design_pursuer(prob, method="sqp", qp_solver="daqp",
+                             x0=prob.random_feasible(3), tol=1e-8, symmetry=s)
+        x = prob.from_matrix(res.P)
+        assert res.verification.feasible
+        assert s.asymmetry(x) < 1e-10
+        # certified by the whole problem's residual, recomputed here
+        assert prob.kkt_residual(x) <= 1e-7
+        assert res.objective == pytest.approx(prob.objective(x), rel=1e-12)
+
+
+def test_restriction_can_only_lose_against_the_whole_problem_from_a_symmetric_start():
+    # the restricted minimum is feasible for the whole problem: a whole-problem local solve
+    # from it cannot end higher (the method is monotone)
+    prob = problem("grid:4x4")
+    s = next(c for c in symmetry_classes(prob) if c.name == "reversal")
+    r1 = design_pursuer(prob, method="sqp", qp_solver="daqp", x0=prob.random_feasible(5),
+                        tol=1e-8, symmetry=s)
+    r2 = design_pursuer(prob, method="sqp", qp_solver="daqp", x0=r1.P, tol=1e-8)
+    assert r2.objective <= r1.objective * (1 + 1e-12)
+    # the reversible subspace does not hold the optimum of the 4 x 4 grid (17.36593130,
+    # design.md): restricted to it the search ends strictly higher
+    assert r1.objective > 17.3659313 * (1 + 1e-4)
+
+
+def test_bad_symmetry_options_raise():
+    prob = problem("grid:3x3")
+    with pytest.raises(mt.InvalidOptionError):
+        landscape_symmetries(prob, limit=0)
+    other = landscape_symmetries(problem("grid:4x4"))[0]
+    with pytest.raises(mt.InvalidOptionError):
+        design_pursuer(prob, method="sqp", qp_solver="daqp", symmetry=other)
+    with pytest.raises(mt.InvalidOptionError):
+        design_pursuer(prob, method="sqp", qp_solver="daqp", symmetry="g1")
