@@ -119,6 +119,9 @@ class PursuerProblem:
         self._all_finite_support: np.ndarray | None = None  # a support known to meet surely
         self._structure_e = None  # chain_structure(P_e), computed on first use
         self._constraints: tuple | None = None
+        # the bordered capacitance LU of the last exact Hessian's chain: a preconditioner
+        # for the capacitance GMRES of later evaluations (KrylovSystem)
+        self._cap_pre = None
 
     @contextmanager
     def allowing_infeasible(self):
@@ -199,6 +202,8 @@ class PursuerProblem:
         x0 = self._cache[1].M if self._cache is not None and self._cache[1] is not None \
             else None
         opts = {"basis_e": self._basis_e} if self._basis_e is not None else {}
+        if self._cap_pre is not None:
+            opts["capacitance_preconditioner"] = self._cap_pre
         if not np.all(np.isfinite(x)):
             raise MeetingTimeError("x has NaN or infinite entries")
         if not np.all(x >= -1e-12):
@@ -303,6 +308,7 @@ class PursuerProblem:
         if structured and getattr(mt.system, "has_rank_one_contractions", False):
             # no solves: the rank-one right-hand sides contracted in spectral coordinates
             H1 = mt.system.rank_one_contractions(R, T, r, c)
+            self._cap_pre = getattr(mt.system, "_cap_lu", None)
             self.counters.hvp += m
             self.counters.seconds += time.perf_counter() - t
             return H1 + H1.T

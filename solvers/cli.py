@@ -48,15 +48,46 @@ def _threads(text: str):
     raise argparse.ArgumentTypeError(f"expected 'auto', 'none' or a positive integer, not {text!r}")
 
 
+def _symmetry(prob: PursuerProblem, name: str | None):
+    """The class representative called ``name`` (``--list-symmetries``), or None."""
+    from meetingtime import InvalidOptionError
+    from meetingtime.symmetry import symmetry_classes
+
+    if name is None:
+        return None
+    classes = {c.name: c for c in symmetry_classes(prob)}
+    if name not in classes:
+        raise InvalidOptionError(f"no symmetry class {name!r} for {prob.name}; its classes: "
+                                 f"{', '.join(classes) or 'none'} (--list-symmetries)")
+    return classes[name]
+
+
+def _list_symmetries(prob: PursuerProblem) -> int:
+    from meetingtime.symmetry import class_members, landscape_symmetries, symmetry_classes
+
+    syms = landscape_symmetries(prob)
+    print(f"{prob.name}: {len(syms)} involutive symmetries of F, by conjugacy class:")
+    for c in symmetry_classes(prob, syms):
+        print(f"  {c.name:16s} {len(class_members(prob, c, syms))} member(s), "
+              f"{'with' if c.reversal else 'without'} time reversal, fixes {c.fixed_nodes} "
+              f"of {prob.n} nodes, fixed subspace {c.basis.shape[1]} of {prob.m} variables")
+    return 0
+
+
 def _cmd(args) -> int:
     prob = build_problem(args.graph, args.evader, args.pi_p)
     prob.method = args.eval_method
+    if args.list_symmetries:
+        return _list_symmetries(prob)
+    extra = {}
+    if args.symmetry is not None:
+        extra["symmetry"] = _symmetry(prob, args.symmetry)
     res = design_pursuer(prob, method=args.method, qp_solver=args.qp_solver,
                          starts=args.starts, seed=args.seed, tol=args.tol,
                          time_limit=args.time_limit,
                          blas_threads=args.blas_threads, hops=args.hops,
                          hop_alpha=args.hop_alpha, hop_patience=args.hop_patience,
-                         hop_radius=args.hop_radius)
+                         hop_radius=args.hop_radius, **extra)
     if args.save:
         p = Path(args.save)
         if p.suffix == ".csv":
@@ -111,6 +142,11 @@ def register(subparsers) -> None:
     p.add_argument("--hop-radius", type=int, default=None,
                    help="ball move: redraw the flows within this graph distance of a "
                         "random node, --hop-alpha (e.g. 0.02) of a random chain elsewhere")
+    p.add_argument("--symmetry", default=None,
+                   help="SQP on the subspace fixed by this symmetry class of F only "
+                        "(names from --list-symmetries; meetingtime.symmetry)")
+    p.add_argument("--list-symmetries", action="store_true",
+                   help="print the symmetry classes of F for --graph/--evader and exit")
     p.add_argument("--save", default=None, help="write P_p to .npy or .csv")
     p.add_argument("--eval-method", default="auto",
                    choices=["auto", "dense", "sparse", "krylov"],

@@ -222,3 +222,30 @@ def test_problem_finiteness_cache_follows_the_support():
         W[np.arange(4), (np.arange(4) + rng.integers(0, 2, 4) * 2 - 1) % 4] = 1.0  # a step
         P = W / W.sum(1, keepdims=True)
         assert np.array_equal(prob._finite(P), mt.finite_pairs(P, P_e))
+
+
+def test_capacitance_preconditioner_from_another_chain_changes_iterations_not_answers():
+    # KrylovSystem(capacitance_preconditioner=LU of an earlier chain's bordered capacitance
+    # matrix, same stationary distributions): the same solutions, forward and adjoint, in
+    # fewer GMRES iterations; the chain's own LU makes GMRES converge at once
+    from meetingtime.linsolve.krylov import KrylovSystem
+
+    A = graphs.grid(5, 5)
+    P_e = mt.random_walk(A)
+    pi = mt.stationary_distribution(P_e)
+    prob = mt.PursuerProblem(A, P_e, pi, pi)
+    P1 = prob.to_matrix(prob.random_feasible(0))
+    P2 = prob.to_matrix(0.9 * prob.random_feasible(0) + 0.1 * prob.random_feasible(1))
+    finite = np.ones((25, 25), bool)
+    C = np.ones((25, 25))
+    cap1 = KrylovSystem(P1, P_e, finite)._capacitance_lu()
+    cap2 = KrylovSystem(P2, P_e, finite)._capacitance_lu()
+    plain = KrylovSystem(P2, P_e, finite)
+    X, L = plain.solve(C), plain.solve_adjoint(C)
+    for cap, most in ((cap1, None), (cap2, 4)):  # (own LU: at most 2 per GMRES call)
+        s = KrylovSystem(P2, P_e, finite, capacitance_preconditioner=cap)
+        np.testing.assert_allclose(s.solve(C), X, rtol=1e-11, atol=1e-9)
+        np.testing.assert_allclose(s.solve_adjoint(C), L, rtol=1e-11, atol=1e-9)
+        assert s.stats.iterations < plain.stats.iterations
+        if most is not None:
+            assert s.stats.iterations <= most

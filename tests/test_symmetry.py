@@ -127,3 +127,21 @@ def test_bad_symmetry_options_raise():
         design_pursuer(prob, method="sqp", qp_solver="daqp", symmetry=other)
     with pytest.raises(mt.InvalidOptionError):
         design_pursuer(prob, method="sqp", qp_solver="daqp", symmetry="g1")
+
+
+def test_cli_lists_the_classes_and_solves_on_a_fixed_subspace(capsys):
+    import json
+
+    from meetingtime.cli import main
+
+    assert main(["design", "--graph", "grid:4x4", "--list-symmetries"]) == 0
+    out = capsys.readouterr().out
+    assert "11 involutive symmetries" in out and out.count(" member(s), ") == 7
+    assert main(["design", "--graph", "grid:4x4", "--qp-solver", "daqp", "--symmetry",
+                 "g2+reversal", "--json"]) == 0
+    res = json.loads(capsys.readouterr().out)
+    prob = problem("grid:4x4")
+    s = next(c for c in symmetry_classes(prob) if c.name == "g2+reversal")
+    assert s.asymmetry(prob.from_matrix(np.array(res["P"]))) < 1e-10
+    assert main(["design", "--graph", "grid:4x4", "--symmetry", "nonesuch"]) == 2
+    assert "no symmetry class 'nonesuch'" in capsys.readouterr().err

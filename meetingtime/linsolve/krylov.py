@@ -67,10 +67,15 @@ class KrylovSystem(MeetingSystem):
         preconditioner: str = "auto",
         basis_p=None,
         basis_e=None,
+        capacitance_preconditioner=None,
     ):
         super().__init__(_as_operator(P_p), _as_operator(P_e), finite)
         t = time.perf_counter()
         self.rtol, self.restart, self.maxiter = rtol, restart, maxiter
+        # LU factors of the bordered capacitance matrix of an earlier chain with the same
+        # stationary distributions (PursuerProblem keeps the last Hessian's): a
+        # preconditioner for the capacitance GMRES, exact when the chains agree
+        self._cap_pre = capacitance_preconditioner
         # nearly stochastic (an optimizer's iterate off by rounding, e.g. SLSQP's rows off by
         # 3e-7 at n = 400): the capacitance form is then an approximate inverse, iterative
         # refinement on the true residual (_refined) finishes, and the unit eigenvalue
@@ -93,9 +98,23 @@ class KrylovSystem(MeetingSystem):
         self.stats.setup_seconds += time.perf_counter() - t
 
     # --- the capacitance path -----------------------------------------------------------
-    def _small_gmres(self, matvec, rhs, z0):
+    def _small_gmres(self, matvec, rhs, z0, adjoint: bool = False):
         m = rhs.size
         A = spla.LinearOperator((m, m), matvec=matvec, dtype=float)
+        M = None
+        cap = self._cap_pre
+        if cap is not None and cap[0].shape == (m, m):
+            if adjoint:  # the adjoint bordered matrix is D B^T D, D = diag(1, ..., 1, -1)
+                def pre(v):
+                    v = np.array(v, float)
+                    v[-1] = -v[-1]
+                    out = sla.lu_solve(cap, v, trans=1)
+                    out[-1] = -out[-1]
+                    return out
+            else:
+                def pre(v):
+                    return sla.lu_solve(cap, v)
+            M = spla.LinearOperator((m, m), matvec=pre, dtype=float)
         count = [0]
 
         def cb(_):
@@ -103,7 +122,7 @@ class KrylovSystem(MeetingSystem):
 
         z, _ = spla.gmres(  # convergence is judged on the true residual by _refined
             A, rhs, x0=z0, rtol=self.rtol * 1e-1, atol=0.0, restart=min(m, 200),
-            maxiter=self.maxiter, callback=cb, callback_type="pr_norm",
+            maxiter=self.maxiter, M=M, callback=cb, callback_type="pr_norm",
         )
         self.stats.iterations += count[0]
         return z
@@ -138,7 +157,7 @@ class KrylovSystem(MeetingSystem):
             return np.append(rest, e.sum() / sn)
 
         z0 = None if x0 is None else np.append(self._diag_pt_y_q(x0), x0.sum() * sw)
-        z = self._small_gmres(matvec, rhs, z0)
+        z = self._small_gmres(matvec, rhs, z0, adjoint=True)
         return G0 + (z[n] / sw) * np.outer(pi_p, pi_e) - pre.adjoint_inverse_of_diag(z[:n])
 
     def solve_many(self, Cs):
