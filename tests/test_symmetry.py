@@ -145,3 +145,18 @@ def test_cli_lists_the_classes_and_solves_on_a_fixed_subspace(capsys):
     assert s.asymmetry(prob.from_matrix(np.array(res["P"]))) < 1e-10
     assert main(["design", "--graph", "grid:4x4", "--symmetry", "nonesuch"]) == 2
     assert "no symmetry class 'nonesuch'" in capsys.readouterr().err
+
+
+def test_restricted_to_reversal_sqp_finds_the_sdp_optimum_over_reversible_pursuers():
+    # Fix(reversal) is the set of pi_p-reversible pursuers, whose optimum the relaxations
+    # compute globally by an SDP (a different formulation, solver and code path)
+    from relaxations import best_reversible_pursuer
+
+    prob = problem("grid:3x3")  # (the SDP takes minutes at 4 x 4)
+    s = next(c for c in symmetry_classes(prob) if c.name == "reversal")
+    sdp = best_reversible_pursuer(prob.adjacency, prob.P_e, prob.pi_e, prob.pi_p, method="sdp")
+    for seed in (0, 1):
+        res = design_pursuer(prob, method="sqp", qp_solver="daqp",
+                             x0=prob.random_feasible(seed), tol=1e-8, symmetry=s)
+        assert mt.is_reversible(res.P, prob.pi_p, tol=1e-9)
+        assert res.objective == pytest.approx(sdp.objective, rel=1e-6)
