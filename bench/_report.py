@@ -6,9 +6,28 @@ import csv
 import os
 import platform
 import subprocess
+import sys
 from pathlib import Path
 
-__all__ = ["best_known_values", "commit", "machine", "positive_int", "write_csv"]
+__all__ = ["best_known_values", "commit", "invocation", "machine", "missing_csv",
+           "positive_int", "write_csv"]
+
+
+def invocation(name: str) -> str | None:
+    """The command line of ``meetingtime bench NAME ...`` for a report's header (None when
+    called otherwise, e.g. from a test)."""
+    if sys.argv[1:3] != ["bench", name]:
+        return None
+    return f"meetingtime bench {name} " + " ".join(sys.argv[3:])
+
+
+def missing_csv(name: str, *paths) -> bool:
+    """Print the usage error for the first given CSV path that is not a file; True if any."""
+    for path in paths:
+        if path and not Path(path).is_file():
+            print(f"meetingtime bench {name}: error: no such CSV file: {path}", file=sys.stderr)
+            return True
+    return False
 
 
 def best_known_values(text: str) -> dict[str, float]:

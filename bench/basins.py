@@ -27,7 +27,6 @@ from __future__ import annotations
 import argparse
 import math
 import statistics
-import sys
 from datetime import UTC, datetime
 from pathlib import Path
 
@@ -35,7 +34,9 @@ from ._report import (
     best_known_values,
     commit,
     grid_sides,
+    invocation,
     machine,
+    missing_csv,
     positive_int,
     run_row,
     write_csv,
@@ -256,12 +257,9 @@ def _run(args) -> int:
     methods = set(args.methods.split(",")) if args.methods else None
     best = args.best
     args.out.mkdir(parents=True, exist_ok=True)
-    cmd = "meetingtime bench basins " + " ".join(sys.argv[3:]) if sys.argv[1:3] == \
-        ["bench", "basins"] else None
-    for path in (args.from_csv, args.merge):
-        if path and not Path(path).is_file():
-            print(f"meetingtime bench basins: error: no such CSV file: {path}", file=sys.stderr)
-            return 2
+    cmd = invocation("basins")
+    if missing_csv("basins", args.from_csv, args.merge):
+        return 2
     if args.from_csv:
         rows = load_rows(args.from_csv)
         write_report(rows, args.out, args.time_limit, args.starts, command=cmd, best=best,

@@ -14,11 +14,18 @@ from __future__ import annotations
 
 import argparse
 import csv
-import sys
 from datetime import UTC, datetime
 from pathlib import Path
 
-from ._report import best_known_values, commit, grid_sides, machine, positive_int, write_csv
+from ._report import (
+    best_known_values,
+    commit,
+    grid_sides,
+    invocation,
+    machine,
+    positive_int,
+    write_csv,
+)
 from .isolate import run_isolated
 
 __all__ = ["run_design"]
@@ -253,8 +260,7 @@ def _run(args) -> int:
         old = [r for r in _load_csv(args.merge) if key(r) not in new]
         order = {f"{k}x{k}": i for i, k in enumerate(SIDES)}
         rows = sorted(old + rows, key=lambda r: order.get(r["grid"], 99))
-    cmd = "meetingtime bench design " + " ".join(sys.argv[3:]) if sys.argv[1:3] == \
-        ["bench", "design"] else None
+    cmd = invocation("design")
     known = args.best
     write_report(rows, args.out, args.time_limit, command=cmd, merged=bool(args.merge),
                  known=known)

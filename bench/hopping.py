@@ -31,7 +31,9 @@ from ._report import (
     best_known_values,
     commit,
     grid_sides,
+    invocation,
     machine,
+    missing_csv,
     positive_int,
     run_row,
     write_csv,
@@ -281,13 +283,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def _run(args) -> int:
-    cmd = "meetingtime bench hopping " + " ".join(sys.argv[3:]) if sys.argv[1:3] == \
-        ["bench", "hopping"] else None
-    for path in (args.from_csv, args.merge):
-        if path and not Path(path).is_file():
-            print(f"meetingtime bench hopping: error: no such CSV file: {path}",
-                  file=sys.stderr)
-            return 2
+    cmd = invocation("hopping")
+    if missing_csv("hopping", args.from_csv, args.merge):
+        return 2
     if args.from_csv:
         rows = load_rows(args.from_csv)
     else:

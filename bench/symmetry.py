@@ -23,7 +23,6 @@ import argparse
 import csv
 import math
 import statistics
-import sys
 import time
 from concurrent.futures import ThreadPoolExecutor
 from datetime import UTC, datetime
@@ -33,7 +32,9 @@ from ._report import (
     best_known_values,
     commit,
     grid_sides,
+    invocation,
     machine,
+    missing_csv,
     positive_int,
     run_row,
     write_csv,
@@ -229,11 +230,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def _run(args) -> int:
-    cmd = "meetingtime bench symmetry " + " ".join(sys.argv[3:]) if sys.argv[1:3] == \
-        ["bench", "symmetry"] else None
-    if args.from_csv and not Path(args.from_csv).is_file():
-        print(f"meetingtime bench symmetry: error: no such CSV file: {args.from_csv}",
-              file=sys.stderr)
+    cmd = invocation("symmetry")
+    if missing_csv("symmetry", args.from_csv):
         return 2
     args.out.mkdir(parents=True, exist_ok=True)
     if args.from_csv:

@@ -160,3 +160,36 @@ def test_restricted_to_reversal_sqp_finds_the_sdp_optimum_over_reversible_pursue
                              x0=prob.random_feasible(seed), tol=1e-8, symmetry=s)
         assert mt.is_reversible(res.P, prob.pi_p, tol=1e-9)
         assert res.objective == pytest.approx(sdp.objective, rel=1e-6)
+
+
+def test_bench_symmetry_summary_by_hand_and_one_real_job(tmp_path):
+    import math
+
+    from bench import symmetry as bs
+
+    def row(mode, sym, i, obj, fixed=""):
+        return {"grid": "3x3", "mode": mode, "symmetry": sym, "index": i, "status": "ok",
+                "objective": obj, "restricted": math.nan, "kkt": 1e-9, "feasible": True,
+                "asymmetry": math.nan if mode == "whole" else 1e-15, "seconds": 1.0 + i,
+                "iterations": 5, "fixed_by": fixed, "wall_seconds": 3.0, "error": ""}
+
+    rows = [row("whole", "", 0, 10.0), row("whole", "", 1, 10.5),
+            row("start", "g1", 0, 10.000001, "g1:1.0e-09;reversal:1.0e+00"),
+            row("start", "g1", 1, 11.0)]
+    summ = {(s["mode"], s["symmetry"]): s for s in bs.summarise(rows)}
+    # F* = 10.0 (the best row); 10.000001 is within 1e-6 relative, 10.5 is not
+    assert summ[("whole", "")]["hits"] == 1 and summ[("start", "g1")]["hits"] == 1
+    assert summ[("whole", "")]["median"] == pytest.approx(10.25)
+    assert summ[("start", "g1")]["seconds"] == pytest.approx(1.5)
+    assert bs.summarise(rows, best={"3x3": 9.0})[0]["hits"] == 0  # a better --best value
+    bs.write_report(rows, tmp_path, n_starts=2, workers=1)
+    text = (tmp_path / "symmetry.md").read_text()
+    assert "| 3x3 | 10.000000 | start g1 | 2 | 1 |" in text
+    assert "- 3x3: 10.00000000 (`whole`, start 0): fixed by no class" in text
+    back = bs.load_rows(tmp_path / "symmetry.csv")
+    assert [r["objective"] for r in back] == [r["objective"] for r in rows]
+    # one real job: the restricted search, then the whole problem from its minimum
+    out = bs._job(3, "restricted", "g1+reversal", 1)["starts"][0]
+    assert out["feasible"] and out["asymmetry"] < 1e-9
+    assert out["objective"] <= out["restricted"] * (1 + 1e-12)
+    assert "g1+reversal:" in out["fixed_by"]
