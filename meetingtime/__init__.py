@@ -20,6 +20,7 @@ from .chains import (
     random_walk,
     stationary_distribution,
     stationary_distributions,
+    time_reversal,
     validate_chain,
 )
 from .errors import (
@@ -89,5 +90,6 @@ __all__ = [
     "solve_meeting_times",
     "stationary_distribution",
     "stationary_distributions",
+    "time_reversal",
     "validate_chain",
 ]

@@ -32,6 +32,7 @@ __all__ = [
     "random_walk",
     "stationary_distribution",
     "stationary_distributions",
+    "time_reversal",
     "validate_chain",
 ]
 
@@ -315,3 +316,11 @@ def is_reversible(P, pi, *, tol: float = 1e-10) -> bool:
     F = sp.diags_array(np.asarray(pi)) @ P if sp.issparse(P) else np.asarray(pi)[:, None] * P
     D = F - F.T
     return float(abs(D).max()) <= tol
+
+
+def time_reversal(P, pi) -> np.ndarray:
+    """``P^* = Π^{-1} P^T Π``, ``p^*_ij = π_j p_ji / π_i``: the chain run backwards in time
+    from its stationary ``π`` (positive entries); ``P^* = P`` exactly for reversible chains."""
+    P = P.toarray() if sp.issparse(P) else np.asarray(P, dtype=float)
+    pi = np.asarray(pi, dtype=float)
+    return (P.T * pi[None, :]) / pi[:, None]

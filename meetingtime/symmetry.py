@@ -37,6 +37,7 @@ from functools import cached_property
 import numpy as np
 import scipy.sparse as sp
 
+from .chains import time_reversal
 from .errors import InvalidOptionError
 
 __all__ = ["EdgeSymmetry", "class_members", "landscape_symmetries", "relabellings",
@@ -102,10 +103,6 @@ class EdgeSymmetry:
         return int((self.perm == np.arange(self.perm.size)).sum())
 
 
-def _reverse(P: np.ndarray, pi: np.ndarray) -> np.ndarray:
-    return (P.T * pi[None, :]) / pi[:, None]
-
-
 def _automorphisms(adjacency: np.ndarray, labels: np.ndarray, limit: int):
     """Automorphisms of the directed graph (self-loops dropped) preserving ``labels``,
     at most ``limit`` of them (networkx's VF2)."""
@@ -149,7 +146,7 @@ def landscape_symmetries(problem, limit: int = 10_000, tol: float = 1e-12) -> li
     # nodes may only map to nodes with the same distributions' values (to ``tol``)
     key = np.round(np.c_[pi_p, pi_e] / tol).astype(np.int64)
     _, labels = np.unique(key, axis=0, return_inverse=True)
-    R_e = _reverse(P_e, pi_e)
+    R_e = time_reversal(P_e, pi_e)
     idx = -np.ones((n, n), dtype=np.int64)
     idx[problem.rows, problem.cols] = np.arange(problem.m)
     out = []

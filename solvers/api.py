@@ -9,7 +9,7 @@ from types import ModuleType
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-from meetingtime import PursuerProblem, UnknownMethodError, is_reversible
+from meetingtime import PursuerProblem, UnknownMethodError, is_reversible, time_reversal
 
 from . import ipopt_casadi, mirror, scipy_methods, sqp
 from .hopping import basin_hopping, check_options
@@ -54,7 +54,7 @@ def starting_points(problem: PursuerProblem, starts: int, seed: int = 0):
                                                              problem.pi_p).P))]
     pe, Pe = problem.pi_e, problem.P_e
     if np.allclose(pe, problem.pi_p) and not np.allclose(Pe, np.eye(problem.n)):
-        R = (Pe.T * pe[None, :]) / pe[:, None]  # time reversal: stationary pi_e
+        R = time_reversal(Pe, pe)  # stationary pi_e
         if np.all(R[~problem.adjacency] == 0):
             pts.append(("evader_reversal", problem.from_matrix(R / R.sum(1, keepdims=True))))
     if starts > len(pts) and problem.n <= 400 and is_reversible(Pe, pe, tol=1e-9) \

@@ -22,8 +22,21 @@ def problem(graph, evader="rw"):
     return mt.PursuerProblem(A, ev.P, ev.pi, ev.pi)
 
 
-def reverse(P, pi):
+def reverse(P, pi):  # the formula itself, independent of mt.time_reversal
     return (P.T * pi[None, :]) / pi[:, None]
+
+
+def test_time_reversal_is_a_stochastic_involution_fixing_reversible_chains():
+    rng = np.random.default_rng(4)
+    P = normalise(0.05 + rng.random((6, 6)))
+    pi = mt.stationary_distribution(P)
+    R = mt.time_reversal(P, pi)
+    assert np.allclose(R.sum(1), 1) and np.allclose(pi @ R, pi)
+    assert np.allclose(mt.time_reversal(R, pi), P)
+    assert not np.allclose(R, P)
+    Q = mt.random_walk(graphs.parse_graph("grid:3x3"))
+    piq = mt.stationary_distribution(Q)
+    assert np.allclose(mt.time_reversal(Q, piq), Q, atol=1e-15)
 
 
 @settings(max_examples=30, deadline=None)
