@@ -51,15 +51,20 @@ CSV_KEYS = ["grid", "mode", "symmetry", "index", "status", "objective", "restric
 
 
 def _job(k: int, mode: str, name: str, n_starts: int) -> dict:
-    from meetingtime.symmetry import class_members, landscape_symmetries, symmetry_classes
+    from meetingtime.symmetry import (
+        class_members,
+        landscape_symmetries,
+        relabellings,
+        symmetry_classes,
+    )
     from solvers import design_pursuer
     from solvers.cli import build_problem
 
     design_pursuer(build_problem("grid:2x2", "rw"), method="sqp", qp_solver="daqp", tol=1e-6)
     prob = build_problem(f"grid:{k}x{k}", "rw")
-    syms = landscape_symmetries(prob)
-    classes = symmetry_classes(prob, syms)
-    members = {c.name: class_members(prob, c, syms) for c in classes}
+    syms, group = landscape_symmetries(prob), relabellings(prob)
+    classes = symmetry_classes(prob, syms, group=group)
+    members = {c.name: class_members(prob, c, syms, group=group) for c in classes}
     sym = {c.name: c for c in classes}.get(name) if name else None
     out = []
     for s in range(n_starts):

@@ -124,6 +124,17 @@ def _automorphisms(adjacency: np.ndarray, labels: np.ndarray, limit: int):
     return out
 
 
+def _labels(problem, limit: int, tol: float) -> np.ndarray:
+    """Node labels for the automorphism search: nodes may only map to nodes with the same
+    values of ``π_p`` and ``π_e`` (to ``tol``); the options checked here once."""
+    if not (isinstance(limit, int | np.integer) and limit >= 1):
+        raise InvalidOptionError(f"limit must be a positive integer, not {limit!r}")
+    if not (np.isfinite(tol) and tol > 0):
+        raise InvalidOptionError(f"tol must be a positive number, not {tol!r}")
+    key = np.round(np.c_[problem.pi_p, problem.pi_e] / tol).astype(np.int64)
+    return np.unique(key, axis=0, return_inverse=True)[1].ravel()
+
+
 def landscape_symmetries(problem, limit: int = 10_000, tol: float = 1e-12) -> list[EdgeSymmetry]:
     """Every involutive symmetry ``T`` of ``problem``'s objective (module docstring):
     ``g`` and ``g ∘ reversal`` for the graph automorphisms ``g`` with ``g^2 = id`` that fix
@@ -138,20 +149,16 @@ def landscape_symmetries(problem, limit: int = 10_000, tol: float = 1e-12) -> li
     tol : float
         Tolerance of the entrywise comparisons of ``P_e`` and the distributions.
     """
-    if limit < 1:
-        raise InvalidOptionError(f"limit must be a positive integer, not {limit!r}")
+    labels = _labels(problem, limit, tol)
     A, P_e = problem.adjacency, problem.P_e
     pi_p, pi_e = problem.pi_p, problem.pi_e
     n = problem.n
-    # nodes may only map to nodes with the same distributions' values (to ``tol``)
-    key = np.round(np.c_[pi_p, pi_e] / tol).astype(np.int64)
-    _, labels = np.unique(key, axis=0, return_inverse=True)
     R_e = time_reversal(P_e, pi_e)
     idx = -np.ones((n, n), dtype=np.int64)
     idx[problem.rows, problem.cols] = np.arange(problem.m)
     out = []
     ident = np.arange(n)
-    for j, g in enumerate(_automorphisms(A, labels.ravel(), limit)):
+    for j, g in enumerate(_automorphisms(A, labels, limit)):
         if not np.array_equal(g[g], ident):
             continue
         for rev in (False, True):
@@ -175,16 +182,13 @@ def landscape_symmetries(problem, limit: int = 10_000, tol: float = 1e-12) -> li
     return out
 
 
-def relabellings(problem, limit: int = 10_000) -> list[np.ndarray]:
+def relabellings(problem, limit: int = 10_000, tol: float = 1e-12) -> list[np.ndarray]:
     """The graph automorphisms ``g`` (as ``perm[u] = g(u)``, identity included) that fix
     ``π_p``, ``π_e`` and ``P_e``: the relabelling symmetries, a group (up to ``limit``)."""
-    if limit < 1:
-        raise InvalidOptionError(f"limit must be a positive integer, not {limit!r}")
-    key = np.round(np.c_[problem.pi_p, problem.pi_e] / 1e-12).astype(np.int64)
-    _, labels = np.unique(key, axis=0, return_inverse=True)
+    labels = _labels(problem, limit, tol)
     P_e = problem.P_e
-    return [h for h in _automorphisms(problem.adjacency, labels.ravel(), limit)
-            if np.abs(P_e[np.ix_(h, h)] - P_e).max() <= 1e-12]
+    return [h for h in _automorphisms(problem.adjacency, labels, limit)
+            if np.abs(P_e[np.ix_(h, h)] - P_e).max() <= tol]
 
 
 def _conjugates(sym: EdgeSymmetry, group) -> set:
@@ -192,11 +196,13 @@ def _conjugates(sym: EdgeSymmetry, group) -> set:
 
 
 def symmetry_classes(problem, symmetries: list[EdgeSymmetry] | None = None,
-                     limit: int = 10_000) -> list[EdgeSymmetry]:
+                     limit: int = 10_000, group: list[np.ndarray] | None = None
+                     ) -> list[EdgeSymmetry]:
     """One representative per conjugacy class: ``T`` and ``h T h^{-1}`` (``h`` a relabelling
-    symmetry, :func:`relabellings`) give the same restricted landscapes up to relabelling."""
+    symmetry, :func:`relabellings`; pass ``group`` to reuse it) give the same restricted
+    landscapes up to relabelling."""
     syms = landscape_symmetries(problem, limit) if symmetries is None else symmetries
-    group = relabellings(problem, limit)
+    group = relabellings(problem, limit) if group is None else group
     seen, reps = set(), []
     for s in syms:
         conj = _conjugates(s, group)
@@ -207,8 +213,10 @@ def symmetry_classes(problem, symmetries: list[EdgeSymmetry] | None = None,
 
 
 def class_members(problem, rep: EdgeSymmetry, symmetries: list[EdgeSymmetry] | None = None,
-                  limit: int = 10_000) -> list[EdgeSymmetry]:
+                  limit: int = 10_000, group: list[np.ndarray] | None = None
+                  ) -> list[EdgeSymmetry]:
     """The symmetries conjugate to ``rep`` (``rep`` among them)."""
     syms = landscape_symmetries(problem, limit) if symmetries is None else symmetries
-    conj = _conjugates(rep, relabellings(problem, limit))
+    group = relabellings(problem, limit) if group is None else group
+    conj = _conjugates(rep, group)
     return [s for s in syms if (s.reversal, tuple(s.perm)) in conj]

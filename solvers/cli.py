@@ -63,12 +63,17 @@ def _symmetry(prob: PursuerProblem, name: str | None):
 
 
 def _list_symmetries(prob: PursuerProblem) -> int:
-    from meetingtime.symmetry import class_members, landscape_symmetries, symmetry_classes
+    from meetingtime.symmetry import (
+        class_members,
+        landscape_symmetries,
+        relabellings,
+        symmetry_classes,
+    )
 
-    syms = landscape_symmetries(prob)
+    syms, group = landscape_symmetries(prob), relabellings(prob)
     print(f"{prob.name}: {len(syms)} involutive symmetries of F, by conjugacy class:")
-    for c in symmetry_classes(prob, syms):
-        print(f"  {c.name:16s} {len(class_members(prob, c, syms))} member(s), "
+    for c in symmetry_classes(prob, syms, group=group):
+        print(f"  {c.name:16s} {len(class_members(prob, c, syms, group=group))} member(s), "
               f"{'with' if c.reversal else 'without'} time reversal, fixes {c.fixed_nodes} "
               f"of {prob.n} nodes, fixed subspace {c.basis.shape[1]} of {prob.m} variables")
     return 0

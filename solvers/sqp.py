@@ -240,6 +240,9 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
     if symmetry is not None and np.shape(getattr(symmetry, "sigma", None)) != (m,):
         raise InvalidOptionError("symmetry must be an EdgeSymmetry of this problem "
                                  "(meetingtime.symmetry.landscape_symmetries)")
+    if symmetry is not None and record_qps:
+        raise InvalidOptionError("record_qps keeps the whole problem's QPs; with symmetry the "
+                                 "QPs solved are the restricted ones: use one or the other")
     sub = None if symmetry is None else _Subspace(symmetry, A)
     x = restore_feasibility(problem, np.asarray(x0, float))
     if sub is not None:

@@ -135,11 +135,17 @@ def test_bad_symmetry_options_raise():
     prob = problem("grid:3x3")
     with pytest.raises(mt.InvalidOptionError):
         landscape_symmetries(prob, limit=0)
+    for tol in (0.0, -1e-12, float("nan")):
+        with pytest.raises(mt.InvalidOptionError):
+            landscape_symmetries(prob, tol=tol)
     other = landscape_symmetries(problem("grid:4x4"))[0]
     with pytest.raises(mt.InvalidOptionError):
         design_pursuer(prob, method="sqp", qp_solver="daqp", symmetry=other)
     with pytest.raises(mt.InvalidOptionError):
         design_pursuer(prob, method="sqp", qp_solver="daqp", symmetry="g1")
+    own = landscape_symmetries(prob)[0]
+    with pytest.raises(mt.InvalidOptionError, match="record_qps"):
+        design_pursuer(prob, method="sqp", qp_solver="daqp", symmetry=own, record_qps=True)
 
 
 def test_cli_lists_the_classes_and_solves_on_a_fixed_subspace(capsys):
