@@ -20,6 +20,9 @@ limit, and reports
 
   An ERT ratio between two methods is a speed-up at equal objective that does not depend on
   which basin one particular start happens to lie in.
+
+``sqp-no-backoff`` is our SQP with ``curvature_backoff=1`` (:func:`solvers.sqp.solve`): the
+ablation that shows what the model backoff after over-performing steps buys.
 """
 
 from __future__ import annotations
@@ -46,7 +49,10 @@ from .isolate import forkserver_context
 __all__ = ["ert", "run_basins", "summarise"]
 
 # (method, qp_solver, largest grid side it is run at)
-PLAN = (("sqp", "daqp", 10), ("slsqp", "", 10), ("ipopt", "", 8))
+PLAN = (("sqp", "daqp", 10), ("sqp-no-backoff", "daqp", 10), ("slsqp", "", 10),
+        ("ipopt", "", 8))
+# ablations: a plan name -> (design_pursuer method, its options)
+VARIANTS = {"sqp-no-backoff": ("sqp", {"curvature_backoff": 1.0})}
 SIDES = (6, 8, 10)
 RTOL = 1e-6
 RTOL_LOOSE = 1e-2  # a second, looser target (COCO reports several): within 1 % of F*
@@ -57,7 +63,8 @@ def _job(k: int, method: str, qp_solver: str, n_starts: int, index: int,
     from solvers import design_pursuer, starting_points
     from solvers.cli import build_problem
 
-    kw = {"qp_solver": qp_solver} if qp_solver else {}
+    method, options = VARIANTS.get(method, (method, {}))
+    kw = {"qp_solver": qp_solver, **options} if qp_solver else dict(options)
     design_pursuer(build_problem("grid:2x2", "rw"), method=method, tol=1e-6, **kw)  # warm-up
     prob = build_problem(f"grid:{k}x{k}", "rw")
     label, x0 = starting_points(prob, n_starts, seed=0)[index]
@@ -156,7 +163,9 @@ def write_report(rows: list[dict], out: Path, time_limit: float, n_starts: int,
          f"; a run succeeds when its verified objective is within {RTOL:g} relative of F* "
          f"(and, the looser target, within {RTOL_LOOSE:g}). "
          "ERT (expected running time, COCO's measure) = total time of all runs / successes: "
-         "the expected wall time of independent restarts until one reaches F*.", "",
+         "the expected wall time of independent restarts until one reaches F*. "
+         "`sqp-no-backoff`: our SQP with `curvature_backoff=1` (the ablation of the model "
+         "backoff after steps that beat the model by 1.5x).", "",
          "| grid | F* | method | QP backend | runs | verified | successes | mean time (s) | "
          "ERT (s) | within 1 % | ERT to 1 % (s) | best | 25 % | median | 75 % | worst | "
          "distinct minima |",

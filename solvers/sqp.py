@@ -183,7 +183,8 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
           qp_time_limit: float | None = 60.0, record_qps: bool = False, start: str = "",
           refresh: int = 10, newton_switch: float = 0.0, model: str = "eig",
           rounding_steps: int = 5, reduce_qp: bool | str = "auto",
-          symmetry=None, callback=None) -> DesignResult:
+          symmetry=None, curvature_backoff: float = 0.5,
+          callback=None) -> DesignResult:
     """Run SQP from ``x0`` (feasible, finite objective); see the module docstring.
 
     Parameters
@@ -224,6 +225,15 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
     record_qps : bool
         Keep every QP subproblem in ``extras["qps"]`` (the ``qp`` benchmark suite replays
         them across backends).
+    curvature_backoff : float
+        After an accepted step inside the trust region whose actual decrease exceeded
+        1.5 times the model's (``ρ > 1.5``), the next model is ``curvature_backoff · B``
+        (``0 < curvature_backoff <= 1``; 1 disables).  Along such a step the model
+        over-estimates the curvature — an exact Hessian whose negative eigenvalues were
+        flipped, or BFGS from the scaled identity — and the steps stay short although the
+        region allows longer ones; on grids vs the RW evader ``ρ`` stays near 1.5–2 for
+        dozens of steps without it.  The ``sqp-no-backoff`` rows of
+        ``bench/results/basins.md`` measure what it buys.
     symmetry : meetingtime.symmetry.EdgeSymmetry, optional
         Search the subspace fixed by this symmetry of ``F`` only: the start is symmetrized,
         each QP is posed on the orbit variables ``z`` (``d = S dz``, :attr:`EdgeSymmetry.basis`;
@@ -243,6 +253,8 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
     if symmetry is not None and record_qps:
         raise InvalidOptionError("record_qps keeps the whole problem's QPs; with symmetry the "
                                  "QPs solved are the restricted ones: use one or the other")
+    if not 0 < curvature_backoff <= 1:
+        raise InvalidOptionError(f"curvature_backoff must be in (0, 1], not {curvature_backoff!r}")
     sub = None if symmetry is None else _Subspace(symmetry, A)
     x = restore_feasibility(problem, np.asarray(x0, float))
     if sub is not None:
@@ -272,7 +284,7 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
     B = np.eye(m) * scale if hessian in ("bfgs", "hybrid") else exact_model(x)
     n_acc, newton, n_round = 0, hessian == "exact", 0
     history, qps = [], []
-    qp_solves = qp_failures = reduced_rounds = 0
+    qp_solves = qp_failures = reduced_rounds = backoffs = 0
     status, kkt, d_prev, duals, last_step = "max_iter", np.inf, None, None, np.inf
     it = 0
     zeros = np.zeros(A.shape[0])
@@ -369,6 +381,9 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
             else:
                 B = _bfgs_update(B, s, g_t - g)
             x, f, g, d_prev = x_t, f_t, g_t, d
+            if rho > 1.5 and step < 0.8 * radius and curvature_backoff < 1:
+                B = curvature_backoff * B  # the model over-estimated the curvature
+                backoffs += 1
         if rho < 0.25:
             radius = 0.25 * step
         elif rho > 0.75 and step > 0.8 * radius:
@@ -384,5 +399,5 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
     return finish(problem, x, method=NAME, status=status, claimed=f, tol=tol, iterations=it,
                   counters0=c0, timer=timer, qp_solves=qp_solves, qp_failures=qp_failures,
                   qp_solver=qp_solver, start=start, history=history, multipliers=duals,
-                  extras={"reduced_qp_rounds": reduced_rounds,
+                  extras={"reduced_qp_rounds": reduced_rounds, "curvature_backoffs": backoffs,
                           **({"qps": qps} if record_qps else {})})

@@ -425,6 +425,22 @@ def test_sqp_with_the_reduced_qp_takes_the_full_qps_path():
     assert abs(a.objective - b.objective) <= 1e-10 * a.objective
 
 
+def test_curvature_backoff_reaches_the_same_kkt_point_and_is_checked():
+    """Halving the model after steps that beat it by 1.5x is a change of path only: on the
+    4 x 4 grid from the max-entropy start both settings converge to the best known 17.3659
+    (the multistart test's value), and the default takes the backoff at least once."""
+    prob = problem("grid:4x4", "rw", uniform=False)
+    on = design_pursuer(prob, qp_solver="daqp", tol=1e-9)
+    off = design_pursuer(prob, qp_solver="daqp", tol=1e-9, curvature_backoff=1.0)
+    assert on.extras["curvature_backoffs"] > 0 and off.extras["curvature_backoffs"] == 0
+    for res in (on, off):
+        assert res.status == "converged" and res.verification.feasible
+        assert res.objective == pytest.approx(17.3659313, rel=1e-7)
+    for bad in (0.0, 1.5, -0.5):
+        with pytest.raises(mt.InvalidOptionError, match="curvature_backoff"):
+            design_pursuer(prob, qp_solver="daqp", curvature_backoff=bad)
+
+
 def test_hessian_at_an_infeasible_iterate_uses_one_factorisation_and_is_exact():
     """IPOPT's interior iterates have rows off 1: the Krylov system then has no structured
     Hessian path; the m solves go through one sparse LU (they took minutes by GMRES at
