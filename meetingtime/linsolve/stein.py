@@ -45,6 +45,9 @@ def _symmetric_basis(P: np.ndarray):
     positive stationary distribution, else ``None``."""
     if np.abs(P.sum(1) - 1).max() > 1e-12 or (P < 0).any():
         return None
+    support = P > 0
+    if (support != support.T).any():  # π_i p_ij = π_j p_ji with π > 0: a symmetric support
+        return None
     st = chain_structure(P)
     if not st.irreducible:
         return None
