@@ -244,6 +244,23 @@ def test_bench_basins_runs_every_start_in_its_own_process():
     assert all(r["status"] == "ok" and r["feasible"] for r in rows)
 
 
+def test_bench_basins_ablation_variant_is_sqp_without_the_backoff():
+    from bench.basins import VARIANTS, run_basins
+    from solvers import design_pursuer, starting_points
+    from solvers.cli import build_problem
+
+    method, options = VARIANTS["sqp-no-backoff"]
+    prob = build_problem("grid:4x4", "rw")
+    x0 = starting_points(prob, 1)[0][1]
+    res = design_pursuer(prob, method=method, qp_solver="daqp", x0=x0, **options)
+    assert res.extras["curvature_backoffs"] == 0
+    assert design_pursuer(prob, qp_solver="daqp", x0=x0).extras["curvature_backoffs"] > 0
+    rows = run_basins(sides=(3,), n_starts=1, time_limit=60, progress=False,
+                      methods={"sqp-no-backoff"})
+    assert [r["method"] for r in rows] == ["sqp-no-backoff"]
+    assert rows[0]["status"] == "ok" and rows[0]["feasible"]
+
+
 def test_design_report_speedups_respect_the_objective_and_a_known_best(tmp_path):
     from bench.design import write_report as write_design
 
