@@ -59,8 +59,7 @@ def starting_points(problem: PursuerProblem, starts: int, seed: int = 0):
             pts.append(("evader_reversal", problem.from_matrix(R / R.sum(1, keepdims=True))))
     if starts > len(pts) and problem.n <= 400 and is_reversible(Pe, pe, tol=1e-9) \
             and not np.allclose(Pe, np.eye(problem.n)):
-        # (to 1e-6: within 1e-4 of the optimum at 10 x 10 in a third of the time of 1e-8,
-        # and the start is mixed with 5 % of a random chain below anyway)
+        # (to 1e-6, not 1e-8: a start, mixed with 5 % of a random chain below anyway)
         rev = best_reversible_pursuer(problem.adjacency, Pe, pe, problem.pi_p, method="mirror",
                                       tol=1e-6)
         pts.append(("best_reversible", problem.from_matrix(rev.P)))

@@ -20,7 +20,9 @@ definite), the exact Hessian (assembled from ``m`` batched forward solves,
 — the default, ``"hybrid"`` — BFGS from a scaled identity (like SLSQP, so the first steps
 are gradient-like) with the exact Hessian substituted every ``refresh`` accepted steps.
 A step is accepted when the actual
-decrease is at least ``1e-4`` times the model's; a trial point whose mean meeting time is
+decrease is at least ``1e-4`` times the model's; after an accepted step inside the region that
+beat the model by more than 1.5 times, the model is scaled by ``curvature_backoff`` (it
+over-estimated the curvature along the step); a trial point whose mean meeting time is
 infinite (some pair never meets) is rejected and the region shrinks, so the method never
 leaves the finite region it started in.  Convergence: the problem's own KKT residual
 (least-squares multipliers, :meth:`PursuerProblem.kkt_residual`) below ``tol``.
