@@ -185,7 +185,7 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
           qp_time_limit: float | None = 60.0, record_qps: bool = False, start: str = "",
           refresh: int = 10, newton_switch: float = 0.0, model: str = "eig",
           rounding_steps: int = 5, reduce_qp: bool | str = "auto",
-          symmetry=None, curvature_backoff: float = 0.5,
+          symmetry=None, curvature_backoff: float | str = "auto",
           callback=None) -> DesignResult:
     """Run SQP from ``x0`` (feasible, finite objective); see the module docstring.
 
@@ -227,10 +227,13 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
     record_qps : bool
         Keep every QP subproblem in ``extras["qps"]`` (the ``qp`` benchmark suite replays
         them across backends).
-    curvature_backoff : float
+    curvature_backoff : float or "auto"
         After an accepted step inside the trust region whose actual decrease exceeded
         1.5 times the model's (``ρ > 1.5``), the next model is ``curvature_backoff · B``
-        (``0 < curvature_backoff <= 1``; 1 disables).  Along such a step the model
+        (``0 < curvature_backoff <= 1``; 1 disables).  ``"auto"``: 0.5 with an active-set
+        backend (``daqp``, ``quadprog``), 1 otherwise — the smaller models gave inexact
+        backends harder QPs on the 3 x 3 grid (``highs`` spent its 60 s QP limit on one,
+        ``clarabel`` stopped at a collapsed radius just above ``tol``).  Along such a step the model
         over-estimates the curvature — an exact Hessian whose negative eigenvalues were
         flipped, or BFGS from the scaled identity — and the steps stay short although the
         region allows longer ones; on grids vs the RW evader ``ρ`` stays near 1.5–2 for
@@ -255,7 +258,9 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
     if symmetry is not None and record_qps:
         raise InvalidOptionError("record_qps keeps the whole problem's QPs; with symmetry the "
                                  "QPs solved are the restricted ones: use one or the other")
-    if not 0 < curvature_backoff <= 1:
+    if curvature_backoff == "auto":
+        curvature_backoff = 0.5 if get_backend(qp_solver).ACTIVE_SET else 1.0
+    if isinstance(curvature_backoff, str) or not 0 < curvature_backoff <= 1:
         raise InvalidOptionError(f"curvature_backoff must be in (0, 1], not {curvature_backoff!r}")
     sub = None if symmetry is None else _Subspace(symmetry, A)
     x = restore_feasibility(problem, np.asarray(x0, float))

@@ -436,7 +436,9 @@ def test_curvature_backoff_reaches_the_same_kkt_point_and_is_checked():
     for res in (on, off):
         assert res.status == "converged" and res.verification.feasible
         assert res.objective == pytest.approx(17.3659313, rel=1e-7)
-    for bad in (0.0, 1.5, -0.5):
+    other = design_pursuer(prob, qp_solver="clarabel", tol=1e-9)  # "auto": off, not active set
+    assert other.extras["curvature_backoffs"] == 0 and other.status == "converged"
+    for bad in (0.0, 1.5, -0.5, "on"):
         with pytest.raises(mt.InvalidOptionError, match="curvature_backoff"):
             design_pursuer(prob, qp_solver="daqp", curvature_backoff=bad)
 
