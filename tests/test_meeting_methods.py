@@ -249,3 +249,36 @@ def test_capacitance_preconditioner_from_another_chain_changes_iterations_not_an
         assert s.stats.iterations < plain.stats.iterations
         if most is not None:
             assert s.stats.iterations <= most
+
+
+@pytest.mark.parametrize("kinds", [("dense", "reversible"), ("reversible", "dense"),
+                                   ("dense", "dense"), ("reversible", "reversible")])
+def test_stein_preconditioner_in_each_spectral_form(kinds):
+    """The deflated Stein operator ``G~ = G + (deflation)`` in real form (the chain with
+    complex pairs on one side), complex form (both sides) and the symmetric form, against
+    ``G(X) = X - P X Q^T`` written out: ``G~ - G`` has rank one (λ = μ = 1 deflated),
+    ``G~^{-1}`` inverts it, the adjoints are adjoints, and the low-rank helpers equal the
+    operators they shortcut."""
+    from meetingtime.linsolve.stein import SteinPreconditioner, spectral_basis
+
+    rng = np.random.default_rng(11)
+    n = 9
+    P, Q = (random_chain(rng, n, k) for k in kinds)
+    pre = SteinPreconditioner(P, Q)
+    real_form = [spectral_basis(M).swap is not None for M in (P, Q)]
+    assert pre.kind == ("symmetric" if kinds == ("reversible",) * 2 else "eig")
+    assert pre._real == (sum(real_form) < 2)  # real arithmetic unless both have pairs
+    X, Y, C = (rng.standard_normal((n, n)) for _ in range(3))
+    assert np.linalg.matrix_rank(pre.forward(X) - (X - P @ X @ Q.T), tol=1e-9) == 1
+    assert np.allclose(pre.inverse(pre.forward(X)), X, atol=1e-12)
+    assert np.allclose(pre.inverse_adjoint(pre.forward_adjoint(X)), X, atol=1e-12)
+    assert np.sum(pre.forward(X) * Y) == pytest.approx(np.sum(X * pre.forward_adjoint(Y)))
+    assert np.sum(pre.inverse(C) * Y) == pytest.approx(np.sum(C * pre.inverse_adjoint(Y)))
+    d, e = rng.random(n), rng.random(n)
+    ref = pre.inverse(P @ np.diag(d) @ Q.T)
+    assert np.allclose(pre.inverse_of_sandwich_diag(d), ref, atol=1e-12)
+    assert np.allclose(pre.diag_inverse_of_sandwich_diag(d), np.diag(ref), atol=1e-12)
+    refa = pre.inverse_adjoint(np.diag(e))
+    assert np.allclose(pre.adjoint_inverse_of_diag(e), refa, atol=1e-12)
+    assert np.allclose(pre.diag_sandwich_of_adjoint_inverse_of_diag(e),
+                       np.diag(P.T @ refa @ Q), atol=1e-12)

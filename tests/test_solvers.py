@@ -199,14 +199,35 @@ def test_fast_evader_over_all_chains_beats_the_reversible_optimum():
     assert mt.kemeny_constant(tour.P) == pytest.approx(4.0)
 
 
+def nonreversible_evader_problem(graph, seed):
+    """A pursuer problem whose evader is a random non-reversible chain on the graph (complex
+    eigenvalue pairs on the evader's side too)."""
+    A = graphs.parse_graph(graph)
+    rng = np.random.default_rng(seed)
+    P_e = A * rng.random(A.shape) ** 3
+    P_e /= P_e.sum(1, keepdims=True)
+    pi_e = mt.stationary_distribution(P_e)
+    return mt.PursuerProblem(A, P_e, pi_e, np.full(A.shape[0], 1 / A.shape[0]))
+
+
 @pytest.mark.parametrize("graph,evader,seed", [("grid:3x4", "rw", 2), ("grid:4x4", "entropy", 5),
-                                               ("ring:7", "rw", 1)])
+                                               ("ring:7", "rw", 1), ("grid:3x4", None, 3),
+                                               ("complete:6", None, 4), ("grid:3x4", None, -1)])
 def test_structured_hessian_equals_m_solves(graph, evader, seed):
     """The O(n^4) spectral contraction (no solves) against the m explicit solves of the
-    same capacitance system, for reversible (real) and non-reversible (complex) bases."""
-    prob = problem(graph, evader)
+    same capacitance system, for reversible (real) and non-reversible (real-form) bases of
+    the pursuer, and non-reversible evaders (``evader=None``: complex pairs on both sides)."""
+    metropolis, seed = seed < 0, abs(seed)
+    prob = problem(graph, evader) if evader else nonreversible_evader_problem(graph, seed)
     prob.method = "krylov"
     x = prob.random_feasible(seed)
+    if metropolis:  # a symmetric (Metropolis) pursuer: a real spectrum, the evader's complex
+        A = graphs.parse_graph(graph).astype(float)
+        deg = A.sum(1)
+        P = A / np.maximum(deg[:, None], deg[None, :])
+        np.fill_diagonal(P, 0.0)
+        P += np.diag(1 - P.sum(1))
+        x = prob.from_matrix(P)
     prob.value_and_gradient(x)
     _, mts, _, Lam, _ = prob._cache
     assert mts.system.has_rank_one_contractions

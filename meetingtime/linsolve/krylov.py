@@ -173,12 +173,12 @@ class KrylovSystem(MeetingSystem):
         cap_lu = self._capacitance_lu()
         Cs = np.asarray(Cs, float)
         V, Vinv, W, Winv = pre.V, pre.Vinv, pre.W, pre.Winv
-        A1 = _lmul(V, _rmul(_lmul(Vinv, Cs), Winv.T) / pre.R)   # V G~-coordinates of C
+        A1 = _lmul(V, pre.div_R(_rmul(_lmul(Vinv, Cs), Winv.T)))  # V G~-coordinates of C
         g = np.einsum("kib,ib->ki", A1, W)                        # diag G~^{-1}(C_k)
         c0 = np.einsum("kij,j->ki", Cs, pi_e) @ pi_p / sw
         z = sla.lu_solve(cap_lu, np.vstack([g.real.T, c0]))  # (n + 1, k)
         d, phi = z[:n].T, z[n] / sn
-        Y2 = _rmul(Vinv[None, :, :] * d[:, None, :], Winv.T) * pre.Rt
+        Y2 = pre.mul_Rt(_rmul(Vinv[None, :, :] * d[:, None, :], Winv.T))
         X = _rmul(A1 - _lmul(V, Y2), W.T)
         out = (X.real if np.iscomplexobj(X) else X) + phi[:, None, None]
         self.stats.solves += len(Cs)
@@ -224,7 +224,9 @@ class KrylovSystem(MeetingSystem):
             a = V^{-1} e_{r_k},   b = W^{-1} Q[c_k, :]^T,
 
         so with ``Ŵ = W^T T^T``, ``Y_c = ((1/R) ⊙ 1 b^T) Ŵ`` (one product per *node* ``c``,
-        shared by the edges of column ``c``) and ``J_i = ((Rt ⊙ 1 W^{-1}[:, i]^T) Ŵ)``:
+        shared by the edges of column ``c``) and ``J_i = ((Rt ⊙ 1 W^{-1}[:, i]^T) Ŵ)``
+        (with a real-form basis each multiplier is two real terms,
+        :meth:`PairMultiplier.terms`, and each product two real GEMMs):
 
             (V Z_k Ŵ)[b, a] = Σ_p V[b, p] a_p Y_c[p, a]
                              - Σ_i d_k[i] Σ_p V[b, p] V^{-1}[p, i] J_i[p, a],
@@ -248,32 +250,44 @@ class KrylovSystem(MeetingSystem):
         dtype = np.result_type(V, W, float)
         What_W = np.hstack([W.T @ T.T, W.T])          # [Ŵ | W^T]
         B = Winv @ Q.T                                 # column c: W^{-1} Q[c, :]^T
-        Rinv = 1.0 / pre.R
+        # F ⊙ (a b^T) = Σ_t F_t ⊙ (a[pa_t] b[pb_t]^T): one term with complex coordinates,
+        # two with a real-form basis (PairMultiplier.terms)
+        inv_terms, rt_terms = pre.div_R.terms(), pre.mul_Rt.terms()
+
+        def perm(X, p):
+            return X if p is None else X[p]
+
         VB = V[cols, :]                                # V[b_e, p]
         S = np.zeros((m, m), dtype)
         g = np.zeros((n, m), dtype)
         J = np.zeros((m, n), dtype)
-        Kd = np.empty((n, n)) if getattr(self, "_cap_lu", None) is None else None
+        Kd = np.zeros((n, n)) if getattr(self, "_cap_lu", None) is None else None
         batch = batch or max(1, min(64, int(4e7 // (n * n))))
         by_col = [np.flatnonzero(cols == c) for c in range(n)]
+        Bt, Winvt = B.T, Winv.T
         for s0 in range(0, n, batch):
             cs = np.arange(s0, min(n, s0 + batch))
-            # Y_c and U_c = ((1/R) ⊙ 1 b_c^T) [Ŵ | W^T] for a batch of c: one GEMM
-            Mc = Rinv[None, :, :] * B.T[cs][:, None, :]
-            YU = (Mc.reshape(-1, n) @ What_W).reshape(cs.size, n, 2 * n)
-            Mt = pre.Rt[None, :, :] * Winv.T[cs][:, None, :]
-            JU = (Mt.reshape(-1, n) @ What_W).reshape(cs.size, n, 2 * n)
+            # Y_c and U_c = ((F_t ⊙ 1 b_c^T) [Ŵ | W^T] for a batch of c: one GEMM a term
+            # (the J_i need only Ŵ unless the capacitance matrix is built here)
+            YU = [((F[None] * perm(Bt[cs].T, pb).T[:, None, :]).reshape(-1, n)
+                   @ What_W).reshape(cs.size, n, 2 * n) for F, _, pb in inv_terms]
+            Wj = What_W if Kd is not None else What_W[:, :n]
+            JU = [((F[None] * perm(Winvt[cs].T, pb).T[:, None, :]).reshape(-1, n)
+                   @ Wj).reshape(cs.size, n, -1) for F, _, pb in rt_terms]
             for j, c in enumerate(cs):
-                Yc, Uc = YU[j, :, :n], YU[j, :, n:]
-                J[:, c] = (VB * JU[j, :, rows]) @ Vinv[:, c]
-                if Kd is not None:  # the capacitance matrix's column c, from the same GEMM
-                    Kd[:, c] = ((V * JU[j, :, n:].T) @ Vinv[:, c]).real
+                for (_, pa, _), JUt in zip(rt_terms, JU, strict=True):
+                    vc = perm(Vinv, pa)[:, c]
+                    J[:, c] += (VB * JUt[j, :, rows]) @ vc
+                    if Kd is not None:  # the capacitance matrix's column c, same GEMM
+                        Kd[:, c] += ((V * JUt[j, :, n:].T) @ vc).real
                 ks = by_col[c]
                 if ks.size == 0:
                     continue
-                A = Vinv[:, rows[ks]]
-                S[:, ks] = (VB * Yc[:, rows].T) @ A
-                g[:, ks] = (V * Uc.T) @ A
+                for (_, pa, _), YUt in zip(inv_terms, YU, strict=True):
+                    Yc, Uc = YUt[j, :, :n], YUt[j, :, n:]
+                    A = perm(Vinv, pa)[:, rows[ks]]
+                    S[:, ks] += (VB * Yc[:, rows].T) @ A
+                    g[:, ks] += (V * Uc.T) @ A
         c0 = pi_p[rows] * (Q[cols] @ pi_e) / sw
         z = sla.lu_solve(self._capacitance_lu(Kd), np.vstack([g.real, c0]))
         d, phi = z[:n], z[n] / sn                      # (n, m), (m,)

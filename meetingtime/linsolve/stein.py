@@ -15,7 +15,13 @@ Three ways to apply ``G^{-1}``, tried in this order:
 * ``"symmetric"``: both chains reversible with positive stationary ``π``; then
   ``Π^{1/2} P Π^{-1/2}`` is symmetric and ``eigh`` gives a perfectly conditioned basis.
 * ``"eig"``: a general eigendecomposition ``P = V Λ V^{-1}``, accepted when it
-  reconstructs ``P`` to 1e-9 (so not for defective or badly non-normal chains).
+  reconstructs ``P`` to 1e-9 (so not for defective or badly non-normal chains).  A real
+  chain's complex eigenvalues come in conjugate pairs; the basis is kept in *real form*
+  (columns ``Re v, Im v`` for the pair ``v, v̄``, as LAPACK returns it), where ``Λ`` becomes
+  ``2 x 2`` rotation-scaling blocks and every product is a real one (a complex GEMM costs
+  about five real ones here).  An elementwise multiplier ``F(λ_a μ_b)`` of the complex
+  coordinates (``1 / (1 - λ μ)``, ...) acts on the real ones as ``Re F ⊙ Y ± Im F ⊙ Y[swap]``
+  (:class:`PairMultiplier`); with both chains having complex pairs the complex basis is used.
 * ``"schur"``: complex Schur forms ``P = U T U^*`` and a column-by-column triangular
   Stein solve (Bartels–Stewart style), robust for any pair but BLAS-2 bound.
 """
@@ -30,7 +36,7 @@ import scipy.sparse as sp
 
 from ..chains import chain_structure, is_reversible, stationary_distributions
 
-__all__ = ["SpectralBasis", "SteinPreconditioner", "spectral_basis"]
+__all__ = ["PairMultiplier", "SpectralBasis", "SteinPreconditioner", "spectral_basis"]
 
 UNIT_TOL = 1e-8
 EIG_RECON_TOL = 1e-9
@@ -61,25 +67,127 @@ def _symmetric_basis(P: np.ndarray):
 
 
 def _eig_basis(P: np.ndarray):
+    """``(λ, V, V^{-1}, swap, sign)``: the eigenbasis, in real form when ``P`` is real and
+    has complex eigenvalues (``swap``/``sign`` describe the pairs, :class:`SpectralBasis`),
+    if it reconstructs ``P`` to ``EIG_RECON_TOL``; else ``None``."""
     lam, V = np.linalg.eig(P)
+    swap = sign = None
+    if np.iscomplexobj(V) and not np.iscomplexobj(P):
+        form = _real_form(lam, V)
+        if form is not None:
+            lam, V, swap, sign = form
     try:
         Vinv = np.linalg.inv(V)
     except np.linalg.LinAlgError:
         return None
-    recon = np.linalg.norm((V * lam) @ Vinv - P) / max(np.linalg.norm(P), 1e-300)
+    PV = V @ _block_apply(lam, swap, sign, Vinv)
+    recon = np.linalg.norm(PV - P) / max(np.linalg.norm(P), 1e-300)
     if not np.isfinite(recon) or recon > EIG_RECON_TOL:
         return None
-    return lam, V, Vinv
+    return lam, V, Vinv, swap, sign
+
+
+def _real_form(lam: np.ndarray, V: np.ndarray):
+    """LAPACK's real eigenvector form: for a conjugate pair at ``j, j+1`` (positive
+    imaginary part first) the columns ``Re v_j, Im v_j``; both rows carry ``λ_j``.
+    ``None`` if the pairs are not laid out so."""
+    n = lam.size
+    lam_row, Vr = lam.astype(complex), np.array(V.real)
+    swap, sign = np.arange(n), np.zeros(n)
+    j = 0
+    while j < n:
+        if lam[j].imag == 0:
+            j += 1
+            continue
+        if lam[j].imag < 0 or j + 1 == n or lam[j + 1] != np.conj(lam[j]):
+            return None
+        Vr[:, j + 1] = V[:, j].imag
+        lam_row[j + 1] = lam[j]
+        swap[j], swap[j + 1] = j + 1, j
+        sign[j], sign[j + 1] = 1.0, -1.0
+        j += 2
+    return lam_row, Vr, swap, sign
+
+
+def _block_apply(lam, swap, sign, Y):
+    """``Λ Y`` in the basis's coordinates: ``λ ⊙ Y`` by rows, or in real form the
+    ``2 x 2`` blocks ``[[Re λ, Im λ], [-Im λ, Re λ]]`` on each pair of rows."""
+    if swap is None:
+        return lam[:, None] * Y
+    return lam.real[:, None] * Y + (sign * lam.imag)[:, None] * Y[swap]
 
 
 @dataclass(frozen=True)
 class SpectralBasis:
-    """``P = V diag(lam) V^{-1}``; ``kind`` is ``"symmetric"`` or ``"eig"``."""
+    """``P = V diag(lam) V^{-1}``; ``kind`` is ``"symmetric"`` or ``"eig"``.
+
+    With ``swap`` set the basis is in real form: ``V`` and ``V^{-1}`` are real, a conjugate
+    pair ``λ, λ̄`` takes the rows ``j, swap[j]`` (``sign`` ``+1`` and ``-1``, ``0`` for a
+    real eigenvalue), both rows carry ``λ`` in ``lam``, and ``V^{-1} P V`` is the
+    block-diagonal ``[[Re λ, Im λ], [-Im λ, Re λ]]``."""
 
     kind: str
     lam: np.ndarray
     V: np.ndarray
     Vinv: np.ndarray
+    swap: np.ndarray | None = None
+    sign: np.ndarray | None = None
+
+    def complex_form(self) -> SpectralBasis:
+        """The same basis with complex eigenvectors (``v = V[:, j] + i V[:, swap[j]]``)."""
+        if self.swap is None:
+            return self
+        j = np.flatnonzero(self.sign > 0)
+        k = self.swap[j]
+        V = self.V.astype(complex)
+        Vinv = self.Vinv.astype(complex)
+        v = self.V[:, j] + 1j * self.V[:, k]
+        u = (self.Vinv[j] - 1j * self.Vinv[k]) / 2
+        V[:, j], V[:, k] = v, v.conj()
+        Vinv[j], Vinv[k] = u, u.conj()
+        lam = self.lam.copy()
+        lam[k] = lam[j].conj()
+        return SpectralBasis(self.kind, lam, V, Vinv)
+
+
+class PairMultiplier:
+    r"""An elementwise multiplier ``Y ↦ F ⊙ Y`` of the complex spectral coordinates
+    (``F[a, b] = f(λ_a μ_b)``), applied in the coordinates actually used.
+
+    In real form on the rows (the pursuer's basis, ``axis=-2``) a pair ``j, j'`` of rows
+    holds ``(2 Re y, -2 Im y)`` of the complex coordinate ``y``, and ``F y`` becomes
+
+        out[j] = Re F · Y[j] + Im F · Y[j'],   out[j'] = -Im F · Y[j] + Re F · Y[j'],
+
+    i.e. ``Fr ⊙ Y + Fi ⊙ Y[swap]`` with ``Fi = sign · Im F``; its transpose (for the adjoint
+    operators) is ``Fr ⊙ Y - Fi ⊙ Y[swap]``.  The same along columns (``axis=-1``) for the
+    evader's basis.  Stacks ``(k, n, n)`` are accepted.
+    """
+
+    def __init__(self, F: np.ndarray, swap=None, sign=None, axis: int = -2):
+        self.axis = axis if swap is not None else None
+        self.swap = swap
+        if swap is None:
+            self.F = F if np.iscomplexobj(F) and np.any(F.imag) else np.real(F)
+            return
+        s = sign[:, None] if axis == -2 else sign[None, :]
+        self.Fr, self.Fi = np.real(F).copy(), s * np.imag(F)
+
+    def __call__(self, Y: np.ndarray, transpose: bool = False) -> np.ndarray:
+        if self.axis is None:
+            return Y * self.F
+        Ys = Y[..., self.swap, :] if self.axis == -2 else Y[..., self.swap]
+        return self.Fr * Y - self.Fi * Ys if transpose else self.Fr * Y + self.Fi * Ys
+
+    def terms(self):
+        """``F ⊙ (a b^T) = Σ_t F_t ⊙ (a[pa_t] b[pb_t]^T)``: a list of ``(F_t, pa_t, pb_t)``
+        (``None`` for no permutation) — for formulas that contract the rank-one ``a b^T``
+        before forming it (:meth:`KrylovSystem.rank_one_contractions`)."""
+        if self.axis is None:
+            return [(self.F, None, None)]
+        if self.axis == -2:
+            return [(self.Fr, None, None), (self.Fi, self.swap, None)]
+        return [(self.Fr, None, None), (self.Fi, None, self.swap)]
 
 
 def spectral_basis(P, kind: str = "auto") -> SpectralBasis | None:
@@ -124,14 +232,20 @@ class SteinPreconditioner:
             bq = basis_e if basis_e is not None else spectral_basis(Q, kind)
         if bp is not None and bq is not None:
             self.kind = "symmetric" if bp.kind == bq.kind == "symmetric" else "eig"
+            if bp.swap is not None and bq.swap is not None:
+                bp, bq = bp.complex_form(), bq.complex_form()  # no real form for both
             lam, self.V, self.Vinv = bp.lam, bp.V, bp.Vinv
             mu, self.W, self.Winv = bq.lam, bq.V, bq.Vinv
             R = 1.0 - np.outer(lam, mu)
             unit = np.abs(R) < unit_tol
             R[unit] = 1.0
-            self.R = R
-            # λ_a μ_b / R_ab: V^{-1} G~^{-1}(P Diag(d) Q^T) W^{-T} = (V^{-1} Diag(d) W^{-T}) ⊙ Rt
-            self.Rt = np.outer(lam, mu) / R
+            # the multipliers of the complex coordinates: 1 / R, R, and λ_a μ_b / R_ab
+            # (V^{-1} G~^{-1}(P Diag(d) Q^T) W^{-T} = (V^{-1} Diag(d) W^{-T}) ⊙ Rt)
+            swap, sign, axis = (bp.swap, bp.sign, -2) if bp.swap is not None else \
+                (bq.swap, bq.sign, -1)
+            self.div_R = PairMultiplier(1.0 / R, swap, sign, axis)
+            self.mul_R = PairMultiplier(R, swap, sign, axis)
+            self.mul_Rt = PairMultiplier(np.outer(lam, mu) / R, swap, sign, axis)
             self.n_deflated = int(unit.sum())
             self._real = not (np.iscomplexobj(self.V) or np.iscomplexobj(self.W))
         else:
@@ -147,20 +261,21 @@ class SteinPreconditioner:
     def inverse_of_sandwich_diag(self, d: np.ndarray) -> np.ndarray:
         """``G~^{-1}(P Diag(d) Q^T) = V [(V^{-1} Diag(d) W^{-T}) ⊙ Rt] W^T`` (uses
         ``V^{-1} P = Λ V^{-1}``), three products instead of four plus two sparse ones."""
-        return self._out(self.V @ (((self.Vinv * d) @ self.Winv.T) * self.Rt) @ self.W.T)
+        return self._out(self.V @ self.mul_Rt((self.Vinv * d) @ self.Winv.T) @ self.W.T)
 
     def diag_inverse_of_sandwich_diag(self, d: np.ndarray) -> np.ndarray:
         """``diag G~^{-1}(P Diag(d) Q^T)``: two products."""
-        Z = ((self.Vinv * d) @ self.Winv.T) * self.Rt
+        Z = self.mul_Rt((self.Vinv * d) @ self.Winv.T)
         return self._out(np.einsum("ib,ib->i", self.V @ Z, self.W))
 
     def adjoint_inverse_of_diag(self, e: np.ndarray) -> np.ndarray:
         """``G~^{-*}(Diag(e)) = V^{-T} [(V^T Diag(e) W) / R] W^{-1}``."""
-        return self._out(self.Vinv.T @ (((self.V.T * e) @ self.W) / self.R) @ self.Winv)
+        return self._out(self.Vinv.T @ self.div_R((self.V.T * e) @ self.W, transpose=True)
+                         @ self.Winv)
 
     def diag_sandwich_of_adjoint_inverse_of_diag(self, e: np.ndarray) -> np.ndarray:
         """``diag(P^T G~^{-*}(Diag(e)) Q) = diag(V^{-T} [(V^T Diag(e) W) ⊙ Rt] W^{-1})``."""
-        Z = ((self.V.T * e) @ self.W) * self.Rt
+        Z = self.mul_Rt((self.V.T * e) @ self.W, transpose=True)
         return self._out(np.einsum("ib,bi->i", self.Vinv.T @ Z, self.Winv))
 
     # --- spectral coordinates ----------------------------------------------------------
@@ -171,13 +286,14 @@ class SteinPreconditioner:
         """``G^{-1}(C)``: ``V [(V^{-1} C W^{-T}) / (1 - λ μ^T)] W^T``."""
         if self.kind == "schur":
             return self._schur_inverse(C)
-        return self._out(self.V @ ((self.Vinv @ C @ self.Winv.T) / self.R) @ self.W.T)
+        return self._out(self.V @ self.div_R(self.Vinv @ C @ self.Winv.T) @ self.W.T)
 
     def inverse_adjoint(self, C: np.ndarray) -> np.ndarray:
         """``G^{-*}(C)``: ``V^{-T} [(V^T C W) / (1 - λ μ^T)] W^{-1}``."""
         if self.kind == "schur":
             return self._schur_inverse_adjoint(C)
-        return self._out(self.Vinv.T @ ((self.V.T @ C @ self.W) / self.R) @ self.Winv)
+        return self._out(self.Vinv.T @ self.div_R(self.V.T @ C @ self.W, transpose=True)
+                         @ self.Winv)
 
     def forward(self, X: np.ndarray) -> np.ndarray:
         """``G(X)`` (the exact inverse of :meth:`inverse`), for warm starts."""
@@ -185,7 +301,7 @@ class SteinPreconditioner:
             Y = self.Up.conj().T @ X @ self.Uq.conj()
             Y = Y - self.T @ Y @ self.S.T + self.F * Y
             return (self.Up @ Y @ self.Uq.T).real
-        return self._out(self.V @ ((self.Vinv @ X @ self.Winv.T) * self.R) @ self.W.T)
+        return self._out(self.V @ self.mul_R(self.Vinv @ X @ self.Winv.T) @ self.W.T)
 
     def forward_adjoint(self, X: np.ndarray) -> np.ndarray:
         """``G*(X)``."""
@@ -193,7 +309,8 @@ class SteinPreconditioner:
             Z = self.Up.T @ X @ self.Uq
             Z = Z - self.T.T @ Z @ self.S + self.F * Z
             return (self.Up.conj() @ Z @ self.Uq.conj().T).real
-        return self._out(self.Vinv.T @ ((self.V.T @ X @ self.W) * self.R) @ self.Winv)
+        return self._out(self.Vinv.T @ self.mul_R(self.V.T @ X @ self.W, transpose=True)
+                         @ self.Winv)
 
     # --- Schur coordinates: Y - T Y S^T + F ⊙ Y = C', T and S upper triangular ---------
     def _schur_inverse(self, C):
