@@ -282,3 +282,26 @@ def test_stein_preconditioner_in_each_spectral_form(kinds):
     assert np.allclose(pre.adjoint_inverse_of_diag(e), refa, atol=1e-12)
     assert np.allclose(pre.diag_sandwich_of_adjoint_inverse_of_diag(e),
                        np.diag(P.T @ refa @ Q), atol=1e-12)
+
+
+@pytest.mark.parametrize("restart,precond,warm", [(60, False, False), (60, True, True),
+                                                  (7, False, True), (7, True, False)])
+def test_dense_gmres_solves_what_numpy_solves(restart, precond, warm):
+    """The small GMRES of the capacitance path against a direct solve: unpreconditioned,
+    right-preconditioned by an LU of a nearby matrix (as with the last Hessian's
+    capacitance matrix), warm-started, and restarted every 7 iterations."""
+    import scipy.linalg as sla
+
+    from meetingtime.linsolve.krylov import dense_gmres
+
+    rng = np.random.default_rng(restart + 2 * precond + warm)
+    n = 60
+    A = np.eye(n) + 0.4 * rng.standard_normal((n, n)) / np.sqrt(n)
+    b = rng.standard_normal(n)
+    lu = sla.lu_factor(A + 0.05 * rng.standard_normal((n, n)) / np.sqrt(n))
+    x, its = dense_gmres(lambda v: A @ v, b, 0.1 * rng.standard_normal(n) if warm else None,
+                         (lambda v: sla.lu_solve(lu, v)) if precond else None,
+                         rtol=1e-13, restart=restart, cycles=50)
+    assert np.linalg.norm(A @ x - b) <= 1e-12 * np.linalg.norm(b)
+    assert np.allclose(x, np.linalg.solve(A, b), atol=1e-11)
+    assert 0 < its < (12 if precond else 200)

@@ -100,31 +100,23 @@ class KrylovSystem(MeetingSystem):
     # --- the capacitance path -----------------------------------------------------------
     def _small_gmres(self, matvec, rhs, z0, adjoint: bool = False):
         m = rhs.size
-        A = spla.LinearOperator((m, m), matvec=matvec, dtype=float)
-        M = None
+        pre = None
         cap = self._cap_pre
         if cap is not None and cap[0].shape == (m, m):
             if adjoint:  # the adjoint bordered matrix is D B^T D, D = diag(1, ..., 1, -1)
                 def pre(v):
                     v = np.array(v, float)
                     v[-1] = -v[-1]
-                    out = sla.lu_solve(cap, v, trans=1)
+                    out = sla.lu_solve(cap, v, trans=1, check_finite=False)
                     out[-1] = -out[-1]
                     return out
             else:
                 def pre(v):
-                    return sla.lu_solve(cap, v)
-            M = spla.LinearOperator((m, m), matvec=pre, dtype=float)
-        count = [0]
-
-        def cb(_):
-            count[0] += 1
-
-        z, _ = spla.gmres(  # convergence is judged on the true residual by _refined
-            A, rhs, x0=z0, rtol=self.rtol * 1e-1, atol=0.0, restart=min(m, 200),
-            maxiter=self.maxiter, M=M, callback=cb, callback_type="pr_norm",
-        )
-        self.stats.iterations += count[0]
+                    return sla.lu_solve(cap, v, check_finite=False)
+        # convergence is judged on the true residual by _refined
+        z, its = dense_gmres(matvec, rhs, z0, pre, rtol=self.rtol * 1e-1,
+                             restart=min(m, 200), cycles=self.maxiter)
+        self.stats.iterations += its
         return z
 
     def _cap_forward(self, C, x0):
@@ -404,6 +396,61 @@ def _rmul(S: np.ndarray, B: np.ndarray) -> np.ndarray:
     """``S_k @ B`` for a stack ``S`` as one GEMM."""
     k, n, _ = S.shape
     return (S.reshape(k * n, n) @ B).reshape(k, n, B.shape[1])
+
+
+def dense_gmres(matvec, b: np.ndarray, x0, precond=None, *, rtol: float,
+                restart: int, cycles: int) -> tuple[np.ndarray, int]:
+    r"""Right-preconditioned restarted GMRES for a small system (the ``n + 1`` capacitance
+    unknowns): ``x = x0 + M Z y`` with the Arnoldi basis ``Q`` of ``A M`` (classical
+    Gram–Schmidt, applied twice) and ``y = argmin ||β e_1 - H y||`` (Givens rotations);
+    stops when that residual, the true residual of ``A x = b`` in exact arithmetic, is at
+    most ``rtol ||b||``.  The iteration of :func:`scipy.sparse.linalg.gmres`, without its
+    per-iteration Python work, which costs more than a matvec (two ``n x n`` products)
+    at these sizes.  Returns ``(x, iterations)``."""
+    n = b.size
+    x = np.zeros(n) if x0 is None else np.array(x0, float)
+    target = rtol * np.linalg.norm(b)
+    its = 0
+    for _ in range(cycles):
+        r = b - matvec(x) if np.any(x) else b.copy()
+        beta = float(np.linalg.norm(r))
+        if beta <= target or beta == 0.0:
+            break
+        k_max = min(restart, n)
+        Q = np.zeros((k_max + 1, n))
+        Z = np.zeros((k_max, n))
+        R = np.zeros((k_max, k_max))  # the Hessenberg matrix, rotated to triangular
+        cs, sn = np.zeros(k_max), np.zeros(k_max)
+        rhs = np.zeros(k_max + 1)
+        rhs[0] = beta
+        Q[0] = r / beta
+        k = 0
+        for k in range(k_max):
+            Z[k] = Q[k] if precond is None else precond(Q[k])
+            w = matvec(Z[k])
+            h = Q[: k + 1] @ w
+            w = w - h @ Q[: k + 1]
+            h2 = Q[: k + 1] @ w
+            w -= h2 @ Q[: k + 1]
+            h += h2
+            hn = float(np.linalg.norm(w))
+            its += 1
+            for i in range(k):  # the earlier rotations, then a new one zeroing hn
+                h[i], h[i + 1] = cs[i] * h[i] + sn[i] * h[i + 1], -sn[i] * h[i] + cs[i] * h[i + 1]
+            rho = float(np.hypot(h[k], hn))
+            cs[k], sn[k] = (h[k] / rho, hn / rho) if rho > 0 else (1.0, 0.0)
+            h[k] = rho
+            R[: k + 1, k] = h
+            rhs[k + 1] = -sn[k] * rhs[k]
+            rhs[k] *= cs[k]
+            if abs(rhs[k + 1]) <= target or hn <= 1e-14 * beta:
+                break
+            Q[k + 1] = w / hn
+        y = sla.solve_triangular(R[: k + 1, : k + 1], rhs[: k + 1], check_finite=False)
+        x = x + y @ Z[: k + 1]
+        if abs(rhs[k + 1]) <= target:
+            break
+    return x, its
 
 
 def factorize(P_p, P_e, finite, **options) -> KrylovSystem:
