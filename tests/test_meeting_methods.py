@@ -181,10 +181,12 @@ def test_meeting_ends_the_walk_even_next_to_a_trap():
         assert np.isinf(M[1, 1])  # from (1, 1) the pursuer may fall into the trap 0
 
 
-@pytest.mark.parametrize("err", [3e-9, 3e-7, 5e-6])
+@pytest.mark.parametrize("err", [3e-9, 3e-7, 5e-6, 3e-5, 1e-4])
 def test_krylov_on_rows_off_by_rounding_matches_sparse_lu(err):
-    """An optimizer's iterate whose rows are off by ``err`` (SLSQP: 3e-7 at n = 400): the
-    capacitance form as refined approximate inverse, checked on the true residual."""
+    """An optimizer's iterate whose rows are off by ``err`` (SLSQP: 3e-7 at n = 400, and
+    beyond 1e-5 on some steps): the capacitance form as refined approximate inverse, or as
+    the preconditioner of GMRES on the full system where refinement does not converge,
+    checked on the true residual."""
     rng = np.random.default_rng(7)
     n = 14
     P_p = random_chain(rng, n, "sparse")
@@ -305,3 +307,25 @@ def test_dense_gmres_solves_what_numpy_solves(restart, precond, warm):
     assert np.linalg.norm(A @ x - b) <= 1e-12 * np.linalg.norm(b)
     assert np.allclose(x, np.linalg.solve(A, b), atol=1e-11)
     assert 0 < its < (12 if precond else 200)
+
+
+def test_krylov_falls_back_to_preconditioned_gmres_when_refinement_stalls():
+    """Rows off by 1e-4 with one refinement step allowed: refinement alone stops above
+    ``rtol``, GMRES on the full system preconditioned by the capacitance formulas
+    finishes, to the sparse LU's answer."""
+    rng = np.random.default_rng(8)
+    n = 14
+    P_p = random_chain(rng, n, "dense")
+    P_e = random_chain(rng, n, "reversible")
+    P_p = P_p * (1 + 1e-4 * rng.uniform(-1, 1, size=(n, 1)))
+    ref = mt.solve_meeting_times(P_p, P_e, "sparse", stochastic=False).M
+    system = mt.meeting_system(P_p, P_e, "krylov", stochastic=False)
+    system._refine_steps = 1
+    C = np.ones((n, n))
+    one_step = system._cap_forward(C, None)
+    assert np.linalg.norm(system.apply(one_step) - C) > 1e3 * system.rtol * np.linalg.norm(C)
+    calls = []
+    gmres = system._gmres
+    system._gmres = lambda *a: calls.append(1) or gmres(*a)
+    assert np.allclose(system.solve(C), ref, rtol=1e-10, atol=0)
+    assert calls  # the fallback ran

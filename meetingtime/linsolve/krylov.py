@@ -37,7 +37,7 @@ from .stein import UNIT_TOL, SteinPreconditioner
 
 NAME = "krylov"
 NEAR_STOCHASTIC_DIRECT = 1e-8    # row-sum error up to which the capacitance formulas are used
-NEAR_STOCHASTIC_REFINED = 1e-5   # ... and up to which they serve as refined approximate inverses
+NEAR_STOCHASTIC_REFINED = 1e-3   # ... and up to which they serve as approximate inverses
 
 
 def memory_bytes(n: int, nnz_p: int, nnz_e: int, restart: int = 40) -> int:
@@ -81,7 +81,8 @@ class KrylovSystem(MeetingSystem):
         # refinement on the true residual (_refined) finishes, and the unit eigenvalue
         # product, off by as much as the rows, is still deflated
         err = max(_row_sum_error(P_p), _row_sum_error(P_e))
-        self._refine_steps = 2 if err <= 1e-12 else 8
+        self._near_stochastic = err > 1e-12
+        self._refine_steps = 8 if self._near_stochastic else 2
         self._direct_ok = err <= NEAR_STOCHASTIC_DIRECT
         self.pre = (
             None if preconditioner == "none"
@@ -298,7 +299,12 @@ class KrylovSystem(MeetingSystem):
 
     def _refined(self, solve, op, C, x0):
         """``solve`` plus iterative refinement on the true residual (two steps at most,
-        eight for chains whose rows are off by more than rounding)."""
+        eight for chains whose rows are off by more than rounding).  Where that does not
+        reach ``rtol`` (rows off by more than about ``1e-5``: the capacitance formulas are
+        then an approximate inverse ``M`` whose error grows with the row error), GMRES on
+        the full system ``L M y = C``, ``X = M y``, finishes: a few iterations where plain
+        Stein-preconditioned GMRES takes thousands (an optimizer's slightly infeasible
+        iterate at n = 400)."""
         t = time.perf_counter()
         C = np.asarray(C, dtype=float)
         X = solve(C, None if x0 is None else np.asarray(x0, float))
@@ -310,6 +316,8 @@ class KrylovSystem(MeetingSystem):
             X = X + solve(C - op(X), None)
             res = np.linalg.norm(op(X) - C) / cnorm
         self.stats.solve_seconds += time.perf_counter() - t
+        if res > self.rtol and self._near_stochastic:
+            return self._gmres(C, None, op, lambda Y: solve(Y, None), None)
         if res > 10 * self.rtol:
             raise SolverError(
                 f"capacitance solve stopped at relative residual {res:.2e} (rtol {self.rtol:g})"
