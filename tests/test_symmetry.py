@@ -53,7 +53,10 @@ def test_time_reversal_of_both_chains_keeps_the_mean_meeting_time(n, seed):
     # and the reversal of the pursuer alone does change F in general (the test can fail)
     if n >= 3:
         F_one = mt.mean_meeting_time(reverse(P_p, pi_p), P_e, pi_p, pi_e)
-        assert not np.isclose(F_one, F, rtol=1e-10) or np.allclose(P_e, reverse(P_e, pi_e))
+        # (unless one chain is reversible: the draw with no off-diagonal mask left gives a
+        # pursuer with equal off-diagonal entries per row, reversible)
+        assert not np.isclose(F_one, F, rtol=1e-10) or np.allclose(P_e, reverse(P_e, pi_e)) \
+            or np.allclose(P_p, reverse(P_p, pi_p))
 
 
 @settings(max_examples=15, deadline=None)
