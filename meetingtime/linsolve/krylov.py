@@ -247,7 +247,7 @@ class KrylovSystem(MeetingSystem):
         # two with a real-form basis (PairMultiplier.terms)
         inv_terms, rt_terms = pre.div_R.terms(), pre.mul_Rt.terms()
 
-        def perm(X, p):
+        def perm(X, p):  # rows of X permuted (None: as they are)
             return X if p is None else X[p]
 
         VB = V[cols, :]                                # V[b_e, p]
@@ -257,15 +257,14 @@ class KrylovSystem(MeetingSystem):
         Kd = np.zeros((n, n)) if getattr(self, "_cap_lu", None) is None else None
         batch = batch or max(1, min(64, int(4e7 // (n * n))))
         by_col = [np.flatnonzero(cols == c) for c in range(n)]
-        Bt, Winvt = B.T, Winv.T
         for s0 in range(0, n, batch):
             cs = np.arange(s0, min(n, s0 + batch))
             # Y_c and U_c = ((F_t ⊙ 1 b_c^T) [Ŵ | W^T] for a batch of c: one GEMM a term
             # (the J_i need only Ŵ unless the capacitance matrix is built here)
-            YU = [((F[None] * perm(Bt[cs].T, pb).T[:, None, :]).reshape(-1, n)
+            YU = [((F[None] * perm(B, pb)[:, cs].T[:, None, :]).reshape(-1, n)
                    @ What_W).reshape(cs.size, n, 2 * n) for F, _, pb in inv_terms]
             Wj = What_W if Kd is not None else What_W[:, :n]
-            JU = [((F[None] * perm(Winvt[cs].T, pb).T[:, None, :]).reshape(-1, n)
+            JU = [((F[None] * perm(Winv, pb)[:, cs].T[:, None, :]).reshape(-1, n)
                    @ Wj).reshape(cs.size, n, -1) for F, _, pb in rt_terms]
             for j, c in enumerate(cs):
                 for (_, pa, _), JUt in zip(rt_terms, JU, strict=True):
