@@ -301,9 +301,8 @@ class KrylovSystem(MeetingSystem):
         eight for chains whose rows are off by more than rounding).  Where that does not
         reach ``rtol`` (rows off by more than about ``1e-5``: the capacitance formulas are
         then an approximate inverse ``M`` whose error grows with the row error), GMRES on
-        the full system ``L M y = C``, ``X = M y``, finishes: a few iterations where plain
-        Stein-preconditioned GMRES takes thousands (an optimizer's slightly infeasible
-        iterate at n = 400)."""
+        the full system ``L M y = C``, ``X = M y``, finishes (an optimizer's slightly
+        infeasible iterate; plain Stein-preconditioned GMRES converges slowly there)."""
         t = time.perf_counter()
         C = np.asarray(C, dtype=float)
         X = solve(C, None if x0 is None else np.asarray(x0, float))
