@@ -37,6 +37,7 @@ from meetingtime import EvalCounters, InvalidOptionError, PursuerProblem, Unknow
 
 from .qp import get_backend, solve_qp
 from .result import DesignResult, Timer, finish, restore_feasibility
+from .rowsum import solve_qp_eliminating_row_sums
 
 NAME = "sqp"
 
@@ -93,7 +94,30 @@ def _face_model(H: np.ndarray, A: np.ndarray, x: np.ndarray, floor: float,
     return B
 
 
-def _reduced_qp(B, g, A, lb, ub, fixed, backend, *, max_rounds: int = 5, **kw):
+def _step_qp(B, g, A, lb, ub, backend, eliminate=None, cols=None, rows=None, **kw):
+    """The QP ``min g^T d + ½ d^T B d, A d = 0, lb <= d <= ub``, directly or (``eliminate`` =
+    ``(var_row, n, x)``: the P-row of every edge variable, the number of row-sum rows of
+    the problem's ``A_eq``, the iterate) with the row sums eliminated
+    (:func:`solvers.rowsum.solve_qp_eliminating_row_sums`; the direct QP where that fails).
+    ``cols``, ``rows``: the edge variables and ``A_eq`` rows the arguments are restricted to
+    (all when ``None``)."""
+    if eliminate is not None:
+        var_row, n_rs, x = eliminate
+        cols = np.arange(g.size) if cols is None else cols
+        rows = np.arange(A.shape[0]) if rows is None else rows
+        res = solve_qp_eliminating_row_sums(B, g, A, lb, ub, var_row[cols], rows < n_rs,
+                                            x[cols], backend, **kw)
+        if res.found:
+            return res
+        first = res.seconds
+        res = solve_qp(B, g, A, np.zeros(A.shape[0]), lb, ub, backend, **kw)
+        res.seconds += first
+        return res
+    return solve_qp(B, g, A, np.zeros(A.shape[0]), lb, ub, backend, **kw)
+
+
+def _reduced_qp(B, g, A, lb, ub, fixed, backend, *, max_rounds: int = 5, eliminate=None,
+                **kw):
     r"""The trust-region QP with the variables in ``fixed`` held at ``d_i = 0`` (they sit at
     the bound ``x_i = 0``, so ``lb_i = 0``), and its certificate for the *full* QP.
 
@@ -118,9 +142,8 @@ def _reduced_qp(B, g, A, lb, ub, fixed, backend, *, max_rounds: int = 5, **kw):
         AF = A[:, free]
         rows = np.flatnonzero(np.diff(AF.indptr) > 0) if sp.issparse(AF) else \
             np.flatnonzero(np.any(AF != 0, axis=1))
-        res = solve_qp(B[np.ix_(free, free)], g[free], AF[rows], np.zeros(rows.size),
-                       lb[free], ub[free], backend,
-                       initvals=None if x0 is None else x0[free], **kw)
+        res = _step_qp(B[np.ix_(free, free)], g[free], AF[rows], lb[free], ub[free], backend,
+                       eliminate, free, rows, initvals=None if x0 is None else x0[free], **kw)
         seconds += res.seconds
         if not res.found or res.y is None:
             break
@@ -135,7 +158,7 @@ def _reduced_qp(B, g, A, lb, ub, fixed, backend, *, max_rounds: int = 5, **kw):
             res.x, res.y, res.seconds = d, y, seconds
             return res, rounds
         fixed &= ~release
-    res = solve_qp(B, g, A, np.zeros(A.shape[0]), lb, ub, backend, initvals=x0, **kw)
+    res = _step_qp(B, g, A, lb, ub, backend, eliminate, initvals=x0, **kw)
     res.seconds += seconds
     return res, max_rounds + 1
 
@@ -186,7 +209,7 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
           refresh: int = 10, newton_switch: float = 0.0, model: str = "eig",
           rounding_steps: int = 5, reduce_qp: bool | str = "auto",
           symmetry=None, curvature_backoff: float | str = "auto",
-          callback=None) -> DesignResult:
+          eliminate_row_sums: bool | str = "auto", callback=None) -> DesignResult:
     """Run SQP from ``x0`` (feasible, finite objective); see the module docstring.
 
     Parameters
@@ -222,6 +245,12 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
         ``quadprog``: exact zeros and multipliers; an interior-point or ADMM backend's
         inexact multipliers release fixed variables needlessly, one more QP each time: with
         osqp the 6 x 6 run took several times longer).
+    eliminate_row_sums : bool or "auto"
+        Pose each QP on all but one entry per row of ``P`` (the row sums eliminated,
+        :mod:`solvers.rowsum`; the pivots' bounds become two-sided inequality rows): one
+        variable fewer per node for a backend whose set-up is cubic in the variables.
+        ``"auto"``: from ``m >= 100`` with a backend that declares it
+        (``ELIMINATE_ROW_SUMS``: ``daqp``).  The step is the same QP's solution.
     qp_eps : float
         Absolute tolerance passed to the QP backend.
     record_qps : bool
@@ -281,6 +310,17 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
         raise UnknownMethodError(f"reduce_qp must be True, False or 'auto', not {reduce_qp!r}")
     if reduce_qp == "auto":
         reduce_qp = m >= 100 and get_backend(qp_solver).ACTIVE_SET
+    if eliminate_row_sums not in (True, False, "auto"):
+        raise InvalidOptionError("eliminate_row_sums must be True, False or 'auto', not "
+                                 f"{eliminate_row_sums!r}")
+    if eliminate_row_sums == "auto":
+        eliminate_row_sums = m >= 100 and getattr(get_backend(qp_solver),
+                                                  "ELIMINATE_ROW_SUMS", False)
+    if sub is not None:
+        eliminate_row_sums = False
+
+    def elim(x_):
+        return (problem.rows, problem.n, x_) if eliminate_row_sums else None
 
     def exact_model(x_):
         H = problem.hessian(x_)
@@ -330,10 +370,11 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
         if sub is not None:
             res = sub.solve(B, g, lb, ub, qp_solver, **qp_kw)
         elif fixed is not None and fixed.any():
-            res, rounds = _reduced_qp(B, g, A, lb, ub, fixed, qp_solver, **qp_kw)
+            res, rounds = _reduced_qp(B, g, A, lb, ub, fixed, qp_solver, eliminate=elim(x),
+                                      **qp_kw)
             reduced_rounds += rounds
         else:
-            res = solve_qp(B, g, A, zeros, lb, ub, qp_solver, **qp_kw)
+            res = _step_qp(B, g, A, lb, ub, qp_solver, elim(x), **qp_kw)
         timer.qp += res.seconds
         qp_solves += 1
         if not res.found:

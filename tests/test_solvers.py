@@ -437,6 +437,58 @@ def test_reduced_qp_is_the_full_qp_even_when_fixing_the_wrong_variables(seed):
         assert np.all(np.abs(z[(red.x > lb + 1e-9) & (red.x < ub - 1e-9)]) <= 1e-7)
 
 
+@pytest.mark.parametrize("backend", ["daqp", "proxqp", "piqp", "clarabel"])
+@pytest.mark.parametrize("seed", range(3))
+def test_row_sum_elimination_solves_the_same_qp(seed, backend):
+    """The QP with one entry per row of P eliminated (solvers.rowsum) returns the direct
+    QP's step, and multipliers of *every* row of A_eq that satisfy the full QP's KKT
+    conditions (checked here from their definition, not by the module), also on the
+    free variables of a reduced QP (rows of P left with one variable, empty rows)."""
+    import scipy.sparse as sp
+
+    from solvers.qp import solve_qp
+    from solvers.rowsum import solve_qp_eliminating_row_sums
+
+    prob = problem("grid:4x4", "rw", uniform=False)
+    rng = np.random.default_rng(seed)
+    x = prob.random_feasible(seed)
+    x[rng.random(x.size) < 0.4] = 0.0
+    g = prob.gradient(prob.random_feasible(seed + 100))
+    C = rng.standard_normal((x.size, x.size))
+    B = C @ C.T / x.size + np.eye(x.size)
+    A = sp.csr_array(prob.constraints()[0])
+    lb, ub = np.maximum(-x, -0.2), np.full(x.size, 0.2)
+    for free in (np.arange(x.size), np.flatnonzero((x > 0) | (rng.random(x.size) < 0.3))):
+        AF = A[:, free]
+        rows = np.flatnonzero(np.diff(AF.indptr) > 0)
+        Bf, gf, Af, lbf, ubf = B[np.ix_(free, free)], g[free], AF[rows], lb[free], ub[free]
+        direct = solve_qp(Bf, gf, Af, np.zeros(rows.size), lbf, ubf, backend, eps_abs=1e-11)
+        el = solve_qp_eliminating_row_sums(Bf, gf, Af, lbf, ubf, prob.rows[free],
+                                           rows < prob.n, x[free], backend, eps_abs=1e-11)
+        assert direct.found and el.found
+        d = el.x
+        np.testing.assert_allclose(d, direct.x, atol=1e-6)
+        assert np.abs(Af @ d).max() <= 1e-9
+        assert np.all(d >= lbf - 1e-9) and np.all(d <= ubf + 1e-9)
+        w = gf + Bf @ d - Af.T @ el.y  # bound multipliers of the full QP
+        tol = 1e-6 * max(1.0, np.abs(gf).max())
+        inner = (d > lbf + 1e-7) & (d < ubf - 1e-7)
+        assert np.abs(w[inner]).max() <= tol
+        assert np.all(w[d <= lbf + 1e-7] >= -tol) and np.all(w[d >= ubf - 1e-7] <= tol)
+
+
+def test_sqp_eliminating_the_row_sums_takes_the_same_path():
+    prob = problem("grid:4x4", "rw", uniform=False)
+    a = design_pursuer(prob, qp_solver="daqp", tol=1e-8, eliminate_row_sums=False,
+                       reduce_qp=True)
+    b = design_pursuer(prob, qp_solver="daqp", tol=1e-8, eliminate_row_sums=True,
+                       reduce_qp=True)
+    assert a.iterations == b.iterations and a.status == b.status == "converged"
+    assert abs(a.objective - b.objective) <= 1e-10 * a.objective
+    with pytest.raises(ValueError, match="eliminate_row_sums"):
+        design_pursuer(prob, qp_solver="daqp", eliminate_row_sums="yes")
+
+
 def test_sqp_with_the_reduced_qp_takes_the_full_qps_path():
     prob = problem("grid:4x4", "rw", uniform=False)
     a = design_pursuer(prob, qp_solver="daqp", tol=1e-8, reduce_qp=False)

@@ -51,7 +51,8 @@ class QPResult:
     """One QP solve: the step, the backend's claim, residuals recomputed by qpsolvers.
 
     ``y`` holds the equality multipliers in the sign convention ``g = A^T y`` at a
-    stationary point (qpsolvers' ``Px + q + A^T y + ... = 0`` negated)."""
+    stationary point (qpsolvers' ``Px + q + A^T y + ... = 0`` negated); ``z`` those of the
+    inequalities ``G x <= h`` if any, in qpsolvers' sign (``>= 0``)."""
 
     x: np.ndarray | None
     found: bool
@@ -63,12 +64,14 @@ class QPResult:
     error: str = ""
     y: np.ndarray | None = None
     warnings: tuple = ()
+    z: np.ndarray | None = None
 
 
 def solve_qp(H, q, A, b, lb, ub, backend: str, *, eps_abs: float = 1e-9,
              eps_rel: float | None = None, time_limit: float | None = None, initvals=None,
-             options: dict | None = None) -> QPResult:
-    """``min ½ x^T H x + q^T x  s.t.  A x = b,  lb <= x <= ub`` with ``backend``.
+             options: dict | None = None, G=None, h=None) -> QPResult:
+    """``min ½ x^T H x + q^T x  s.t.  A x = b,  G x <= h,  lb <= x <= ub`` with ``backend``
+    (``G``, ``h`` optional).
 
     ``H`` and ``A`` are converted to CSC for sparse backends and to dense arrays for dense
     ones; exceptions of the backend are caught and reported (``found=False``, ``error``).
@@ -79,14 +82,16 @@ def solve_qp(H, q, A, b, lb, ub, backend: str, *, eps_abs: float = 1e-9,
     eps_rel = eps_abs if eps_rel is None else eps_rel
     if mod.SPARSE:
         H, A = sp.csc_matrix(H), sp.csc_matrix(A)
+        G = None if G is None else sp.csc_matrix(G)
     else:
         H = H.toarray() if sp.issparse(H) else np.asarray(H)
         A = A.toarray() if sp.issparse(A) else np.asarray(A)
+        G = G.toarray() if sp.issparse(G) else G
     opts = {**mod.DEFAULTS, **mod.tolerance_options(eps_abs, eps_rel)}
     if time_limit is not None:
         opts.update(mod.time_limit_options(time_limit))
     opts.update(options or {})
-    prob = qpsolvers.Problem(H, q, None, None, A, b, lb, ub)
+    prob = qpsolvers.Problem(H, q, G, h, A, b, lb, ub)
     t = time.perf_counter()
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
@@ -102,6 +107,7 @@ def solve_qp(H, q, A, b, lb, ub, backend: str, *, eps_abs: float = 1e-9,
         return QPResult(None, False, seconds, backend, error="no solution found; " +
                         "; ".join(notes), warnings=notes)
     y = None if sol.y is None else -np.asarray(sol.y, float)
+    z = None if G is None or sol.z is None else np.asarray(sol.z, float)
     return QPResult(np.asarray(sol.x, float), True, seconds, backend,
                     float(sol.primal_residual()), float(sol.dual_residual()),
-                    float(sol.duality_gap()), y=y, warnings=notes)
+                    float(sol.duality_gap()), y=y, warnings=notes, z=z)
