@@ -18,7 +18,7 @@ equality count: on the 10 x 10 grid's QPs (about 330 of 460 variables free, 199 
 the elimination halves ``daqp``'s time (ad-hoc replay of one run's QPs; the committed
 effect is in ``bench/results/design.md``).  ``Z^T B Z`` is gathers, no products:
 
-    Z^T B Z = B_kk - B_kp[:, ρ] - B_kp[:, ρ]^T + B_pp[ρ, ρ],    ρ_j = the pivot row of j.
+    Z^T B Z = (B_k· - B_ρ·)_{·k} - (B_k· - B_ρ·)_{·ρ},    ρ_j = the pivot of j's row.
 
 Multipliers of the original QP (our sign, ``g + B d = A^T y + w`` with ``w`` the bound
 multipliers): the stationarity duals are the reduced QP's; the pivot's bound multiplier
@@ -39,7 +39,7 @@ __all__ = ["solve_qp_eliminating_row_sums"]
 
 def solve_qp_eliminating_row_sums(B: np.ndarray, g: np.ndarray, A, lb: np.ndarray,
                                   ub: np.ndarray, var_row: np.ndarray, is_row_sum: np.ndarray,
-                                  x: np.ndarray, backend: str, **kw) -> QPResult:
+                                  x: np.ndarray, backend: str, B_index=None, **kw) -> QPResult:
     r"""``min g^T d + ½ d^T B d  s.t.  A d = 0,  lb <= d <= ub`` through the eliminated QP.
 
     Parameters
@@ -52,6 +52,9 @@ def solve_qp_eliminating_row_sums(B: np.ndarray, g: np.ndarray, A, lb: np.ndarra
     is_row_sum : (r,) bool
     x : (k,) current values; the pivot of each row is its largest entry (farthest from
         its bound at zero).
+    B_index : (k,) int, optional
+        ``B`` is a larger matrix of which ``B[np.ix_(B_index, B_index)]`` is the QP's
+        (saves the gather of a reduced QP's matrix: only ``Z^T B Z`` is formed).
 
     Returns
     -------
@@ -68,13 +71,16 @@ def solve_qp_eliminating_row_sums(B: np.ndarray, g: np.ndarray, A, lb: np.ndarra
     first[1:] = var_row[order[1:]] != var_row[order[:-1]]
     piv = order[first]
     keep = np.flatnonzero(~np.isin(np.arange(k), piv))
+    bi = np.arange(k) if B_index is None else np.asarray(B_index)
     if keep.size == 0:
-        return solve_qp(B, g, A, np.zeros(A.shape[0]), lb, ub, backend, **kw)
+        return solve_qp(B[np.ix_(bi, bi)], g, A, np.zeros(A.shape[0]), lb, ub, backend, **kw)
     slot = np.full(var_row.max() + 1, -1)
     slot[var_row[piv]] = np.arange(piv.size)
     rho = slot[var_row[keep]]                        # pivot slot of each kept variable
-    Bkp = B[np.ix_(keep, piv[rho])]
-    Bz = B[np.ix_(keep, keep)] - Bkp - Bkp.T + B[np.ix_(piv[rho], piv[rho])]
+    bk, bp = bi[keep], bi[piv[rho]]
+    Bz = B[bk]                                       # row gathers, then column gathers
+    Bz -= B[bp]
+    Bz = Bz[:, bk] - Bz[:, bp]
     gz = g[keep] - g[piv[rho]]
     st = np.flatnonzero(~is_row_sum)
     A_st = A[st]
@@ -101,7 +107,7 @@ def solve_qp_eliminating_row_sums(B: np.ndarray, g: np.ndarray, A, lb: np.ndarra
             # qpsolvers' Lagrangian has G^T z, G = [G1; -G1], (G1 u)_r = d_{p_r}: in our
             # sign (g + B d = A^T y + w) the pivot's bound multiplier is -(z_up - z_low)
             w_piv[prow] = -(res.z[:prow.size] - res.z[prow.size:])
-        v = g[piv] + B[piv] @ d - A_st[:, piv].T @ y[st] - w_piv
+        v = g[piv] + B[bi[piv]][:, bi] @ d - A_st[:, piv].T @ y[st] - w_piv
         # each row-sum row holds the variables of one P-row: its dual is that row's v
         rs = np.flatnonzero(is_row_sum & np.any(A != 0, axis=1))
         y[rs] = v[slot[var_row[np.argmax(A[rs] != 0, axis=1)]]]

@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import numpy as np
 import scipy.sparse as sp
+from scipy.linalg import blas
 
 from meetingtime import EvalCounters, InvalidOptionError, PursuerProblem, UnknownMethodError
 
@@ -51,7 +52,12 @@ def _bfgs_update(B: np.ndarray, s: np.ndarray, y: np.ndarray) -> np.ndarray:
     sy = float(s @ y)
     theta = 1.0 if sy >= 0.2 * sBs else 0.8 * sBs / (sBs - sy)
     r = theta * y + (1 - theta) * Bs
-    return B - np.outer(Bs, Bs) / sBs + np.outer(r, r) / float(s @ r)
+    # two symmetric rank-one updates in place on a copy (BLAS dger on the transposed,
+    # Fortran-ordered view; the result is C-ordered like B): no m x m temporaries
+    Bt = np.array(B, order="C").T
+    Bt = blas.dger(-1.0 / sBs, Bs, Bs, a=Bt, overwrite_a=True)
+    Bt = blas.dger(1.0 / float(s @ r), r, r, a=Bt, overwrite_a=True)
+    return Bt.T
 
 
 def _psd(H: np.ndarray, floor: float) -> np.ndarray:
@@ -99,20 +105,23 @@ def _step_qp(B, g, A, lb, ub, backend, eliminate=None, cols=None, rows=None, **k
     ``(var_row, n, x)``: the P-row of every edge variable, the number of row-sum rows of
     the problem's ``A_eq``, the iterate) with the row sums eliminated
     (:func:`solvers.rowsum.solve_qp_eliminating_row_sums`; the direct QP where that fails).
-    ``cols``, ``rows``: the edge variables and ``A_eq`` rows the arguments are restricted to
-    (all when ``None``)."""
+    ``cols``, ``rows``: the edge variables and ``A_eq`` rows ``g, A, lb, ub`` are restricted
+    to (all when ``None``); ``B`` is the whole matrix (restricted here)."""
     if eliminate is not None:
         var_row, n_rs, x = eliminate
         cols = np.arange(g.size) if cols is None else cols
         rows = np.arange(A.shape[0]) if rows is None else rows
         res = solve_qp_eliminating_row_sums(B, g, A, lb, ub, var_row[cols], rows < n_rs,
-                                            x[cols], backend, **kw)
+                                            x[cols], backend, B_index=cols, **kw)
         if res.found:
             return res
         first = res.seconds
-        res = solve_qp(B, g, A, np.zeros(A.shape[0]), lb, ub, backend, **kw)
+        res = solve_qp(B[np.ix_(cols, cols)], g, A, np.zeros(A.shape[0]), lb, ub, backend,
+                       **kw)
         res.seconds += first
         return res
+    if cols is not None:
+        B = B[np.ix_(cols, cols)]
     return solve_qp(B, g, A, np.zeros(A.shape[0]), lb, ub, backend, **kw)
 
 
@@ -142,8 +151,8 @@ def _reduced_qp(B, g, A, lb, ub, fixed, backend, *, max_rounds: int = 5, elimina
         AF = A[:, free]
         rows = np.flatnonzero(np.diff(AF.indptr) > 0) if sp.issparse(AF) else \
             np.flatnonzero(np.any(AF != 0, axis=1))
-        res = _step_qp(B[np.ix_(free, free)], g[free], AF[rows], lb[free], ub[free], backend,
-                       eliminate, free, rows, initvals=None if x0 is None else x0[free], **kw)
+        res = _step_qp(B, g[free], AF[rows], lb[free], ub[free], backend, eliminate, free,
+                       rows, initvals=None if x0 is None else x0[free], **kw)
         seconds += res.seconds
         if not res.found or res.y is None:
             break
