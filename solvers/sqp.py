@@ -264,7 +264,9 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
         Absolute tolerance passed to the QP backend.
     record_qps : bool
         Keep every QP subproblem in ``extras["qps"]`` (the ``qp`` benchmark suite replays
-        them across backends).
+        them across backends): the whole QP (``H, q, A, b, lb, ub``; the reduced QP
+        actually solved is a restriction of it) with the iterate ``x``, the P-row of each
+        variable and the number of row-sum rows of ``A`` (for :mod:`solvers.rowsum`).
     curvature_backoff : float or "auto"
         After an accepted step inside the trust region whose actual decrease exceeded
         1.5 times the model's (``ρ > 1.5``), the next model is ``curvature_backoff · B``
@@ -369,7 +371,8 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
         lb, ub = np.maximum(-x, -radius), np.full(m, radius)
         if record_qps:
             qps.append({"H": B.copy(), "q": g.copy(), "A": A.copy(), "b": zeros,
-                        "lb": lb, "ub": ub})
+                        "lb": lb, "ub": ub, "x": x.copy(), "var_row": problem.rows,
+                        "row_sums": problem.n})
         qp_kw = {"eps_abs": qp_eps, "time_limit": qp_time_limit,
                  "initvals": None if d_prev is None else np.clip(d_prev, lb, ub)}
         fixed = None

@@ -319,3 +319,16 @@ def test_bench_basins_names_a_missing_csv(capsys, tmp_path):
     assert main(["bench", "basins", "--from-csv", str(tmp_path / "no.csv"),
                  "--out", str(tmp_path)]) == 2
     assert "no such CSV file" in capsys.readouterr().err
+
+
+def test_qp_replay_solves_every_recorded_qp_in_both_forms():
+    """The replay bench records one SQP run's QPs and solves each as recorded and with the
+    row sums eliminated (solvers.rowsum); daqp solves all of them in both forms."""
+    from bench.qp_replay import run_qp_replay
+
+    rows = run_qp_replay(("grid:3x3",), time_limit=120.0, progress=False, max_qps=4,
+                         backends=("daqp",))
+    assert [r["form"] for r in rows] == ["direct", "rowsum"]
+    for r in rows:
+        assert r["status"] == "ok", r
+        assert r["qps"] == 4 and r["found"] == 4 and r["success"] == 4, r
