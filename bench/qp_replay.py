@@ -29,16 +29,22 @@ WHY = """Why (the measurements above; the mechanisms are the backends' documente
 the subproblems are dense (a BFGS or exact Hessian) with `2n - 1` equalities and box bounds.
 A dual active-set method on dense data (`daqp`) factors the Hessian once, adds the
 equalities and the few active bounds one at a time with low-rank updates and returns exact
-zeros: the smallest times and residuals at every size. `quadprog` (Goldfarb–Idnani, also dual
-active set) does the same work with slower dense updates and falls far behind as `m` grows.
-ADMM with one cached factorisation of a fixed KKT matrix (`scs`, `osqp`) is competitive once
-the QPs are large (second and third at 20 x 20 on the first QPs of the run, whose Hessians are
-close to a multiple of the identity), but `osqp` is erratic on the later, ill-conditioned QPs
-of small instances (its maximum per-QP time at 6 x 6). The interior-point solvers (`clarabel`,
+zeros: the smallest times and residuals at every size. Its set-up, the dense factorisation,
+grows with the cube of the variables, so the `rowsum` form (n variables and n equalities
+fewer, the n pivots' bounds as general inequality rows instead) is faster from 6 x 6 up; at
+4 x 4 the elimination's own cost outweighs it. Every backend is faster in the `rowsum` form at
+10 x 10 and at 6 x 6 (where `highs`'s total is its two 60 s limits either way) — fewer
+variables and equality rows for each factorisation — and several reach the tolerance
+on more QPs in it (at 10 x 10 `osqp`, `proxqp`, `quadprog`, `qpalm`). `quadprog`
+(Goldfarb–Idnani, also dual active set) does the same work as `daqp` with slower dense
+updates and falls far behind as `m` grows. ADMM with one cached factorisation of a fixed KKT
+matrix (`scs`, `osqp`): `scs` is the runner-up at 10 x 10, `osqp` is erratic (a maximum
+per-QP time of 2.7 s at 10 x 10 in the direct form). The interior-point solvers (`clarabel`,
 `piqp`, `cvxopt`) factor a new KKT system at every interior iteration and do not use the
 previous solution; `ecos` (the QP posed as an SOCP) misses the 1e-7 residuals, and so do
-`qpalm` and `proxqp` on the larger instances. `highs` has an active-set QP solver designed for
-sparse problems; here it is slow and misses the tolerance on some QPs."""
+`qpalm` and `proxqp` on many QPs. `highs` has an active-set QP solver designed for sparse
+problems; it misses the tolerance on some QPs from 6 x 6 up and spent the 60 s per-QP limit
+on two of the 6 x 6 QPs in each form."""
 
 
 def record(graph: str, max_qps: int | None = None):
