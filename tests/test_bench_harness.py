@@ -332,3 +332,13 @@ def test_qp_replay_solves_every_recorded_qp_in_both_forms():
     for r in rows:
         assert r["status"] == "ok", r
         assert r["qps"] == 4 and r["found"] == 4 and r["success"] == 4, r
+
+
+@pytest.mark.parametrize("argv, text", [(["--forms", "direct,foo"], "unknown QP form"),
+                                        (["--backends", "nosuch"], "unknown QP backend")])
+def test_bench_qp_names_a_bad_form_or_backend_before_any_run(argv, text, capsys, tmp_path):
+    from meetingtime.cli import main
+
+    assert main(["bench", "qp", "--out", str(tmp_path), *argv]) == 2
+    assert text in capsys.readouterr().err
+    assert not (tmp_path / "qp_replay.md").exists()
