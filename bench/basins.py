@@ -45,6 +45,7 @@ from ._report import (
     write_csv,
 )
 from .isolate import forkserver_context
+from .kinds import warm_up
 
 __all__ = ["ert", "run_basins", "summarise"]
 
@@ -65,7 +66,7 @@ def _job(k: int, method: str, qp_solver: str, n_starts: int, index: int,
 
     method, options = VARIANTS.get(method, (method, {}))
     kw = {"qp_solver": qp_solver, **options} if qp_solver else dict(options)
-    design_pursuer(build_problem("grid:2x2", "rw"), method=method, tol=1e-6, **kw)  # warm-up
+    warm_up(method, **kw)
     prob = build_problem(f"grid:{k}x{k}", "rw")
     label, x0 = starting_points(prob, n_starts, seed=0)[index]
     res = design_pursuer(prob, method=method, x0=x0, starts=1, tol=1e-8,

@@ -27,6 +27,7 @@ from ._report import (
     write_csv,
 )
 from .isolate import run_isolated
+from .kinds import warm_up
 
 __all__ = ["run_design"]
 
@@ -46,9 +47,7 @@ def _job(k: int, method: str, qp_solver: str, starts: int, time_limit: float) ->
     from solvers.cli import build_problem
 
     kw = {"qp_solver": qp_solver} if qp_solver else {}
-    # untimed warm-up on the 2 x 2 grid, the same for every method: imports and one-time
-    # initialisation of the libraries are not part of a solve
-    design_pursuer(build_problem("grid:2x2", "rw"), method=method, tol=1e-6, **kw)
+    warm_up(method, **kw)
     prob = build_problem(f"grid:{k}x{k}", "rw")
     res = design_pursuer(prob, method=method, starts=starts, seed=0, tol=tolerance(k),
                          time_limit=time_limit, **kw)

@@ -39,6 +39,7 @@ from ._report import (
     write_csv,
 )
 from .isolate import forkserver_context
+from .kinds import warm_up
 
 __all__ = ["hit_time", "run_hopping", "summarise"]
 
@@ -55,7 +56,7 @@ def _job(k: int, method: str, qp_solver: str, alpha: float, radius: int | None, 
     from solvers.cli import build_problem
 
     kw = {"qp_solver": qp_solver} if qp_solver else {}
-    design_pursuer(build_problem("grid:2x2", "rw"), method=method, tol=1e-6, **kw)  # warm-up
+    warm_up(method, **kw)
     prob = build_problem(f"grid:{k}x{k}", "rw")
     label, x0 = starting_points(prob, n_runs, seed=0)[index]
     res = design_pursuer(prob, method=method, x0=x0, starts=1, seed=index, tol=1e-8,

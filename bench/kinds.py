@@ -26,7 +26,8 @@ import numpy as np
 
 from .settings import Settings
 
-__all__ = ["RUNNERS", "build_problem", "decode_array", "encode_array", "split_method"]
+__all__ = ["RUNNERS", "build_problem", "decode_array", "encode_array", "split_method",
+           "warm_up"]
 
 
 def encode_array(a: np.ndarray) -> bytes:
@@ -82,6 +83,17 @@ class _Trace:
         return wrapped
 
 
+def warm_up(method: str, **options) -> None:
+    """An untimed solve of the 2 x 2 grid (vs the RW evader) with ``method`` and
+    ``options`` (``qp_solver``, ...), run before a timed one in the same process: the
+    libraries' imports and one-time initialisation (qpsolvers and its backends, CasADi's
+    code generation, SciPy's lazy modules) are not part of a solve."""
+    from solvers import design_pursuer
+    from solvers.cli import build_problem as grid_problem
+
+    design_pursuer(grid_problem("grid:2x2", "rw"), method=method, tol=1e-6, **options)
+
+
 def _call_user(name: str, problem, x0, settings: Settings, time_limit: float):
     module, _, attr = name.partition(":")
     fn = getattr(importlib.import_module(module), attr)
@@ -94,6 +106,9 @@ def run_design(instance: dict, method: str, settings: dict, seed: int,
     from solvers import design_pursuer, starting_points
 
     s = Settings(**settings)
+    if ":" not in method:  # a user method is called cold: its own set-up is its business
+        meth, qp = split_method(method)
+        warm_up(meth, **({"qp_solver": qp} if qp else {}))
     t_build = time.perf_counter()
     prob = build_problem(instance)
     x0 = starting_points(prob, 1, seed)[0][1]

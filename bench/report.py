@@ -175,7 +175,9 @@ def write_report(results: str | Path, suite: str, out: str | Path | None = None,
           "preset's relative gap of the best known; **correct** = found and successful, as a "
           "share of found. Times are shifted geometric means of the solve time with shift "
           f"{shift:g} s, failures charged the time limit; `ratio` is relative to the best "
-          "method of the preset.", ""]
+          "method of the preset. Each design run of a built-in method is preceded, in its "
+          "process, by an untimed warm-up solve of the 2 x 2 grid with the same method and "
+          "QP backend (imports and one-time initialisation are not solve time).", ""]
     summ = summarize(df, shift)
     for st, g in summ.groupby("settings", sort=False):
         s0 = df[df["settings"] == st]["settings_spec"].iloc[0]

@@ -40,6 +40,7 @@ from ._report import (
     write_csv,
 )
 from .isolate import forkserver_context
+from .kinds import warm_up
 
 __all__ = ["run_symmetry", "summarise"]
 
@@ -60,7 +61,7 @@ def _job(k: int, mode: str, name: str, n_starts: int) -> dict:
     from solvers import design_pursuer
     from solvers.cli import build_problem
 
-    design_pursuer(build_problem("grid:2x2", "rw"), method="sqp", qp_solver="daqp", tol=1e-6)
+    warm_up("sqp", qp_solver="daqp")
     prob = build_problem(f"grid:{k}x{k}", "rw")
     syms, group = landscape_symmetries(prob), relabellings(prob)
     classes = symmetry_classes(prob, syms, group=group)

@@ -342,3 +342,27 @@ def test_bench_qp_names_a_bad_form_or_backend_before_any_run(argv, text, capsys,
     assert main(["bench", "qp", "--out", str(tmp_path), *argv]) == 2
     assert text in capsys.readouterr().err
     assert not (tmp_path / "qp_replay.md").exists()
+
+
+def test_design_runs_warm_up_the_same_method_and_backend_untimed(monkeypatch):
+    """A design run first solves the 2 x 2 grid with its own method and QP backend (so the
+    lazy imports of qpsolvers and its backends are not solve time); a user method
+    (``module:function``) is called cold."""
+    import bench.kinds as kinds
+    from bench.settings import PRESETS
+
+    calls = []
+    monkeypatch.setattr(kinds, "warm_up", lambda method, **kw: calls.append((method, kw)))
+    inst = {"name": "ring5-rw", "graph": "ring:5", "evader": "rw"}
+    s = PRESETS["default"].to_dict()
+    row = kinds.run_design(inst, "sqp/daqp", s, 0, 30.0)
+    assert row["feasible"] and calls == [("sqp", {"qp_solver": "daqp"})]
+    kinds.run_design(inst, "slsqp", s, 0, 30.0)
+    assert calls[-1] == ("slsqp", {})
+    n = len(calls)
+    kinds.run_design(inst, "tests.test_bench_harness:_user_method", s, 0, 30.0)
+    assert len(calls) == n
+
+
+def _user_method(problem, x0, settings, time_limit):
+    return {"P": problem.to_matrix(x0), "found": True}
