@@ -43,14 +43,16 @@ from .kinds import warm_up
 
 __all__ = ["hit_time", "run_hopping", "summarise"]
 
-# (method, qp_solver, hop weight alpha, ball radius or None: the whole chain mixed)
+# (method, qp_solver, hop weight alpha (a tuple: stages), ball radius or None: the whole
+# chain mixed)
 PLAN = (("sqp", "daqp", 0.8, None), ("sqp", "daqp", 1.0, None), ("sqp", "daqp", 0.02, 2),
+        ("sqp", "daqp", (1.0, 0.3), None),
         ("slsqp", "", 0.8, None), ("slsqp", "", 1.0, None), ("slsqp", "", 0.02, 2))
 BUDGET = {6: 15.0, 8: 40.0, 10: 90.0}  # seconds per run
 RTOL, RTOL_MID, RTOL_LOOSE = 1e-6, 1e-3, 1e-2  # targets: F* within these (relative)
 
 
-def _job(k: int, method: str, qp_solver: str, alpha: float, radius: int | None, n_runs: int,
+def _job(k: int, method: str, qp_solver: str, alpha, radius: int | None, n_runs: int,
          index: int, budget: float) -> dict:
     from solvers import design_pursuer, starting_points
     from solvers.cli import build_problem
@@ -81,21 +83,34 @@ def _radius(value) -> int | None:
     return None if value in (None, "") else int(value)
 
 
+def _alpha(value) -> float | tuple[float, ...]:
+    """A configuration's hop weight: a float, or a tuple of stage weights (from a tuple, a
+    list, or a CSV cell ``"(1.0, 0.3)"``)."""
+    if isinstance(value, str):
+        text = value.strip().strip("()")
+        value = [v for v in text.replace("|", ",").split(",") if v.strip()] \
+            if ("," in text or "|" in text) else text
+    if isinstance(value, list | tuple):
+        vals = tuple(float(v) for v in value)
+        return vals[0] if len(vals) == 1 else vals
+    return float(value)
+
+
 def _key(r: dict) -> tuple:
-    return (int(str(r["grid"]).split("x")[0]), r["method"], r["qp_solver"], float(r["alpha"]),
+    return (int(str(r["grid"]).split("x")[0]), r["method"], r["qp_solver"], _alpha(r["alpha"]),
             _radius(r.get("radius")), int(r["index"]))
 
 
 def run_hopping(sides=tuple(BUDGET), n_runs: int = 5, budget: dict | None = None,
                 workers: int = 1, progress: bool = True, checkpoint: Path | None = None,
                 plan=PLAN, done: list[dict] | None = None) -> list[dict]:
-    """One row per (grid, configuration, replicate); ``workers`` runs at a time.  Rows of
-    ``done`` (an earlier run's, same starts and seeds) are kept and not rerun."""
+    """One row per (grid, configuration, replicate); ``workers`` runs at a time.  Every row
+    of ``done`` (an earlier run's, same starts and seeds) is kept, and not rerun."""
     budget = {**BUDGET, **(budget or {})}
     ctx = forkserver_context()
-    jobs = [(k, m, q, float(a), _radius(rad), i) for k in sides for (m, q, a, rad) in plan
+    jobs = [(k, m, q, _alpha(a), _radius(rad), i) for k in sides for (m, q, a, rad) in plan
             for i in range(n_runs)]
-    kept = {_key(r): r for r in done or [] if _key(r) in set(jobs)}
+    kept = {_key(r): r for r in done or []}
     rows: list[dict] = list(kept.values())
 
     def one(job):
@@ -106,15 +121,21 @@ def run_hopping(sides=tuple(BUDGET), n_runs: int = 5, budget: dict | None = None
                       time_limit=2 * budget[k] + 60, context=ctx, rows=rows,
                       checkpoint=checkpoint, csv_keys=CSV_KEYS)
         if progress:
-            print(f"{row['grid']:6s} {m:6s} a={a:<4g} r={rad!s:4s} {i:3d} {row['status']:7s} "
+            print(f"{row['grid']:6s} {m:6s} a={a!s:<10} r={rad!s:4s} {i:3d} {row['status']:7s} "
                   f"{row.get('hops', '')!s:>4} hops {row['seconds']:7.1f} s "
                   f"{row.get('objective', math.nan):.8f}", flush=True)
         return row
 
     with ThreadPoolExecutor(max_workers=workers) as pool:
         list(pool.map(one, [j for j in jobs if j not in kept]))
-    order = {j: n for n, j in enumerate(jobs)}
-    return sorted(rows, key=lambda r: order[_key(r)])
+    configs = [(m, q, _alpha(a), _radius(rad)) for (m, q, a, rad) in (*PLAN, *plan)]
+
+    def order(r):  # by grid, then the configurations in PLAN's order, then replicate
+        k, m, q, a, rad, i = _key(r)
+        c = (m, q, a, rad)
+        return (k, configs.index(c) if c in configs else len(configs), str(c), i)
+
+    return sorted(rows, key=order)
 
 
 def trajectory(row: dict) -> list[tuple[float, float]]:
@@ -167,10 +188,13 @@ def summarise(rows: list[dict], best: dict | None = None) -> tuple[dict, list[di
     return fstar, out
 
 
-def _globalisation(alpha: float, radius: int | None = None) -> str:
+def _globalisation(alpha, radius: int | None = None) -> str:
+    alpha = _alpha(alpha)
+    if isinstance(alpha, tuple):  # stages
+        return ", then ".join(_globalisation(a, radius) for a in alpha)
     if radius is not None:
-        return f"ball hopping r={radius} α={float(alpha):g}"
-    return "restarts" if float(alpha) == 1 else f"hopping α={float(alpha):g}"
+        return f"ball hopping r={radius} α={alpha:g}"
+    return "restarts" if alpha == 1 else f"hopping α={alpha:g}"
 
 
 def _label(s: dict) -> str:
@@ -195,7 +219,10 @@ def write_report(rows: list[dict], out: Path, n_runs: int, workers: int,
          "hop_alpha=α, time_limit=budget)` (monotonic basin hopping, "
          "`solvers.hopping`); `restarts` is the same with α = 1 (each hop a new random "
          "chain); `ball hopping r α` adds `hop_radius=r` (each hop redraws the flows within "
-         "graph distance r of a random node and mixes α of a random chain in elsewhere). "
+         "graph distance r of a random node and mixes α of a random chain in elsewhere); "
+         "`restarts, then hopping α=0.3` is `hop_alpha=(1, 0.3)`: restarts for half the "
+         "budget, then hopping from the best of them (`solvers.hopping."
+         "staged_basin_hopping`). "
          "F* = the best verified objective of any run" +
          (" or the given --best value" if best else "") + "; a hit = the run's best "
          f"verified minimum within {RTOL:g} (and {RTOL_MID:g}, {RTOL_LOOSE:g}) relative of "
@@ -247,8 +274,9 @@ def load_rows(path: Path) -> list[dict]:
     with Path(path).open() as fh:
         for r in csv.DictReader(fh):
             r = dict(r)
-            for k in ("objective", "kkt", "seconds", "wall_seconds", "alpha"):
+            for k in ("objective", "kkt", "seconds", "wall_seconds"):
                 r[k] = float(r[k]) if r.get(k) not in (None, "") else math.nan
+            r["alpha"] = _alpha(r["alpha"])
             r["index"], r["feasible"] = int(r["index"]), r["feasible"] == "True"
             r["radius"] = _radius(r.get("radius"))  # absent in older CSVs: the whole chain
             rows.append(r)
@@ -267,6 +295,32 @@ def _budgets(text: str) -> dict:
     return out
 
 
+def _plan(text: str) -> tuple:
+    """``--plan``: configurations ``method[/qp]:alpha[:radius]``, comma-separated; stage
+    weights joined by ``|`` (``sqp/daqp:1,sqp/daqp:1|0.3,slsqp:0.02:2``)."""
+    from solvers.hopping import check_options
+
+    out = []
+    for item in (t for t in text.split(",") if t):
+        parts = item.split(":")
+        try:
+            if len(parts) not in (2, 3) or not parts[0]:
+                raise ValueError
+            method, _, qp = parts[0].partition("/")
+            alpha = _alpha(parts[1].split("|"))
+            radius = int(parts[2]) if len(parts) == 3 else None
+            check_options(1, alpha, None, radius)
+        except ValueError as exc:
+            raise argparse.ArgumentTypeError(
+                f"a configuration looks like 'sqp/daqp:1', 'sqp/daqp:1|0.3' or "
+                f"'slsqp:0.02:2' (method[/qp]:alpha[:radius]), not {item!r}"
+                + (f" ({exc})" if str(exc) else "")) from None
+        out.append((method, qp, alpha, radius))
+    if not out:
+        raise argparse.ArgumentTypeError("--plan: give at least one configuration")
+    return tuple(out)
+
+
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", type=Path, default=Path("bench/results"))
     p.add_argument("--runs", type=positive_int, default=5)
@@ -274,6 +328,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--budget", type=_budgets, default={},
                    help="seconds per run by grid side, e.g. '8=40,10=90'")
     p.add_argument("--workers", type=positive_int, default=1)
+    p.add_argument("--plan", type=_plan, default=PLAN,
+                   help="configurations to run (default: all), e.g. "
+                        "'sqp/daqp:1,sqp/daqp:1|0.3,slsqp:0.02:2' (method[/qp]:alpha[:radius])")
     p.add_argument("--best", type=best_known_values, default={},
                    help="best known values from elsewhere, e.g. '10x10=116.0028'")
     p.add_argument("--merge", default=None,
@@ -298,7 +355,7 @@ def _run(args) -> int:
             return 2
         args.out.mkdir(parents=True, exist_ok=True)
         rows = run_hopping(sides, args.runs, args.budget, args.workers, not args.quiet,
-                           checkpoint=args.out / "hopping.partial.csv",
+                           checkpoint=args.out / "hopping.partial.csv", plan=args.plan,
                            done=load_rows(args.merge) if args.merge else None)
     write_report(rows, args.out, args.runs, args.workers, command=cmd, best=args.best)
     print(f"report: {args.out / 'hopping.md'}")

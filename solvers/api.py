@@ -12,7 +12,7 @@ from threadpoolctl import threadpool_limits
 from meetingtime import PursuerProblem, UnknownMethodError, is_reversible, time_reversal
 
 from . import ipopt_casadi, mirror, scipy_methods, sqp
-from .hopping import basin_hopping, check_options
+from .hopping import check_options, staged_basin_hopping
 from .result import DesignResult, restore_feasibility
 
 __all__ = ["METHODS", "available_methods", "design_pursuer", "starting_points"]
@@ -80,7 +80,7 @@ def starting_points(problem: PursuerProblem, starts: int, seed: int = 0):
 def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str = "osqp",
                    starts: int = 1, seed: int = 0, x0=None, tol: float = 1e-8,
                    time_limit: float | None = None, blas_threads: int | str | None = "auto",
-                   hops: int = 0, hop_alpha: float = 0.8, hop_patience: int | None = None,
+                   hops: int = 0, hop_alpha: float | tuple = 0.8, hop_patience: int | None = None,
                    hop_radius: int | None = None,
                    **options) -> DesignResult:
     """Design the pursuer minimising the mean meeting time (Problem 1).
@@ -113,8 +113,11 @@ def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str 
         starts run in turn and share ``time_limit``: with many hops the first start's
         hopping may use the whole budget (``hops=10**6, time_limit=T``: hop for ``T``
         seconds from the first start).
-    hop_alpha : float
-        Weight of the random chain in a hop, ``0 < hop_alpha <= 1``.
+    hop_alpha : float or sequence of float
+        Weight of the random chain in a hop, ``0 < hop_alpha <= 1``.  A sequence runs the
+        hopping in stages (:func:`solvers.hopping.staged_basin_hopping`), each from the
+        best minimum of the stages before with an even share of the budget: ``(1, 0.3)``
+        is restarts, then hopping near the best of them.
     hop_patience : int, optional
         End a start's hopping after this many hops in a row without a new best.
     hop_radius : int, optional
@@ -175,10 +178,10 @@ def _run_starts(problem, mod, pts, kw, time_limit, t0, hopping) -> DesignResult:
             def local(x_, limit, label=label):
                 return mod.solve(problem, x_, time_limit=limit, start=label, **kw)
 
-            res = basin_hopping(problem, local, x, hops=hopping["hops"],
-                                alpha=hopping["alpha"], patience=hopping["patience"],
-                                seed=(hopping["seed"], i), time_limit=left,
-                                radius=hopping["radius"])
+            res = staged_basin_hopping(problem, local, x, hops=hopping["hops"],
+                                       alpha=hopping["alpha"], patience=hopping["patience"],
+                                       seed=(hopping["seed"], i), time_limit=left,
+                                       radius=hopping["radius"])
         else:
             res = mod.solve(problem, x, time_limit=left, start=label, **kw)
         summaries.append({"start": label, "objective": res.objective, "status": res.status,

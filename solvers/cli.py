@@ -39,6 +39,16 @@ def build_problem(graph: str, evader: str, pi: str | None = None) -> PursuerProb
     return PursuerProblem(A, P_e, pi_e, pi_p, name=f"{graph} vs {evader}")
 
 
+def _alphas(text: str):
+    """``--hop-alpha``: one weight, or comma-separated stage weights."""
+    try:
+        vals = [float(v) for v in text.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number or comma-separated numbers: "
+                                         f"{text!r}") from None
+    return vals[0] if len(vals) == 1 else tuple(vals)
+
+
 def _threads(text: str):
     """``--blas-threads``: ``auto``, ``none`` or a positive integer."""
     if text in ("auto", "none"):
@@ -140,8 +150,10 @@ def register(subparsers) -> None:
     p.add_argument("--hops", type=int, default=0,
                    help="basin-hopping steps after each start (solvers.hopping); with "
                         "--time-limit, e.g. --hops 1000000 --time-limit 60")
-    p.add_argument("--hop-alpha", type=float, default=0.8,
-                   help="weight of the random chain in a hop (1: random restarts)")
+    p.add_argument("--hop-alpha", type=_alphas, default=0.8,
+                   help="weight of the random chain in a hop (1: random restarts); "
+                        "comma-separated weights run in stages, e.g. 1,0.3: restarts, "
+                        "then hopping near the best of them")
     p.add_argument("--hop-patience", type=int, default=None,
                    help="end a start's hopping after this many hops without a new best")
     p.add_argument("--hop-radius", type=int, default=None,

@@ -29,6 +29,13 @@ the feasible chain ``P' = Π_p^{-1} W'``; ``α`` (small, e.g. 0.02) keeps every 
 positive.  This is the "large neighbourhood" move of local search.  With the whole graph
 as the ball it is a restart; with the empty ball (``radius=None``) it is the move above.
 
+*Stages* (``alpha = (α_1, ..., α_L)``, :func:`staged_basin_hopping`) run basin hopping
+with ``α_1``, then with ``α_2`` from the best minimum found, and so on, the budget split
+evenly over the stages.  ``(1, 0.3)`` is restarts, then hopping near the best restart: on
+the 8 x 8 grid the near-best minima (within 1e-4 of the best known, reached by few
+restarts) are a cluster that ``α = 0.3`` moves within, while restarts rarely land on its
+lowest member.
+
 The local method is any of
 :data:`solvers.api.METHODS` (``sqp``, ``slsqp``, ``ipopt``, ...), so the peers get the same
 globalisation.  A local result is accepted only if it claims convergence *and* passes the
@@ -50,8 +57,8 @@ from meetingtime import InvalidOptionError, PursuerProblem
 
 from .result import DesignResult, restore_feasibility
 
-__all__ = ["IMPROVE_RTOL", "BallPerturbation", "ChainPerturbation", "basin_hopping",
-           "check_options"]
+__all__ = ["IMPROVE_RTOL", "BallPerturbation", "ChainPerturbation", "alphas_of",
+           "basin_hopping", "check_options", "staged_basin_hopping"]
 
 IMPROVE_RTOL = 1e-9  # a hop's minimum replaces the incumbent only if lower by this (relative)
 
@@ -95,13 +102,26 @@ class BallPerturbation:
         return restore_feasibility(p, p.from_matrix(W / pi[:, None]), iters=100_000)
 
 
-def check_options(hops: int, alpha: float, patience: int | None,
+def alphas_of(alpha) -> tuple[float, ...]:
+    """``alpha`` (a number or a sequence of stage weights) as a tuple of floats."""
+    seq = tuple(alpha) if isinstance(alpha, list | tuple | np.ndarray) else (alpha,)
+    try:
+        return tuple(float(a) for a in seq)
+    except (TypeError, ValueError):
+        raise InvalidOptionError(f"hop alpha must be a number or a sequence of numbers, "
+                                 f"not {alpha!r}") from None
+
+
+def check_options(hops: int, alpha, patience: int | None,
                   radius: int | None = None) -> None:
     """Raise :class:`meetingtime.InvalidOptionError` for hopping options out of range."""
     if radius is not None and (isinstance(radius, bool) or not isinstance(radius, int | np.integer)
                                or radius < 0):
         raise InvalidOptionError(f"hop radius must be an integer >= 0 (or None), not {radius!r}")
-    if not 0 < alpha <= 1:
+    alphas = alphas_of(alpha)
+    if not alphas:
+        raise InvalidOptionError("hop alpha: give at least one stage weight")
+    if not all(0 < a <= 1 for a in alphas):
         raise InvalidOptionError(f"hop alpha must lie in (0, 1], not {alpha!r}")
     if hops < 0:
         raise InvalidOptionError(f"the number of hops must be >= 0, not {hops}")
@@ -199,3 +219,61 @@ def basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops: int,
         "history": history,
     }
     return res
+
+
+def staged_basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops: int,
+                         alpha, patience: int | None = None, seed=0,
+                         time_limit: float | None = None,
+                         radius: int | None = None) -> DesignResult:
+    """:func:`basin_hopping` in stages, one per weight of ``alpha = (α_1, ..., α_L)``.
+
+    Stage ``s`` hops with ``α_s`` from the best minimum of the stages before it, with an
+    even share of what is left of the budget (``time_limit / (L - s + 1)`` of the
+    remaining seconds, ``hops // L`` hops, the last stage the rest) and the seed
+    ``(*seed, s)``.  A single weight is plain :func:`basin_hopping` with ``seed``.
+
+    Returns
+    -------
+    DesignResult
+        The lowest verified result of all stages, with ``extras["hopping"]`` as
+        :func:`basin_hopping` gives it for the whole run: ``alpha`` the stage weights,
+        ``hops`` and ``accepted`` (perturbations: a stage's first solve, from the incumbent,
+        is not one), ``nfev``, ``ngev`` summed, ``seconds`` since the start and
+        ``history`` the stages' records in turn (each with its ``stage``; ``seconds`` and
+        ``best`` over the whole run).
+    """
+    alphas = alphas_of(alpha)
+    check_options(hops, alphas, patience, radius)
+    if len(alphas) == 1:
+        return basin_hopping(problem, local, x0, hops=hops, alpha=alphas[0],
+                             patience=patience, seed=seed, time_limit=time_limit,
+                             radius=radius)
+    t0 = time.perf_counter()
+    base = tuple(np.atleast_1d(seed).tolist())
+    best, history, x = None, [], np.asarray(x0, float)
+    n_done = n_accepted = 0
+    for s, a in enumerate(alphas):
+        left = None if time_limit is None else \
+            max(0.0, time_limit - (time.perf_counter() - t0)) / (len(alphas) - s)
+        n_hops = hops // len(alphas) if s < len(alphas) - 1 else \
+            hops - (len(alphas) - 1) * (hops // len(alphas))
+        offset = time.perf_counter() - t0
+        res = basin_hopping(problem, local, x, hops=n_hops, alpha=a, patience=patience,
+                            seed=(*base, s), time_limit=left, radius=radius)
+        f_before = best.objective if best is not None else np.inf
+        n_done += res.extras["hopping"]["hops"]
+        n_accepted += res.extras["hopping"]["accepted"]
+        for h in res.extras["hopping"]["history"]:
+            history.append({**h, "stage": s, "seconds": offset + h["seconds"],
+                            "best": min(f_before, h.get("best", np.inf))})
+        ok = res.verification.feasible and np.isfinite(res.objective)
+        if best is None or (ok and res.objective < best.objective):
+            best = res
+        x = problem.from_matrix(best.P)
+    best.extras["hopping"] = {
+        "hops": n_done, "alpha": list(alphas), "radius": radius, "accepted": n_accepted,
+        "message": res.extras["hopping"]["message"], "seconds": time.perf_counter() - t0,
+        "nfev": sum(h["nfev"] for h in history), "ngev": sum(h["ngev"] for h in history),
+        "history": history,
+    }
+    return best

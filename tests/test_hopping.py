@@ -15,7 +15,12 @@ from meetingtime import graphs
 from meetingtime.cli import main
 from relaxations import make_evader
 from solvers import design_pursuer, sqp
-from solvers.hopping import BallPerturbation, ChainPerturbation, basin_hopping
+from solvers.hopping import (
+    BallPerturbation,
+    ChainPerturbation,
+    basin_hopping,
+    staged_basin_hopping,
+)
 from solvers.result import restore_feasibility
 
 
@@ -150,11 +155,47 @@ def test_hopping_finds_a_lower_minimum_than_its_start_on_6x6():
     assert hop.extras["starts"][0]["hops"] >= 1 and hop.verification.feasible
 
 
+def test_staged_hopping_continues_from_the_best_of_each_stage():
+    """Stages (1, 0.3) on 6 x 6: stage 1 starts from stage 0's best minimum (its first
+    local solve returns that minimum), the record's ``best`` never increases, the result
+    is the lowest verified minimum of all the solves, and the hops are shared out."""
+    prob = problem("grid:6x6")
+    calls, results = [], []
+
+    def local(x, limit):
+        calls.append(x.copy())
+        results.append(sqp.solve(prob, x, qp_solver="daqp", tol=1e-8, time_limit=limit))
+        return results[-1]
+
+    res = staged_basin_hopping(prob, local, prob.random_feasible(5), hops=7, alpha=(1.0, 0.3),
+                               seed=3)
+    hop = res.extras["hopping"]
+    hist = hop["history"]
+    stages = [h["stage"] for h in hist]
+    assert stages == [0] * 4 + [1] * 5  # 7 // 2 = 3 hops, then the other 4
+    assert hop["hops"] == 7 and hop["alpha"] == [1.0, 0.3]
+    stage0_best = min(results[:4], key=lambda r: r.objective)
+    assert np.array_equal(calls[4], prob.from_matrix(stage0_best.P))
+    assert hist[4]["objective"] == pytest.approx(stage0_best.objective, rel=1e-9)
+    bests = [h["best"] for h in hist]
+    assert all(b2 <= b1 for b1, b2 in itertools.pairwise(bests))
+    assert all(t2 >= t1 for t1, t2 in itertools.pairwise(h["seconds"] for h in hist))
+    assert res.objective == pytest.approx(min(h["objective"] for h in hist), rel=1e-12)
+    assert res.verification.feasible
+    # one weight is plain basin hopping, seed for seed
+    one = staged_basin_hopping(prob, local, prob.random_feasible(5), hops=2, alpha=(0.8,),
+                               seed=3)
+    ref = basin_hopping(prob, local, prob.random_feasible(5), hops=2, alpha=0.8, seed=3)
+    assert [h["objective"] for h in one.extras["hopping"]["history"]] == pytest.approx(
+        [h["objective"] for h in ref.extras["hopping"]["history"]], rel=1e-12)
+
+
 def test_bad_hopping_options_are_clear_errors():
     prob = problem("grid:3x3")
     for kw in ({"hop_alpha": 0.0}, {"hop_alpha": 1.5}, {"hops": -1},
                {"hops": 2, "hop_patience": 0}, {"hops": 2, "hop_radius": -1},
-               {"hops": 2, "hop_radius": 1.5}):
+               {"hops": 2, "hop_radius": 1.5}, {"hop_alpha": (1.0, 0.0)},
+               {"hop_alpha": ()}, {"hop_alpha": "x"}):
         with pytest.raises(mt.InvalidOptionError):
             design_pursuer(prob, method="sqp", qp_solver="daqp", **{"hops": 1, **kw})
     assert issubclass(mt.InvalidOptionError, ValueError)
@@ -169,6 +210,11 @@ def test_cli_design_with_hops(capsys):
                  "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["hopping"]["hops"] == 2 and len(out["hopping"]["history"]) == 3
+    assert main(["design", "--graph", "grid:3x3", "--qp-solver", "daqp", "--hops", "2",
+                 "--hop-alpha", "1,0.3", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["hopping"]["alpha"] == [1.0, 0.3]
+    assert [h["stage"] for h in out["hopping"]["history"]] == [0, 0, 1, 1]
 
 
 def test_hit_times_and_ert_by_hand(tmp_path):
@@ -229,3 +275,36 @@ def test_the_same_minimum_again_is_not_an_improvement():
 
     res = basin_hopping(prob, local, prob.random_feasible(0), hops=20, patience=2, seed=0)
     assert res.extras["hopping"]["hops"] == 2 and res.extras["hopping"]["accepted"] == 0
+
+
+def test_staged_configuration_in_the_report_and_its_csv(tmp_path):
+    """A staged configuration (``alpha = (1, 0.3)``) is a configuration of its own: it is
+    labelled, summarised apart from plain restarts, and read back from the CSV."""
+    from bench.hopping import _plan, load_rows, summarise, write_report
+
+    def row(alpha, i, traj):
+        return {"grid": "g", "method": "sqp", "qp_solver": "daqp", "alpha": alpha,
+                "index": i, "status": "ok", "feasible": True, "objective": traj[-1][1],
+                "seconds": 10.0, "hops": 3, "radius": None,
+                "trajectory": ";".join(f"{t}:{f}" for t, f in traj)}
+
+    rows = [row(1.0, 0, [(1.0, 11.0)]), row((1.0, 0.3), 0, [(1.0, 11.0), (6.0, 10.0)])]
+    _, summ = summarise(rows)
+    assert [(s["alpha"], s["hits"]) for s in summ] == [(1.0, 0), ((1.0, 0.3), 1)]
+    write_report(rows, tmp_path, n_runs=1, workers=1)
+    text = (tmp_path / "hopping.md").read_text()
+    assert "| g | 10.000000 | sqp (daqp) restarts, then hopping α=0.3 | 1 |" in text
+    back = load_rows(tmp_path / "hopping.csv")
+    assert [r["alpha"] for r in back] == [1.0, (1.0, 0.3)]
+    assert _plan("sqp/daqp:1,sqp/daqp:1|0.3,slsqp:0.02:2") == (
+        ("sqp", "daqp", 1.0, None), ("sqp", "daqp", (1.0, 0.3), None),
+        ("slsqp", "", 0.02, 2))
+
+
+@pytest.mark.parametrize("text", ["sqp", "sqp/daqp:0", "sqp/daqp:1|1.5", "sqp:x",
+                                  ":1", "sqp:1:-1", ""])
+def test_bench_hopping_rejects_a_bad_plan_with_a_usage_error(text, capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["bench", "hopping", "--plan", text, "--from-csv", "none.csv"])
+    assert exc.value.code == 2
+    assert "--plan" in capsys.readouterr().err
