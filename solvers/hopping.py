@@ -34,7 +34,9 @@ with ``α_1``, then with ``α_2`` from the best minimum found, and so on, the bu
 evenly over the stages.  ``(1, 0.3)`` is restarts, then hopping near the best restart: on
 the 8 x 8 grid the near-best minima (within 1e-4 of the best known, reached by few
 restarts) are a cluster that ``α = 0.3`` moves within, while restarts rarely land on its
-lowest member.
+lowest member.  Measured (``bench/results/hopping.md``, side by side with restarts at the
+same budget) it is no better: the same 4 of 20 runs reach the best known at 8 x 8, 6 of 20
+against 12 at 10 x 10 — half the budget's restarts reach the cluster less often.
 
 The local method is any of
 :data:`solvers.api.METHODS` (``sqp``, ``slsqp``, ``ipopt``, ...), so the peers get the same
