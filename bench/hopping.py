@@ -86,14 +86,16 @@ def _radius(value) -> int | None:
 def _alpha(value) -> float | tuple[float, ...]:
     """A configuration's hop weight: a float, or a tuple of stage weights (from a tuple, a
     list, or a CSV cell ``"(1.0, 0.3)"``)."""
+    from meetingtime import InvalidOptionError
+    from solvers.hopping import alphas_of
+
     if isinstance(value, str):
-        text = value.strip().strip("()")
-        value = [v for v in text.replace("|", ",").split(",") if v.strip()] \
-            if ("," in text or "|" in text) else text
-    if isinstance(value, list | tuple):
-        vals = tuple(float(v) for v in value)
-        return vals[0] if len(vals) == 1 else vals
-    return float(value)
+        value = [v for v in value.strip().strip("()").replace("|", ",").split(",")
+                 if v.strip()]
+    vals = alphas_of(value)  # InvalidOptionError (a ValueError) for a non-number
+    if not vals:
+        raise InvalidOptionError("hop alpha: give at least one stage weight")
+    return vals[0] if len(vals) == 1 else vals
 
 
 def _key(r: dict) -> tuple:
