@@ -44,13 +44,14 @@ from ._report import (
     run_row,
     write_csv,
 )
+from .design import tolerance
 from .isolate import forkserver_context
 from .kinds import warm_up
 
 __all__ = ["ert", "run_basins", "summarise"]
 
-# (method, qp_solver, largest grid side it is run at)
-PLAN = (("sqp", "daqp", 10), ("sqp-no-backoff", "daqp", 10), ("slsqp", "", 10),
+# (method, qp_solver, largest grid side it is run at; SLSQP takes 717 s per start at 20 x 20)
+PLAN = (("sqp", "daqp", 20), ("sqp-no-backoff", "daqp", 20), ("slsqp", "", 10),
         ("ipopt", "", 8))
 # ablations: a plan name -> (design_pursuer method, its options)
 VARIANTS = {"sqp-no-backoff": ("sqp", {"curvature_backoff": 1.0})}
@@ -69,7 +70,7 @@ def _job(k: int, method: str, qp_solver: str, n_starts: int, index: int,
     warm_up(method, **kw)
     prob = build_problem(f"grid:{k}x{k}", "rw")
     label, x0 = starting_points(prob, n_starts, seed=0)[index]
-    res = design_pursuer(prob, method=method, x0=x0, starts=1, tol=1e-8,
+    res = design_pursuer(prob, method=method, x0=x0, starts=1, tol=tolerance(k),
                          time_limit=time_limit, **kw)
     return {"start": label, "objective": res.objective, "solver_status": res.status,
             "kkt": res.kkt_residual, "feasible": res.verification.feasible,
@@ -159,7 +160,8 @@ def write_report(rows: list[dict], out: Path, time_limit: float, n_starts: int,
          f"problem, N, seed=0)` (N = {n_starts} in the last run; max-entropy chain, evader "
          "reversal, best reversible pursuer, then seeded random chains), each start in its "
          "own process with an untimed 2 x 2 warm-up; "
-         f"KKT tolerance 1e-8; limit {time_limit:g} s per run. F* = the best verified "
+         "KKT tolerance 1e-8 (1e-6 from 20 x 20 up, as in design.md); "
+         f"limit {time_limit:g} s per run. F* = the best verified "
          "objective of any run" + (" or the given --best value" if best else "") +
          f"; a run succeeds when its verified objective is within {RTOL:g} relative of F* "
          f"(and, the looser target, within {RTOL_LOOSE:g}). "
