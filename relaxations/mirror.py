@@ -45,8 +45,11 @@ def entropic_mirror_descent(value_and_grad, value, F0: np.ndarray, pi: np.ndarra
             E = np.zeros_like(F)
             gs = G[S]
             E[S] = F[S] * np.exp(-eta * (gs - gs[np.isfinite(gs)].min()))
-            K = sp.csr_array(E)
-            Fn = _sinkhorn(K, pi, 1e-14, 10_000)[0].toarray()
+            if not ((E.sum(1) > 0).all() and (E.sum(0) > 0).all()):
+                eta /= 2  # exp(-η Δg) underflowed a whole row or column: a shorter step
+                continue
+            with np.errstate(divide="ignore", over="ignore", invalid="ignore"):
+                Fn = _sinkhorn(sp.csr_array(E), pi, 1e-14, 10_000)[0].toarray()
             if not np.all(np.isfinite(Fn)) or (Fn.sum(1) <= 0).any():
                 eta /= 2  # the scaling under- or overflowed: a shorter step
                 continue

@@ -234,3 +234,30 @@ def test_fast_evader_is_a_global_kemeny_minimiser_where_a_tour_exists():
     ev = rx.make_evader("fast", G)
     assert mt.is_reversible(ev.P, ev.pi, tol=1e-7)
     assert mt.kemeny_constant(ev.P) > 5.0
+
+
+def test_mirror_descent_steps_that_underflow_are_shortened_without_warnings():
+    """A linear objective drives the flows to a vertex and the step ``η`` grows by 1.5 per
+    success, until ``exp(-η Δg)`` underflows whole rows (seen on the 20 x 20 grid, where the
+    best-reversible start is computed): such a step is shortened before Sinkhorn scaling
+    divides by the zero row sums (which raised NumPy's divide/overflow/invalid warnings)."""
+    import warnings
+
+    from relaxations.mirror import entropic_mirror_descent
+
+    n = 6
+    C = np.random.default_rng(0).random((n, n)) * 100
+    C = (C + C.T) / 2
+    pi = np.full(n, 1 / n)
+
+    def f(F):
+        return float(np.sum(C * F))
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        F, val, *_ = entropic_mirror_descent(
+            lambda F: (f(F), C.copy()), f, np.full((n, n), 1 / n**2), pi, symmetric=True,
+            max_iter=40)
+    assert np.all(np.isfinite(F)) and np.all(F >= 0)
+    assert val < f(np.full((n, n), 1 / n**2))
+    assert np.allclose(F, F.T)
