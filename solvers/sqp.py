@@ -238,6 +238,13 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
         (``bench/results/design.md`` uses the defaults).
     tol : float
         Stop when the scaled KKT residual is below ``tol``.
+    time_limit : float, optional
+        Wall-clock seconds.  The run stops (``time_limit``) before an iteration that the
+        last one's duration predicts would end after the limit, and each QP gets the time
+        left as its limit where the backend takes one (``qp_time_limit`` at most):
+        ``daqp`` and ``quadprog`` have none, and one QP of a dense graph may take tens of
+        seconds (the 100-node random geometric graph of the ``scaling`` suite, 2,754 edge
+        variables), so checking the clock only between iterations overran the limit.
     radius : float
         Initial trust-region radius (entries of ``P`` lie in ``[0, 1]``).
     rounding_steps : int
@@ -344,9 +351,12 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
     history, qps = [], []
     qp_solves = qp_failures = reduced_rounds = backoffs = 0
     status, kkt, d_prev, duals, last_step = "max_iter", np.inf, None, None, np.inf
-    it = 0
+    it, t_iter, last_iter = 0, timer.elapsed(), 0.0
     zeros = np.zeros(A.shape[0])
     for it in range(1, max_iter + 1):
+        now = timer.elapsed()
+        if it > 1:
+            last_iter, t_iter = now - t_iter, now
         # the cheap estimate (QP duals) first; the exact one (an LP) when it may matter
         kkt = problem.kkt_residual(x, g, multipliers=duals, solve_lp=False)
         # (the periodic test guards against backends whose duals are poor; the QP has no
@@ -360,8 +370,8 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
         if kkt <= tol:
             status = "converged"
             break
-        if time_limit is not None and timer.elapsed() > time_limit:
-            status = "time_limit"
+        if time_limit is not None and timer.elapsed() + last_iter > time_limit:
+            status = "time_limit"  # (an iteration like the last one would end too late)
             break
         if radius < 1e-14:
             status = "radius_collapsed"
@@ -373,7 +383,9 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
             qps.append({"H": B.copy(), "q": g.copy(), "A": A.copy(), "b": zeros,
                         "lb": lb, "ub": ub, "x": x.copy(), "var_row": problem.rows,
                         "row_sums": problem.n})
-        qp_kw = {"eps_abs": qp_eps, "time_limit": qp_time_limit,
+        qp_limit = qp_time_limit if time_limit is None else max(
+            1e-3, min(qp_time_limit or np.inf, time_limit - timer.elapsed()))
+        qp_kw = {"eps_abs": qp_eps, "time_limit": qp_limit,
                  "initvals": None if d_prev is None else np.clip(d_prev, lb, ub)}
         fixed = None
         if reduce_qp and duals is not None:

@@ -534,3 +534,23 @@ def test_hessian_at_an_infeasible_iterate_uses_one_factorisation_and_is_exact():
     assert np.allclose(H, H.T)
     assert np.allclose(H @ d, gd, rtol=1e-5, atol=1e-6 * np.abs(gd).max())
     assert np.allclose(H @ d, hv, rtol=1e-9, atol=1e-11 * np.abs(hv).max())
+
+
+def test_sqp_stops_before_an_iteration_that_would_overrun_its_time_limit():
+    """The clock used to be read only between iterations: an iteration that starts just
+    before the limit ran past it (a dense graph's QP with daqp, which takes no time limit,
+    took tens of seconds, and the bench harness killed the run).  Here each iteration is
+    made to take at least 0.25 s (a callback that sleeps): with a 1 s limit the run stops
+    after the third, at about 0.75 s, not after the fourth, past 1 s."""
+    import time
+
+    prob = problem("grid:4x4", "rw")
+
+    def slow(x, f):
+        time.sleep(0.25)
+
+    res = design_pursuer(prob, qp_solver="daqp", time_limit=1.0, tol=1e-14, callback=slow)
+    assert res.status == "time_limit", res.status
+    assert 2 <= res.iterations <= 4
+    assert res.wall_seconds <= 1.0
+    assert res.verification.feasible
