@@ -201,7 +201,9 @@ def write_report(results: str | Path, suite: str, out: str | Path | None = None,
         best = g["best_known"].iloc[0]
         lb = None if k is None or k.lower_bound is None else float(k.lower_bound)
         bestm = g[g["success"]].sort_values("objective")["method"].head(3).tolist()
-        inst_rows.append([inst, str(g["n"].iloc[0]), _fmt(best, ".10g"), _fmt(lb, ".10g"),
+        ns = g["n"].dropna()  # (a run killed at its time limit records no n)
+        inst_rows.append([inst, str(int(ns.iloc[0])) if len(ns) else "", _fmt(best, ".10g"),
+                          _fmt(lb, ".10g"),
                           "" if lb is None else _fmt((best - lb) / abs(best), ".1e"),
                           "yes" if g["certified"].iloc[0] else "",
                           f"{int(g['success'].sum())}/{len(g)}", ", ".join(bestm)])

@@ -75,6 +75,14 @@ def test_timeout_crash_and_liar_are_recorded_and_scored(tmp_path):
     assert "timeout" in report and "crash" in report
 
 
+def test_report_names_n_of_an_instance_whose_first_run_timed_out(tmp_path):
+    """A killed run records no ``n``: the instance table used to print ``nan`` for it."""
+    run_sweep(_suite(1), tmp_path, methods=["bench_helpers:hang_method", "sqp/daqp"],
+              time_limit=1.0, progress=False, executor=LocalExecutor(1))
+    report = write_report(tmp_path, "fake").read_text()
+    assert "| ring4 | 4 | " in report and "nan" not in report
+
+
 def test_resume_after_kill_loses_and_duplicates_nothing(tmp_path):
     spec = {"name": "slow", "kind": "design", "methods": ["bench_helpers:slow"],
             "instances": [{"name": f"ring{n}", "graph": f"ring:{n}", "evader": "rw",
