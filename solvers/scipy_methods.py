@@ -45,8 +45,15 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, variant: str = "slsqp",
     literal = literal_objective(problem, matrix=matrix) if fd else None
     t_lit = [0.0, 0]
 
+    clock = {"last": timer.elapsed(), "gap": 0.0}
+
     def check_time():
-        if time_limit is not None and timer.elapsed() > time_limit:
+        # stop where the next evaluation, as far off as the last one was, would come after
+        # the limit (SLSQP's own subproblem between two evaluations took ~30 s on the
+        # scaling suite's 2,754-variable rgg100 and overran the limit) — as sqp does
+        now = timer.elapsed()
+        clock["gap"], clock["last"] = now - clock["last"], now
+        if time_limit is not None and now + clock["gap"] > time_limit:
             raise _OutOfTime
 
     def fun(x):

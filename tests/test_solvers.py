@@ -554,3 +554,25 @@ def test_sqp_stops_before_an_iteration_that_would_overrun_its_time_limit():
     assert 2 <= res.iterations <= 4
     assert res.wall_seconds <= 1.0
     assert res.verification.feasible
+
+
+def test_slsqp_stops_before_an_evaluation_that_would_come_after_its_time_limit():
+    """The peers read the clock at each evaluation: with evaluations 0.25 s apart and a 1 s
+    limit SLSQP stops at about 0.75 s, not at the first evaluation past 1 s (SLSQP's own
+    subproblem at 2,754 variables took ~30 s between two evaluations and overran)."""
+    import time
+
+    prob = problem("grid:4x4", "rw")
+    value_and_gradient = prob.value_and_gradient
+
+    def slow(x):
+        time.sleep(0.25)
+        return value_and_gradient(x)
+
+    prob.value_and_gradient = slow
+    res = design_pursuer(prob, method="slsqp", time_limit=1.0, tol=1e-14)
+    assert res.status == "time_limit", res.status
+    # stopped at ~0.75 s, then one (slow) evaluation of the best point: ~1.0 s; the old
+    # check stopped past 1 s and the same evaluation made it ~1.25 s
+    assert res.wall_seconds <= 1.15
+    assert res.verification.feasible
