@@ -149,7 +149,7 @@ def write_report(rows, out: Path, time_limit: float, max_qps: int | None = None,
          f"{datetime.now(UTC):%Y-%m-%d %H:%M UTC}, commit `{commit()}`.",
          f"Machine: {machine()}. QPs recorded from one SQP run (daqp) per instance "
          + (f"(its first {max_qps} QPs) " if max_qps else "") +
-         "(grid vs RW evader, pi_p = pi_e); dense BFGS/exact Hessian, 2n - 1 equalities, "
+         "(the graph vs the RW evader, pi_p = pi_e); dense BFGS/exact Hessian, 2n - 1 equalities, "
          "box bounds (nonnegativity and trust region). eps_abs = 1e-9 where the backend "
          "has a tolerance; success: primal and dual residuals and duality gap <= 1e-7 "
          f"(recomputed by qpsolvers). Limit {time_limit:g} s per sequence, 60 s per QP "
