@@ -54,7 +54,7 @@ def get_settings(name: str) -> Settings:
 def native_options(method: str, qp_solver: str, s: Settings) -> dict:
     """The options each piece of software receives under preset ``s``, in its own names."""
     out: dict = {}
-    if method in ("sqp", "mirror"):
+    if method in ("sqp", "sqp-lbfgs", "mirror"):
         out["kkt_tol"] = s.tol
     elif method.startswith("slsqp"):
         out["SLSQP.ftol"] = s.tol * 1e-2

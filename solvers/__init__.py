@@ -1,7 +1,9 @@
 """solvers: the nonconvex pursuer-design problem (Problem 1 of the paper).
 
 - :func:`design_pursuer` — one entry point; ``method="sqp"`` is ours (SQP over a QP
-  backend chosen by name), ``"mirror"`` our entropic mirror descent; the peers are SciPy's
+  backend chosen by name), ``"sqp-lbfgs"`` the same with a limited-memory model and sparse
+  lifted QPs for graphs with many edges (:mod:`solvers.lbfgs`), ``"mirror"`` our entropic
+  mirror descent; the peers are SciPy's
   ``slsqp``/``trust-constr`` (with ``-fd`` finite-difference variants of the paper-literal
   objective) and IPOPT through CasADi (``ipopt``: our gradient; ``ipopt-casadi``: the
   paper-literal symbolic model); ``slsqp-fd-matrix`` and ``ipopt-casadi-matrix`` take

@@ -22,6 +22,8 @@ BLAS_SINGLE_THREAD_MAX_N = 100  # one BLAS thread up to here (see design_pursuer
 # name -> (module, fixed keyword arguments)
 METHODS: dict[str, tuple[ModuleType, dict]] = {
     "sqp": (sqp, {}),
+    # SQP with the limited-memory model and sparse lifted QPs (solvers.lbfgs): many edges
+    "sqp-lbfgs": (sqp, {"hessian": "lbfgs"}),
     "mirror": (mirror, {}),
     **{v: (scipy_methods, {"variant": v}) for v in scipy_methods.NAMES},
     **{v: (ipopt_casadi, {"variant": v}) for v in ipopt_casadi.NAMES},

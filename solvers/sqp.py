@@ -36,6 +36,7 @@ from scipy.linalg import blas
 
 from meetingtime import EvalCounters, InvalidOptionError, PursuerProblem, UnknownMethodError
 
+from .lbfgs import LBFGSModel, lifted_qp
 from .qp import get_backend, solve_qp
 from .result import DesignResult, Timer, finish, restore_feasibility
 from .rowsum import solve_qp_eliminating_row_sums
@@ -218,18 +219,26 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
           refresh: int = 10, newton_switch: float = 0.0, model: str = "eig",
           rounding_steps: int = 5, reduce_qp: bool | str = "auto",
           symmetry=None, curvature_backoff: float | str = "auto",
-          eliminate_row_sums: bool | str = "auto", callback=None) -> DesignResult:
+          eliminate_row_sums: bool | str = "auto", memory: int = 10,
+          callback=None) -> DesignResult:
     """Run SQP from ``x0`` (feasible, finite objective); see the module docstring.
 
     Parameters
     ----------
     qp_solver : str
         QP backend name (``solvers.qp.available_backends()``).
-    hessian : {"hybrid", "bfgs", "exact"}
+    hessian : {"hybrid", "bfgs", "exact", "lbfgs"}
         ``"hybrid"``: damped BFGS, the exact Hessian every ``refresh`` accepted steps and
         at every step once a step decreased ``F`` by less than ``newton_switch``
         (relative) or the KKT residual fell below ``newton_switch`` (Newton's local
-        convergence, where BFGS would crawl).
+        convergence, where BFGS would crawl).  ``"lbfgs"``: the limited-memory model of
+        :mod:`solvers.lbfgs` (the last ``memory`` pairs, ``O(m · memory)`` memory), its
+        QP posed lifted and sparse for a sparse backend (``clarabel``, ``osqp``, ``piqp``,
+        ...): for graphs with thousands of edges, where a dense ``m x m`` model and its
+        ``O(m^3)`` QPs are the cost.  No exact Hessians, no reduced or row-sum-eliminated
+        QPs, no symmetry subspace and no curvature backoff with it.
+    memory : int
+        Pairs kept by ``hessian="lbfgs"``.
     model : {"eig", "face", "face-clip"}
         How an exact Hessian is made positive definite: absolute eigenvalues of the whole
         matrix (default), or exact on the current face (:func:`_face_model`), its negative
@@ -295,6 +304,21 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
         problem, :mod:`meetingtime.symmetry`).
     """
     timer = Timer()
+    if hessian not in ("hybrid", "bfgs", "exact", "lbfgs"):
+        raise InvalidOptionError(f"unknown hessian {hessian!r}; use 'hybrid', 'bfgs', "
+                                 "'exact' or 'lbfgs'")
+    lbfgs = hessian == "lbfgs"
+    if lbfgs:
+        if symmetry is not None or record_qps:
+            raise InvalidOptionError("hessian='lbfgs' solves the lifted QP of the whole "
+                                     "problem: no symmetry subspace, no recorded QPs")
+        if curvature_backoff not in ("auto", 1, 1.0):
+            raise InvalidOptionError("hessian='lbfgs' rebuilds its model from the stored "
+                                     "pairs: curvature_backoff must be 1 ('auto')")
+        curvature_backoff, reduce_qp, eliminate_row_sums = 1.0, False, False
+        if not get_backend(qp_solver).SPARSE:
+            raise InvalidOptionError(f"hessian='lbfgs' poses a sparse lifted QP; {qp_solver!r} "
+                                     "is a dense backend (use clarabel, osqp, piqp, ...)")
     c0 = EvalCounters(**vars(problem.counters))
     A, _ = problem.constraints()
     A = sp.csr_array(A)
@@ -346,7 +370,10 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
             return _face_model(H, A_dense, x_, 1e-8 * scale, flip=model == "face")
         return _psd(H, 1e-8 * scale)
 
-    B = np.eye(m) * scale if hessian in ("bfgs", "hybrid") else exact_model(x)
+    if lbfgs:
+        B = LBFGSModel(m, scale, memory)
+    else:
+        B = np.eye(m) * scale if hessian in ("bfgs", "hybrid") else exact_model(x)
     n_acc, newton, n_round = 0, hessian == "exact", 0
     history, qps = [], []
     qp_solves = qp_failures = reduced_rounds = backoffs = 0
@@ -391,7 +418,9 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
         if reduce_qp and duals is not None:
             # at zero with a positive reduced cost under the last duals: likely to stay
             fixed = (x == 0) & (g - A.T @ duals[0] > 0)
-        if sub is not None:
+        if lbfgs:
+            res = lifted_qp(B, g, A, lb, ub, qp_solver, **qp_kw)
+        elif sub is not None:
             res = sub.solve(B, g, lb, ub, qp_solver, **qp_kw)
         elif fixed is not None and fixed.any():
             res, rounds = _reduced_qp(B, g, A, lb, ub, fixed, qp_solver, eliminate=elim(x),
@@ -448,7 +477,9 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
                     f - f_t < newton_switch * abs(f) or kkt < newton_switch):
                 newton = True
                 history.append({"iter": it, "event": "newton: exact Hessian at every step"})
-            if newton or (hessian == "hybrid" and n_acc % refresh == 0):
+            if lbfgs:
+                B.update(s, g_t - g)
+            elif newton or (hessian == "hybrid" and n_acc % refresh == 0):
                 B = exact_model(x_t)
             else:
                 B = _bfgs_update(B, s, g_t - g)
