@@ -28,9 +28,10 @@ had lowered it below ``σ``, so the step is shorter, never wrong), posed *lifted
     s.t. A_eq d = 0,   Λ_+^{1/2} U^T d - w = 0,   lb <= d <= ub,   |w_i| <= c_i,
 
 ``c_i = λ_i^{1/2} Σ_e |U_ei| max(|lb_e|, |ub_e|)`` (implied by the box on ``d``, so it only
-keeps the bounds finite).  That QP has ``m + r`` variables and ``2n - 1 + r`` equality
-rows with ``O(m r)`` nonzeros: a sparse backend (clarabel, osqp, piqp, ...) solves it in
-time about linear in ``m``.  Memory: ``O(m · memory)``.
+keeps the bounds finite), scaled by the trust-region radius (:func:`lifted_qp`). That QP has
+``m + r`` variables and ``2n - 1 + r`` equality rows with ``O(m r)`` nonzeros: a sparse
+backend (clarabel, osqp, piqp, ...) solves it in time about linear in ``m``. Memory:
+``O(m · memory)``.
 """
 
 from __future__ import annotations
@@ -113,22 +114,29 @@ def lifted_qp(model: LBFGSModel, g: np.ndarray, A, lb: np.ndarray, ub: np.ndarra
         raise InvalidOptionError(f"hessian='lbfgs' poses a sparse lifted QP; {backend!r} is a "
                                  "dense backend (use clarabel, osqp, piqp, proxqp, ...)")
     m = g.size
+    # posed on δ = d / Δ (Δ = max ub, the trust-region radius), the objective divided by Δ:
+    # g^T δ + ½ Δ δ^T B δ, with the same multipliers.  An interior-point or ADMM backend's
+    # absolute tolerance is then relative to the region: unscaled, a region of 1e-7 got
+    # steps of 3e-10, the backend's noise, and SQP stopped short of ``tol``
+    delta = max(float(np.max(ub)), 1e-300)
+    lb, ub = lb / delta, ub / delta
     keep = model.lam > 1e-12 * model.sigma
-    U, lam = model.U[:, keep], model.lam[keep]
+    U, lam = model.U[:, keep], delta * model.lam[keep]
     r = lam.size
     root = np.sqrt(lam)
-    H = sp.diags(np.r_[np.full(m, model.sigma), np.ones(r)]).tocsc()
+    H = sp.diags(np.r_[np.full(m, delta * model.sigma), np.ones(r)]).tocsc()
     A = sp.csr_array(A)
     top = sp.hstack([A, sp.csr_array((A.shape[0], r))])
     lift = sp.hstack([sp.csr_array(U.T * root[:, None]), -sp.eye(r)])
     c = root * (np.abs(U).T @ np.maximum(np.abs(lb), np.abs(ub)))
     initvals = kw.pop("initvals", None)
     if initvals is not None:
+        initvals = np.asarray(initvals, float) / delta
         initvals = np.r_[initvals, root * (U.T @ initvals)]
     res = solve_qp(H, np.r_[g, np.zeros(r)], sp.vstack([top, lift]).tocsc(),
                    np.zeros(A.shape[0] + r), np.r_[lb, -c], np.r_[ub, c], backend,
                    initvals=initvals, **kw)
     if res.found:
-        res.x = res.x[:m]
+        res.x = delta * res.x[:m]
         res.y = None if res.y is None else res.y[:A.shape[0]]
     return res

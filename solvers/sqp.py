@@ -24,8 +24,11 @@ decrease is at least ``1e-4`` times the model's; after an accepted step inside t
 beat the model by more than 1.5 times, the model is scaled by ``curvature_backoff`` (it
 over-estimated the curvature along the step); a trial point whose mean meeting time is
 infinite (some pair never meets) is rejected and the region shrinks, so the method never
-leaves the finite region it started in.  Convergence: the problem's own KKT residual
-(least-squares multipliers, :meth:`PursuerProblem.kkt_residual`) below ``tol``.
+leaves the finite region it started in; so is a trial point where the core's evaluation
+fails (``SolverError``: an iterative solve that stopped short of its tolerance, seen at
+``n = 400``), and an exact Hessian that fails gives way to a BFGS update. Convergence: the
+problem's own KKT residual (least-squares multipliers, :meth:`PursuerProblem.kkt_residual`)
+below ``tol``.
 """
 
 from __future__ import annotations
@@ -34,7 +37,13 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.linalg import blas
 
-from meetingtime import EvalCounters, InvalidOptionError, PursuerProblem, UnknownMethodError
+from meetingtime import (
+    EvalCounters,
+    InvalidOptionError,
+    PursuerProblem,
+    SolverError,
+    UnknownMethodError,
+)
 
 from .lbfgs import LBFGSModel, lifted_qp
 from .qp import get_backend, solve_qp
@@ -457,7 +466,12 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
         if not np.any(s) or (rounding and n_round >= rounding_steps):
             status = "no_progress"
             break
-        f_t = problem.objective(x_t)
+        try:
+            f_t = problem.objective(x_t)
+        except SolverError as exc:  # (the core's iterative solve failed at this point)
+            f_t, eval_error = np.inf, str(exc)
+        else:
+            eval_error = ""
         if rounding:
             # the model's decrease is below what F resolves: accept a step that does not
             # measurably increase F and let the KKT residual judge (at most
@@ -471,7 +485,14 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
         step = last_step = float(np.abs(s).max())
         accepted = rho > 1e-4
         if accepted:
-            f_t, g_t = problem.value_and_gradient(x_t)
+            try:
+                f_t, g_t = problem.value_and_gradient(x_t)
+            except SolverError as exc:
+                accepted, eval_error = False, str(exc)
+        if eval_error:  # rejected like a point that never meets: the region shrinks
+            rho = -np.inf
+            history.append({"iter": it, "event": f"evaluation failed: {eval_error[:200]}"})
+        if accepted:
             n_acc += 1
             if hessian == "hybrid" and not newton and (
                     f - f_t < newton_switch * abs(f) or kkt < newton_switch):
@@ -480,7 +501,11 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
             if lbfgs:
                 B.update(s, g_t - g)
             elif newton or (hessian == "hybrid" and n_acc % refresh == 0):
-                B = exact_model(x_t)
+                try:
+                    B = exact_model(x_t)
+                except SolverError as exc:  # (its batched solves failed): a BFGS step
+                    B = _bfgs_update(B, s, g_t - g)
+                    history.append({"iter": it, "event": f"exact Hessian failed: {exc}"})
             else:
                 B = _bfgs_update(B, s, g_t - g)
             x, f, g, d_prev = x_t, f_t, g_t, d

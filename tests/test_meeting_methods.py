@@ -329,3 +329,28 @@ def test_krylov_falls_back_to_preconditioned_gmres_when_refinement_stalls():
     system._gmres = lambda *a: calls.append(1) or gmres(*a)
     assert np.allclose(system.solve(C), ref, rtol=1e-10, atol=0)
     assert calls  # the fallback ran
+
+
+def test_gmres_spends_a_second_budget_before_giving_up():
+    """GMRES that stops short of ``rtol`` continues once from where it stopped (at n = 400
+    it had stopped at 6.7e-11 and the SQP run was lost): 2 cycles of 20 need 68 iterations
+    here, so one budget fails and two agree with a single larger budget; a problem that two
+    budgets do not solve still raises."""
+    from meetingtime.linsolve.krylov import KrylovSystem
+
+    A = graphs.grid(4, 4)
+    P_e = mt.random_walk(A)
+    pi = mt.stationary_distribution(P_e)
+    prob = mt.PursuerProblem(A, P_e, pi, pi)
+    P = prob.to_matrix(prob.random_feasible(0))
+    finite, C = np.ones((16, 16), bool), np.ones((16, 16))
+
+    def system(cycles):
+        return KrylovSystem(P, P_e, finite, maxiter=cycles, restart=20, preconditioner="none")
+
+    reference = system(8).solve(C)
+    s = system(2)
+    np.testing.assert_allclose(s.solve(C), reference, rtol=1e-10)
+    assert 40 < s.stats.iterations <= 80
+    with pytest.raises(mt.SolverError, match="GMRES stopped after 40 iterations"):
+        system(1).solve(C)

@@ -118,6 +118,39 @@ def test_sqp_fast_evader_on_even_ring_never_returns_an_infinite_pursuer():
     assert all(np.isfinite(h["f"]) for h in res.history)
 
 
+@pytest.mark.parametrize("hessian", ["hybrid", "lbfgs"])
+def test_sqp_survives_a_trial_point_whose_evaluation_fails(hessian):
+    """At n = 400 the core's GMRES once stopped short of its tolerance at an SQP trial point
+    (``SolverError``) and the whole run was lost.  Here the 3rd trial evaluation and the
+    2nd gradient evaluation are made to fail: the steps are rejected, the region shrinks,
+    and SQP still converges to the minimum of an unperturbed run from the same start."""
+    prob = problem("grid:3x3", "rw", uniform=False)
+    x0 = prob.random_feasible(2)
+    qp = "daqp" if hessian == "hybrid" else "clarabel"
+    clean = design_pursuer(prob, qp_solver=qp, x0=x0, hessian=hessian)
+    objective, value_and_gradient = prob.objective, prob.value_and_gradient
+    calls = {"f": 0, "fg": 0}
+
+    def failing_objective(x):
+        calls["f"] += 1
+        if calls["f"] == 3:
+            raise mt.SolverError("GMRES stopped short (injected)")
+        return objective(x)
+
+    def failing_value_and_gradient(x):
+        calls["fg"] += 1
+        if calls["fg"] == 2:
+            raise mt.SolverError("GMRES stopped short (injected)")
+        return value_and_gradient(x)
+
+    prob.objective, prob.value_and_gradient = failing_objective, failing_value_and_gradient
+    res = design_pursuer(prob, qp_solver=qp, x0=x0, hessian=hessian)
+    events = [h.get("event", "") for h in res.history]
+    assert sum("evaluation failed" in e for e in events) == 2
+    assert res.status == "converged" and res.verification.feasible
+    assert res.objective == pytest.approx(clean.objective, rel=1e-7)
+
+
 @pytest.mark.parametrize("backend", available_backends())
 def test_every_qp_backend_reaches_the_same_optimum(backend):
     prob = problem("grid:3x3", "rw", uniform=False)

@@ -342,13 +342,20 @@ class KrylovSystem(MeetingSystem):
             count[0] += 1
 
         bnorm = np.linalg.norm(b)
-        y, info = spla.gmres(
-            A, b, x0=y0, rtol=self.rtol, atol=0.0, restart=self.restart,
-            maxiter=self.maxiter, callback=cb, callback_type="pr_norm",
-        )
-        X = y.reshape(n, n)
-        X = inv(X) if inv else X
-        res = np.linalg.norm(op(X) - C) / max(bnorm, 1e-300)
+        for _attempt in range(2):
+            # the budget spent short of rtol: once more from where it stopped (an SQP
+            # iterate at n = 400 stopped at 6.7e-11 after 1,866 iterations, which lost the
+            # run; a second budget is the same restarted GMRES, continued)
+            y, info = spla.gmres(
+                A, b, x0=y0, rtol=self.rtol, atol=0.0, restart=self.restart,
+                maxiter=self.maxiter, callback=cb, callback_type="pr_norm",
+            )
+            X = y.reshape(n, n)
+            X = inv(X) if inv else X
+            res = np.linalg.norm(op(X) - C) / max(bnorm, 1e-300)
+            if info == 0 or res <= 10 * self.rtol:
+                break
+            y0 = y
         self.stats.iterations += count[0]
         self.stats.solve_seconds += time.perf_counter() - t
         if info != 0 and res > 10 * self.rtol:
