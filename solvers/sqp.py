@@ -317,6 +317,7 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
         raise InvalidOptionError(f"unknown hessian {hessian!r}; use 'hybrid', 'bfgs', "
                                  "'exact' or 'lbfgs'")
     lbfgs = hessian == "lbfgs"
+    name = "sqp-lbfgs" if lbfgs else NAME  # (the method's name in the result)
     if lbfgs:
         if symmetry is not None or record_qps:
             raise InvalidOptionError("hessian='lbfgs' solves the lifted QP of the whole "
@@ -349,7 +350,7 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
         reduce_qp = False
     f, g = problem.value_and_gradient(x)
     if not np.isfinite(f):
-        return finish(problem, x, method=NAME, status="infinite_start", claimed=f, tol=tol,
+        return finish(problem, x, method=name, status="infinite_start", claimed=f, tol=tol,
                       iterations=0, counters0=c0, timer=timer, qp_solver=qp_solver,
                       start=start, message="the start has pairs that never meet")
     scale = max(1.0, float(np.abs(g).max()))
@@ -524,7 +525,7 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
     if status in ("no_progress", "radius_collapsed", "max_iter", "time_limit") and \
             problem.kkt_residual(x, g, multipliers=duals) <= tol:
         status = "converged"  # the exact first-order test passes where the cheap one did not
-    return finish(problem, x, method=NAME, status=status, claimed=f, tol=tol, iterations=it,
+    return finish(problem, x, method=name, status=status, claimed=f, tol=tol, iterations=it,
                   counters0=c0, timer=timer, qp_solves=qp_solves, qp_failures=qp_failures,
                   qp_solver=qp_solver, start=start, history=history, multipliers=duals,
                   extras={"reduced_qp_rounds": reduced_rounds, "curvature_backoffs": backoffs,

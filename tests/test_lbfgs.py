@@ -79,6 +79,7 @@ def test_sqp_lbfgs_reaches_slsqps_minimum_from_the_same_start(qp_solver):
     ours = design_pursuer(prob, method="sqp-lbfgs", qp_solver=qp_solver, x0=x0, tol=1e-8)
     peer = design_pursuer(prob, method="slsqp", x0=x0, tol=1e-10)
     assert ours.verification.feasible and peer.verification.feasible
+    assert ours.method == "sqp-lbfgs" and ours.qp_solver == qp_solver
     assert ours.kkt_residual <= 1e-7
     assert ours.objective == pytest.approx(peer.objective, rel=1e-7)
     # the objective is the core evaluator's, not the method's claim
