@@ -43,7 +43,25 @@ from meetingtime import InvalidOptionError
 
 from .qp import QPResult, get_backend, solve_qp
 
-__all__ = ["LBFGSModel", "lifted_qp"]
+__all__ = ["LBFGSModel", "check_sparse_backend", "lifted_qp", "powell_damped"]
+
+
+def powell_damped(Bs: np.ndarray, s: np.ndarray, y: np.ndarray) -> np.ndarray | None:
+    """Powell's damped ``r = θ y + (1 - θ) B s`` with ``s^T r >= 0.2 s^T B s`` (Nocedal &
+    Wright, Procedure 18.2), ``None`` where ``s^T B s`` vanishes (no update)."""
+    sBs = float(s @ Bs)
+    if sBs <= 1e-300:
+        return None
+    sy = float(s @ y)
+    theta = 1.0 if sy >= 0.2 * sBs else 0.8 * sBs / (sBs - sy)
+    return theta * y + (1 - theta) * Bs
+
+
+def check_sparse_backend(backend: str) -> None:
+    """The lifted QP is sparse: a dense backend would densify ``(m + r)^2`` entries."""
+    if not get_backend(backend).SPARSE:
+        raise InvalidOptionError(f"hessian='lbfgs' poses a sparse lifted QP; {backend!r} is a "
+                                 "dense backend (use clarabel, osqp, piqp, proxqp, ...)")
 
 
 class LBFGSModel:
@@ -74,13 +92,9 @@ class LBFGSModel:
 
     def update(self, s: np.ndarray, y: np.ndarray) -> None:
         """Add the pair ``(s, r)``, ``r`` Powell's damping of ``y`` (``s^T r >= 0.2 s^T B s``)."""
-        Bs = self @ s
-        sBs = float(s @ Bs)
-        if sBs <= 1e-300:
+        r = powell_damped(self @ s, s, y)
+        if r is None:
             return
-        sy = float(s @ y)
-        theta = 1.0 if sy >= 0.2 * sBs else 0.8 * sBs / (sBs - sy)
-        r = theta * y + (1 - theta) * Bs
         self.S.append(np.asarray(s, float))
         self.R.append(np.asarray(r, float))
         if len(self.S) > self.memory:
@@ -110,9 +124,7 @@ def lifted_qp(model: LBFGSModel, g: np.ndarray, A, lb: np.ndarray, ub: np.ndarra
 
     Returns the :class:`QPResult` of the step ``d`` (the first ``m`` variables) with
     ``y`` the multipliers of ``A_eq d = 0`` only."""
-    if not get_backend(backend).SPARSE:
-        raise InvalidOptionError(f"hessian='lbfgs' poses a sparse lifted QP; {backend!r} is a "
-                                 "dense backend (use clarabel, osqp, piqp, proxqp, ...)")
+    check_sparse_backend(backend)
     m = g.size
     # posed on δ = d / Δ (Δ = max ub, the trust-region radius), the objective divided by Δ:
     # g^T δ + ½ Δ δ^T B δ, with the same multipliers.  An interior-point or ADMM backend's

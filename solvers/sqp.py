@@ -45,7 +45,7 @@ from meetingtime import (
     UnknownMethodError,
 )
 
-from .lbfgs import LBFGSModel, lifted_qp
+from .lbfgs import LBFGSModel, check_sparse_backend, lifted_qp, powell_damped
 from .qp import get_backend, solve_qp
 from .result import DesignResult, Timer, finish, restore_feasibility
 from .rowsum import solve_qp_eliminating_row_sums
@@ -56,12 +56,10 @@ NAME = "sqp"
 def _bfgs_update(B: np.ndarray, s: np.ndarray, y: np.ndarray) -> np.ndarray:
     """Powell-damped BFGS: ``r = θ y + (1 - θ) B s`` with ``s^T r >= 0.2 s^T B s``."""
     Bs = B @ s
-    sBs = float(s @ Bs)
-    if sBs <= 1e-300:
+    r = powell_damped(Bs, s, y)
+    if r is None:
         return B
-    sy = float(s @ y)
-    theta = 1.0 if sy >= 0.2 * sBs else 0.8 * sBs / (sBs - sy)
-    r = theta * y + (1 - theta) * Bs
+    sBs = float(s @ Bs)
     # two symmetric rank-one updates in place on a copy (BLAS dger on the transposed,
     # Fortran-ordered view; the result is C-ordered like B): no m x m temporaries
     Bt = np.array(B, order="C").T
@@ -326,9 +324,7 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
             raise InvalidOptionError("hessian='lbfgs' rebuilds its model from the stored "
                                      "pairs: curvature_backoff must be 1 ('auto')")
         curvature_backoff, reduce_qp, eliminate_row_sums = 1.0, False, False
-        if not get_backend(qp_solver).SPARSE:
-            raise InvalidOptionError(f"hessian='lbfgs' poses a sparse lifted QP; {qp_solver!r} "
-                                     "is a dense backend (use clarabel, osqp, piqp, ...)")
+        check_sparse_backend(qp_solver)
     c0 = EvalCounters(**vars(problem.counters))
     A, _ = problem.constraints()
     A = sp.csr_array(A)
