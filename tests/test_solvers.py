@@ -151,6 +151,23 @@ def test_sqp_survives_a_trial_point_whose_evaluation_fails(hessian):
     assert res.objective == pytest.approx(clean.objective, rel=1e-7)
 
 
+def test_sqp_takes_a_bfgs_step_where_the_exact_hessian_fails():
+    """The hybrid model's periodic exact Hessian raising ``SolverError`` (its batched
+    solves failed) gives way to a BFGS update, and the run still converges."""
+    prob = problem("grid:3x3", "rw", uniform=False)
+    x0 = prob.random_feasible(2)
+    clean = design_pursuer(prob, qp_solver="daqp", x0=x0, refresh=3)
+
+    def failing_hessian(x, *args, **kwargs):
+        raise mt.SolverError("batched solves failed (injected)")
+
+    prob.hessian = failing_hessian
+    res = design_pursuer(prob, qp_solver="daqp", x0=x0, refresh=3)
+    assert any("exact Hessian failed" in h.get("event", "") for h in res.history)
+    assert res.status == "converged" and res.verification.feasible
+    assert res.objective == pytest.approx(clean.objective, rel=1e-7)
+
+
 @pytest.mark.parametrize("backend", available_backends())
 def test_every_qp_backend_reaches_the_same_optimum(backend):
     prob = problem("grid:3x3", "rw", uniform=False)
