@@ -286,6 +286,51 @@ def test_stein_preconditioner_in_each_spectral_form(kinds):
                        np.diag(P.T @ refa @ Q), atol=1e-12)
 
 
+def defective_chain(n: int, r: float = 0.1) -> np.ndarray:
+    """An irreducible, aperiodic chain with a Jordan block: the companion matrix of
+    ``(λ - 1)(λ + r)^{n-1}`` (``0 -> 1 -> ... -> n-1``, the last row spread), which has
+    no eigenbasis (the eigenvalue ``-r`` has one eigenvector for multiplicity ``n - 1``)."""
+    coef = np.poly([1.0] + [-r] * (n - 1)).real  # λ^n + c_1 λ^{n-1} + ... + c_n
+    P = np.zeros((n, n))
+    P[np.arange(n - 1), np.arange(1, n)] = 1.0
+    P[n - 1] = -coef[::-1][:n]  # λ^n = Σ_j a_j λ^j, a_j = -c_{n-j}
+    assert (P >= 0).all() and np.allclose(P.sum(1), 1)
+    return P
+
+
+@pytest.mark.parametrize("other", ["reversible", "dense"])  # a real basis, complex pairs
+@pytest.mark.parametrize("block", [48, 4])
+@pytest.mark.parametrize("defective_side", ["pursuer", "evader"])
+def test_half_schur_stein_with_one_defective_chain(defective_side, block, other):
+    """One chain without an eigenbasis (as a near-deterministic optimal pursuer), the other
+    reversible or with complex eigenvalues: the ``"half-schur"`` form (Schur of one,
+    eigenbasis of the other) is the deflated Stein operator — ``G~ - G`` of rank one,
+    ``G~^{-1}`` its inverse, the adjoints adjoints, with the rows in one block or in
+    several — and the Krylov meeting times through it are the dense direct solve's."""
+    from meetingtime.linsolve.stein import SteinPreconditioner, spectral_basis
+
+    rng = np.random.default_rng(5)
+    n = 9
+    D, R = defective_chain(n), random_chain(rng, n, other)
+    assert spectral_basis(D) is None and spectral_basis(R) is not None
+    assert (spectral_basis(R).swap is not None) == (other == "dense")
+    P, Q = (D, R) if defective_side == "pursuer" else (R, D)
+    pre = SteinPreconditioner(P, Q)
+    assert pre.kind == "half-schur" and pre.n_deflated == 1
+    pre._half.block = block  # one block of rows, or blocks of 4 coupled by products
+    X, Y, C = (rng.standard_normal((n, n)) for _ in range(3))
+    assert np.linalg.matrix_rank(pre.forward(X) - (X - P @ X @ Q.T), tol=1e-9) == 1
+    assert np.allclose(pre.inverse(pre.forward(X)), X, atol=1e-10)
+    assert np.allclose(pre.forward(pre.inverse(C)), C, atol=1e-10)
+    assert np.allclose(pre.inverse_adjoint(pre.forward_adjoint(X)), X, atol=1e-10)
+    assert np.sum(pre.forward(X) * Y) == pytest.approx(np.sum(X * pre.forward_adjoint(Y)))
+    assert np.sum(pre.inverse(C) * Y) == pytest.approx(np.sum(C * pre.inverse_adjoint(Y)))
+    kr = mt.solve_meeting_times(P, Q, "krylov")
+    assert any("half-schur" in note for note in kr.system.stats.notes)
+    ref = mt.solve_meeting_times(P, Q, "dense").M
+    assert np.allclose(kr.M, ref, rtol=1e-10, atol=0)
+
+
 @pytest.mark.parametrize("restart,precond,warm", [(60, False, False), (60, True, True),
                                                   (7, False, True), (7, True, False)])
 def test_dense_gmres_solves_what_numpy_solves(restart, precond, warm):

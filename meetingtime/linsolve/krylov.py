@@ -92,8 +92,8 @@ class KrylovSystem(MeetingSystem):
         self._cap = None
         if self.pre is not None:
             self.stats.notes.append(f"stein:{self.pre.kind}, deflated {self.pre.n_deflated}")
-            if (self.all_finite and err <= NEAR_STOCHASTIC_REFINED and self.pre.kind != "schur"
-                    and self.pre.n_deflated == 1):
+            if (self.all_finite and err <= NEAR_STOCHASTIC_REFINED
+                    and self.pre.kind in ("symmetric", "eig") and self.pre.n_deflated == 1):
                 self._cap = (_left_unit_vector(P_p), _left_unit_vector(P_e))
                 self.stats.notes.append("capacitance")
         self.stats.setup_seconds += time.perf_counter() - t

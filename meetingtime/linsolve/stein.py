@@ -22,7 +22,14 @@ Three ways to apply ``G^{-1}``, tried in this order:
   about five real ones here).  An elementwise multiplier ``F(λ_a μ_b)`` of the complex
   coordinates (``1 / (1 - λ μ)``, ...) acts on the real ones as ``Re F ⊙ Y ± Im F ⊙ Y[swap]``
   (:class:`PairMultiplier`); with both chains having complex pairs the complex basis is used.
-* ``"schur"``: complex Schur forms ``P = U T U^*`` and a column-by-column triangular
+* ``"half-schur"``: one chain has a basis, the other does not (an optimizer's pursuer is
+  often nearly deterministic, hence defective, against a reversible evader).  With
+  ``P = U T U^*`` (complex Schur, the unit eigenvalue first) and ``Q = W diag(μ) W^{-1}``,
+  in the coordinates ``Y = U^* X W^{-T}`` the operator is ``Y - T Y diag(μ)``: column
+  ``b`` is the shifted triangular system ``(I - μ_b T) y_b = r_b``, all ``n`` of them one
+  back-substitution over the rows of ``T`` (:class:`HalfSchurStein`), blocked so that
+  the coupling to the rows already solved is one matrix product per block.
+* ``"schur"``: complex Schur forms of both chains and a column-by-column triangular
   Stein solve (Bartels–Stewart style), robust for any pair but BLAS-2 bound.
 """
 
@@ -36,7 +43,8 @@ import scipy.sparse as sp
 
 from ..chains import chain_structure, is_reversible, stationary_distributions
 
-__all__ = ["PairMultiplier", "SpectralBasis", "SteinPreconditioner", "spectral_basis"]
+__all__ = ["HalfSchurStein", "PairMultiplier", "SpectralBasis", "SteinPreconditioner",
+           "spectral_basis"]
 
 UNIT_TOL = 1e-8
 EIG_RECON_TOL = 1e-9
@@ -214,7 +222,8 @@ class SteinPreconditioner:
     P_p, P_e : array_like or sparse
         Pursuer and evader chains.
     kind : {"auto", "symmetric", "eig", "schur"}
-        Decomposition to use; ``"auto"`` tries them in that order.
+        Decomposition to use; ``"auto"`` tries them in that order, and takes
+        ``"half-schur"`` before ``"schur"`` when one chain has a basis.
     basis_p, basis_e : SpectralBasis, optional
         Precomputed bases (:func:`spectral_basis`), e.g. the evader's, fixed across many
         pursuers.
@@ -248,6 +257,13 @@ class SteinPreconditioner:
             self.mul_Rt = PairMultiplier(np.outer(lam, mu) / R, swap, sign, axis)
             self.n_deflated = int(unit.sum())
             self._real = not (np.iscomplexobj(self.V) or np.iscomplexobj(self.W))
+        elif kind == "auto" and (bp is not None or bq is not None):
+            self.kind = "half-schur"
+            # X - P X Q^T = (X^T - Q X^T P^T)^T: the Schur side is always the first
+            self._half = HalfSchurStein(P, bq, unit_tol) if bq is not None else \
+                HalfSchurStein(Q, bp, unit_tol)
+            self._transposed = bq is None
+            self.n_deflated = self._half.n_deflated
         else:
             self.kind = "schur"
             self.T, self.Up = sla.schur(P.astype(complex), output="complex")
@@ -284,12 +300,16 @@ class SteinPreconditioner:
 
     def inverse(self, C: np.ndarray) -> np.ndarray:
         """``G^{-1}(C)``: ``V [(V^{-1} C W^{-T}) / (1 - λ μ^T)] W^T``."""
+        if self.kind == "half-schur":
+            return self._half_apply("inverse", C)
         if self.kind == "schur":
             return self._schur_inverse(C)
         return self._out(self.V @ self.div_R(self.Vinv @ C @ self.Winv.T) @ self.W.T)
 
     def inverse_adjoint(self, C: np.ndarray) -> np.ndarray:
         """``G^{-*}(C)``: ``V^{-T} [(V^T C W) / (1 - λ μ^T)] W^{-1}``."""
+        if self.kind == "half-schur":
+            return self._half_apply("inverse_adjoint", C)
         if self.kind == "schur":
             return self._schur_inverse_adjoint(C)
         return self._out(self.Vinv.T @ self.div_R(self.V.T @ C @ self.W, transpose=True)
@@ -297,6 +317,8 @@ class SteinPreconditioner:
 
     def forward(self, X: np.ndarray) -> np.ndarray:
         """``G(X)`` (the exact inverse of :meth:`inverse`), for warm starts."""
+        if self.kind == "half-schur":
+            return self._half_apply("forward", X)
         if self.kind == "schur":
             Y = self.Up.conj().T @ X @ self.Uq.conj()
             Y = Y - self.T @ Y @ self.S.T + self.F * Y
@@ -305,12 +327,19 @@ class SteinPreconditioner:
 
     def forward_adjoint(self, X: np.ndarray) -> np.ndarray:
         """``G*(X)``."""
+        if self.kind == "half-schur":
+            return self._half_apply("forward_adjoint", X)
         if self.kind == "schur":
             Z = self.Up.T @ X @ self.Uq
             Z = Z - self.T.T @ Z @ self.S + self.F * Z
             return (self.Up.conj() @ Z @ self.Uq.conj().T).real
         return self._out(self.Vinv.T @ self.mul_R(self.V.T @ X @ self.W, transpose=True)
                          @ self.Winv)
+
+    def _half_apply(self, name: str, X: np.ndarray) -> np.ndarray:
+        if self._transposed:
+            return getattr(self._half, name)(X.T).T
+        return getattr(self._half, name)(X)
 
     # --- Schur coordinates: Y - T Y S^T + F ⊙ Y = C', T and S upper triangular ---------
     def _schur_inverse(self, C):
@@ -335,3 +364,103 @@ class SteinPreconditioner:
             A[np.diag_indices(n)] += 1.0 + self.F[:, j]
             Z[:, j] = sla.solve_triangular(A, rhs, lower=True, check_finite=False)
         return (self.Up.conj() @ Z @ self.Uq.conj().T).real
+
+
+class HalfSchurStein:
+    r"""The deflated Stein operator ``G~(X) = X - P X Q^T + (deflation)`` with ``P`` in
+    complex Schur form and ``Q`` diagonalised.
+
+    With ``P = U T U^*`` (``T`` upper triangular; :func:`scipy.linalg.schur` sorted so
+    that the eigenvalues at 1 come first, whose Schur vector is then the constant one) and
+    ``Q = W diag(μ) W^{-1}`` (a :class:`SpectralBasis`, complex form),
+    ``X Q^T = (X W^{-T}) diag(μ) W^T``, so in ``Y = U^* X W^{-T}``
+
+        G~(X) = U (Y - T Y diag(μ) + F ⊙ Y) W^T,      F_ib = [|1 - T_ii μ_b| < tol],
+
+    ``F`` deflating the vanishing factors as :class:`SteinPreconditioner` does.  Row
+    ``i`` of ``Y - T Y diag(μ) + F ⊙ Y = R`` reads
+
+        Y_i ⊙ (1 + F_i - T_ii μ) = R_i + (T_{i, >i} Y_{>i}) ⊙ μ,
+
+    a back-substitution over the rows, every column at once; blocks of ``block`` rows take
+    their coupling to the rows below in one product.  The adjoint ``G~*(X) = X - P^T X Q +
+    (deflation)`` is, in ``Z = U^T X W``, ``Z - T^T Z diag(μ) + F ⊙ Z`` with
+    ``X = conj(U) Z W^{-1}``: a forward substitution.  ``O(n^3)`` as the column-by-column
+    Bartels–Stewart solve of the two-Schur form, but matrix products instead of ``n``
+    triangular solves with ``n x n`` copies; with a real basis ``W`` (a reversible ``Q``)
+    the products with it are real ones.
+    """
+
+    def __init__(self, P: np.ndarray, basis: SpectralBasis, unit_tol: float = UNIT_TOL,
+                 block: int = 48):
+        self.T, self.U, _ = sla.schur(P.astype(complex), output="complex",
+                                      sort=lambda z: abs(z - 1.0) < 1e-8)
+        b = basis.complex_form()
+        self.mu, self.W, self.Winv = b.lam.astype(complex), b.V, b.Vinv
+        self._Ur, self._Ui = self.U.real.copy(), self.U.imag.copy()
+        fac = 1.0 - np.outer(np.diag(self.T), self.mu)
+        self.F = (np.abs(fac) < unit_tol).astype(float)
+        self.D = fac + self.F  # the diagonal of each shifted triangular system
+        self.n_deflated = int(self.F.sum())
+        self.block = int(block)
+
+    def _back(self, R: np.ndarray) -> np.ndarray:
+        """``Y`` with ``Y - T Y diag(μ) + F ⊙ Y = R`` (``T`` upper triangular)."""
+        T, mu, D, n = self.T, self.mu, self.D, self.T.shape[0]
+        Y = np.zeros_like(R)
+        for a in range(((n - 1) // self.block) * self.block, -1, -self.block):
+            b = min(n, a + self.block)
+            acc = R[a:b] + (T[a:b, b:] @ Y[b:]) * mu if b < n else R[a:b].copy()
+            for i in range(b - 1, a - 1, -1):
+                Y[i] = (acc[i - a] + (T[i, i + 1:b] @ Y[i + 1:b]) * mu) / D[i]
+        return Y
+
+    def _forward_subst(self, R: np.ndarray) -> np.ndarray:
+        """``Z`` with ``Z - T^T Z diag(μ) + F ⊙ Z = R``."""
+        T, mu, D, n = self.T, self.mu, self.D, self.T.shape[0]
+        Z = np.zeros_like(R)
+        for a in range(0, n, self.block):
+            b = min(n, a + self.block)
+            acc = R[a:b] + (T[:a, a:b].T @ Z[:a]) * mu if a else R[a:b].copy()
+            for i in range(a, b):
+                Z[i] = (acc[i - a] + (T[a:i, i] @ Z[a:i]) * mu) / D[i]
+        return Z
+
+    @staticmethod
+    def _left(A: np.ndarray, B: np.ndarray) -> np.ndarray:
+        """``A @ B`` for complex ``A``; a real ``B`` in two real products."""
+        if np.iscomplexobj(B):
+            return A @ B
+        return (A.real @ B) + 1j * (A.imag @ B)
+
+    def _to(self, X: np.ndarray, adjoint: bool) -> np.ndarray:
+        """``U^* X W^{-T}``, or ``U^T X W`` for the adjoint (``X`` real)."""
+        B = X @ (self.W if adjoint else self.Winv.T)
+        if np.iscomplexobj(B):
+            return (self.U.T if adjoint else self.U.conj().T) @ B
+        return self._Ur.T @ B + (1j if adjoint else -1j) * (self._Ui.T @ B)
+
+    def _back_to(self, Y: np.ndarray, adjoint: bool) -> np.ndarray:
+        """``Re(U Y W^T)``, or ``Re(conj(U) Z W^{-1})`` for the adjoint."""
+        Z = self._left(Y, self.Winv if adjoint else self.W.T)
+        if adjoint:
+            return self._Ur @ Z.real + self._Ui @ Z.imag
+        return self._Ur @ Z.real - self._Ui @ Z.imag
+
+    def inverse(self, C: np.ndarray) -> np.ndarray:
+        """``G~^{-1}(C) = U Y W^T`` with ``Y`` from :meth:`_back` of ``U^* C W^{-T}``."""
+        return self._back_to(self._back(self._to(C, False)), False)
+
+    def inverse_adjoint(self, C: np.ndarray) -> np.ndarray:
+        """``G~^{-*}(C) = conj(U) Z W^{-1}`` with ``Z`` from ``U^T C W``."""
+        return self._back_to(self._forward_subst(self._to(C, True)), True)
+
+    def forward(self, X: np.ndarray) -> np.ndarray:
+        """``G~(X)``."""
+        Y = self._to(X, False)
+        return self._back_to(Y - (self.T @ Y) * self.mu + self.F * Y, False)
+
+    def forward_adjoint(self, X: np.ndarray) -> np.ndarray:
+        """``G~*(X)``."""
+        Z = self._to(X, True)
+        return self._back_to(Z - (self.T.T @ Z) * self.mu + self.F * Z, True)
