@@ -331,6 +331,39 @@ def test_half_schur_stein_with_one_defective_chain(defective_side, block, other)
     assert np.allclose(kr.M, ref, rtol=1e-10, atol=0)
 
 
+@pytest.mark.parametrize("sizes", [(4, 4), (3, 3, 3), (1, 6)])
+def test_capacitance_form_with_several_recurrent_pursuer_classes(sizes):
+    """A pursuer with k closed classes (a node that only stays put is one) and transient
+    nodes against an irreducible evader: k unit eigenvalue products, all deflated.  The
+    k-class capacitance form (bordered by the pursuer's k right and left unit
+    eigenvectors) gives the dense direct solve's meeting times and adjoint solutions, where
+    the old route (GMRES on the full n^2 system) took 3,700 iterations at n = 400."""
+    rng = np.random.default_rng(sum(sizes))
+    n = sum(sizes) + 3
+    P = np.zeros((n, n))
+    start = 0
+    for size in sizes:
+        blk = slice(start, start + size)
+        P[blk, blk] = 0.05 + rng.random((size, size))
+        start += size
+    P[start:] = 0.05 + rng.random((n - start, n))  # transient rows lead anywhere
+    P /= P.sum(1, keepdims=True)
+    Q = random_chain(rng, n, "dense")
+    kr = mt.solve_meeting_times(P, Q, "krylov")
+    assert f"capacitance, {len(sizes)} classes" in kr.system.stats.notes
+    dense = mt.solve_meeting_times(P, Q, "dense")
+    assert np.allclose(kr.M, dense.M, rtol=1e-10, atol=0)
+    C = rng.random((n, n))
+    assert np.allclose(kr.system.solve(C), dense.system.solve(C), rtol=1e-9, atol=1e-9)
+    assert np.allclose(kr.system.solve_adjoint(C), dense.system.solve_adjoint(C),
+                       rtol=1e-9, atol=1e-9)
+    # the formulas are exact, not an approximate inverse that refinement finishes
+    assert np.allclose(kr.system._capk_forward(C, None), dense.system.solve(C),
+                       rtol=1e-9, atol=1e-9)
+    assert np.allclose(kr.system._capk_adjoint(C, None), dense.system.solve_adjoint(C),
+                       rtol=1e-9, atol=1e-9)
+
+
 @pytest.mark.parametrize("restart,precond,warm", [(60, False, False), (60, True, True),
                                                   (7, False, True), (7, True, False)])
 def test_dense_gmres_solves_what_numpy_solves(restart, precond, warm):

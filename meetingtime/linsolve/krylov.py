@@ -90,12 +90,18 @@ class KrylovSystem(MeetingSystem):
                                      unit_tol=max(UNIT_TOL, 100 * err))
         )
         self._cap = None
+        self._cap_classes = None
         if self.pre is not None:
             self.stats.notes.append(f"stein:{self.pre.kind}, deflated {self.pre.n_deflated}")
             if (self.all_finite and err <= NEAR_STOCHASTIC_REFINED
                     and self.pre.kind in ("symmetric", "eig") and self.pre.n_deflated == 1):
                 self._cap = (_left_unit_vector(P_p), _left_unit_vector(P_e))
                 self.stats.notes.append("capacitance")
+            elif (self.all_finite and self._direct_ok and self.pre.kind in ("symmetric", "eig")
+                  and self.pre.n_deflated > 1):
+                self._cap_classes = _unit_eigenvectors(self.pre, P_e)
+                if self._cap_classes is not None:
+                    self.stats.notes.append(f"capacitance, {self.pre.n_deflated} classes")
         self.stats.setup_seconds += time.perf_counter() - t
 
     # --- the capacitance path -----------------------------------------------------------
@@ -152,6 +158,46 @@ class KrylovSystem(MeetingSystem):
         z0 = None if x0 is None else np.append(self._diag_pt_y_q(x0), x0.sum() * sw)
         z = self._small_gmres(matvec, rhs, z0, adjoint=True)
         return G0 + (z[n] / sw) * np.outer(pi_p, pi_e) - pre.adjoint_inverse_of_diag(z[:n])
+
+    # --- the capacitance path with k recurrent classes of the pursuer --------------------
+    # (NOTES.md's capacitance form with the one unit product replaced by k: the pursuer's
+    # right and left unit eigenvectors h_a, l_a (P h_a = h_a, P^T l_a = l_a) and the
+    # evader's 1, π_e.  G~ deflates the k products λ_a μ = 1, G~^{-1}(h_a 1^T) = h_a 1^T, and
+    #     X = G~^{-1}(C) + Σ_a φ_a h_a 1^T - G~^{-1}(P Diag(d) Q^T),
+    #     (I + K) d - H φ = diag G~^{-1}(C),    Σ_i l_a[i] π_e[i] d_i = l_a^T C π_e,
+    # the last from l_a^T L(X) π_e = Σ_i l_a[i] π_e[i] X_ii; the adjoint mirrors it with
+    # Λ = G~^{-*}(C) + Σ_a ψ_a l_a π_e^T - G~^{-*}(Diag e), Σ_i h_a[i] e_i = h_a^T C 1.
+    # Any basis of the two eigenspaces gives the same X: the bordered rows and columns
+    # change by invertible k x k maps only.)
+    def _capk_forward(self, C, x0):
+        pre, (H, L, pi_e) = self.pre, self._cap_classes
+        n = self.n
+        Wk = (L * pi_e).T  # n x k: rows l_a ⊙ π_e
+        G0 = pre.inverse(C)
+        rhs = np.concatenate([np.diag(G0), L @ C @ pi_e])
+
+        def matvec(z):
+            d, phi = z[:n], z[n:]
+            return np.concatenate([d + pre.diag_inverse_of_sandwich_diag(d) - H @ phi,
+                                   Wk.T @ d])
+
+        z = self._small_gmres(matvec, rhs, None)
+        return G0 + (H @ z[n:])[:, None] - pre.inverse_of_sandwich_diag(z[:n])
+
+    def _capk_adjoint(self, C, x0):
+        pre, (H, L, pi_e) = self.pre, self._cap_classes
+        n = self.n
+        Wl = (L * pi_e).T  # n x k: columns l_a ⊙ π_e
+        G0 = pre.inverse_adjoint(C)
+        rhs = np.concatenate([self._diag_pt_y_q(G0), H.T @ C.sum(axis=1)])
+
+        def matvec(z):
+            e, psi = z[:n], z[n:]
+            rest = e + pre.diag_sandwich_of_adjoint_inverse_of_diag(e) - Wl @ psi
+            return np.concatenate([rest, H.T @ e])
+
+        z = self._small_gmres(matvec, rhs, None, adjoint=True)
+        return G0 + np.outer(L.T @ z[n:], pi_e) - pre.adjoint_inverse_of_diag(z[:n])
 
     def solve_many(self, Cs):
         """Many right-hand sides: with the capacitance path, form the ``(n+1) x (n+1)``
@@ -370,6 +416,8 @@ class KrylovSystem(MeetingSystem):
         pre = self.pre
         if self._cap is not None:
             return self._refined(self._cap_forward, self.apply, C, x0)
+        if self._cap_classes is not None:
+            return self._refined(self._capk_forward, self.apply, C, x0)
         return self._gmres(C, x0, self.apply, pre and pre.inverse, pre and pre.forward)
 
     def solve_adjoint(self, C, x0=None):
@@ -377,6 +425,8 @@ class KrylovSystem(MeetingSystem):
         pre = self.pre
         if self._cap is not None:
             return self._refined(self._cap_adjoint, self.apply_adjoint, C, x0)
+        if self._cap_classes is not None:
+            return self._refined(self._capk_adjoint, self.apply_adjoint, C, x0)
         return self._gmres(
             C, x0, self.apply_adjoint, pre and pre.inverse_adjoint, pre and pre.forward_adjoint
         )
@@ -393,6 +443,26 @@ def _left_unit_vector(P) -> np.ndarray:
     b[-1] = 1.0
     pi = np.linalg.solve(A, b)
     return pi / pi.sum()
+
+
+def _unit_eigenvectors(pre, P_e, tol: float = 1e-8):
+    """``(H, L, π_e)``: the pursuer's right (``n x k``, columns of unit norm) and left
+    (``k x n``, scaled so that ``L H = I``) eigenvectors of its deflated unit eigenvalues,
+    when every deflated product is ``λ_a μ_b = 1`` with ``λ_a = μ_b = 1`` and one evader
+    index ``b`` (the evader's unit eigenvalue simple); else ``None``."""
+    lam, mu = pre.unit_values
+    b = pre.unit_pairs[:, 1]
+    if (np.abs(lam - 1) > tol).any() or (np.abs(mu - 1) > tol).any() or (b != b[0]).any():
+        return None
+    a = pre.unit_pairs[:, 0]  # (a real eigenvalue's column is its eigenvector, real form or not)
+    H = np.real(pre.V[:, a])
+    L = np.real(pre.Vinv[a, :])
+    H = H / np.linalg.norm(H, axis=0)
+    try:
+        L = np.linalg.solve(L @ H, L)  # L H = I (the same two spaces)
+    except np.linalg.LinAlgError:
+        return None
+    return H, L, _left_unit_vector(P_e)
 
 
 def _row_sum_error(P) -> float:

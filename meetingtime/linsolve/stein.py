@@ -256,6 +256,10 @@ class SteinPreconditioner:
             self.mul_R = PairMultiplier(R, swap, sign, axis)
             self.mul_Rt = PairMultiplier(np.outer(lam, mu) / R, swap, sign, axis)
             self.n_deflated = int(unit.sum())
+            # the deflated pairs (a, b) and their λ_a, μ_b (for the capacitance form of
+            # several unit products: KrylovSystem)
+            self.unit_pairs = np.argwhere(unit)
+            self.unit_values = (lam[self.unit_pairs[:, 0]], mu[self.unit_pairs[:, 1]])
             self._real = not (np.iscomplexobj(self.V) or np.iscomplexobj(self.W))
         elif kind == "auto" and (bp is not None or bq is not None):
             self.kind = "half-schur"
