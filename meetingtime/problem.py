@@ -50,6 +50,16 @@ class EvalCounters:
     hvp: int = 0
     seconds: float = 0.0
 
+    @contextmanager
+    def timing(self):
+        """Add the block's wall time to ``seconds``, also when it raises (a failed
+        evaluation is evaluation time, not the optimizer's overhead)."""
+        t = time.perf_counter()
+        try:
+            yield
+        finally:
+            self.seconds += time.perf_counter() - t
+
 
 @dataclass(frozen=True)
 class Verification:
@@ -255,18 +265,15 @@ class PursuerProblem:
 
     def objective(self, x: np.ndarray) -> float:
         """``F(x)``; ``inf`` if a pair of positive weight never meets."""
-        t = time.perf_counter()
         self.counters.f += 1
-        out = self._solve(np.asarray(x, float), need_grad=False)[4]
-        self.counters.seconds += time.perf_counter() - t
-        return out
+        with self.counters.timing():
+            return self._solve(np.asarray(x, float), need_grad=False)[4]
 
     def value_and_gradient(self, x: np.ndarray) -> tuple[float, np.ndarray]:
         """``F(x)`` and ``∇F(x)`` on the edges (adjoint method; NaN if ``F`` is infinite)."""
-        t = time.perf_counter()
         self.counters.grad += 1
-        _, _, G, _, value = self._solve(np.asarray(x, float), need_grad=True)
-        self.counters.seconds += time.perf_counter() - t
+        with self.counters.timing():
+            _, _, G, _, value = self._solve(np.asarray(x, float), need_grad=True)
         return value, G[self.rows, self.cols]
 
     def gradient(self, x: np.ndarray) -> np.ndarray:
@@ -274,13 +281,12 @@ class PursuerProblem:
 
     def hvp(self, x: np.ndarray, d: np.ndarray) -> np.ndarray:
         """Exact Hessian-vector product ``∇²F(x) d`` on the edges (two more solves)."""
-        t = time.perf_counter()
         self.counters.hvp += 1
-        _, mt, _, Lam, value = self._solve(np.asarray(x, float), need_grad=True)
-        if not np.isfinite(value):
-            raise MeetingTimeError("the Hessian is undefined where F is infinite")
-        H = _hvp(mt, self.P_e, Lam, self.to_matrix(d))
-        self.counters.seconds += time.perf_counter() - t
+        with self.counters.timing():
+            _, mt, _, Lam, value = self._solve(np.asarray(x, float), need_grad=True)
+            if not np.isfinite(value):
+                raise MeetingTimeError("the Hessian is undefined where F is infinite")
+            H = _hvp(mt, self.P_e, Lam, self.to_matrix(d))
         return H[self.rows, self.cols]
 
     def hessian(self, x: np.ndarray, chunk: int | None = None,
@@ -296,7 +302,13 @@ class PursuerProblem:
         ``m`` rank-one solves are never formed (:meth:`KrylovSystem.rank_one_contractions`,
         ``O(n^4)`` in all; ``structured=False`` forces the ``m`` solves).
         """
-        t = time.perf_counter()
+        with self.counters.timing():
+            H1 = self._hessian_first_term(np.asarray(x, float), chunk, structured)
+        return H1 + H1.T
+
+    def _hessian_first_term(self, x: np.ndarray, chunk: int | None,
+                            structured: bool) -> np.ndarray:
+        """``H1`` of :meth:`hessian` (``∇²F = H1 + H1^T``)."""
         _, mt, _, Lam, value = self._solve(np.asarray(x, float), need_grad=True)
         if not np.isfinite(value):
             raise MeetingTimeError("the Hessian is undefined where F is infinite")
@@ -310,8 +322,7 @@ class PursuerProblem:
             H1 = mt.system.rank_one_contractions(R, T, r, c)
             self._cap_pre = getattr(mt.system, "_cap_lu", None)
             self.counters.hvp += m
-            self.counters.seconds += time.perf_counter() - t
-            return H1 + H1.T
+            return H1
         system = mt.system
         if system.method == "krylov" and n <= AUTO_SPARSE_FALLBACK_N and \
                 not getattr(system, "has_rank_one_contractions", False):
@@ -332,8 +343,7 @@ class PursuerProblem:
             # (T offdiag(Ṁ_k)^T)[a, b] = Σ_h T[a, h] Ṁ_k[b, h]: one GEMM over the stack
             H1[:, idx] = (Md.reshape(-1, n) @ T.T).reshape(idx.size, n, n)[:, c, r].T
         self.counters.hvp += m
-        self.counters.seconds += time.perf_counter() - t
-        return H1 + H1.T
+        return H1
 
     def meeting_times(self, x: np.ndarray) -> MeetingTimes:
         """The meeting times at ``x`` (with the system that produced them)."""

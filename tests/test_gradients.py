@@ -88,3 +88,27 @@ def test_gradient_of_infinite_objective_is_nan():
     assert F == np.inf and np.all(np.isnan(G))
     with pytest.raises(mt.InvalidChainError, match="infinite"):
         mt.mean_meeting_time_hvp(C.T, C, u, u, np.zeros((n, n)))
+
+
+@pytest.mark.parametrize("call", ["objective", "value_and_gradient", "hvp", "hessian"])
+def test_a_failed_evaluation_counts_as_evaluation_time(call, monkeypatch):
+    """``EvalCounters.seconds`` (the results' ``eval_seconds``) includes evaluations that
+    raise: an rgg400 trial point whose GMRES failed after 91 s had been booked as the
+    optimizer's overhead."""
+    import time
+
+    A = mt.graphs.grid(2, 2)
+    P_e = A / A.sum(1, keepdims=True)
+    pi = np.full(4, 0.25)
+    prob = mt.PursuerProblem(A, P_e, pi, pi)
+    x = prob.random_feasible(0)
+
+    def slow_failure(*args, **kwargs):
+        time.sleep(0.05)
+        raise mt.SolverError("GMRES stopped short (injected)")
+
+    monkeypatch.setattr(prob, "_solve", slow_failure)
+    args = {"objective": (x,), "value_and_gradient": (x,), "hvp": (x, x), "hessian": (x,)}
+    with pytest.raises(mt.SolverError):
+        getattr(prob, call)(*args[call])
+    assert prob.counters.seconds >= 0.05
