@@ -51,6 +51,22 @@ def build(case: Case, seed: int = 0):
         T[np.arange(n), (np.arange(n) + 1) % n] = 1.0
         P_p = sp.csr_array(0.95 * T + 0.05 * np.eye(n))
         return P_p, sp.csr_array(mt.random_walk(graphs.ring(n)))
+    if case.kind == "rho_tour":  # a tour of the first half, the second half a path into it
+        n, c = case.size, case.size // 2
+        T = np.zeros((n, n))
+        T[np.arange(c), (np.arange(c) + 1) % c] = 1.0
+        T[np.arange(c, n), np.r_[0, np.arange(c, n - 1)]] = 1.0  # c -> 0, j -> j - 1
+        # lazy: aperiodic, and the path is a Jordan block (eigenvalue 0.05): no eigenbasis
+        P_p = sp.csr_array(0.95 * T + 0.05 * np.eye(n))
+        return P_p, sp.csr_array(mt.random_walk(graphs.ring(n)))
+    if case.kind == "two_classes":  # the RW with node 0 closed off: it only stays put
+        n = case.size
+        P = mt.random_walk(graphs.ring(n))
+        P[:, 0] = 0.0
+        P[0] = 0.0
+        P[0, 0] = 1.0
+        P /= P.sum(1, keepdims=True)
+        return sp.csr_array(P), sp.csr_array(mt.random_walk(graphs.ring(n)))
     if case.kind == "dense_random":
         rng = np.random.default_rng(seed)
         W1, W2 = rng.random((2, case.size, case.size))
@@ -62,6 +78,10 @@ CASES = (
     *(Case(f"grid {k}x{k}", "grid", k) for k in (3, 5, 8, 10, 15, 20, 30, 50)),
     Case("lazy tour vs RW, ring 64", "lazy_tour", 64),
     Case("lazy tour vs RW, ring 400", "lazy_tour", 400),
+    Case("lazy rho-shaped tour vs RW, ring 64", "rho_tour", 64),
+    Case("lazy rho-shaped tour vs RW, ring 400", "rho_tour", 400),
+    Case("RW with a closed-off node vs RW, ring 64", "two_classes", 64),
+    Case("RW with a closed-off node vs RW, ring 400", "two_classes", 400),
     Case("dense random 64", "dense_random", 64),
     Case("dense random 200", "dense_random", 200),
 )

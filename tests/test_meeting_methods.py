@@ -306,7 +306,8 @@ def test_half_schur_stein_with_one_defective_chain(defective_side, block, other)
     reversible or with complex eigenvalues: the ``"half-schur"`` form (Schur of one,
     eigenbasis of the other) is the deflated Stein operator — ``G~ - G`` of rank one,
     ``G~^{-1}`` its inverse, the adjoints adjoints, with the rows in one block or in
-    several — and the Krylov meeting times through it are the dense direct solve's."""
+    several — and the Krylov meeting times through it (the capacitance form: any deflation
+    with ``G~(1 1^T) = 1 1^T`` serves) are the dense direct solve's."""
     from meetingtime.linsolve.stein import SteinPreconditioner, spectral_basis
 
     rng = np.random.default_rng(5)
@@ -325,10 +326,23 @@ def test_half_schur_stein_with_one_defective_chain(defective_side, block, other)
     assert np.allclose(pre.inverse_adjoint(pre.forward_adjoint(X)), X, atol=1e-10)
     assert np.sum(pre.forward(X) * Y) == pytest.approx(np.sum(X * pre.forward_adjoint(Y)))
     assert np.sum(pre.inverse(C) * Y) == pytest.approx(np.sum(C * pre.inverse_adjoint(Y)))
+    d, e = rng.random(n), rng.random(n)  # the capacitance helpers equal what they shortcut
+    ref = pre.inverse(P @ np.diag(d) @ Q.T)
+    assert np.allclose(pre.inverse_of_sandwich_diag(d), ref, atol=1e-12)
+    assert np.allclose(pre.diag_inverse_of_sandwich_diag(d), np.diag(ref), atol=1e-12)
+    refa = pre.inverse_adjoint(np.diag(e))
+    assert np.allclose(pre.adjoint_inverse_of_diag(e), refa, atol=1e-12)
+    assert np.allclose(pre.diag_sandwich_of_adjoint_inverse_of_diag(e),
+                       np.diag(P.T @ refa @ Q), atol=1e-12)
     kr = mt.solve_meeting_times(P, Q, "krylov")
-    assert any("half-schur" in note for note in kr.system.stats.notes)
-    ref = mt.solve_meeting_times(P, Q, "dense").M
-    assert np.allclose(kr.M, ref, rtol=1e-10, atol=0)
+    assert kr.system.stats.notes == ["stein:half-schur, deflated 1", "capacitance"]
+    C = rng.random((n, n))  # the capacitance formulas exact, not refined
+    dense = mt.solve_meeting_times(P, Q, "dense")
+    assert np.allclose(kr.system._cap_forward(C, None), dense.system.solve(C), rtol=1e-9,
+                       atol=1e-9)
+    assert np.allclose(kr.system._cap_adjoint(C, None), dense.system.solve_adjoint(C),
+                       rtol=1e-9, atol=1e-9)
+    assert np.allclose(kr.M, dense.M, rtol=1e-10, atol=0)
 
 
 @pytest.mark.parametrize("sizes", [(4, 4), (3, 3, 3), (1, 6)])

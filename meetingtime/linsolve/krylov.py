@@ -17,9 +17,15 @@ almost ``n``-independent number of iterations, each two ``n x n`` products.  The
 has the mirror form ``Λ = G~^{-*}(C) + ψ π_p π_e^T - G~^{-*}(Diag e)``,
 ``(I + K') e - ψ w = diag(P^T G~^{-*}(C) Q)``, ``1^T e = 1^T C 1``.
 
-That path needs every pair finite and a single unit eigenvalue product (``λ = μ = 1``);
-otherwise (periodic or reducible pairs) GMRES runs on the full ``n^2`` system
-``L_U G~^{-1} y = c``, ``x = G~^{-1} y``, whose residual is the true residual.
+The last equation is ``π_p^T L(X) π_e = Σ_i π_p[i] π_e[i] X_ii`` (true of the solution
+whatever the deflation), so the form holds for any deflation with ``G~(1 1^T) = 1 1^T``:
+also the half-Schur one (:class:`~meetingtime.linsolve.stein.HalfSchurStein`), whose
+helpers go through ``G~^{-1}`` itself.  A pursuer with ``k`` closed classes (``k`` unit
+products ``λ = μ = 1``) gets ``k`` border rows and columns (``_capk_forward``).
+
+That path needs every pair finite and unit eigenvalue products ``λ = μ = 1`` only;
+otherwise (periodic pairs, or the Schur form of both chains) GMRES runs on the full ``n^2``
+system ``L_U G~^{-1} y = c``, ``x = G~^{-1} y``, whose residual is the true residual.
 """
 
 from __future__ import annotations
@@ -94,7 +100,8 @@ class KrylovSystem(MeetingSystem):
         if self.pre is not None:
             self.stats.notes.append(f"stein:{self.pre.kind}, deflated {self.pre.n_deflated}")
             if (self.all_finite and err <= NEAR_STOCHASTIC_REFINED
-                    and self.pre.kind in ("symmetric", "eig") and self.pre.n_deflated == 1):
+                    and self.pre.kind in ("symmetric", "eig", "half-schur")
+                    and self.pre.n_deflated == 1):
                 self._cap = (_left_unit_vector(P_p), _left_unit_vector(P_e))
                 self.stats.notes.append("capacitance")
             elif (self.all_finite and self._direct_ok and self.pre.kind in ("symmetric", "eig")
@@ -203,7 +210,7 @@ class KrylovSystem(MeetingSystem):
         """Many right-hand sides: with the capacitance path, form the ``(n+1) x (n+1)``
         bordered capacitance matrix explicitly (``n + 1`` applications, ``O(n^4)``) and
         LU-factor it once; every solve is then direct (seven ``n x n`` products, no GMRES)."""
-        if self._cap is None or not self._direct_ok or len(Cs) < max(4, self.n // 8):
+        if not self.has_rank_one_contractions or len(Cs) < max(4, self.n // 8):
             return super().solve_many(Cs)
         t = time.perf_counter()
         pre, (pi_p, pi_e) = self.pre, self._cap
@@ -247,9 +254,11 @@ class KrylovSystem(MeetingSystem):
 
     @property
     def has_rank_one_contractions(self) -> bool:
-        """The capacitance path with (nearly) stochastic chains: its formulas are then exact
-        to rounding and need no refinement."""
-        return self._cap is not None and self._direct_ok
+        """The capacitance path in spectral coordinates (not the half-Schur form) with
+        (nearly) stochastic chains: its formulas are then exact to rounding and need no
+        refinement."""
+        return (self._cap is not None and self._direct_ok
+                and self.pre.kind in ("symmetric", "eig"))
 
     def rank_one_contractions(self, Q, T, rows, cols, batch: int | None = None):
         r"""``H[e, k] = Σ_{h ≠ b_e} T[a_e, h] X_k[b_e, h]`` for ``L(X_k) = e_{r_k} Q[c_k, :]``,

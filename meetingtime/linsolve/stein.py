@@ -268,6 +268,7 @@ class SteinPreconditioner:
                 HalfSchurStein(Q, bp, unit_tol)
             self._transposed = bq is None
             self.n_deflated = self._half.n_deflated
+            self._P, self._Q = P, Q  # for the capacitance helpers below
         else:
             self.kind = "schur"
             self.T, self.Up = sla.schur(P.astype(complex), output="complex")
@@ -281,20 +282,29 @@ class SteinPreconditioner:
     def inverse_of_sandwich_diag(self, d: np.ndarray) -> np.ndarray:
         """``G~^{-1}(P Diag(d) Q^T) = V [(V^{-1} Diag(d) W^{-T}) ⊙ Rt] W^T`` (uses
         ``V^{-1} P = Λ V^{-1}``), three products instead of four plus two sparse ones."""
+        if self.kind == "half-schur":  # through the operator itself, O(n^3)
+            return self.inverse(self._P @ (d[:, None] * self._Q.T))
         return self._out(self.V @ self.mul_Rt((self.Vinv * d) @ self.Winv.T) @ self.W.T)
 
     def diag_inverse_of_sandwich_diag(self, d: np.ndarray) -> np.ndarray:
         """``diag G~^{-1}(P Diag(d) Q^T)``: two products."""
+        if self.kind == "half-schur":  # through the operator itself, O(n^3)
+            return np.diag(self.inverse(self._P @ (d[:, None] * self._Q.T))).copy()
         Z = self.mul_Rt((self.Vinv * d) @ self.Winv.T)
         return self._out(np.einsum("ib,ib->i", self.V @ Z, self.W))
 
     def adjoint_inverse_of_diag(self, e: np.ndarray) -> np.ndarray:
         """``G~^{-*}(Diag(e)) = V^{-T} [(V^T Diag(e) W) / R] W^{-1}``."""
+        if self.kind == "half-schur":  # through the operator itself, O(n^3)
+            return self.inverse_adjoint(np.diag(e))
         return self._out(self.Vinv.T @ self.div_R((self.V.T * e) @ self.W, transpose=True)
                          @ self.Winv)
 
     def diag_sandwich_of_adjoint_inverse_of_diag(self, e: np.ndarray) -> np.ndarray:
         """``diag(P^T G~^{-*}(Diag(e)) Q) = diag(V^{-T} [(V^T Diag(e) W) ⊙ Rt] W^{-1})``."""
+        if self.kind == "half-schur":  # through the operator itself, O(n^3)
+            Lam = self.inverse_adjoint(np.diag(e))
+            return np.einsum("ib,bi->i", self._P.T @ Lam, self._Q)
         Z = self.mul_Rt((self.V.T * e) @ self.W, transpose=True)
         return self._out(np.einsum("ib,bi->i", self.Vinv.T @ Z, self.Winv))
 
