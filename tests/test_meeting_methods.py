@@ -253,6 +253,28 @@ def test_capacitance_preconditioner_from_another_chain_changes_iterations_not_an
             assert s.stats.iterations <= most
 
 
+def assert_deflated_stein_operator(pre, P, Q, rng, atol: float) -> None:
+    """``pre`` is ``G~ = G + (rank-one deflation)`` of ``G(X) = X - P X Q^T`` written out:
+    ``G~^{-1}`` inverts it, the adjoints are adjoints, and the low-rank helpers of the
+    capacitance form equal the operators they shortcut."""
+    n = P.shape[0]
+    X, Y, C = (rng.standard_normal((n, n)) for _ in range(3))
+    assert np.linalg.matrix_rank(pre.forward(X) - (X - P @ X @ Q.T), tol=1e-9) == 1
+    assert np.allclose(pre.inverse(pre.forward(X)), X, atol=atol)
+    assert np.allclose(pre.forward(pre.inverse(C)), C, atol=atol)
+    assert np.allclose(pre.inverse_adjoint(pre.forward_adjoint(X)), X, atol=atol)
+    assert np.sum(pre.forward(X) * Y) == pytest.approx(np.sum(X * pre.forward_adjoint(Y)))
+    assert np.sum(pre.inverse(C) * Y) == pytest.approx(np.sum(C * pre.inverse_adjoint(Y)))
+    d, e = rng.random(n), rng.random(n)
+    ref = pre.inverse(P @ np.diag(d) @ Q.T)
+    assert np.allclose(pre.inverse_of_sandwich_diag(d), ref, atol=1e-12)
+    assert np.allclose(pre.diag_inverse_of_sandwich_diag(d), np.diag(ref), atol=1e-12)
+    refa = pre.inverse_adjoint(np.diag(e))
+    assert np.allclose(pre.adjoint_inverse_of_diag(e), refa, atol=1e-12)
+    assert np.allclose(pre.diag_sandwich_of_adjoint_inverse_of_diag(e),
+                       np.diag(P.T @ refa @ Q), atol=1e-12)
+
+
 @pytest.mark.parametrize("kinds", [("dense", "reversible"), ("reversible", "dense"),
                                    ("dense", "dense"), ("reversible", "reversible")])
 def test_stein_preconditioner_in_each_spectral_form(kinds):
@@ -270,20 +292,7 @@ def test_stein_preconditioner_in_each_spectral_form(kinds):
     real_form = [spectral_basis(M).swap is not None for M in (P, Q)]
     assert pre.kind == ("symmetric" if kinds == ("reversible",) * 2 else "eig")
     assert pre._real == (sum(real_form) < 2)  # real arithmetic unless both have pairs
-    X, Y, C = (rng.standard_normal((n, n)) for _ in range(3))
-    assert np.linalg.matrix_rank(pre.forward(X) - (X - P @ X @ Q.T), tol=1e-9) == 1
-    assert np.allclose(pre.inverse(pre.forward(X)), X, atol=1e-12)
-    assert np.allclose(pre.inverse_adjoint(pre.forward_adjoint(X)), X, atol=1e-12)
-    assert np.sum(pre.forward(X) * Y) == pytest.approx(np.sum(X * pre.forward_adjoint(Y)))
-    assert np.sum(pre.inverse(C) * Y) == pytest.approx(np.sum(C * pre.inverse_adjoint(Y)))
-    d, e = rng.random(n), rng.random(n)
-    ref = pre.inverse(P @ np.diag(d) @ Q.T)
-    assert np.allclose(pre.inverse_of_sandwich_diag(d), ref, atol=1e-12)
-    assert np.allclose(pre.diag_inverse_of_sandwich_diag(d), np.diag(ref), atol=1e-12)
-    refa = pre.inverse_adjoint(np.diag(e))
-    assert np.allclose(pre.adjoint_inverse_of_diag(e), refa, atol=1e-12)
-    assert np.allclose(pre.diag_sandwich_of_adjoint_inverse_of_diag(e),
-                       np.diag(P.T @ refa @ Q), atol=1e-12)
+    assert_deflated_stein_operator(pre, P, Q, rng, atol=1e-12)
 
 
 def defective_chain(n: int, r: float = 0.1) -> np.ndarray:
@@ -319,21 +328,7 @@ def test_half_schur_stein_with_one_defective_chain(defective_side, block, other)
     pre = SteinPreconditioner(P, Q)
     assert pre.kind == "half-schur" and pre.n_deflated == 1
     pre._half.block = block  # one block of rows, or blocks of 4 coupled by products
-    X, Y, C = (rng.standard_normal((n, n)) for _ in range(3))
-    assert np.linalg.matrix_rank(pre.forward(X) - (X - P @ X @ Q.T), tol=1e-9) == 1
-    assert np.allclose(pre.inverse(pre.forward(X)), X, atol=1e-10)
-    assert np.allclose(pre.forward(pre.inverse(C)), C, atol=1e-10)
-    assert np.allclose(pre.inverse_adjoint(pre.forward_adjoint(X)), X, atol=1e-10)
-    assert np.sum(pre.forward(X) * Y) == pytest.approx(np.sum(X * pre.forward_adjoint(Y)))
-    assert np.sum(pre.inverse(C) * Y) == pytest.approx(np.sum(C * pre.inverse_adjoint(Y)))
-    d, e = rng.random(n), rng.random(n)  # the capacitance helpers equal what they shortcut
-    ref = pre.inverse(P @ np.diag(d) @ Q.T)
-    assert np.allclose(pre.inverse_of_sandwich_diag(d), ref, atol=1e-12)
-    assert np.allclose(pre.diag_inverse_of_sandwich_diag(d), np.diag(ref), atol=1e-12)
-    refa = pre.inverse_adjoint(np.diag(e))
-    assert np.allclose(pre.adjoint_inverse_of_diag(e), refa, atol=1e-12)
-    assert np.allclose(pre.diag_sandwich_of_adjoint_inverse_of_diag(e),
-                       np.diag(P.T @ refa @ Q), atol=1e-12)
+    assert_deflated_stein_operator(pre, P, Q, rng, atol=1e-10)
     kr = mt.solve_meeting_times(P, Q, "krylov")
     assert kr.system.stats.notes == ["stein:half-schur, deflated 1", "capacitance"]
     C = rng.random((n, n))  # the capacitance formulas exact, not refined
