@@ -188,7 +188,7 @@ class KrylovSystem(MeetingSystem):
             return np.concatenate([d + pre.diag_inverse_of_sandwich_diag(d) - H @ phi,
                                    Wk.T @ d])
 
-        z = self._small_gmres(matvec, rhs, None)
+        z = self._small_gmres(matvec, rhs, None)  # (no warm start: such points are rare)
         return G0 + (H @ z[n:])[:, None] - pre.inverse_of_sandwich_diag(z[:n])
 
     def _capk_adjoint(self, C, x0):
