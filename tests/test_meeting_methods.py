@@ -338,6 +338,13 @@ def test_half_schur_stein_with_one_defective_chain(defective_side, block, other)
     assert np.allclose(kr.system._cap_adjoint(C, None), dense.system.solve_adjoint(C),
                        rtol=1e-9, atol=1e-9)
     assert np.allclose(kr.M, dense.M, rtol=1e-10, atol=0)
+    # the pursuer's rows off by 1e-5 (an optimizer's iterate): the formulas are then an
+    # approximate inverse, and refinement on the true residual finishes
+    Pn = P * (1 + 1e-5 * rng.standard_normal((n, n)) * (P > 0))
+    kr = mt.solve_meeting_times(Pn, Q, "krylov", stochastic=False)
+    assert kr.system.stats.notes[0].startswith("stein:half-schur")
+    ref = mt.solve_meeting_times(Pn, Q, "dense", stochastic=False).M
+    assert np.allclose(kr.M, ref, rtol=1e-10, atol=0)
 
 
 @pytest.mark.parametrize("sizes", [(4, 4), (3, 3, 3), (1, 6)])

@@ -408,7 +408,7 @@ class HalfSchurStein:
     def __init__(self, P: np.ndarray, basis: SpectralBasis, unit_tol: float = UNIT_TOL,
                  block: int = 48):
         self.T, self.U, _ = sla.schur(P.astype(complex), output="complex",
-                                      sort=lambda z: abs(z - 1.0) < 1e-8)
+                                      sort=lambda z: abs(z - 1.0) < unit_tol)
         b = basis.complex_form()
         self.mu, self.W, self.Winv = b.lam.astype(complex), b.V, b.Vinv
         self._Ur, self._Ui = self.U.real.copy(), self.U.imag.copy()
