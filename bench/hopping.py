@@ -44,16 +44,18 @@ from .kinds import warm_up
 __all__ = ["hit_time", "run_hopping", "summarise"]
 
 # (method, qp_solver, hop weight alpha (a tuple: stages), ball radius or None: the whole
-# chain mixed)
-PLAN = (("sqp", "daqp", 0.8, None), ("sqp", "daqp", 1.0, None), ("sqp", "daqp", 0.02, 2),
-        ("sqp", "daqp", (1.0, 0.3), None),
-        ("slsqp", "", 0.8, None), ("slsqp", "", 1.0, None), ("slsqp", "", 0.02, 2))
+# chain mixed, intensification (alpha, patience) or None)
+PLAN = (("sqp", "daqp", 0.8, None, None), ("sqp", "daqp", 1.0, None, None),
+        ("sqp", "daqp", 0.02, 2, None), ("sqp", "daqp", (1.0, 0.3), None, None),
+        ("sqp", "daqp", 1.0, None, (0.5, 15)),
+        ("slsqp", "", 0.8, None, None), ("slsqp", "", 1.0, None, None),
+        ("slsqp", "", 0.02, 2, None))
 BUDGET = {6: 15.0, 8: 40.0, 10: 90.0}  # seconds per run
 RTOL, RTOL_MID, RTOL_LOOSE = 1e-6, 1e-3, 1e-2  # targets: F* within these (relative)
 
 
-def _job(k: int, method: str, qp_solver: str, alpha, radius: int | None, n_runs: int,
-         index: int, budget: float) -> dict:
+def _job(k: int, method: str, qp_solver: str, alpha, radius: int | None, intensify,
+         n_runs: int, index: int, budget: float) -> dict:
     from solvers import design_pursuer, starting_points
     from solvers.cli import build_problem
 
@@ -63,7 +65,7 @@ def _job(k: int, method: str, qp_solver: str, alpha, radius: int | None, n_runs:
     label, x0 = starting_points(prob, n_runs, seed=0)[index]
     res = design_pursuer(prob, method=method, x0=x0, starts=1, seed=index, tol=1e-8,
                          time_limit=budget, hops=10**6, hop_alpha=alpha, hop_radius=radius,
-                         **kw)
+                         hop_intensify=intensify, **kw)
     hop = res.extras["hopping"]
     # the improvements only: (seconds since the start of the run, best verified so far)
     traj = [(h["seconds"], h["best"]) for h in hop["history"] if h["accepted"]]
@@ -73,14 +75,31 @@ def _job(k: int, method: str, qp_solver: str, alpha, radius: int | None, n_runs:
             "trajectory": ";".join(f"{t:.3f}:{f:.10f}" for t, f in traj)}
 
 
-CSV_KEYS = ["grid", "method", "qp_solver", "alpha", "radius", "index", "start", "status",
-            "solver_status", "feasible", "objective", "kkt", "seconds", "hops", "accepted",
-            "trajectory", "wall_seconds", "error"]
+CSV_KEYS = ["grid", "method", "qp_solver", "alpha", "radius", "intensify", "index", "start",
+            "status", "solver_status", "feasible", "objective", "kkt", "seconds", "hops",
+            "accepted", "trajectory", "wall_seconds", "error"]
 
 
 def _radius(value) -> int | None:
     """The ball radius of a row (``None``, or an empty CSV cell: the whole-chain move)."""
     return None if value in (None, "") else int(value)
+
+
+def _intensify(value) -> tuple[float, int] | None:
+    """A configuration's intensification: ``None`` (or an empty CSV cell), or
+    ``(alpha, patience)`` (from a tuple, or a cell ``"0.5/15"`` or ``"(0.5, 15)"``)."""
+    from solvers.hopping import check_intensify
+
+    if value in (None, ""):
+        return None
+    if isinstance(value, str):  # "0.5/15", or a tuple written as "(0.5, 15)"
+        a, p = value.strip().strip("()").replace(",", "/").split("/")
+        value = (float(a), int(p))
+    return check_intensify(value)
+
+
+def _intensify_cell(value) -> str:
+    return "" if value is None else f"{value[0]:g}/{value[1]}"
 
 
 def _alpha(value) -> float | tuple[float, ...]:
@@ -100,7 +119,7 @@ def _alpha(value) -> float | tuple[float, ...]:
 
 def _key(r: dict) -> tuple:
     return (int(str(r["grid"]).split("x")[0]), r["method"], r["qp_solver"], _alpha(r["alpha"]),
-            _radius(r.get("radius")), int(r["index"]))
+            _radius(r.get("radius")), _intensify(r.get("intensify")), int(r["index"]))
 
 
 def run_hopping(sides=tuple(BUDGET), n_runs: int = 5, budget: dict | None = None,
@@ -110,31 +129,34 @@ def run_hopping(sides=tuple(BUDGET), n_runs: int = 5, budget: dict | None = None
     of ``done`` (an earlier run's, same starts and seeds) is kept, and not rerun."""
     budget = {**BUDGET, **(budget or {})}
     ctx = forkserver_context()
-    jobs = [(k, m, q, _alpha(a), _radius(rad), i) for k in sides for (m, q, a, rad) in plan
-            for i in range(n_runs)]
+    jobs = [(k, m, q, _alpha(a), _radius(rad), _intensify(it), i) for k in sides
+            for (m, q, a, rad, it) in plan for i in range(n_runs)]
     kept = {_key(r): r for r in done or []}
     rows: list[dict] = list(kept.values())
 
     def one(job):
-        k, m, q, a, rad, i = job
-        row = run_row(_job, k, m, q, a, rad, n_runs, i, budget[k],
+        k, m, q, a, rad, it, i = job
+        row = run_row(_job, k, m, q, a, rad, it, n_runs, i, budget[k],
                       key={"grid": f"{k}x{k}", "method": m, "qp_solver": q, "alpha": a,
-                           "radius": "" if rad is None else rad, "index": i},
+                           "radius": "" if rad is None else rad,
+                           "intensify": _intensify_cell(it), "index": i},
                       time_limit=2 * budget[k] + 60, context=ctx, rows=rows,
                       checkpoint=checkpoint, csv_keys=CSV_KEYS)
         if progress:
-            print(f"{row['grid']:6s} {m:6s} a={a!s:<10} r={rad!s:4s} {i:3d} {row['status']:7s} "
+            print(f"{row['grid']:6s} {m:6s} a={a!s:<10} r={rad!s:4s} "
+                  f"i={_intensify_cell(it) or '-':6s} {i:3d} {row['status']:7s} "
                   f"{row.get('hops', '')!s:>4} hops {row['seconds']:7.1f} s "
                   f"{row.get('objective', math.nan):.8f}", flush=True)
         return row
 
     with ThreadPoolExecutor(max_workers=workers) as pool:
         list(pool.map(one, [j for j in jobs if j not in kept]))
-    configs = [(m, q, _alpha(a), _radius(rad)) for (m, q, a, rad) in (*PLAN, *plan)]
+    configs = [(m, q, _alpha(a), _radius(rad), _intensify(it))
+               for (m, q, a, rad, it) in (*PLAN, *plan)]
 
     def order(r):  # by grid, then the configurations in PLAN's order, then replicate
-        k, m, q, a, rad, i = _key(r)
-        c = (m, q, a, rad)
+        k, m, q, a, rad, it, i = _key(r)
+        c = (m, q, a, rad, it)
         return (k, configs.index(c) if c in configs else len(configs), str(c), i)
 
     return sorted(rows, key=order)
@@ -161,14 +183,16 @@ def _ert(rows: list[dict], target: float) -> tuple[int, float]:
 
 
 def summarise(rows: list[dict], best: dict | None = None) -> tuple[dict, list[dict]]:
-    """``(F* per grid, one summary per (grid, method, qp_solver, alpha, radius))``."""
+    """``(F* per grid, one summary per (grid, method, qp_solver, alpha, radius,
+    intensify))``."""
     fstar = dict(best or {})
     for r in rows:
         if r["status"] == "ok" and r.get("feasible") and math.isfinite(float(r["objective"])):
             fstar[r["grid"]] = min(fstar.get(r["grid"], math.inf), float(r["objective"]))
     out = []
     def config(r):
-        return (r["grid"], r["method"], r["qp_solver"], r["alpha"], _radius(r.get("radius")))
+        return (r["grid"], r["method"], r["qp_solver"], r["alpha"], _radius(r.get("radius")),
+                _intensify(r.get("intensify")))
 
     for key in dict.fromkeys(config(r) for r in rows):
         rs = [r for r in rows if config(r) == key]
@@ -179,7 +203,7 @@ def summarise(rows: list[dict], best: dict | None = None) -> tuple[dict, list[di
         objs = sorted(float(r["objective"]) for r in rs
                       if r["status"] == "ok" and r.get("feasible"))
         out.append({"grid": key[0], "method": key[1], "qp_solver": key[2], "alpha": key[3],
-                    "radius": key[4],
+                    "radius": key[4], "intensify": key[5],
                     "runs": len(rs), "hits": hits, "ert_seconds": ert, "hits_mid": hits_m,
                     "ert_mid_seconds": ert_m, "hits_loose": hits_l, "ert_loose_seconds": ert_l,
                     "longest_seconds": max(float(r["seconds"]) for r in rs),
@@ -190,8 +214,12 @@ def summarise(rows: list[dict], best: dict | None = None) -> tuple[dict, list[di
     return fstar, out
 
 
-def _globalisation(alpha, radius: int | None = None) -> str:
+def _globalisation(alpha, radius: int | None = None, intensify=None) -> str:
     alpha = _alpha(alpha)
+    if intensify is not None:
+        a, p = _intensify(intensify)
+        return (f"{_globalisation(alpha, radius)}, each new best polished by hopping "
+                f"α={a:g} (patience {p})")
     if isinstance(alpha, tuple):  # stages
         return ", then ".join(_globalisation(a, radius) for a in alpha)
     if radius is not None:
@@ -201,7 +229,7 @@ def _globalisation(alpha, radius: int | None = None) -> str:
 
 def _label(s: dict) -> str:
     name = f"{s['method']} ({s['qp_solver']})" if s["qp_solver"] else s["method"]
-    return f"{name} {_globalisation(s['alpha'], s['radius'])}"
+    return f"{name} {_globalisation(s['alpha'], s['radius'], s.get('intensify'))}"
 
 
 def write_report(rows: list[dict], out: Path, n_runs: int, workers: int,
@@ -224,7 +252,9 @@ def write_report(rows: list[dict], out: Path, n_runs: int, workers: int,
          "graph distance r of a random node and mixes α of a random chain in elsewhere); "
          "`restarts, then hopping α=0.3` is `hop_alpha=(1, 0.3)`: restarts for half the "
          "budget, then hopping from the best of them (`solvers.hopping."
-         "staged_basin_hopping`). "
+         "staged_basin_hopping`); `each new best polished by hopping α=a (patience p)` "
+         "adds `hop_intensify=(a, p)`: every new best minimum is first searched around by "
+         "hops of weight a until p in a row fail (iterated local search). "
          "F* = the best verified objective of any run" +
          (" or the given --best value" if best else "") + "; a hit = the run's best "
          f"verified minimum within {RTOL:g} (and {RTOL_MID:g}, {RTOL_LOOSE:g}) relative of "
@@ -241,9 +271,10 @@ def write_report(rows: list[dict], out: Path, n_runs: int, workers: int,
                  f"| {s['best']:.6f} | {s['median']:.6f} | {s['worst']:.6f} |")
     L += ["", "## SLSQP against SQP with the same globalisation: ERT ratio SLSQP / SQP", ""]
     for grid in dict.fromkeys(s["grid"] for s in summ):
-        for glob in dict.fromkeys((s["alpha"], s["radius"]) for s in summ
+        for glob in dict.fromkeys((s["alpha"], s["radius"], s["intensify"]) for s in summ
                                   if s["grid"] == grid):
-            same = [s for s in summ if s["grid"] == grid and (s["alpha"], s["radius"]) == glob]
+            same = [s for s in summ if s["grid"] == grid
+                    and (s["alpha"], s["radius"], s["intensify"]) == glob]
             ours = next((s for s in same if s["method"] == "sqp"), None)
             if ours is None:
                 continue
@@ -281,6 +312,7 @@ def load_rows(path: Path) -> list[dict]:
             r["alpha"] = _alpha(r["alpha"])
             r["index"], r["feasible"] = int(r["index"]), r["feasible"] == "True"
             r["radius"] = _radius(r.get("radius"))  # absent in older CSVs: the whole chain
+            r["intensify"] = _intensify(r.get("intensify"))  # (absent in older CSVs: none)
             rows.append(r)
     return rows
 
@@ -298,8 +330,9 @@ def _budgets(text: str) -> dict:
 
 
 def _plan(text: str) -> tuple:
-    """``--plan``: configurations ``method[/qp]:alpha[:radius]``, comma-separated; stage
-    weights joined by ``|`` (``sqp/daqp:1,sqp/daqp:1|0.3,slsqp:0.02:2``)."""
+    """``--plan``: configurations ``method[/qp]:alpha[+a/p][:radius]``, comma-separated;
+    stage weights joined by ``|``, ``+a/p`` the intensification ``(a, p)``
+    (``sqp/daqp:1,sqp/daqp:1|0.3,sqp/daqp:1+0.5/15,slsqp:0.02:2``)."""
     from solvers.hopping import check_options
 
     out = []
@@ -309,15 +342,20 @@ def _plan(text: str) -> tuple:
             if len(parts) not in (2, 3) or not parts[0]:
                 raise ValueError
             method, _, qp = parts[0].partition("/")
-            alpha = _alpha(parts[1].split("|"))
+            weights, plus, polish = parts[1].partition("+")
+            alpha = _alpha(weights.split("|"))
+            intensify = _intensify(polish) if plus else None
+            if plus and intensify is None:
+                raise ValueError("'+' needs a/p, e.g. 1+0.5/15")
             radius = int(parts[2]) if len(parts) == 3 else None
-            check_options(1, alpha, None, radius)
+            check_options(1, alpha, None, radius, intensify)
         except ValueError as exc:
             raise argparse.ArgumentTypeError(
-                f"a configuration looks like 'sqp/daqp:1', 'sqp/daqp:1|0.3' or "
-                f"'slsqp:0.02:2' (method[/qp]:alpha[:radius]), not {item!r}"
+                f"a configuration looks like 'sqp/daqp:1', 'sqp/daqp:1|0.3', "
+                f"'sqp/daqp:1+0.5/15' or 'slsqp:0.02:2' "
+                f"(method[/qp]:alpha[+a/p][:radius]), not {item!r}"
                 + (f" ({exc})" if str(exc) else "")) from None
-        out.append((method, qp, alpha, radius))
+        out.append((method, qp, alpha, radius, intensify))
     if not out:
         raise argparse.ArgumentTypeError("--plan: give at least one configuration")
     return tuple(out)
@@ -332,7 +370,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--workers", type=positive_int, default=1)
     p.add_argument("--plan", type=_plan, default=PLAN,
                    help="configurations to run (default: all), e.g. "
-                        "'sqp/daqp:1,sqp/daqp:1|0.3,slsqp:0.02:2' (method[/qp]:alpha[:radius])")
+                        "'sqp/daqp:1,sqp/daqp:1|0.3,sqp/daqp:1+0.5/15,slsqp:0.02:2' "
+                        "(method[/qp]:alpha[+a/p][:radius])")
     p.add_argument("--best", type=best_known_values, default={},
                    help="best known values from elsewhere, e.g. '10x10=116.0028'")
     p.add_argument("--merge", default=None,

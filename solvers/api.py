@@ -83,7 +83,7 @@ def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str 
                    starts: int = 1, seed: int = 0, x0=None, tol: float = 1e-8,
                    time_limit: float | None = None, blas_threads: int | str | None = "auto",
                    hops: int = 0, hop_alpha: float | tuple = 0.8, hop_patience: int | None = None,
-                   hop_radius: int | None = None,
+                   hop_radius: int | None = None, hop_intensify: tuple | None = None,
                    **options) -> DesignResult:
     """Design the pursuer minimising the mean meeting time (Problem 1).
 
@@ -127,6 +127,11 @@ def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str 
         ``r``: a hop redraws the flows within graph distance ``r`` of a random node and
         mixes ``hop_alpha`` (small, e.g. 0.02) of a random chain in elsewhere
         (:class:`solvers.hopping.BallPerturbation`).
+    hop_intensify : (float, int), optional
+        ``(α_i, p)``: every new best minimum of the hopping is first searched around by
+        an inner hopping with weight ``α_i`` until ``p`` hops in a row fail to improve it
+        (iterated local search; ``hop_alpha=1, hop_intensify=(0.5, 15)`` is restarts,
+        each new best polished by ``α = 0.5`` hops).
 
     Returns
     -------
@@ -139,7 +144,7 @@ def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str 
     if method not in METHODS:
         raise UnknownMethodError(f"unknown method {method!r}; available: {available_methods()}")
     mod, fixed = METHODS[method]
-    check_options(hops, hop_alpha, hop_patience, hop_radius)
+    check_options(hops, hop_alpha, hop_patience, hop_radius, hop_intensify)
     if mod is ipopt_casadi and not ipopt_casadi.available():
         raise UnknownMethodError("IPOPT needs casadi (pip install casadi)")
     t0 = time.perf_counter()
@@ -164,7 +169,7 @@ def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str 
         best = _run_starts(problem, mod, pts, kw, time_limit, t0,
                            hopping={"hops": hops, "alpha": hop_alpha,
                                     "patience": hop_patience, "seed": seed,
-                                    "radius": hop_radius})
+                                    "radius": hop_radius, "intensify": hop_intensify})
     best.extras["total_seconds"] = time.perf_counter() - t0
     return best
 
@@ -183,7 +188,8 @@ def _run_starts(problem, mod, pts, kw, time_limit, t0, hopping) -> DesignResult:
             res = staged_basin_hopping(problem, local, x, hops=hopping["hops"],
                                        alpha=hopping["alpha"], patience=hopping["patience"],
                                        seed=(hopping["seed"], i), time_limit=left,
-                                       radius=hopping["radius"])
+                                       radius=hopping["radius"],
+                                       intensify=hopping["intensify"])
         else:
             res = mod.solve(problem, x, time_limit=left, start=label, **kw)
         summaries.append({"start": label, "objective": res.objective, "status": res.status,

@@ -49,6 +49,19 @@ def _alphas(text: str):
     return vals[0] if len(vals) == 1 else tuple(vals)
 
 
+def _intensify(text: str) -> tuple[float, int]:
+    """``--hop-intensify``: ``ALPHA,PATIENCE``, e.g. ``0.5,15``."""
+    from solvers.hopping import check_intensify
+
+    try:
+        a, p = text.split(",")
+        return check_intensify((float(a), int(p)))
+    except ValueError as exc:  # (InvalidOptionError is a ValueError)
+        raise argparse.ArgumentTypeError(
+            f"expected ALPHA,PATIENCE (e.g. 0.5,15), not {text!r}"
+            + (f": {exc}" if "intensify" in str(exc) else "")) from None
+
+
 def _threads(text: str):
     """``--blas-threads``: ``auto``, ``none`` or a positive integer."""
     if text in ("auto", "none"):
@@ -102,7 +115,8 @@ def _cmd(args) -> int:
                          time_limit=args.time_limit,
                          blas_threads=args.blas_threads, hops=args.hops,
                          hop_alpha=args.hop_alpha, hop_patience=args.hop_patience,
-                         hop_radius=args.hop_radius, **extra)
+                         hop_radius=args.hop_radius, hop_intensify=args.hop_intensify,
+                         **extra)
     if args.save:
         p = Path(args.save)
         if p.suffix == ".csv":
@@ -159,6 +173,10 @@ def register(subparsers) -> None:
     p.add_argument("--hop-radius", type=int, default=None,
                    help="ball move: redraw the flows within this graph distance of a "
                         "random node, --hop-alpha (e.g. 0.02) of a random chain elsewhere")
+    p.add_argument("--hop-intensify", type=_intensify, default=None,
+                   help="ALPHA,PATIENCE: search around every new best minimum by hops of "
+                        "weight ALPHA until PATIENCE in a row fail, e.g. --hop-alpha 1 "
+                        "--hop-intensify 0.5,15 (restarts, each new best polished)")
     p.add_argument("--symmetry", default=None,
                    help="SQP on the subspace fixed by this symmetry class of F only "
                         "(names from --list-symmetries; meetingtime.symmetry)")

@@ -29,6 +29,18 @@ the feasible chain ``P' = Π_p^{-1} W'``; ``α`` (small, e.g. 0.02) keeps every 
 positive.  This is the "large neighbourhood" move of local search.  With the whole graph
 as the ball it is a restart; with the empty ball (``radius=None``) it is the move above.
 
+*Intensification* (``intensify = (α_i, p)``) searches around every new best minimum
+before the hopping goes on: each time a local solve ends lower than the incumbent, an
+inner monotonic hopping with weight ``α_i`` starts from that minimum and runs until ``p``
+hops in a row fail to improve it; the outer hopping then continues from the lowest minimum
+found.  With ``α = 1`` outside (restarts) this is iterated local search with restarts
+(Lourenço, Martin & Stützle 2003): restarts find the funnel, the inner hops its floor.
+On the 8 x 8 grid the near-best minima are a cluster (72.975975, 72.976366, 72.979503,
+72.980916, 72.983095: within 1e-4 of each other) that restarts reach in every 240 s run
+but whose lowest member they reach in 4 of 10 (``bench/results/hopping_budget.md``); from
+72.979503, ``α = 0.5`` hops reach 72.975975 in 1–11 hops (12 of 12 seeds, ad hoc), where
+``α = 0.1`` hops return to the same minimum (0 of 3 in 60 hops).
+
 *Stages* (``alpha = (α_1, ..., α_L)``, :func:`staged_basin_hopping`) run basin hopping
 with ``α_1``, then with ``α_2`` from the best minimum found, and so on, the budget split
 evenly over the stages.  ``(1, 0.3)`` is restarts, then hopping near the best restart: on
@@ -60,7 +72,7 @@ from meetingtime import InvalidOptionError, PursuerProblem
 from .result import DesignResult, restore_feasibility
 
 __all__ = ["IMPROVE_RTOL", "BallPerturbation", "ChainPerturbation", "alphas_of",
-           "basin_hopping", "check_options", "staged_basin_hopping"]
+           "basin_hopping", "check_intensify", "check_options", "staged_basin_hopping"]
 
 IMPROVE_RTOL = 1e-9  # a hop's minimum replaces the incumbent only if lower by this (relative)
 
@@ -114,9 +126,28 @@ def alphas_of(alpha) -> tuple[float, ...]:
                                  f"not {alpha!r}") from None
 
 
+def check_intensify(intensify) -> tuple[float, int] | None:
+    """``intensify`` as ``(α, patience)`` (``None``: no intensification); raise
+    :class:`meetingtime.InvalidOptionError` if it is not a weight in ``(0, 1]`` and an
+    integer patience ``>= 1``."""
+    if intensify is None:
+        return None
+    try:
+        a, p = intensify
+        a = float(a)
+        ok = 0 < a <= 1 and float(p) == int(p) and int(p) >= 1 and not isinstance(p, bool)
+    except (TypeError, ValueError):
+        ok = False
+    if not ok:
+        raise InvalidOptionError("intensify must be (alpha, patience) with 0 < alpha <= 1 "
+                                 f"and an integer patience >= 1, not {intensify!r}")
+    return a, int(p)
+
+
 def check_options(hops: int, alpha, patience: int | None,
-                  radius: int | None = None) -> None:
+                  radius: int | None = None, intensify=None) -> None:
     """Raise :class:`meetingtime.InvalidOptionError` for hopping options out of range."""
+    check_intensify(intensify)
     if radius is not None and (isinstance(radius, bool) or not isinstance(radius, int | np.integer)
                                or radius < 0):
         raise InvalidOptionError(f"hop radius must be an integer >= 0 (or None), not {radius!r}")
@@ -133,7 +164,8 @@ def check_options(hops: int, alpha, patience: int | None,
 
 def basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops: int,
                   alpha: float = 0.8, patience: int | None = None, seed=0,
-                  time_limit: float | None = None, radius: int | None = None) -> DesignResult:
+                  time_limit: float | None = None, radius: int | None = None,
+                  intensify: tuple[float, int] | None = None) -> DesignResult:
     """Monotonic basin hopping from ``x0`` with the local method ``local``.
 
     Parameters
@@ -155,18 +187,28 @@ def basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops: int,
         Seed of the perturbations (``numpy.random.default_rng(seed)``).
     time_limit : float, optional
         Wall-clock budget for all the local solves; the hop that exceeds it is the last.
+    intensify : (float, int), optional
+        ``(α_i, p)``: every local minimum lower than the incumbent is first searched
+        around by an inner monotonic hopping with weight ``α_i`` (whole-chain move) until
+        ``p`` hops in a row fail to improve it (module docstring); its solves are counted
+        in the hops done, not against ``hops``.  Inner seeds come from a stream of their own
+        (``SeedSequence(seed).spawn(2)[1]``), so the outer perturbations stay those of
+        the run without intensification until the incumbents differ.
 
     Returns
     -------
     DesignResult
         The local result with the lowest verified objective, with ``extras["hopping"]``:
-        ``hops`` (done), ``accepted``, ``message``, ``seconds`` (all hops), ``nfev`` and
-        ``ngev`` (all hops) and ``history``: one record per local solve (``hop``,
-        ``objective``, ``status``, ``accepted``, ``best``, ``seconds`` since the start).
+        ``hops`` (done, inner ones included), ``accepted``, ``message``, ``seconds`` (all
+        hops), ``nfev`` and ``ngev`` (all hops) and ``history``: one record per local
+        solve (``hop``, ``objective``, ``status``, ``accepted``, ``best``, ``seconds``
+        since the start; ``inner`` true for an intensification's solve).
     """
     check_options(hops, alpha, patience, radius)
+    intensify = check_intensify(intensify)
     t0 = time.perf_counter()
     rng = np.random.default_rng(seed)
+    inner_seeds = np.random.default_rng(np.random.SeedSequence(seed).spawn(2)[1])
     history: list[dict] = []
     first: list[DesignResult] = []  # the first local result
     last: list[DesignResult] = []   # the latest local result
@@ -175,17 +217,43 @@ def basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops: int,
     def left() -> float | None:
         return None if time_limit is None else max(0.0, time_limit - (time.perf_counter() - t0))
 
+    def verified(res: DesignResult) -> bool:
+        return bool(res.success and res.verification.feasible and np.isfinite(res.objective))
+
     def minimizer(fun, x, *args, **kwargs):
         res = local(np.asarray(x, float), left())
-        ok = res.success and res.verification.feasible and np.isfinite(res.objective)
-        last[:] = [res]
+        ok = verified(res)
         first[:] = first or [res]
         history.append({"hop": len(history), "objective": res.objective, "status": res.status,
                         "accepted": None, "seconds": time.perf_counter() - t0,
                         "nfev": res.nfev, "ngev": res.ngev})
+        f_inc = best[0].objective if best else np.inf
+        if intensify is not None and ok and lower(res.objective, None, f_inc, None) \
+                and (time_limit is None or left() > 0):
+            res = _intensify(res)
+        last[:] = [res]
         return so.OptimizeResult(x=problem.from_matrix(res.P),
-                                 fun=res.objective if ok else np.inf, success=ok,
-                                 nfev=res.nfev, njev=res.ngev)
+                                 fun=res.objective if verified(res) else np.inf,
+                                 success=verified(res), nfev=res.nfev, njev=res.ngev)
+
+    def _intensify(res: DesignResult) -> DesignResult:
+        """Inner hopping from the new minimum ``res``; its records join ``history``."""
+        outer = history[-1]
+        outer["accepted"], outer["best"] = True, res.objective  # (a new best, now)
+        offset = outer["seconds"]
+        calls = []
+
+        def inner_local(x_, limit):  # the inner hopping's first solve is ``res`` itself
+            calls.append(1)
+            return res if len(calls) == 1 else local(x_, limit)
+
+        inner = basin_hopping(problem, inner_local, problem.from_matrix(res.P), hops=hops,
+                              alpha=intensify[0], patience=intensify[1],
+                              seed=int(inner_seeds.integers(2**63 - 1)), time_limit=left())
+        for h in inner.extras["hopping"]["history"][1:]:  # ([0]: ``res`` itself, not solved)
+            history.append({**h, "hop": len(history), "inner": True,
+                            "seconds": offset + h["seconds"]})
+        return inner if verified(inner) and inner.objective <= res.objective else res
 
     def lower(f_new, x_new, f_old, x_old):
         # a new minimum only if lower by more than rounding: the same minimum reached
@@ -197,8 +265,10 @@ def basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops: int,
     def callback(x, f, accept):
         if accept and np.isfinite(f):
             best[:] = last
-        history[-1]["accepted"] = bool(accept and np.isfinite(f))
-        history[-1]["best"] = best[0].objective if best else np.inf
+        h = history[-1]
+        if not h.get("inner"):  # (an intensification's records are complete)
+            h["accepted"] = bool(accept and np.isfinite(f))
+            h["best"] = best[0].objective if best else np.inf
         return time_limit is not None and time.perf_counter() - t0 >= time_limit
 
     out = so.basinhopping(
@@ -226,13 +296,14 @@ def basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops: int,
 def staged_basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops: int,
                          alpha, patience: int | None = None, seed=0,
                          time_limit: float | None = None,
-                         radius: int | None = None) -> DesignResult:
+                         radius: int | None = None, intensify=None) -> DesignResult:
     """:func:`basin_hopping` in stages, one per weight of ``alpha = (α_1, ..., α_L)``.
 
     Stage ``s`` hops with ``α_s`` from the best minimum of the stages before it, with an
     even share of what is left of the budget (``time_limit / (L - s + 1)`` of the
     remaining seconds, ``hops // L`` hops, the last stage the rest) and the seed
     ``(*seed, s)``.  A single weight is plain :func:`basin_hopping` with ``seed``.
+    ``intensify`` applies in every stage.
 
     Returns
     -------
@@ -245,11 +316,11 @@ def staged_basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops
         ``best`` over the whole run).
     """
     alphas = alphas_of(alpha)
-    check_options(hops, alphas, patience, radius)
+    check_options(hops, alphas, patience, radius, intensify)
     if len(alphas) == 1:
         return basin_hopping(problem, local, x0, hops=hops, alpha=alphas[0],
                              patience=patience, seed=seed, time_limit=time_limit,
-                             radius=radius)
+                             radius=radius, intensify=intensify)
     t0 = time.perf_counter()
     base = tuple(np.atleast_1d(seed).tolist())
     best, history, x = None, [], np.asarray(x0, float)
@@ -261,7 +332,8 @@ def staged_basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops
             hops - (len(alphas) - 1) * (hops // len(alphas))
         offset = time.perf_counter() - t0
         res = basin_hopping(problem, local, x, hops=n_hops, alpha=a, patience=patience,
-                            seed=(*base, s), time_limit=left, radius=radius)
+                            seed=(*base, s), time_limit=left, radius=radius,
+                            intensify=intensify)
         f_before = best.objective if best is not None else np.inf
         n_done += res.extras["hopping"]["hops"]
         n_accepted += res.extras["hopping"]["accepted"]

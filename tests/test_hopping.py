@@ -288,21 +288,27 @@ def test_staged_configuration_in_the_report_and_its_csv(tmp_path):
                 "seconds": 10.0, "hops": 3, "radius": None,
                 "trajectory": ";".join(f"{t}:{f}" for t, f in traj)}
 
-    rows = [row(1.0, 0, [(1.0, 11.0)]), row((1.0, 0.3), 0, [(1.0, 11.0), (6.0, 10.0)])]
+    rows = [row(1.0, 0, [(1.0, 11.0)]), row((1.0, 0.3), 0, [(1.0, 11.0), (6.0, 10.0)]),
+            {**row(1.0, 0, [(2.0, 10.0)]), "intensify": (0.5, 15)}]
     _, summ = summarise(rows)
-    assert [(s["alpha"], s["hits"]) for s in summ] == [(1.0, 0), ((1.0, 0.3), 1)]
+    assert [(s["alpha"], s["intensify"], s["hits"]) for s in summ] == [
+        (1.0, None, 0), ((1.0, 0.3), None, 1), (1.0, (0.5, 15), 1)]
     write_report(rows, tmp_path, n_runs=1, workers=1)
     text = (tmp_path / "hopping.md").read_text()
     assert "| g | 10.000000 | sqp (daqp) restarts, then hopping α=0.3 | 1 |" in text
+    assert ("| g | 10.000000 | sqp (daqp) restarts, each new best polished by hopping α=0.5 "
+            "(patience 15) | 1 |") in text
     back = load_rows(tmp_path / "hopping.csv")
-    assert [r["alpha"] for r in back] == [1.0, (1.0, 0.3)]
-    assert _plan("sqp/daqp:1,sqp/daqp:1|0.3,slsqp:0.02:2") == (
-        ("sqp", "daqp", 1.0, None), ("sqp", "daqp", (1.0, 0.3), None),
-        ("slsqp", "", 0.02, 2))
+    assert [(r["alpha"], r["intensify"]) for r in back] == [
+        (1.0, None), ((1.0, 0.3), None), (1.0, (0.5, 15))]
+    assert _plan("sqp/daqp:1,sqp/daqp:1|0.3,sqp/daqp:1+0.5/15,slsqp:0.02:2") == (
+        ("sqp", "daqp", 1.0, None, None), ("sqp", "daqp", (1.0, 0.3), None, None),
+        ("sqp", "daqp", 1.0, None, (0.5, 15)), ("slsqp", "", 0.02, 2, None))
 
 
 @pytest.mark.parametrize("text", ["sqp", "sqp/daqp:0", "sqp/daqp:1|1.5", "sqp:x",
-                                  ":1", "sqp:1:-1", ""])
+                                  ":1", "sqp:1:-1", "", "sqp:1+", "sqp:1+0.5",
+                                  "sqp:1+1.5/3", "sqp:1+0.5/0"])
 def test_bench_hopping_rejects_a_bad_plan_with_a_usage_error(text, capsys):
     with pytest.raises(SystemExit) as exc:
         main(["bench", "hopping", "--plan", text, "--from-csv", "none.csv"])
