@@ -39,7 +39,10 @@ On the 8 x 8 grid the near-best minima are a cluster (72.975975, 72.976366, 72.9
 72.980916, 72.983095: within 1e-4 of each other) that restarts reach in every 240 s run
 but whose lowest member they reach in 4 of 10 (``bench/results/hopping_budget.md``); from
 72.979503, ``α = 0.5`` hops reach 72.975975 in 1–11 hops (12 of 12 seeds, ad hoc), where
-``α = 0.1`` hops return to the same minimum (0 of 3 in 60 hops).
+``α = 0.1`` hops return to the same minimum (0 of 3 in 60 hops).  Measured
+(``bench/results/hopping_intensify.md``, restarts with ``intensify=(0.5, 15)``, 10 runs of
+240 s): the best known in 9 of 10 runs at 8 x 8 (plain restarts: 4 of 10) and 7 of 10 at
+10 x 10 (6 of 10), whose misses end in a funnel the polish does not leave.
 
 *Stages* (``alpha = (α_1, ..., α_L)``, :func:`staged_basin_hopping`) run basin hopping
 with ``α_1``, then with ``α_2`` from the best minimum found, and so on, the budget split
@@ -190,10 +193,11 @@ def basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops: int,
     intensify : (float, int), optional
         ``(α_i, p)``: every local minimum lower than the incumbent is first searched
         around by an inner monotonic hopping with weight ``α_i`` (whole-chain move) until
-        ``p`` hops in a row fail to improve it (module docstring); its solves are counted
-        in the hops done, not against ``hops``.  Inner seeds come from a stream of their own
-        (``SeedSequence(seed).spawn(2)[1]``), so the outer perturbations stay those of
-        the run without intensification until the incumbents differ.
+        ``p`` hops in a row fail to improve it (module docstring), or the time is up; its
+        solves are counted in the hops done, not against ``hops``.  Inner seeds come
+        from a stream of their own (``SeedSequence(seed).spawn(2)[1]``): the outer draws
+        are those of the run without intensification (with ``α = 1`` the very same
+        restarts).
 
     Returns
     -------
@@ -247,7 +251,7 @@ def basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops: int,
             calls.append(1)
             return res if len(calls) == 1 else local(x_, limit)
 
-        inner = basin_hopping(problem, inner_local, problem.from_matrix(res.P), hops=hops,
+        inner = basin_hopping(problem, inner_local, problem.from_matrix(res.P), hops=10**9,
                               alpha=intensify[0], patience=intensify[1],
                               seed=int(inner_seeds.integers(2**63 - 1)), time_limit=left())
         for h in inner.extras["hopping"]["history"][1:]:  # ([0]: ``res`` itself, not solved)

@@ -190,12 +190,76 @@ def test_staged_hopping_continues_from_the_best_of_each_stage():
         [h["objective"] for h in ref.extras["hopping"]["history"]], rel=1e-12)
 
 
+def test_intensification_polishes_each_new_best_and_keeps_the_outer_stream():
+    """A scripted landscape: the outer solves give 10, 12, 8 and each new best (10, 8)
+    is searched around by inner hops (patience 2) that give 9, 9.5, 9.2 and 8.5, 8.1.
+    The records are in the order solved, inner ones flagged, with the right ``accepted``
+    and ``best``; the result is the lowest (8); the outer restarts are the very chains of
+    the run without intensification, and the inner hops are ``α``-moves of the inner
+    incumbent with seeds from their own stream."""
+    prob = PROB4
+    base = sqp.solve(prob, prob.random_feasible(0), qp_solver="daqp", tol=1e-8)
+    script = iter([10.0, 9.0, 9.5, 9.2, 12.0, 8.0, 8.5, 8.1])
+    calls = []
+
+    def local(x, limit):
+        calls.append(x.copy())
+        return dataclasses.replace(base, objective=next(script))
+
+    res = basin_hopping(prob, local, prob.random_feasible(1), hops=2, alpha=1.0, seed=4,
+                        intensify=(0.3, 2))
+    hist = res.extras["hopping"]["history"]
+    assert len(calls) == len(hist) == 8 and res.extras["hopping"]["hops"] == 7
+    assert [h["objective"] for h in hist] == [10.0, 9.0, 9.5, 9.2, 12.0, 8.0, 8.5, 8.1]
+    assert [bool(h.get("inner")) for h in hist] == [0, 1, 1, 1, 0, 0, 1, 1]
+    assert [h["accepted"] for h in hist] == [True, True, False, False, False, True, False,
+                                             False]
+    assert [h["best"] for h in hist] == [10.0, 9.0, 9.0, 9.0, 9.0, 8.0, 8.0, 8.0]
+    assert res.objective == 8.0 and res.extras["hopping"]["accepted"] == 2
+    assert all(t2 >= t1 for t1, t2 in itertools.pairwise(h["seconds"] for h in hist))
+    # the outer moves: restarts drawn from default_rng(seed), as without intensification
+    outer = np.random.default_rng(4)
+    for i in (4, 5):
+        expect = restore_feasibility(prob, prob.random_feasible(int(outer.integers(2**31 - 1))))
+        assert np.allclose(calls[i], expect, atol=1e-12)
+    # the first inner move: (1 - α) x* + α x_rand, seeds from SeedSequence(seed).spawn(2)[1]
+    inner_seed = int(np.random.default_rng(np.random.SeedSequence(4).spawn(2)[1])
+                     .integers(2**63 - 1))
+    draw = int(np.random.default_rng(inner_seed).integers(2**31 - 1))
+    x_star = prob.from_matrix(base.P)
+    expect = restore_feasibility(prob, 0.7 * x_star + 0.3 * prob.random_feasible(draw))
+    assert np.allclose(calls[1], expect, atol=1e-12)
+
+
+def test_intensified_restarts_on_6x6_through_design_pursuer_and_the_cli(capsys):
+    import json
+
+    prob = problem("grid:6x6")
+    res = design_pursuer(prob, method="sqp", qp_solver="daqp", hops=4, hop_alpha=1.0,
+                         hop_intensify=(0.5, 3), seed=0)
+    hist = res.extras["hopping"]["history"]
+    assert any(h.get("inner") for h in hist)  # the first minimum is a new best: polished
+    assert res.objective == pytest.approx(min(h["objective"] for h in hist), rel=1e-12)
+    assert res.verification.feasible and res.success
+    assert main(["design", "--graph", "grid:3x3", "--qp-solver", "daqp", "--hops", "1",
+                 "--hop-alpha", "1", "--hop-intensify", "0.5,2", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    # 3 x 3 has one minimum: the first solve, 2 failed inner hops, one restart
+    assert [bool(h.get("inner")) for h in out["hopping"]["history"]] == [0, 1, 1, 0]
+    for bad in ("0.5", "0,3", "0.5,0", "0.5,x", "1.5,2"):
+        with pytest.raises(SystemExit):
+            main(["design", "--graph", "grid:3x3", "--hop-intensify", bad])
+        assert "--hop-intensify" in capsys.readouterr().err
+
+
 def test_bad_hopping_options_are_clear_errors():
     prob = problem("grid:3x3")
     for kw in ({"hop_alpha": 0.0}, {"hop_alpha": 1.5}, {"hops": -1},
                {"hops": 2, "hop_patience": 0}, {"hops": 2, "hop_radius": -1},
                {"hops": 2, "hop_radius": 1.5}, {"hop_alpha": (1.0, 0.0)},
-               {"hop_alpha": ()}, {"hop_alpha": "x"}):
+               {"hop_alpha": ()}, {"hop_alpha": "x"}, {"hop_intensify": (0.0, 3)},
+               {"hop_intensify": (0.5, 0)}, {"hop_intensify": (0.5, 1.5)},
+               {"hop_intensify": 0.5}, {"hop_intensify": (0.5, True)}):
         with pytest.raises(mt.InvalidOptionError):
             design_pursuer(prob, method="sqp", qp_solver="daqp", **{"hops": 1, **kw})
     assert issubclass(mt.InvalidOptionError, ValueError)
