@@ -130,8 +130,10 @@ def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str 
     hop_intensify : (float, int), optional
         ``(α_i, p)``: every new best minimum of the hopping is first searched around by
         an inner hopping with weight ``α_i`` until ``p`` hops in a row fail to improve it
-        (iterated local search; ``hop_alpha=1, hop_intensify=(0.5, 15)`` is restarts,
-        each new best polished by ``α = 0.5`` hops).
+        (iterated local search; ``hop_alpha=1, hop_intensify=(0.5, 40)`` is restarts,
+        each new best polished by ``α = 0.5`` hops:
+        ``bench/results/hopping_intensify40.md``).  With ``hops=0`` it polishes each
+        start's minimum.
 
     Returns
     -------
@@ -181,7 +183,7 @@ def _run_starts(problem, mod, pts, kw, time_limit, t0, hopping) -> DesignResult:
         if left is not None and left <= 0 and best is not None:
             break  # the first start always runs
         t_start = time.perf_counter()
-        if hopping["hops"] > 0:
+        if hopping["hops"] > 0 or hopping["intensify"] is not None:
             def local(x_, limit, label=label):
                 return mod.solve(problem, x_, time_limit=limit, start=label, **kw)
 

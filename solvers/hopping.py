@@ -42,7 +42,8 @@ but whose lowest member they reach in 4 of 10 (``bench/results/hopping_budget.md
 ``α = 0.1`` hops return to the same minimum (0 of 3 in 60 hops).  Measured
 (``bench/results/hopping_intensify.md``, restarts with ``intensify=(0.5, 15)``, 10 runs of
 240 s): the best known in 9 of 10 runs at 8 x 8 (plain restarts: 4 of 10) and 7 of 10 at
-10 x 10 (6 of 10), whose misses end in a funnel the polish does not leave.
+10 x 10 (6 of 10), whose misses end in a funnel the polish does not leave; with
+``intensify=(0.5, 40)`` in 10 of 10 at 8 x 8 (``bench/results/hopping_intensify40.md``).
 
 *Stages* (``alpha = (α_1, ..., α_L)``, :func:`staged_basin_hopping`) run basin hopping
 with ``α_1``, then with ``α_2`` from the best minimum found, and so on, the budget split

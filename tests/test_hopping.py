@@ -246,6 +246,10 @@ def test_intensified_restarts_on_6x6_through_design_pursuer_and_the_cli(capsys):
     out = json.loads(capsys.readouterr().out)
     # 3 x 3 has one minimum: the first solve, 2 failed inner hops, one restart
     assert [bool(h.get("inner")) for h in out["hopping"]["history"]] == [0, 1, 1, 0]
+    # hops=0: no restarts, but the start's minimum is still polished (not silently ignored)
+    one = design_pursuer(problem("grid:3x3"), method="sqp", qp_solver="daqp",
+                         hop_intensify=(0.5, 2))
+    assert [bool(h.get("inner")) for h in one.extras["hopping"]["history"]] == [0, 1, 1]
     for bad in ("0.5", "0,3", "0.5,0", "0.5,x", "1.5,2"):
         with pytest.raises(SystemExit):
             main(["design", "--graph", "grid:3x3", "--hop-intensify", bad])
