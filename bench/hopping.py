@@ -85,21 +85,26 @@ def _radius(value) -> int | None:
     return None if value in (None, "") else int(value)
 
 
-def _intensify(value) -> tuple[float, int] | None:
+def _intensify(value) -> tuple[float, int, int | None] | None:
     """A configuration's intensification: ``None`` (or an empty CSV cell), or
-    ``(alpha, patience)`` (from a tuple, or a cell ``"0.5/15"`` or ``"(0.5, 15)"``)."""
+    ``(alpha, patience, radius)`` (from a tuple, or a cell ``"0.5/15"``, ``"0.02/15/4"``
+    or ``"(0.5, 15)"``; no radius: the whole-chain move)."""
     from solvers.hopping import check_intensify
 
     if value in (None, ""):
         return None
-    if isinstance(value, str):  # "0.5/15", or a tuple written as "(0.5, 15)"
-        a, p = value.strip().strip("()").replace(",", "/").split("/")
-        value = (float(a), int(p))
+    if isinstance(value, str):  # "0.5/15", "0.02/15/4", or a tuple written as "(0.5, 15)"
+        a, p, *r = value.strip().strip("()").replace(",", "/").split("/")
+        r = [v.strip() for v in r if v.strip() not in ("", "None")]
+        value = (float(a), int(p), *(int(v) for v in r))
     return check_intensify(value)
 
 
 def _intensify_cell(value) -> str:
-    return "" if value is None else f"{value[0]:g}/{value[1]}"
+    if value is None:
+        return ""
+    a, p, r = _intensify(value)
+    return f"{a:g}/{p}" + ("" if r is None else f"/{r}")
 
 
 def _alpha(value) -> float | tuple[float, ...]:
@@ -217,8 +222,9 @@ def summarise(rows: list[dict], best: dict | None = None) -> tuple[dict, list[di
 def _globalisation(alpha, radius: int | None = None, intensify=None) -> str:
     alpha = _alpha(alpha)
     if intensify is not None:
-        a, p = _intensify(intensify)
-        return (f"{_globalisation(alpha, radius)}, each new best polished by hopping "
+        a, p, r = _intensify(intensify)
+        inner = "hopping" if r is None else f"ball hopping r={r}"
+        return (f"{_globalisation(alpha, radius)}, each new best polished by {inner} "
                 f"α={a:g} (patience {p})")
     if isinstance(alpha, tuple):  # stages
         return ", then ".join(_globalisation(a, radius) for a in alpha)
@@ -330,9 +336,10 @@ def _budgets(text: str) -> dict:
 
 
 def _plan(text: str) -> tuple:
-    """``--plan``: configurations ``method[/qp]:alpha[+a/p][:radius]``, comma-separated;
-    stage weights joined by ``|``, ``+a/p`` the intensification ``(a, p)``
-    (``sqp/daqp:1,sqp/daqp:1|0.3,sqp/daqp:1+0.5/15,slsqp:0.02:2``)."""
+    """``--plan``: configurations ``method[/qp]:alpha[+a/p[/r]][:radius]``, comma-separated;
+    stage weights joined by ``|``, ``+a/p`` the intensification ``(a, p)`` (``+a/p/r``:
+    by ball hops of radius r) (``sqp/daqp:1,sqp/daqp:1|0.3,sqp/daqp:1+0.5/15,
+    sqp/daqp:1+0.02/15/4,slsqp:0.02:2``)."""
     from solvers.hopping import check_options
 
     out = []
@@ -346,14 +353,14 @@ def _plan(text: str) -> tuple:
             alpha = _alpha(weights.split("|"))
             intensify = _intensify(polish) if plus else None
             if plus and intensify is None:
-                raise ValueError("'+' needs a/p, e.g. 1+0.5/15")
+                raise ValueError("'+' needs a/p or a/p/r, e.g. 1+0.5/15 or 1+0.02/15/4")
             radius = int(parts[2]) if len(parts) == 3 else None
             check_options(1, alpha, None, radius, intensify)
         except ValueError as exc:
             raise argparse.ArgumentTypeError(
                 f"a configuration looks like 'sqp/daqp:1', 'sqp/daqp:1|0.3', "
-                f"'sqp/daqp:1+0.5/15' or 'slsqp:0.02:2' "
-                f"(method[/qp]:alpha[+a/p][:radius]), not {item!r}"
+                f"'sqp/daqp:1+0.5/15', 'sqp/daqp:1+0.02/15/4' or 'slsqp:0.02:2' "
+                f"(method[/qp]:alpha[+a/p[/r]][:radius]), not {item!r}"
                 + (f" ({exc})" if str(exc) else "")) from None
         out.append((method, qp, alpha, radius, intensify))
     if not out:

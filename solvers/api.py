@@ -127,9 +127,10 @@ def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str 
         ``r``: a hop redraws the flows within graph distance ``r`` of a random node and
         mixes ``hop_alpha`` (small, e.g. 0.02) of a random chain in elsewhere
         (:class:`solvers.hopping.BallPerturbation`).
-    hop_intensify : (float, int), optional
+    hop_intensify : (float, int) or (float, int, int), optional
         ``(α_i, p)``: every new best minimum of the hopping is first searched around by
-        an inner hopping with weight ``α_i`` until ``p`` hops in a row fail to improve it
+        an inner hopping with weight ``α_i`` until ``p`` hops in a row fail to improve it;
+        ``(α_i, p, r_i)``: by ball hops of radius ``r_i`` (``α_i`` elsewhere)
         (iterated local search; ``hop_alpha=1, hop_intensify=(0.5, 40)`` is restarts,
         each new best polished by ``α = 0.5`` hops:
         ``bench/results/hopping_intensify40.md``).  With ``hops=0`` it polishes each

@@ -49,16 +49,18 @@ def _alphas(text: str):
     return vals[0] if len(vals) == 1 else tuple(vals)
 
 
-def _intensify(text: str) -> tuple[float, int]:
-    """``--hop-intensify``: ``ALPHA,PATIENCE``, e.g. ``0.5,15``."""
+def _intensify(text: str) -> tuple[float, int, int | None]:
+    """``--hop-intensify``: ``ALPHA,PATIENCE[,RADIUS]``, e.g. ``0.5,15`` or ``0.02,15,4``."""
     from solvers.hopping import check_intensify
 
     try:
-        a, p = text.split(",")
-        return check_intensify((float(a), int(p)))
+        a, p, *r = text.split(",")
+        if len(r) > 1:
+            raise ValueError
+        return check_intensify((float(a), int(p), *(int(v) for v in r)))
     except ValueError as exc:  # (InvalidOptionError is a ValueError)
         raise argparse.ArgumentTypeError(
-            f"expected ALPHA,PATIENCE (e.g. 0.5,15), not {text!r}"
+            f"expected ALPHA,PATIENCE[,RADIUS] (e.g. 0.5,15 or 0.02,15,4), not {text!r}"
             + (f": {exc}" if "intensify" in str(exc) else "")) from None
 
 
@@ -174,9 +176,10 @@ def register(subparsers) -> None:
                    help="ball move: redraw the flows within this graph distance of a "
                         "random node, --hop-alpha (e.g. 0.02) of a random chain elsewhere")
     p.add_argument("--hop-intensify", type=_intensify, default=None,
-                   help="ALPHA,PATIENCE: search around every new best minimum by hops of "
-                        "weight ALPHA until PATIENCE in a row fail, e.g. --hop-alpha 1 "
-                        "--hop-intensify 0.5,15 (restarts, each new best polished)")
+                   help="ALPHA,PATIENCE[,RADIUS]: search around every new best minimum by "
+                        "hops of weight ALPHA (ball hops of RADIUS) until PATIENCE in a row "
+                        "fail, e.g. --hop-alpha 1 --hop-intensify 0.5,15 (restarts, each new "
+                        "best polished)")
     p.add_argument("--symmetry", default=None,
                    help="SQP on the subspace fixed by this symmetry class of F only "
                         "(names from --list-symmetries; meetingtime.symmetry)")

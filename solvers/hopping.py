@@ -130,22 +130,27 @@ def alphas_of(alpha) -> tuple[float, ...]:
                                  f"not {alpha!r}") from None
 
 
-def check_intensify(intensify) -> tuple[float, int] | None:
-    """``intensify`` as ``(α, patience)`` (``None``: no intensification); raise
-    :class:`meetingtime.InvalidOptionError` if it is not a weight in ``(0, 1]`` and an
-    integer patience ``>= 1``."""
+def check_intensify(intensify) -> tuple[float, int, int | None] | None:
+    """``intensify`` as ``(α, patience, radius)`` (``None``: no intensification; a pair
+    ``(α, patience)`` has ``radius=None``, the whole-chain move); raise
+    :class:`meetingtime.InvalidOptionError` if it is not a weight in ``(0, 1]``, an integer
+    patience ``>= 1`` and a radius that is ``None`` or an integer ``>= 0``."""
     if intensify is None:
         return None
     try:
-        a, p = intensify
+        a, p, *rest = intensify
         a = float(a)
-        ok = 0 < a <= 1 and float(p) == int(p) and int(p) >= 1 and not isinstance(p, bool)
+        r = rest[0] if rest else None
+        ok = (0 < a <= 1 and float(p) == int(p) and int(p) >= 1 and not isinstance(p, bool)
+              and len(rest) <= 1 and (r is None or (isinstance(r, int | np.integer)
+                                                    and not isinstance(r, bool) and r >= 0)))
     except (TypeError, ValueError):
         ok = False
     if not ok:
-        raise InvalidOptionError("intensify must be (alpha, patience) with 0 < alpha <= 1 "
-                                 f"and an integer patience >= 1, not {intensify!r}")
-    return a, int(p)
+        raise InvalidOptionError("intensify must be (alpha, patience) or (alpha, patience, "
+                                 "radius) with 0 < alpha <= 1, an integer patience >= 1 and "
+                                 f"an integer radius >= 0 (or None), not {intensify!r}")
+    return a, int(p), None if r is None else int(r)
 
 
 def check_options(hops: int, alpha, patience: int | None,
@@ -169,7 +174,7 @@ def check_options(hops: int, alpha, patience: int | None,
 def basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops: int,
                   alpha: float = 0.8, patience: int | None = None, seed=0,
                   time_limit: float | None = None, radius: int | None = None,
-                  intensify: tuple[float, int] | None = None) -> DesignResult:
+                  intensify: tuple | None = None) -> DesignResult:
     """Monotonic basin hopping from ``x0`` with the local method ``local``.
 
     Parameters
@@ -191,10 +196,11 @@ def basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops: int,
         Seed of the perturbations (``numpy.random.default_rng(seed)``).
     time_limit : float, optional
         Wall-clock budget for all the local solves; the hop that exceeds it is the last.
-    intensify : (float, int), optional
-        ``(α_i, p)``: every local minimum lower than the incumbent is first searched
-        around by an inner monotonic hopping with weight ``α_i`` (whole-chain move) until
-        ``p`` hops in a row fail to improve it (module docstring), or the time is up; its
+    intensify : (float, int) or (float, int, int), optional
+        ``(α_i, p)`` or ``(α_i, p, r_i)``: every local minimum lower than the incumbent is
+        first searched around by an inner monotonic hopping with weight ``α_i`` (the
+        whole-chain move; with ``r_i`` the ball move of radius ``r_i``) until ``p`` hops in
+        a row fail to improve it (module docstring), or the time is up; its
         solves are counted in the hops done, not against ``hops``.  Inner seeds come
         from a stream of their own (``SeedSequence(seed).spawn(2)[1]``): the outer draws
         are those of the run without intensification (with ``α = 1`` the very same
@@ -253,7 +259,7 @@ def basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops: int,
             return res if len(calls) == 1 else local(x_, limit)
 
         inner = basin_hopping(problem, inner_local, problem.from_matrix(res.P), hops=10**9,
-                              alpha=intensify[0], patience=intensify[1],
+                              alpha=intensify[0], patience=intensify[1], radius=intensify[2],
                               seed=int(inner_seeds.integers(2**63 - 1)), time_limit=left())
         for h in inner.extras["hopping"]["history"][1:]:  # ([0]: ``res`` itself, not solved)
             history.append({**h, "hop": len(history), "inner": True,

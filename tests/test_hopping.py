@@ -231,6 +231,36 @@ def test_intensification_polishes_each_new_best_and_keeps_the_outer_stream():
     assert np.allclose(calls[1], expect, atol=1e-12)
 
 
+def test_intensification_by_ball_hops_moves_like_the_ball_perturbation():
+    """``intensify=(α, p, r)``: the inner hops are ball moves of radius ``r`` (weight α
+    elsewhere) with the inner stream's seed; the outer restarts are unchanged."""
+    prob = PROB4
+    base = sqp.solve(prob, prob.random_feasible(0), qp_solver="daqp", tol=1e-8)
+    script = iter([10.0, 11.0, 12.0, 13.0])
+    calls = []
+
+    def local(x, limit):
+        calls.append(x.copy())
+        return dataclasses.replace(base, objective=next(script))
+
+    res = basin_hopping(prob, local, prob.random_feasible(1), hops=1, alpha=1.0, seed=4,
+                        intensify=(0.02, 2, 1))
+    hist = res.extras["hopping"]["history"]
+    assert [bool(h.get("inner")) for h in hist] == [0, 1, 1, 0]
+    assert res.objective == 10.0
+    inner_seed = int(np.random.default_rng(np.random.SeedSequence(4).spawn(2)[1])
+                     .integers(2**63 - 1))
+    move = BallPerturbation(prob, 0.02, 1, np.random.default_rng(inner_seed))
+    assert np.allclose(calls[1], move(prob.from_matrix(base.P)), atol=1e-12)
+    outer = np.random.default_rng(4)
+    expect = restore_feasibility(prob, prob.random_feasible(int(outer.integers(2**31 - 1))))
+    assert np.allclose(calls[3], expect, atol=1e-12)
+    # a whole-chain polish draws another first move from the same seed
+    whole = restore_feasibility(prob, 0.98 * prob.from_matrix(base.P) + 0.02 * prob.random_feasible(
+        int(np.random.default_rng(inner_seed).integers(2**31 - 1))))
+    assert not np.allclose(calls[1], whole, atol=1e-6)
+
+
 def test_intensified_restarts_on_6x6_through_design_pursuer_and_the_cli(capsys):
     import json
 
@@ -250,7 +280,10 @@ def test_intensified_restarts_on_6x6_through_design_pursuer_and_the_cli(capsys):
     one = design_pursuer(problem("grid:3x3"), method="sqp", qp_solver="daqp",
                          hop_intensify=(0.5, 2))
     assert [bool(h.get("inner")) for h in one.extras["hopping"]["history"]] == [0, 1, 1]
-    for bad in ("0.5", "0,3", "0.5,0", "0.5,x", "1.5,2"):
+    from solvers.cli import _intensify
+
+    assert _intensify("0.02,15,4") == (0.02, 15, 4) and _intensify("0.5,15") == (0.5, 15, None)
+    for bad in ("0.5", "0,3", "0.5,0", "0.5,x", "1.5,2", "0.5,2,-1", "0.5,2,1,1"):
         with pytest.raises(SystemExit):
             main(["design", "--graph", "grid:3x3", "--hop-intensify", bad])
         assert "--hop-intensify" in capsys.readouterr().err
@@ -263,7 +296,9 @@ def test_bad_hopping_options_are_clear_errors():
                {"hops": 2, "hop_radius": 1.5}, {"hop_alpha": (1.0, 0.0)},
                {"hop_alpha": ()}, {"hop_alpha": "x"}, {"hop_intensify": (0.0, 3)},
                {"hop_intensify": (0.5, 0)}, {"hop_intensify": (0.5, 1.5)},
-               {"hop_intensify": 0.5}, {"hop_intensify": (0.5, True)}):
+               {"hop_intensify": 0.5}, {"hop_intensify": (0.5, True)},
+               {"hop_intensify": (0.5, 3, -1)}, {"hop_intensify": (0.5, 3, 1.5)},
+               {"hop_intensify": (0.5, 3, True)}, {"hop_intensify": (0.5, 3, 2, 2)}):
         with pytest.raises(mt.InvalidOptionError):
             design_pursuer(prob, method="sqp", qp_solver="daqp", **{"hops": 1, **kw})
     assert issubclass(mt.InvalidOptionError, ValueError)
@@ -357,26 +392,33 @@ def test_staged_configuration_in_the_report_and_its_csv(tmp_path):
                 "trajectory": ";".join(f"{t}:{f}" for t, f in traj)}
 
     rows = [row(1.0, 0, [(1.0, 11.0)]), row((1.0, 0.3), 0, [(1.0, 11.0), (6.0, 10.0)]),
-            {**row(1.0, 0, [(2.0, 10.0)]), "intensify": (0.5, 15)}]
+            {**row(1.0, 0, [(2.0, 10.0)]), "intensify": (0.5, 15)},
+            {**row(1.0, 0, [(3.0, 10.0)]), "intensify": (0.02, 15, 4)}]
     _, summ = summarise(rows)
     assert [(s["alpha"], s["intensify"], s["hits"]) for s in summ] == [
-        (1.0, None, 0), ((1.0, 0.3), None, 1), (1.0, (0.5, 15), 1)]
+        (1.0, None, 0), ((1.0, 0.3), None, 1), (1.0, (0.5, 15, None), 1),
+        (1.0, (0.02, 15, 4), 1)]
     write_report(rows, tmp_path, n_runs=1, workers=1)
     text = (tmp_path / "hopping.md").read_text()
     assert "| g | 10.000000 | sqp (daqp) restarts, then hopping α=0.3 | 1 |" in text
     assert ("| g | 10.000000 | sqp (daqp) restarts, each new best polished by hopping α=0.5 "
             "(patience 15) | 1 |") in text
+    assert ("| g | 10.000000 | sqp (daqp) restarts, each new best polished by ball hopping "
+            "r=4 α=0.02 (patience 15) | 1 |") in text
     back = load_rows(tmp_path / "hopping.csv")
     assert [(r["alpha"], r["intensify"]) for r in back] == [
-        (1.0, None), ((1.0, 0.3), None), (1.0, (0.5, 15))]
-    assert _plan("sqp/daqp:1,sqp/daqp:1|0.3,sqp/daqp:1+0.5/15,slsqp:0.02:2") == (
+        (1.0, None), ((1.0, 0.3), None), (1.0, (0.5, 15, None)), (1.0, (0.02, 15, 4))]
+    assert _plan("sqp/daqp:1,sqp/daqp:1|0.3,sqp/daqp:1+0.5/15,sqp/daqp:1+0.02/15/4,"
+                 "slsqp:0.02:2") == (
         ("sqp", "daqp", 1.0, None, None), ("sqp", "daqp", (1.0, 0.3), None, None),
-        ("sqp", "daqp", 1.0, None, (0.5, 15)), ("slsqp", "", 0.02, 2, None))
+        ("sqp", "daqp", 1.0, None, (0.5, 15, None)), ("sqp", "daqp", 1.0, None, (0.02, 15, 4)),
+        ("slsqp", "", 0.02, 2, None))
 
 
 @pytest.mark.parametrize("text", ["sqp", "sqp/daqp:0", "sqp/daqp:1|1.5", "sqp:x",
                                   ":1", "sqp:1:-1", "", "sqp:1+", "sqp:1+0.5",
-                                  "sqp:1+1.5/3", "sqp:1+0.5/0"])
+                                  "sqp:1+1.5/3", "sqp:1+0.5/0", "sqp:1+0.5/3/-1",
+                                  "sqp:1+0.5/3/1.5", "sqp:1+0.5/3/2/2"])
 def test_bench_hopping_rejects_a_bad_plan_with_a_usage_error(text, capsys):
     with pytest.raises(SystemExit) as exc:
         main(["bench", "hopping", "--plan", text, "--from-csv", "none.csv"])
