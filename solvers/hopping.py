@@ -44,6 +44,14 @@ but whose lowest member they reach in 4 of 10 (``bench/results/hopping_budget.md
 240 s): the best known in 9 of 10 runs at 8 x 8 (plain restarts: 4 of 10) and 7 of 10 at
 10 x 10 (6 of 10), whose misses end in a funnel the polish does not leave; with
 ``intensify=(0.5, 40)`` in 10 of 10 at 8 x 8 (``bench/results/hopping_intensify40.md``).
+``intensify=(α_i, p, r_i)`` polishes by ball hops of radius ``r_i`` instead: the near-best
+10 x 10 minima share their outer rings and differ in the interior (at 36–44 of the 100
+nodes), which a ball of radius 4 redraws; restarts with ``intensify=(0.02, 15, 4)`` reach
+the best known in 9 of 10 runs of 240 s (ERT 96.7 s, ``bench/results/hopping_ballpolish.md``)
+against 7 of 10 for restarts (169.7 s) and for ball hopping alone (244.0 s,
+``bench/results/hopping_ball4.md``, side by side; a separate run from the polish's).  At
+8 x 8 the same ball polish is no better than restarts (4 of 10,
+``bench/results/hopping_ballpolish8.md``): there the whole-chain polish is the one to use.
 
 *Stages* (``alpha = (α_1, ..., α_L)``, :func:`staged_basin_hopping`) run basin hopping
 with ``α_1``, then with ``α_2`` from the best minimum found, and so on, the budget split
