@@ -12,7 +12,7 @@ from threadpoolctl import threadpool_limits
 from meetingtime import PursuerProblem, UnknownMethodError, is_reversible, time_reversal
 
 from . import ipopt_casadi, mirror, scipy_methods, sqp
-from .hopping import check_options, staged_basin_hopping
+from .hopping import check_intensify, check_options, staged_basin_hopping
 from .result import DesignResult, restore_feasibility
 
 __all__ = ["METHODS", "available_methods", "design_pursuer", "starting_points"]
@@ -172,7 +172,8 @@ def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str 
         best = _run_starts(problem, mod, pts, kw, time_limit, t0,
                            hopping={"hops": hops, "alpha": hop_alpha,
                                     "patience": hop_patience, "seed": seed,
-                                    "radius": hop_radius, "intensify": hop_intensify})
+                                    "radius": hop_radius,
+                                    "intensify": check_intensify(hop_intensify)})
     best.extras["total_seconds"] = time.perf_counter() - t0
     return best
 

@@ -138,6 +138,11 @@ def alphas_of(alpha) -> tuple[float, ...]:
                                  f"not {alpha!r}") from None
 
 
+def _is_radius(r) -> bool:
+    """Whether ``r`` is a ball radius: ``None`` (no ball) or an integer ``>= 0``."""
+    return r is None or (isinstance(r, int | np.integer) and not isinstance(r, bool) and r >= 0)
+
+
 def check_intensify(intensify) -> tuple[float, int, int | None] | None:
     """``intensify`` as ``(α, patience, radius)`` (``None``: no intensification; a pair
     ``(α, patience)`` has ``radius=None``, the whole-chain move); raise
@@ -150,8 +155,7 @@ def check_intensify(intensify) -> tuple[float, int, int | None] | None:
         a = float(a)
         r = rest[0] if rest else None
         ok = (0 < a <= 1 and float(p) == int(p) and int(p) >= 1 and not isinstance(p, bool)
-              and len(rest) <= 1 and (r is None or (isinstance(r, int | np.integer)
-                                                    and not isinstance(r, bool) and r >= 0)))
+              and len(rest) <= 1 and _is_radius(r))
     except (TypeError, ValueError):
         ok = False
     if not ok:
@@ -165,8 +169,7 @@ def check_options(hops: int, alpha, patience: int | None,
                   radius: int | None = None, intensify=None) -> None:
     """Raise :class:`meetingtime.InvalidOptionError` for hopping options out of range."""
     check_intensify(intensify)
-    if radius is not None and (isinstance(radius, bool) or not isinstance(radius, int | np.integer)
-                               or radius < 0):
+    if not _is_radius(radius):
         raise InvalidOptionError(f"hop radius must be an integer >= 0 (or None), not {radius!r}")
     alphas = alphas_of(alpha)
     if not alphas:
