@@ -85,26 +85,38 @@ def _radius(value) -> int | None:
     return None if value in (None, "") else int(value)
 
 
-def _intensify(value) -> tuple[float, int, int | None] | None:
-    """A configuration's intensification: ``None`` (or an empty CSV cell), or
+def _intensify(value):
+    """A configuration's intensification: ``None`` (or an empty CSV cell), one polish
     ``(alpha, patience, radius)`` (from a tuple, or a cell ``"0.5/15"``, ``"0.02/15/4"``
-    or ``"(0.5, 15)"``; no radius: the whole-chain move)."""
+    or ``"(0.5, 15)"``; no radius: the whole-chain move), or several, in turn, as a tuple
+    of these (from a tuple of tuples, or a cell ``"0.02/15/4+0.5/15"``)."""
+    from meetingtime import InvalidOptionError
     from solvers.hopping import check_intensify
 
     if value in (None, ""):
         return None
-    if isinstance(value, str):  # "0.5/15", "0.02/15/4", or a tuple written as "(0.5, 15)"
-        a, p, *r = value.strip().strip("()").replace(",", "/").split("/")
-        r = [v.strip() for v in r if v.strip() not in ("", "None")]
-        value = (float(a), int(p), *(int(v) for v in r))
+    if isinstance(value, str) and value.strip().startswith("("):  # a tuple written out
+        import ast
+
+        try:
+            value = ast.literal_eval(value.strip())
+        except (ValueError, SyntaxError):
+            raise InvalidOptionError(f"not an intensification: {value!r}") from None
+    elif isinstance(value, str):  # "0.5/15", "0.02/15/4+0.5/15"
+        polishes = []
+        for part in value.split("+"):
+            a, p, *r = part.strip().strip("()").replace(",", "/").split("/")
+            r = [v.strip() for v in r if v.strip() not in ("", "None")]
+            polishes.append((float(a), int(p), *(int(v) for v in r)))
+        value = polishes
     return check_intensify(value)
 
 
 def _intensify_cell(value) -> str:
-    if value is None:
-        return ""
-    a, p, r = _intensify(value)
-    return f"{a:g}/{p}" + ("" if r is None else f"/{r}")
+    from solvers.hopping import polishes_of
+
+    return "+".join(f"{a:g}/{p}" + ("" if r is None else f"/{r}")
+                    for a, p, r in polishes_of(_intensify(value)))
 
 
 def _alpha(value) -> float | tuple[float, ...]:
@@ -222,10 +234,13 @@ def summarise(rows: list[dict], best: dict | None = None) -> tuple[dict, list[di
 def _globalisation(alpha, radius: int | None = None, intensify=None) -> str:
     alpha = _alpha(alpha)
     if intensify is not None:
-        a, p, r = _intensify(intensify)
-        inner = "hopping" if r is None else f"ball hopping r={r}"
-        return (f"{_globalisation(alpha, radius)}, each new best polished by {inner} "
-                f"α={a:g} (patience {p})")
+        from solvers.hopping import polishes_of
+
+        polishes = [("hopping" if r is None else f"ball hopping r={r}") + f" α={a:g} "
+                    f"(patience {p})" for a, p, r in polishes_of(_intensify(intensify))]
+        turn = ", in turn" if len(polishes) > 1 else ""
+        return (f"{_globalisation(alpha, radius)}, each new best polished by "
+                f"{', then '.join(polishes)}{turn}")
     if isinstance(alpha, tuple):  # stages
         return ", then ".join(_globalisation(a, radius) for a in alpha)
     if radius is not None:
@@ -260,7 +275,10 @@ def write_report(rows: list[dict], out: Path, n_runs: int, workers: int,
          "budget, then hopping from the best of them (`solvers.hopping."
          "staged_basin_hopping`); `each new best polished by hopping α=a (patience p)` "
          "adds `hop_intensify=(a, p)`: every new best minimum is first searched around by "
-         "hops of weight a until p in a row fail (iterated local search). "
+         "hops of weight a until p in a row fail (iterated local search); `ball hopping "
+         "r=…` polishes by ball hops, and `…, then …, in turn` runs the polishes in turn, "
+         "back to the first after any that lowers the minimum, until each fails (variable "
+         "neighbourhood descent). "
          "F* = the best verified objective of any run" +
          (" or the given --best value" if best else "") + "; a hit = the run's best "
          f"verified minimum within {RTOL:g} (and {RTOL_MID:g}, {RTOL_LOOSE:g}) relative of "
@@ -336,10 +354,11 @@ def _budgets(text: str) -> dict:
 
 
 def _plan(text: str) -> tuple:
-    """``--plan``: configurations ``method[/qp]:alpha[+a/p[/r]][:radius]``, comma-separated;
-    stage weights joined by ``|``, ``+a/p`` the intensification ``(a, p)`` (``+a/p/r``:
-    by ball hops of radius r) (``sqp/daqp:1,sqp/daqp:1|0.3,sqp/daqp:1+0.5/15,
-    sqp/daqp:1+0.02/15/4,slsqp:0.02:2``)."""
+    """``--plan``: configurations ``method[/qp]:alpha[+a/p[/r]...][:radius]``,
+    comma-separated; stage weights joined by ``|``, ``+a/p`` the intensification
+    ``(a, p)`` (``+a/p/r``: by ball hops of radius r; several ``+`` polishes run in turn)
+    (``sqp/daqp:1,sqp/daqp:1|0.3,sqp/daqp:1+0.5/15,sqp/daqp:1+0.02/15/4,
+    sqp/daqp:1+0.02/15/4+0.5/15,slsqp:0.02:2``)."""
     from solvers.hopping import check_options
 
     out = []
@@ -359,8 +378,9 @@ def _plan(text: str) -> tuple:
         except ValueError as exc:
             raise argparse.ArgumentTypeError(
                 f"a configuration looks like 'sqp/daqp:1', 'sqp/daqp:1|0.3', "
-                f"'sqp/daqp:1+0.5/15', 'sqp/daqp:1+0.02/15/4' or 'slsqp:0.02:2' "
-                f"(method[/qp]:alpha[+a/p[/r]][:radius]), not {item!r}"
+                f"'sqp/daqp:1+0.5/15', 'sqp/daqp:1+0.02/15/4', "
+                f"'sqp/daqp:1+0.02/15/4+0.5/15' or 'slsqp:0.02:2' "
+                f"(method[/qp]:alpha[+a/p[/r]...][:radius]), not {item!r}"
                 + (f" ({exc})" if str(exc) else "")) from None
         out.append((method, qp, alpha, radius, intensify))
     if not out:

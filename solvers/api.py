@@ -127,14 +127,16 @@ def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str 
         ``r``: a hop redraws the flows within graph distance ``r`` of a random node and
         mixes ``hop_alpha`` (small, e.g. 0.02) of a random chain in elsewhere
         (:class:`solvers.hopping.BallPerturbation`).
-    hop_intensify : (float, int) or (float, int, int), optional
+    hop_intensify : (float, int), (float, int, int) or a sequence of these, optional
         ``(α_i, p)``: every new best minimum of the hopping is first searched around by
         an inner hopping with weight ``α_i`` until ``p`` hops in a row fail to improve it;
         ``(α_i, p, r_i)``: by ball hops of radius ``r_i`` (``α_i`` elsewhere)
         (iterated local search; ``hop_alpha=1, hop_intensify=(0.5, 40)`` is restarts,
         each new best polished by ``α = 0.5`` hops:
-        ``bench/results/hopping_intensify40.md``).  With ``hops=0`` it polishes each
-        start's minimum.
+        ``bench/results/hopping_intensify40.md``).  A sequence of these runs them in
+        turn, back to the first after any that improves, until each fails (variable
+        neighbourhood descent): ``((0.02, 15, 4), (0.5, 15))`` polishes by ball hops,
+        then by whole-chain hops.  With ``hops=0`` it polishes each start's minimum.
 
     Returns
     -------

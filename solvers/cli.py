@@ -49,18 +49,23 @@ def _alphas(text: str):
     return vals[0] if len(vals) == 1 else tuple(vals)
 
 
-def _intensify(text: str) -> tuple[float, int, int | None]:
-    """``--hop-intensify``: ``ALPHA,PATIENCE[,RADIUS]``, e.g. ``0.5,15`` or ``0.02,15,4``."""
+def _intensify(text: str):
+    """``--hop-intensify``: ``ALPHA,PATIENCE[,RADIUS]``, e.g. ``0.5,15`` or ``0.02,15,4``;
+    several joined by ``+`` run in turn, e.g. ``0.02,15,4+0.5,15``."""
     from solvers.hopping import check_intensify
 
     try:
-        a, p, *r = text.split(",")
-        if len(r) > 1:
-            raise ValueError
-        return check_intensify((float(a), int(p), *(int(v) for v in r)))
+        polishes = []
+        for part in text.split("+"):
+            a, p, *r = part.split(",")
+            if len(r) > 1:
+                raise ValueError
+            polishes.append((float(a), int(p), *(int(v) for v in r)))
+        return check_intensify(polishes)
     except ValueError as exc:  # (InvalidOptionError is a ValueError)
         raise argparse.ArgumentTypeError(
-            f"expected ALPHA,PATIENCE[,RADIUS] (e.g. 0.5,15 or 0.02,15,4), not {text!r}"
+            f"expected ALPHA,PATIENCE[,RADIUS] (e.g. 0.5,15 or 0.02,15,4), or several joined "
+            f"by + (0.02,15,4+0.5,15), not {text!r}"
             + (f": {exc}" if "intensify" in str(exc) else "")) from None
 
 
@@ -179,7 +184,8 @@ def register(subparsers) -> None:
                    help="ALPHA,PATIENCE[,RADIUS]: search around every new best minimum by "
                         "hops of weight ALPHA (ball hops of RADIUS) until PATIENCE in a row "
                         "fail, e.g. --hop-alpha 1 --hop-intensify 0.5,15 (restarts, each new "
-                        "best polished)")
+                        "best polished); several joined by + run in turn until each fails, "
+                        "e.g. 0.02,15,4+0.5,15")
     p.add_argument("--symmetry", default=None,
                    help="SQP on the subspace fixed by this symmetry class of F only "
                         "(names from --list-symmetries; meetingtime.symmetry)")

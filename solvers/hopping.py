@@ -84,7 +84,8 @@ from meetingtime import InvalidOptionError, PursuerProblem
 from .result import DesignResult, restore_feasibility
 
 __all__ = ["IMPROVE_RTOL", "BallPerturbation", "ChainPerturbation", "alphas_of",
-           "basin_hopping", "check_intensify", "check_options", "staged_basin_hopping"]
+           "basin_hopping", "check_intensify", "check_options", "polishes_of",
+           "staged_basin_hopping"]
 
 IMPROVE_RTOL = 1e-9  # a hop's minimum replaces the incumbent only if lower by this (relative)
 
@@ -143,15 +144,10 @@ def _is_radius(r) -> bool:
     return r is None or (isinstance(r, int | np.integer) and not isinstance(r, bool) and r >= 0)
 
 
-def check_intensify(intensify) -> tuple[float, int, int | None] | None:
-    """``intensify`` as ``(α, patience, radius)`` (``None``: no intensification; a pair
-    ``(α, patience)`` has ``radius=None``, the whole-chain move); raise
-    :class:`meetingtime.InvalidOptionError` if it is not a weight in ``(0, 1]``, an integer
-    patience ``>= 1`` and a radius that is ``None`` or an integer ``>= 0``."""
-    if intensify is None:
-        return None
+def _check_polish(polish) -> tuple[float, int, int | None]:
+    """One polish ``(α, patience[, radius])`` as ``(α, patience, radius)``."""
     try:
-        a, p, *rest = intensify
+        a, p, *rest = polish
         a = float(a)
         r = rest[0] if rest else None
         ok = (0 < a <= 1 and float(p) == int(p) and int(p) >= 1 and not isinstance(p, bool)
@@ -161,8 +157,42 @@ def check_intensify(intensify) -> tuple[float, int, int | None] | None:
     if not ok:
         raise InvalidOptionError("intensify must be (alpha, patience) or (alpha, patience, "
                                  "radius) with 0 < alpha <= 1, an integer patience >= 1 and "
-                                 f"an integer radius >= 0 (or None), not {intensify!r}")
+                                 "an integer radius >= 0 (or None), or a sequence of these, "
+                                 f"not {polish!r}")
     return a, int(p), None if r is None else int(r)
+
+
+def _is_polish_sequence(intensify) -> bool:
+    """Whether ``intensify`` is a sequence of polishes (its first entry a sequence)."""
+    try:
+        return len(intensify) > 0 and isinstance(intensify[0], list | tuple | np.ndarray)
+    except TypeError:
+        return False
+
+
+def check_intensify(intensify):
+    """``intensify`` normalised: ``None`` (no intensification), one polish as
+    ``(α, patience, radius)`` (a pair ``(α, patience)`` has ``radius=None``, the
+    whole-chain move), or several as a tuple of such triples (the polishes in turn, as a
+    variable neighbourhood descent; a one-element sequence is its polish).  Raise
+    :class:`meetingtime.InvalidOptionError` unless every polish has a weight in
+    ``(0, 1]``, an integer patience ``>= 1`` and a radius that is ``None`` or an integer
+    ``>= 0``."""
+    if intensify is None:
+        return None
+    if _is_polish_sequence(intensify):
+        out = tuple(_check_polish(q) for q in intensify)
+        return out[0] if len(out) == 1 else out
+    return _check_polish(intensify)
+
+
+def polishes_of(intensify) -> tuple[tuple[float, int, int | None], ...]:
+    """The polishes of ``intensify`` (:func:`check_intensify`) as a tuple of
+    ``(α, patience, radius)``; empty for ``None``."""
+    norm = check_intensify(intensify)
+    if norm is None:
+        return ()
+    return norm if _is_polish_sequence(norm) else (norm,)
 
 
 def check_options(hops: int, alpha, patience: int | None,
@@ -207,13 +237,17 @@ def basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops: int,
         Seed of the perturbations (``numpy.random.default_rng(seed)``).
     time_limit : float, optional
         Wall-clock budget for all the local solves; the hop that exceeds it is the last.
-    intensify : (float, int) or (float, int, int), optional
+    intensify : (float, int), (float, int, int) or a sequence of these, optional
         ``(α_i, p)`` or ``(α_i, p, r_i)``: every local minimum lower than the incumbent is
         first searched around by an inner monotonic hopping with weight ``α_i`` (the
         whole-chain move; with ``r_i`` the ball move of radius ``r_i``) until ``p`` hops in
         a row fail to improve it (module docstring), or the time is up; its
-        solves are counted in the hops done, not against ``hops``.  Inner seeds come
-        from a stream of their own (``SeedSequence(seed).spawn(2)[1]``): the outer draws
+        solves are counted in the hops done, not against ``hops``.  Several polishes,
+        e.g. ``((0.02, 15, 4), (0.5, 15))``, run in turn (variable neighbourhood descent,
+        Hansen & Mladenović 2001): after a polish that lowers the minimum, back to the
+        first; done when each in turn has failed (their records carry ``polish``, the
+        index).  Inner seeds come from a stream of their own
+        (``SeedSequence(seed).spawn(2)[1]``, one draw per polish run): the outer draws
         are those of the run without intensification (with ``α = 1`` the very same
         restarts).
 
@@ -227,7 +261,7 @@ def basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops: int,
         since the start; ``inner`` true for an intensification's solve).
     """
     check_options(hops, alpha, patience, radius)
-    intensify = check_intensify(intensify)
+    polishes = polishes_of(intensify)
     t0 = time.perf_counter()
     rng = np.random.default_rng(seed)
     inner_seeds = np.random.default_rng(np.random.SeedSequence(seed).spawn(2)[1])
@@ -250,7 +284,7 @@ def basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops: int,
                         "accepted": None, "seconds": time.perf_counter() - t0,
                         "nfev": res.nfev, "ngev": res.ngev})
         f_inc = best[0].objective if best else np.inf
-        if intensify is not None and ok and lower(res.objective, None, f_inc, None) \
+        if polishes and ok and lower(res.objective, None, f_inc, None) \
                 and (time_limit is None or left() > 0):
             res = _intensify(res)
         last[:] = [res]
@@ -259,23 +293,34 @@ def basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops: int,
                                  success=verified(res), nfev=res.nfev, njev=res.ngev)
 
     def _intensify(res: DesignResult) -> DesignResult:
-        """Inner hopping from the new minimum ``res``; its records join ``history``."""
+        """The polishes from the new minimum ``res``, in turn (variable neighbourhood
+        descent: after a polish that improves on ``res``, back to the first; done when
+        each in turn has failed, or the time is up); their records join ``history``."""
         outer = history[-1]
         outer["accepted"], outer["best"] = True, res.objective  # (a new best, now)
-        offset = outer["seconds"]
-        calls = []
+        k = 0
+        while k < len(polishes) and (time_limit is None or left() > 0):
+            a, p, r = polishes[k]
+            offset = time.perf_counter() - t0
+            calls = []
 
-        def inner_local(x_, limit):  # the inner hopping's first solve is ``res`` itself
-            calls.append(1)
-            return res if len(calls) == 1 else local(x_, limit)
+            def inner_local(x_, limit, res=res, calls=calls):  # its first solve: ``res``
+                calls.append(1)
+                return res if len(calls) == 1 else local(x_, limit)
 
-        inner = basin_hopping(problem, inner_local, problem.from_matrix(res.P), hops=10**9,
-                              alpha=intensify[0], patience=intensify[1], radius=intensify[2],
-                              seed=int(inner_seeds.integers(2**63 - 1)), time_limit=left())
-        for h in inner.extras["hopping"]["history"][1:]:  # ([0]: ``res`` itself, not solved)
-            history.append({**h, "hop": len(history), "inner": True,
-                            "seconds": offset + h["seconds"]})
-        return inner if verified(inner) and inner.objective <= res.objective else res
+            inner = basin_hopping(problem, inner_local, problem.from_matrix(res.P),
+                                  hops=10**9, alpha=a, patience=p, radius=r,
+                                  seed=int(inner_seeds.integers(2**63 - 1)),
+                                  time_limit=left())
+            for h in inner.extras["hopping"]["history"][1:]:  # ([0]: ``res``, not solved)
+                history.append({**h, "hop": len(history), "inner": True,
+                                **({"polish": k} if len(polishes) > 1 else {}),
+                                "seconds": offset + h["seconds"]})
+            improved = verified(inner) and lower(inner.objective, None, res.objective, None)
+            if verified(inner) and inner.objective <= res.objective:
+                res = inner
+            k = 0 if improved and k > 0 else k + 1
+        return res
 
     def lower(f_new, x_new, f_old, x_old):
         # a new minimum only if lower by more than rounding: the same minimum reached

@@ -261,6 +261,91 @@ def test_intensification_by_ball_hops_moves_like_the_ball_perturbation():
     assert not np.allclose(calls[1], whole, atol=1e-6)
 
 
+def test_polishes_in_turn_return_to_the_first_after_an_improvement():
+    """``intensify=((0.02, 1, 1), (0.3, 1))``: the ball polish fails (11), the whole-chain
+    polish improves (9, then fails with 9.5), so the ball polish runs again (12) and then
+    the whole-chain one (13): both fail in turn, done.  The moves are the ball move and
+    the whole-chain move of the incumbent, each polish run with the next inner seed."""
+    prob = PROB4
+    base = sqp.solve(prob, prob.random_feasible(0), qp_solver="daqp", tol=1e-8)
+    script = iter([10.0, 11.0, 9.0, 9.5, 12.0, 13.0])
+    calls = []
+
+    def local(x, limit):
+        calls.append(x.copy())
+        return dataclasses.replace(base, objective=next(script))
+
+    res = basin_hopping(prob, local, prob.random_feasible(1), hops=0, alpha=1.0, seed=4,
+                        intensify=((0.02, 1, 1), (0.3, 1)))
+    hist = res.extras["hopping"]["history"]
+    assert [h["objective"] for h in hist] == [10.0, 11.0, 9.0, 9.5, 12.0, 13.0]
+    assert [h.get("polish") for h in hist] == [None, 0, 1, 1, 0, 1]
+    assert [bool(h.get("inner")) for h in hist] == [0, 1, 1, 1, 1, 1]
+    assert res.objective == 9.0 and len(calls) == 6
+    stream = np.random.default_rng(np.random.SeedSequence(4).spawn(2)[1])
+    seeds = [int(stream.integers(2**63 - 1)) for _ in range(4)]
+    x_star = prob.from_matrix(base.P)
+    ball = BallPerturbation(prob, 0.02, 1, np.random.default_rng(seeds[0]))
+    assert np.allclose(calls[1], ball(x_star), atol=1e-12)
+    whole = ChainPerturbation(prob, 0.3, np.random.default_rng(seeds[1]))
+    assert np.allclose(calls[2], whole(x_star), atol=1e-12)
+    ball = BallPerturbation(prob, 0.02, 1, np.random.default_rng(seeds[2]))
+    assert np.allclose(calls[4], ball(x_star), atol=1e-12)
+    # a single polish, or a one-element sequence, is the run of before (no ``polish`` key)
+    for intensify in ((0.02, 1, 1), [(0.02, 1, 1)]):
+        script = iter([10.0, 11.0])
+        one = basin_hopping(prob, local, prob.random_feasible(1), hops=0, alpha=1.0, seed=4,
+                            intensify=intensify)
+        assert [h.get("polish") for h in one.extras["hopping"]["history"]] == [None, None]
+
+
+def test_polishes_in_turn_through_design_pursuer_the_cli_and_the_bench(capsys, tmp_path):
+    import json
+
+    from bench.hopping import _intensify_cell, _plan, load_rows, summarise, write_report
+    from solvers.cli import _intensify
+    from solvers.hopping import check_intensify, polishes_of
+
+    one = design_pursuer(problem("grid:3x3"), method="sqp", qp_solver="daqp",
+                         hop_intensify=[(0.5, 2, 1), (0.5, 1)])
+    # 3 x 3 has one minimum: 2 failed ball hops, 1 failed whole-chain hop
+    assert [h.get("polish") for h in one.extras["hopping"]["history"]] == [None, 0, 0, 1]
+    assert check_intensify([(0.5, 2, 1), [0.5, 1]]) == ((0.5, 2, 1), (0.5, 1, None))
+    assert polishes_of((0.5, 2)) == ((0.5, 2, None),) and polishes_of(None) == ()
+    assert _intensify("0.02,15,4+0.5,15") == ((0.02, 15, 4), (0.5, 15, None))
+    assert main(["design", "--graph", "grid:3x3", "--qp-solver", "daqp",
+                 "--hop-intensify", "0.5,1,1+0.5,1", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert [h.get("polish") for h in out["hopping"]["history"]] == [None, 0, 1]
+    for bad in ("0.5,2+", "0.5,2+0.5", "0.5,2+1.5,2", "0.5,2+0.5,2,-1"):
+        with pytest.raises(SystemExit):
+            main(["design", "--graph", "grid:3x3", "--hop-intensify", bad])
+        assert "--hop-intensify" in capsys.readouterr().err
+    for bad in ((), [()], [(0.5, 2), 0.5], [(0.5, 2), (0.5, 0)], [(0.5, 2), (0.5, 2, -1)]):
+        with pytest.raises(mt.InvalidOptionError):
+            design_pursuer(problem("grid:3x3"), method="sqp", qp_solver="daqp",
+                           hop_intensify=bad)
+    # the bench: plan syntax, label, CSV cell and round trip
+    plan = _plan("sqp/daqp:1+0.02/15/4+0.5/15")
+    assert plan == (("sqp", "daqp", 1.0, None, ((0.02, 15, 4), (0.5, 15, None))),)
+    row = {"grid": "g", "method": "sqp", "qp_solver": "daqp", "alpha": 1.0, "index": 0,
+           "status": "ok", "feasible": True, "objective": 10.0, "seconds": 10.0, "hops": 3,
+           "radius": None, "intensify": plan[0][4], "trajectory": "2.0:10.0"}
+    _, summ = summarise([row])
+    assert summ[0]["intensify"] == ((0.02, 15, 4), (0.5, 15, None)) and summ[0]["hits"] == 1
+    write_report([row], tmp_path, n_runs=1, workers=1)
+    assert ("| g | 10.000000 | sqp (daqp) restarts, each new best polished by ball hopping "
+            "r=4 α=0.02 (patience 15), then hopping α=0.5 (patience 15), in turn | 1 |"
+            ) in (tmp_path / "hopping.md").read_text()
+    back = load_rows(tmp_path / "hopping.csv")  # (the tuple, written out)
+    assert back[0]["intensify"] == ((0.02, 15, 4), (0.5, 15, None))
+    write_report([{**row, "intensify": _intensify_cell(plan[0][4])}], tmp_path, n_runs=1,
+                 workers=1)  # (the cell, as run_hopping writes it)
+    assert ",0.02/15/4+0.5/15," in (tmp_path / "hopping.csv").read_text()
+    back = load_rows(tmp_path / "hopping.csv")
+    assert back[0]["intensify"] == ((0.02, 15, 4), (0.5, 15, None))
+
+
 def test_intensified_restarts_on_6x6_through_design_pursuer_and_the_cli(capsys):
     import json
 
