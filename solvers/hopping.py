@@ -52,6 +52,12 @@ against 7 of 10 for restarts (169.7 s) and for ball hopping alone (244.0 s,
 ``bench/results/hopping_ball4.md``, side by side; a separate run from the polish's).  At
 8 x 8 the same ball polish is no better than restarts (4 of 10,
 ``bench/results/hopping_ballpolish8.md``): there the whole-chain polish is the one to use.
+Several polishes, ``intensify=((0.02, 15, 4), (0.5, 15))``, run in turn as a variable
+neighbourhood descent (Hansen & Mladenović 2001): the ball polish, then the whole-chain one,
+back to the first after any that lowers the minimum, done when each in turn has failed.  It
+is one configuration for both grids: 19 of 20 runs of 240 s reach the best known at 8 x 8
+(ERT 141.1 s) and 16 of 20 at 10 x 10 (199.4 s, ``bench/results/hopping_vns.md``), slower
+than each grid's own polish (it pays at least 30 local solves for every new best).
 
 *Stages* (``alpha = (α_1, ..., α_L)``, :func:`staged_basin_hopping`) run basin hopping
 with ``α_1``, then with ``α_2`` from the best minimum found, and so on, the budget split
