@@ -49,12 +49,18 @@ def test_every_bound_is_below_every_feasible_pursuer(name, make):
     vals, P_sqp = _objectives(prob)
     finite = vals[np.isfinite(vals)]
     lowest = finite.min()
+    # (OBBT's 60 s default is cut to 15 s, two rounds on the 2 x 3 grid: every truncation
+    # of the tightening is a valid bound, which is what is tested)
+    limits = {"scip": 5, "rlt-obbt": 15}
+    got = {}
     for method in available_bound_methods():
-        kw = {"time_limit": 5} if method == "scip" else {}
-        r = lower_bound(prob, method, incumbent=P_sqp, **kw)
+        kw = {"time_limit": limits[method]} if method in limits else {}
+        r = got[method] = lower_bound(prob, method, incumbent=P_sqp, **kw)
         assert r.lower_bound <= lowest * (1 + 1e-6), (method, r.lower_bound, lowest)
         assert r.upper_bound <= lowest * (1 + 1e-9)  # the incumbent is re-verified
         assert np.isfinite(r.lower_bound) and r.lower_bound >= 1.0, (method, r)
+    if "rlt-obbt" in got and "rlt" in got:  # tightening never loosens the RLT bound
+        assert got["rlt-obbt"].lower_bound >= got["rlt"].lower_bound * (1 - 1e-6)
 
 
 def test_tour_evader_has_infinite_pursuers_and_bounds_survive():
