@@ -91,7 +91,7 @@ def _intensify(value):
     or ``"(0.5, 15)"``; no radius: the whole-chain move), or several, in turn, as a tuple
     of these (from a tuple of tuples, or a cell ``"0.02/15/4+0.5/15"``)."""
     from meetingtime import InvalidOptionError
-    from solvers.hopping import check_intensify
+    from solvers.hopping import check_intensify, parse_intensify
 
     if value in (None, ""):
         return None
@@ -103,12 +103,7 @@ def _intensify(value):
         except (ValueError, SyntaxError):
             raise InvalidOptionError(f"not an intensification: {value!r}") from None
     elif isinstance(value, str):  # "0.5/15", "0.02/15/4+0.5/15"
-        polishes = []
-        for part in value.split("+"):
-            a, p, *r = part.strip().strip("()").replace(",", "/").split("/")
-            r = [v.strip() for v in r if v.strip() not in ("", "None")]
-            polishes.append((float(a), int(p), *(int(v) for v in r)))
-        value = polishes
+        return parse_intensify(value, sep="/")
     return check_intensify(value)
 
 

@@ -52,16 +52,10 @@ def _alphas(text: str):
 def _intensify(text: str):
     """``--hop-intensify``: ``ALPHA,PATIENCE[,RADIUS]``, e.g. ``0.5,15`` or ``0.02,15,4``;
     several joined by ``+`` run in turn, e.g. ``0.02,15,4+0.5,15``."""
-    from solvers.hopping import check_intensify
+    from solvers.hopping import parse_intensify
 
     try:
-        polishes = []
-        for part in text.split("+"):
-            a, p, *r = part.split(",")
-            if len(r) > 1:
-                raise ValueError
-            polishes.append((float(a), int(p), *(int(v) for v in r)))
-        return check_intensify(polishes)
+        return parse_intensify(text)
     except ValueError as exc:  # (InvalidOptionError is a ValueError)
         raise argparse.ArgumentTypeError(
             f"expected ALPHA,PATIENCE[,RADIUS] (e.g. 0.5,15 or 0.02,15,4), or several joined "

@@ -90,8 +90,8 @@ from meetingtime import InvalidOptionError, PursuerProblem
 from .result import DesignResult, restore_feasibility
 
 __all__ = ["IMPROVE_RTOL", "BallPerturbation", "ChainPerturbation", "alphas_of",
-           "basin_hopping", "check_intensify", "check_options", "polishes_of",
-           "staged_basin_hopping"]
+           "basin_hopping", "check_intensify", "check_options", "parse_intensify",
+           "polishes_of", "staged_basin_hopping"]
 
 IMPROVE_RTOL = 1e-9  # a hop's minimum replaces the incumbent only if lower by this (relative)
 
@@ -190,6 +190,20 @@ def check_intensify(intensify):
         out = tuple(_check_polish(q) for q in intensify)
         return out[0] if len(out) == 1 else out
     return _check_polish(intensify)
+
+
+def parse_intensify(text: str, sep: str = ","):
+    """``intensify`` from text: polishes ``α{sep}patience[{sep}radius]`` joined by ``+``
+    (the CLI's ``0.02,15,4+0.5,15``; the bench's cells, ``sep="/"``), normalised by
+    :func:`check_intensify`; a ``ValueError`` (or :class:`meetingtime.InvalidOptionError`)
+    for anything else."""
+    polishes = []
+    for part in text.split("+"):
+        a, p, *r = (v.strip() for v in part.split(sep))
+        if len(r) > 1:
+            raise InvalidOptionError(f"a polish has 2 or 3 values, not {part!r}")
+        polishes.append((float(a), int(p), *(int(v) for v in r)))
+    return check_intensify(polishes)
 
 
 def polishes_of(intensify) -> tuple[tuple[float, int, int | None], ...]:

@@ -304,7 +304,7 @@ def test_polishes_in_turn_through_design_pursuer_the_cli_and_the_bench(capsys, t
 
     from bench.hopping import _intensify_cell, _plan, load_rows, summarise, write_report
     from solvers.cli import _intensify
-    from solvers.hopping import check_intensify, polishes_of
+    from solvers.hopping import check_intensify, parse_intensify, polishes_of
 
     one = design_pursuer(problem("grid:3x3"), method="sqp", qp_solver="daqp",
                          hop_intensify=[(0.5, 2, 1), (0.5, 1)])
@@ -313,6 +313,10 @@ def test_polishes_in_turn_through_design_pursuer_the_cli_and_the_bench(capsys, t
     assert check_intensify([(0.5, 2, 1), [0.5, 1]]) == ((0.5, 2, 1), (0.5, 1, None))
     assert polishes_of((0.5, 2)) == ((0.5, 2, None),) and polishes_of(None) == ()
     assert _intensify("0.02,15,4+0.5,15") == ((0.02, 15, 4), (0.5, 15, None))
+    assert parse_intensify("0.02/15/4+0.5/15", sep="/") == _intensify("0.02,15,4+0.5,15")
+    for bad in ("0.5/2/1/1", "0.5", "0.5/x", "0.5/2+"):
+        with pytest.raises(ValueError):
+            parse_intensify(bad, sep="/")
     assert main(["design", "--graph", "grid:3x3", "--qp-solver", "daqp",
                  "--hop-intensify", "0.5,1,1+0.5,1", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
