@@ -12,6 +12,7 @@ from . import (
     hessian,
     hopping,
     linsolve,
+    multilevel,
     qp_replay,
     relaxations,
     symmetry,
@@ -33,6 +34,7 @@ COMMANDS = {
     "qp": (qp_replay, "the SQP's QP subproblems replayed across backends"),
     "hessian": (hessian, "the exact Hessian: structured contraction vs m solves"),
     "symmetry": (symmetry, "local solves from symmetric starts and in fixed subspaces"),
+    "multilevel": (multilevel, "coarse-to-fine starts on grids against random starts"),
 }
 
 
