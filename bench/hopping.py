@@ -55,7 +55,7 @@ RTOL, RTOL_MID, RTOL_LOOSE = 1e-6, 1e-3, 1e-2  # targets: F* within these (relat
 
 
 def _job(k: int, method: str, qp_solver: str, alpha, radius: int | None, intensify,
-         n_runs: int, index: int, budget: float) -> dict:
+         n_runs: int, index: int, budget: float, polish_gap: float = 0.0) -> dict:
     from solvers import design_pursuer, starting_points
     from solvers.cli import build_problem
 
@@ -65,7 +65,7 @@ def _job(k: int, method: str, qp_solver: str, alpha, radius: int | None, intensi
     label, x0 = starting_points(prob, n_runs, seed=0)[index]
     res = design_pursuer(prob, method=method, x0=x0, starts=1, seed=index, tol=1e-8,
                          time_limit=budget, hops=10**6, hop_alpha=alpha, hop_radius=radius,
-                         hop_intensify=intensify, **kw)
+                         hop_intensify=intensify, hop_polish_gap=polish_gap, **kw)
     hop = res.extras["hopping"]
     # the improvements only: (seconds since the start of the run, best verified so far)
     traj = [(h["seconds"], h["best"]) for h in hop["history"] if h["accepted"]]
@@ -75,7 +75,8 @@ def _job(k: int, method: str, qp_solver: str, alpha, radius: int | None, intensi
             "trajectory": ";".join(f"{t:.3f}:{f:.10f}" for t, f in traj)}
 
 
-CSV_KEYS = ["grid", "method", "qp_solver", "alpha", "radius", "intensify", "index", "start",
+CSV_KEYS = ["grid", "method", "qp_solver", "alpha", "radius", "intensify", "polish_gap",
+            "index", "start",
             "status", "solver_status", "feasible", "objective", "kkt", "seconds", "hops",
             "accepted", "trajectory", "wall_seconds", "error"]
 
@@ -107,6 +108,19 @@ def _intensify(value):
     return check_intensify(value)
 
 
+def _gap(value) -> float:
+    """A configuration's polish gap (``hop_polish_gap``): 0 for ``None`` or an empty CSV
+    cell (older CSVs have none)."""
+    return 0.0 if value in (None, "") else float(value)
+
+
+def _conf(c: tuple) -> tuple:
+    """A plan entry ``(method, qp, alpha, radius, intensify[, polish_gap])`` normalised,
+    with its polish gap (0 when left out)."""
+    m, q, a, rad, it, *g = c
+    return (m, q, _alpha(a), _radius(rad), _intensify(it), _gap(g[0] if g else None))
+
+
 def _intensify_cell(value) -> str:
     from solvers.hopping import polishes_of
 
@@ -131,7 +145,8 @@ def _alpha(value) -> float | tuple[float, ...]:
 
 def _key(r: dict) -> tuple:
     return (int(str(r["grid"]).split("x")[0]), r["method"], r["qp_solver"], _alpha(r["alpha"]),
-            _radius(r.get("radius")), _intensify(r.get("intensify")), int(r["index"]))
+            _radius(r.get("radius")), _intensify(r.get("intensify")),
+            _gap(r.get("polish_gap")), int(r["index"]))
 
 
 def run_hopping(sides=tuple(BUDGET), n_runs: int = 5, budget: dict | None = None,
@@ -141,34 +156,34 @@ def run_hopping(sides=tuple(BUDGET), n_runs: int = 5, budget: dict | None = None
     of ``done`` (an earlier run's, same starts and seeds) is kept, and not rerun."""
     budget = {**BUDGET, **(budget or {})}
     ctx = forkserver_context()
-    jobs = [(k, m, q, _alpha(a), _radius(rad), _intensify(it), i) for k in sides
-            for (m, q, a, rad, it) in plan for i in range(n_runs)]
+    jobs = [(k, *_conf(c), i) for k in sides for c in plan for i in range(n_runs)]
     kept = {_key(r): r for r in done or []}
     rows: list[dict] = list(kept.values())
 
     def one(job):
-        k, m, q, a, rad, it, i = job
-        row = run_row(_job, k, m, q, a, rad, it, n_runs, i, budget[k],
+        k, m, q, a, rad, it, g, i = job
+        row = run_row(_job, k, m, q, a, rad, it, n_runs, i, budget[k], g,
                       key={"grid": f"{k}x{k}", "method": m, "qp_solver": q, "alpha": a,
                            "radius": "" if rad is None else rad,
-                           "intensify": _intensify_cell(it), "index": i},
+                           "intensify": _intensify_cell(it), "polish_gap": g or "",
+                           "index": i},
                       time_limit=2 * budget[k] + 60, context=ctx, rows=rows,
                       checkpoint=checkpoint, csv_keys=CSV_KEYS)
         if progress:
             print(f"{row['grid']:6s} {m:6s} a={a!s:<10} r={rad!s:4s} "
-                  f"i={_intensify_cell(it) or '-':6s} {i:3d} {row['status']:7s} "
+                  f"i={_intensify_cell(it) or '-':6s}{f'~{g:g}' if g else ''} {i:3d} "
+                  f"{row['status']:7s} "
                   f"{row.get('hops', '')!s:>4} hops {row['seconds']:7.1f} s "
                   f"{row.get('objective', math.nan):.8f}", flush=True)
         return row
 
     with ThreadPoolExecutor(max_workers=workers) as pool:
         list(pool.map(one, [j for j in jobs if j not in kept]))
-    configs = [(m, q, _alpha(a), _radius(rad), _intensify(it))
-               for (m, q, a, rad, it) in (*PLAN, *plan)]
+    configs = [_conf(c) for c in (*PLAN, *plan)]
 
     def order(r):  # by grid, then the configurations in PLAN's order, then replicate
-        k, m, q, a, rad, it, i = _key(r)
-        c = (m, q, a, rad, it)
+        k, *c, i = _key(r)
+        c = tuple(c)
         return (k, configs.index(c) if c in configs else len(configs), str(c), i)
 
     return sorted(rows, key=order)
@@ -196,7 +211,7 @@ def _ert(rows: list[dict], target: float) -> tuple[int, float]:
 
 def summarise(rows: list[dict], best: dict | None = None) -> tuple[dict, list[dict]]:
     """``(F* per grid, one summary per (grid, method, qp_solver, alpha, radius,
-    intensify))``."""
+    intensify, polish_gap))``."""
     fstar = dict(best or {})
     for r in rows:
         if r["status"] == "ok" and r.get("feasible") and math.isfinite(float(r["objective"])):
@@ -204,7 +219,7 @@ def summarise(rows: list[dict], best: dict | None = None) -> tuple[dict, list[di
     out = []
     def config(r):
         return (r["grid"], r["method"], r["qp_solver"], r["alpha"], _radius(r.get("radius")),
-                _intensify(r.get("intensify")))
+                _intensify(r.get("intensify")), _gap(r.get("polish_gap")))
 
     for key in dict.fromkeys(config(r) for r in rows):
         rs = [r for r in rows if config(r) == key]
@@ -215,7 +230,7 @@ def summarise(rows: list[dict], best: dict | None = None) -> tuple[dict, list[di
         objs = sorted(float(r["objective"]) for r in rs
                       if r["status"] == "ok" and r.get("feasible"))
         out.append({"grid": key[0], "method": key[1], "qp_solver": key[2], "alpha": key[3],
-                    "radius": key[4], "intensify": key[5],
+                    "radius": key[4], "intensify": key[5], "polish_gap": key[6],
                     "runs": len(rs), "hits": hits, "ert_seconds": ert, "hits_mid": hits_m,
                     "ert_mid_seconds": ert_m, "hits_loose": hits_l, "ert_loose_seconds": ert_l,
                     "longest_seconds": max(float(r["seconds"]) for r in rs),
@@ -226,7 +241,8 @@ def summarise(rows: list[dict], best: dict | None = None) -> tuple[dict, list[di
     return fstar, out
 
 
-def _globalisation(alpha, radius: int | None = None, intensify=None) -> str:
+def _globalisation(alpha, radius: int | None = None, intensify=None,
+                   polish_gap: float = 0.0) -> str:
     alpha = _alpha(alpha)
     if intensify is not None:
         from solvers.hopping import polishes_of
@@ -234,7 +250,9 @@ def _globalisation(alpha, radius: int | None = None, intensify=None) -> str:
         polishes = [("hopping" if r is None else f"ball hopping r={r}") + f" α={a:g} "
                     f"(patience {p})" for a, p, r in polishes_of(_intensify(intensify))]
         turn = ", in turn" if len(polishes) > 1 else ""
-        return (f"{_globalisation(alpha, radius)}, each new best polished by "
+        near = (f" and each minimum within {100 * polish_gap:g} % of it (once)"
+                if polish_gap else "")
+        return (f"{_globalisation(alpha, radius)}, each new best{near} polished by "
                 f"{', then '.join(polishes)}{turn}")
     if isinstance(alpha, tuple):  # stages
         return ", then ".join(_globalisation(a, radius) for a in alpha)
@@ -245,7 +263,8 @@ def _globalisation(alpha, radius: int | None = None, intensify=None) -> str:
 
 def _label(s: dict) -> str:
     name = f"{s['method']} ({s['qp_solver']})" if s["qp_solver"] else s["method"]
-    return f"{name} {_globalisation(s['alpha'], s['radius'], s.get('intensify'))}"
+    glob = _globalisation(s["alpha"], s["radius"], s.get("intensify"), s.get("polish_gap", 0.0))
+    return f"{name} {glob}"
 
 
 def write_report(rows: list[dict], out: Path, n_runs: int, workers: int,
@@ -290,10 +309,11 @@ def write_report(rows: list[dict], out: Path, n_runs: int, workers: int,
                  f"| {s['best']:.6f} | {s['median']:.6f} | {s['worst']:.6f} |")
     L += ["", "## SLSQP against SQP with the same globalisation: ERT ratio SLSQP / SQP", ""]
     for grid in dict.fromkeys(s["grid"] for s in summ):
-        for glob in dict.fromkeys((s["alpha"], s["radius"], s["intensify"]) for s in summ
+        for glob in dict.fromkeys((s["alpha"], s["radius"], s["intensify"], s["polish_gap"])
+                                  for s in summ
                                   if s["grid"] == grid):
             same = [s for s in summ if s["grid"] == grid
-                    and (s["alpha"], s["radius"], s["intensify"]) == glob]
+                    and (s["alpha"], s["radius"], s["intensify"], s["polish_gap"]) == glob]
             ours = next((s for s in same if s["method"] == "sqp"), None)
             if ours is None:
                 continue
@@ -332,6 +352,7 @@ def load_rows(path: Path) -> list[dict]:
             r["index"], r["feasible"] = int(r["index"]), r["feasible"] == "True"
             r["radius"] = _radius(r.get("radius"))  # absent in older CSVs: the whole chain
             r["intensify"] = _intensify(r.get("intensify"))  # (absent in older CSVs: none)
+            r["polish_gap"] = _gap(r.get("polish_gap"))  # (absent in older CSVs: 0)
             rows.append(r)
     return rows
 
@@ -349,11 +370,12 @@ def _budgets(text: str) -> dict:
 
 
 def _plan(text: str) -> tuple:
-    """``--plan``: configurations ``method[/qp]:alpha[+a/p[/r]...][:radius]``,
+    """``--plan``: configurations ``method[/qp]:alpha[+a/p[/r]...][~gap][:radius]``,
     comma-separated; stage weights joined by ``|``, ``+a/p`` the intensification
-    ``(a, p)`` (``+a/p/r``: by ball hops of radius r; several ``+`` polishes run in turn)
+    ``(a, p)`` (``+a/p/r``: by ball hops of radius r; several ``+`` polishes run in turn),
+    ``~gap`` its polish gap (``hop_polish_gap``)
     (``sqp/daqp:1,sqp/daqp:1|0.3,sqp/daqp:1+0.5/15,sqp/daqp:1+0.02/15/4,
-    sqp/daqp:1+0.02/15/4+0.5/15,slsqp:0.02:2``)."""
+    sqp/daqp:1+0.02/15/4+0.5/15,sqp/daqp:1+0.02/15/4+0.5/15~0.01,slsqp:0.02:2``)."""
     from solvers.hopping import check_options
 
     out = []
@@ -363,21 +385,26 @@ def _plan(text: str) -> tuple:
             if len(parts) not in (2, 3) or not parts[0]:
                 raise ValueError
             method, _, qp = parts[0].partition("/")
-            weights, plus, polish = parts[1].partition("+")
+            spec, tilde, gap_text = parts[1].partition("~")
+            weights, plus, polish = spec.partition("+")
             alpha = _alpha(weights.split("|"))
             intensify = _intensify(polish) if plus else None
             if plus and intensify is None:
                 raise ValueError("'+' needs a/p or a/p/r, e.g. 1+0.5/15 or 1+0.02/15/4")
+            if tilde and intensify is None:
+                raise ValueError("'~gap' needs an intensification, e.g. 1+0.5/15~0.01")
+            gap = float(gap_text) if tilde else 0.0
             radius = int(parts[2]) if len(parts) == 3 else None
-            check_options(1, alpha, None, radius, intensify)
+            check_options(1, alpha, None, radius, intensify, gap)
         except ValueError as exc:
             raise argparse.ArgumentTypeError(
                 f"a configuration looks like 'sqp/daqp:1', 'sqp/daqp:1|0.3', "
                 f"'sqp/daqp:1+0.5/15', 'sqp/daqp:1+0.02/15/4', "
-                f"'sqp/daqp:1+0.02/15/4+0.5/15' or 'slsqp:0.02:2' "
-                f"(method[/qp]:alpha[+a/p[/r]...][:radius]), not {item!r}"
+                f"'sqp/daqp:1+0.02/15/4+0.5/15', 'sqp/daqp:1+0.5/15~0.01' or "
+                f"'slsqp:0.02:2' (method[/qp]:alpha[+a/p[/r]...][~gap][:radius]), "
+                f"not {item!r}"
                 + (f" ({exc})" if str(exc) else "")) from None
-        out.append((method, qp, alpha, radius, intensify))
+        out.append((method, qp, alpha, radius, intensify, gap))
     if not out:
         raise argparse.ArgumentTypeError("--plan: give at least one configuration")
     return tuple(out)
@@ -393,7 +420,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--plan", type=_plan, default=PLAN,
                    help="configurations to run (default: all), e.g. "
                         "'sqp/daqp:1,sqp/daqp:1|0.3,sqp/daqp:1+0.5/15,slsqp:0.02:2' "
-                        "(method[/qp]:alpha[+a/p][:radius])")
+                        "(method[/qp]:alpha[+a/p...][~gap][:radius])")
     p.add_argument("--best", type=best_known_values, default={},
                    help="best known values from elsewhere, e.g. '10x10=116.0028'")
     p.add_argument("--merge", default=None,

@@ -84,7 +84,7 @@ def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str 
                    time_limit: float | None = None, blas_threads: int | str | None = "auto",
                    hops: int = 0, hop_alpha: float | tuple = 0.8, hop_patience: int | None = None,
                    hop_radius: int | None = None, hop_intensify: tuple | None = None,
-                   **options) -> DesignResult:
+                   hop_polish_gap: float = 0.0, **options) -> DesignResult:
     """Design the pursuer minimising the mean meeting time (Problem 1).
 
     Parameters
@@ -137,6 +137,10 @@ def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str 
         turn, back to the first after any that improves, until each fails (variable
         neighbourhood descent): ``((0.02, 15, 4), (0.5, 15))`` polishes by ball hops,
         then by whole-chain hops.  With ``hops=0`` it polishes each start's minimum.
+    hop_polish_gap : float
+        With ``hop_intensify``, polish also the minima within ``hop_polish_gap``
+        (relative) above the incumbent, not only the new bests (each such minimum once;
+        :func:`solvers.hopping.basin_hopping`).  ``0``: new bests only.
 
     Returns
     -------
@@ -149,7 +153,7 @@ def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str 
     if method not in METHODS:
         raise UnknownMethodError(f"unknown method {method!r}; available: {available_methods()}")
     mod, fixed = METHODS[method]
-    check_options(hops, hop_alpha, hop_patience, hop_radius, hop_intensify)
+    check_options(hops, hop_alpha, hop_patience, hop_radius, hop_intensify, hop_polish_gap)
     if mod is ipopt_casadi and not ipopt_casadi.available():
         raise UnknownMethodError("IPOPT needs casadi (pip install casadi)")
     t0 = time.perf_counter()
@@ -175,7 +179,8 @@ def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str 
                            hopping={"hops": hops, "alpha": hop_alpha,
                                     "patience": hop_patience, "seed": seed,
                                     "radius": hop_radius,
-                                    "intensify": check_intensify(hop_intensify)})
+                                    "intensify": check_intensify(hop_intensify),
+                                    "polish_gap": float(hop_polish_gap)})
     best.extras["total_seconds"] = time.perf_counter() - t0
     return best
 
@@ -195,7 +200,8 @@ def _run_starts(problem, mod, pts, kw, time_limit, t0, hopping) -> DesignResult:
                                        alpha=hopping["alpha"], patience=hopping["patience"],
                                        seed=(hopping["seed"], i), time_limit=left,
                                        radius=hopping["radius"],
-                                       intensify=hopping["intensify"])
+                                       intensify=hopping["intensify"],
+                                       polish_gap=hopping["polish_gap"])
         else:
             res = mod.solve(problem, x, time_limit=left, start=label, **kw)
         summaries.append({"start": label, "objective": res.objective, "status": res.status,

@@ -39,6 +39,17 @@ def build_problem(graph: str, evader: str, pi: str | None = None) -> PursuerProb
     return PursuerProblem(A, P_e, pi_e, pi_p, name=f"{graph} vs {evader}")
 
 
+def _gap(text: str) -> float:
+    """``--hop-polish-gap``: a number >= 0."""
+    try:
+        value = float(text)
+    except ValueError:
+        value = -1.0
+    if not (value >= 0 and np.isfinite(value)):
+        raise argparse.ArgumentTypeError(f"the polish gap is a number >= 0, not {text!r}")
+    return value
+
+
 def _alphas(text: str):
     """``--hop-alpha``: one weight, or comma-separated stage weights."""
     try:
@@ -117,7 +128,7 @@ def _cmd(args) -> int:
                          blas_threads=args.blas_threads, hops=args.hops,
                          hop_alpha=args.hop_alpha, hop_patience=args.hop_patience,
                          hop_radius=args.hop_radius, hop_intensify=args.hop_intensify,
-                         **extra)
+                         hop_polish_gap=args.hop_polish_gap, **extra)
     if args.save:
         p = Path(args.save)
         if p.suffix == ".csv":
@@ -180,6 +191,9 @@ def register(subparsers) -> None:
                         "fail, e.g. --hop-alpha 1 --hop-intensify 0.5,15 (restarts, each new "
                         "best polished); several joined by + run in turn until each fails, "
                         "e.g. 0.02,15,4+0.5,15")
+    p.add_argument("--hop-polish-gap", type=_gap, default=0.0,
+                   help="with --hop-intensify, polish also the minima within this relative "
+                        "gap above the best so far (each once), e.g. 0.01")
     p.add_argument("--symmetry", default=None,
                    help="SQP on the subspace fixed by this symmetry class of F only "
                         "(names from --list-symmetries; meetingtime.symmetry)")

@@ -58,6 +58,14 @@ back to the first after any that lowers the minimum, done when each in turn has 
 is one configuration for both grids: 19 of 20 runs of 240 s reach the best known at 8 x 8
 (ERT 141.1 s) and 16 of 20 at 10 x 10 (199.4 s, ``bench/results/hopping_vns.md``), slower
 than each grid's own polish (it pays at least 30 local solves for every new best).
+Its misses at 10 x 10 end at 116.253475 or 116.325865 (0.22 % and 0.28 % above the best
+known): once a polish has reached such a funnel floor, only new bests are polished, and a
+restart's minimum is rarely lower than the floor before its own polish (1 of 40 SQP starts
+ends at or below 116.26, ``bench/results/basins.md``), so the rest of the run is spent on
+restarts that are never polished (a miss at 240 s was still at 116.253475 after 600 s,
+``bench/results/hopping_vns600.md``).  ``polish_gap = δ`` polishes also every minimum within
+``δ`` (relative) above the incumbent, once each (a minimum met before in a polish is not
+polished again): the polishes then start from restarts in other funnels, too.
 
 *Stages* (``alpha = (α_1, ..., α_L)``, :func:`staged_basin_hopping`) run basin hopping
 with ``α_1``, then with ``α_2`` from the best minimum found, and so on, the budget split
@@ -216,9 +224,15 @@ def polishes_of(intensify) -> tuple[tuple[float, int, int | None], ...]:
 
 
 def check_options(hops: int, alpha, patience: int | None,
-                  radius: int | None = None, intensify=None) -> None:
+                  radius: int | None = None, intensify=None, polish_gap: float = 0.0) -> None:
     """Raise :class:`meetingtime.InvalidOptionError` for hopping options out of range."""
     check_intensify(intensify)
+    try:
+        gap_ok = np.isfinite(float(polish_gap)) and float(polish_gap) >= 0
+    except (TypeError, ValueError):
+        gap_ok = False
+    if not gap_ok:
+        raise InvalidOptionError(f"polish gap must be a number >= 0, not {polish_gap!r}")
     if not _is_radius(radius):
         raise InvalidOptionError(f"hop radius must be an integer >= 0 (or None), not {radius!r}")
     alphas = alphas_of(alpha)
@@ -235,7 +249,7 @@ def check_options(hops: int, alpha, patience: int | None,
 def basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops: int,
                   alpha: float = 0.8, patience: int | None = None, seed=0,
                   time_limit: float | None = None, radius: int | None = None,
-                  intensify: tuple | None = None) -> DesignResult:
+                  intensify: tuple | None = None, polish_gap: float = 0.0) -> DesignResult:
     """Monotonic basin hopping from ``x0`` with the local method ``local``.
 
     Parameters
@@ -270,6 +284,12 @@ def basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops: int,
         (``SeedSequence(seed).spawn(2)[1]``, one draw per polish run): the outer draws
         are those of the run without intensification (with ``α = 1`` the very same
         restarts).
+    polish_gap : float
+        With ``intensify``, also polish a local minimum that is not lower than the
+        incumbent ``F`` but within ``F (1 + polish_gap)`` of it, unless it is the
+        incumbent's minimum again or one met before in a polish (equal to ``1e-9``,
+        relative): a minimum in a better funnel is rarely lower than the incumbent before
+        its polish (module docstring).  ``0``: only new bests are polished.
 
     Returns
     -------
@@ -280,8 +300,10 @@ def basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops: int,
         solve (``hop``, ``objective``, ``status``, ``accepted``, ``best``, ``seconds``
         since the start; ``inner`` true for an intensification's solve).
     """
-    check_options(hops, alpha, patience, radius)
+    check_options(hops, alpha, patience, radius, polish_gap=polish_gap)
     polishes = polishes_of(intensify)
+    gap = float(polish_gap)
+    polished: list[float] = []  # the minima met in the polishes (and where they began)
     t0 = time.perf_counter()
     rng = np.random.default_rng(seed)
     inner_seeds = np.random.default_rng(np.random.SeedSequence(seed).spawn(2)[1])
@@ -304,20 +326,31 @@ def basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops: int,
                         "accepted": None, "seconds": time.perf_counter() - t0,
                         "nfev": res.nfev, "ngev": res.ngev})
         f_inc = best[0].objective if best else np.inf
-        if polishes and ok and lower(res.objective, None, f_inc, None) \
-                and (time_limit is None or left() > 0):
-            res = _intensify(res)
+        if polishes and ok and (time_limit is None or left() > 0) and (
+                lower(res.objective, None, f_inc, None) or near(res.objective, f_inc)):
+            res = _intensify(res, f_inc)
         last[:] = [res]
         return so.OptimizeResult(x=problem.from_matrix(res.P),
                                  fun=res.objective if verified(res) else np.inf,
                                  success=verified(res), nfev=res.nfev, njev=res.ngev)
 
-    def _intensify(res: DesignResult) -> DesignResult:
-        """The polishes from the new minimum ``res``, in turn (variable neighbourhood
-        descent: after a polish that improves on ``res``, back to the first; done when
-        each in turn has failed, or the time is up); their records join ``history``."""
+    def near(f: float, f_inc: float) -> bool:
+        """Whether the minimum ``f`` (not lower than the incumbent ``f_inc``) is polished
+        too: within the gap, not the incumbent's minimum, not met in a polish before."""
+        return bool(gap > 0 and np.isfinite(f_inc) and f <= f_inc * (1 + gap)
+                    and lower(f_inc, None, f, None)
+                    and not any(abs(f - g) <= IMPROVE_RTOL * abs(g) for g in polished))
+
+    def _intensify(res: DesignResult, f_inc: float) -> DesignResult:
+        """The polishes from the minimum ``res`` (a new best, or one within the gap of the
+        incumbent ``f_inc``), in turn (variable neighbourhood descent: after a polish that
+        improves on ``res``, back to the first; done when each in turn has failed, or the
+        time is up); their records join ``history``, each ``accepted`` when it is a new
+        best of the whole run and with ``best`` the run's."""
         outer = history[-1]
-        outer["accepted"], outer["best"] = True, res.objective  # (a new best, now)
+        glob = min(res.objective, f_inc)  # the run's best so far
+        outer["accepted"], outer["best"] = lower(res.objective, None, f_inc, None), glob
+        polished.append(res.objective)
         k = 0
         while k < len(polishes) and (time_limit is None or left() > 0):
             a, p, r = polishes[k]
@@ -333,9 +366,14 @@ def basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops: int,
                                   seed=int(inner_seeds.integers(2**63 - 1)),
                                   time_limit=left())
             for h in inner.extras["hopping"]["history"][1:]:  # ([0]: ``res``, not solved)
+                new = bool(h["accepted"]) and lower(h["best"], None, glob, None)
+                glob = min(glob, h["best"]) if new else glob
+                if np.isfinite(h["objective"]):
+                    polished.append(h["objective"])
                 history.append({**h, "hop": len(history), "inner": True,
                                 **({"polish": k} if len(polishes) > 1 else {}),
-                                "seconds": offset + h["seconds"]})
+                                "seconds": offset + h["seconds"], "accepted": new,
+                                "best": glob})
             improved = verified(inner) and lower(inner.objective, None, res.objective, None)
             if verified(inner) and inner.objective <= res.objective:
                 res = inner
@@ -383,7 +421,8 @@ def basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops: int,
 def staged_basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops: int,
                          alpha, patience: int | None = None, seed=0,
                          time_limit: float | None = None,
-                         radius: int | None = None, intensify=None) -> DesignResult:
+                         radius: int | None = None, intensify=None,
+                         polish_gap: float = 0.0) -> DesignResult:
     """:func:`basin_hopping` in stages, one per weight of ``alpha = (α_1, ..., α_L)``.
 
     Stage ``s`` hops with ``α_s`` from the best minimum of the stages before it, with an
@@ -403,11 +442,11 @@ def staged_basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops
         ``best`` over the whole run).
     """
     alphas = alphas_of(alpha)
-    check_options(hops, alphas, patience, radius, intensify)
+    check_options(hops, alphas, patience, radius, intensify, polish_gap)
     if len(alphas) == 1:
         return basin_hopping(problem, local, x0, hops=hops, alpha=alphas[0],
                              patience=patience, seed=seed, time_limit=time_limit,
-                             radius=radius, intensify=intensify)
+                             radius=radius, intensify=intensify, polish_gap=polish_gap)
     t0 = time.perf_counter()
     base = tuple(np.atleast_1d(seed).tolist())
     best, history, x = None, [], np.asarray(x0, float)
@@ -420,7 +459,7 @@ def staged_basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops
         offset = time.perf_counter() - t0
         res = basin_hopping(problem, local, x, hops=n_hops, alpha=a, patience=patience,
                             seed=(*base, s), time_limit=left, radius=radius,
-                            intensify=intensify)
+                            intensify=intensify, polish_gap=polish_gap)
         f_before = best.objective if best is not None else np.inf
         n_done += res.extras["hopping"]["hops"]
         n_accepted += res.extras["hopping"]["accepted"]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import dataclasses
 import itertools
 
@@ -299,6 +300,47 @@ def test_polishes_in_turn_return_to_the_first_after_an_improvement():
         assert [h.get("polish") for h in one.extras["hopping"]["history"]] == [None, None]
 
 
+def test_a_polish_gap_polishes_near_minima_once_and_records_the_runs_best():
+    """``polish_gap=0.1``, ``intensify=(0.3, 1)``: the first minimum (10) is polished (10.5
+    fails); a restart at 10.5 (met in that polish) and one at 10.0 (the incumbent's
+    minimum) are not; one at 10.8 (within 10 %) is, and its polish finds 9.0, a new best of
+    the run; 12.0 is beyond the gap of 9.0.  ``accepted`` marks the run's new bests only,
+    ``best`` is the run's best."""
+    prob = PROB4
+    base = sqp.solve(prob, prob.random_feasible(0), qp_solver="daqp", tol=1e-8)
+    values = [10.0, 10.5, 10.5, 10.0, 10.8, 9.0, 9.3, 12.0]
+    script = iter(values)
+
+    def local(x, limit):
+        return dataclasses.replace(base, objective=next(script))
+
+    res = basin_hopping(prob, local, prob.random_feasible(1), hops=4, alpha=1.0, seed=4,
+                        intensify=(0.3, 1), polish_gap=0.1)
+    hist = res.extras["hopping"]["history"]
+    assert [h["objective"] for h in hist] == values
+    assert [bool(h.get("inner")) for h in hist] == [0, 1, 0, 0, 0, 1, 1, 0]
+    assert [h["accepted"] for h in hist] == [True, False, False, False, False, True, False,
+                                             False]
+    assert [h["best"] for h in hist] == [10.0] * 5 + [9.0] * 3
+    assert res.objective == 9.0 and res.extras["hopping"]["accepted"] == 1  # (after the first)
+    # without the gap only the new bests are polished: 10.8 is a plain restart
+    script = iter([10.0, 10.5, 10.5, 10.0, 10.8, 12.0])
+    plain = basin_hopping(prob, local, prob.random_feasible(1), hops=4, alpha=1.0, seed=4,
+                          intensify=(0.3, 1))
+    assert [bool(h.get("inner")) for h in plain.extras["hopping"]["history"]] == \
+        [0, 1, 0, 0, 0, 0]
+    assert plain.objective == 10.0
+
+
+@pytest.mark.parametrize("gap", [-0.1, float("nan"), float("inf"), "x"])
+def test_a_bad_polish_gap_raises(gap):
+    with pytest.raises(mt.InvalidOptionError, match="polish gap"):
+        design_pursuer(PROB4, method="sqp", qp_solver="daqp", hops=1,
+                       hop_intensify=(0.5, 2), hop_polish_gap=gap)
+    with pytest.raises(SystemExit):
+        main(["design", "--graph", "grid:2x2", "--hop-polish-gap", str(gap)])
+
+
 def test_polishes_in_turn_through_design_pursuer_the_cli_and_the_bench(capsys, tmp_path):
     import json
 
@@ -331,7 +373,7 @@ def test_polishes_in_turn_through_design_pursuer_the_cli_and_the_bench(capsys, t
                            hop_intensify=bad)
     # the bench: plan syntax, label, CSV cell and round trip
     plan = _plan("sqp/daqp:1+0.02/15/4+0.5/15")
-    assert plan == (("sqp", "daqp", 1.0, None, ((0.02, 15, 4), (0.5, 15, None))),)
+    assert plan == (("sqp", "daqp", 1.0, None, ((0.02, 15, 4), (0.5, 15, None)), 0.0),)
     row = {"grid": "g", "method": "sqp", "qp_solver": "daqp", "alpha": 1.0, "index": 0,
            "status": "ok", "feasible": True, "objective": 10.0, "seconds": 10.0, "hops": 3,
            "radius": None, "intensify": plan[0][4], "trajectory": "2.0:10.0"}
@@ -348,6 +390,28 @@ def test_polishes_in_turn_through_design_pursuer_the_cli_and_the_bench(capsys, t
     assert ",0.02/15/4+0.5/15," in (tmp_path / "hopping.csv").read_text()
     back = load_rows(tmp_path / "hopping.csv")
     assert back[0]["intensify"] == ((0.02, 15, 4), (0.5, 15, None))
+    assert back[0]["polish_gap"] == 0.0  # (no gap: an empty cell)
+
+
+def test_a_polish_gap_in_the_bench_plan_label_and_csv(tmp_path):
+    from bench.hopping import _plan, load_rows, summarise, write_report
+
+    plan = _plan("sqp/daqp:1+0.5/15~0.01,sqp/daqp:1+0.5/15")
+    assert [c[5] for c in plan] == [0.01, 0.0]
+    for bad in ("sqp/daqp:1~0.01", "sqp/daqp:1+0.5/15~-1", "sqp/daqp:1+0.5/15~x"):
+        with pytest.raises(argparse.ArgumentTypeError):
+            _plan(bad)
+    row = {"grid": "g", "method": "sqp", "qp_solver": "daqp", "alpha": 1.0, "index": 0,
+           "status": "ok", "feasible": True, "objective": 10.0, "seconds": 10.0, "hops": 3,
+           "radius": None, "intensify": (0.5, 15, None), "trajectory": "2.0:10.0"}
+    rows = [{**row, "polish_gap": 0.01}, {**row, "trajectory": "4.0:10.0"}]
+    _, summ = summarise(rows)  # two configurations, told apart by the gap
+    assert [(s["polish_gap"], s["ert_seconds"]) for s in summ] == [(0.01, 2.0), (0.0, 4.0)]
+    write_report(rows, tmp_path, n_runs=1, workers=1)
+    text = (tmp_path / "hopping.md").read_text()
+    assert ("sqp (daqp) restarts, each new best and each minimum within 1 % of it (once) "
+            "polished by hopping α=0.5 (patience 15) | 1 |") in text
+    assert [r["polish_gap"] for r in load_rows(tmp_path / "hopping.csv")] == [0.01, 0.0]
 
 
 def test_intensified_restarts_on_6x6_through_design_pursuer_and_the_cli(capsys):
