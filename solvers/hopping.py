@@ -62,10 +62,11 @@ Its misses at 10 x 10 end at 116.253475 or 116.325865 (0.22 % and 0.28 % above t
 known): once a polish has reached such a funnel floor, only new bests are polished, and a
 restart's minimum is rarely lower than the floor before its own polish (1 of 40 SQP starts
 ends at or below 116.26, ``bench/results/basins.md``), so the rest of the run is spent on
-restarts that are never polished (a miss at 240 s was still at 116.253475 after 600 s,
-``bench/results/hopping_vns600.md``).  ``polish_gap = δ`` polishes also every minimum within
-``δ`` (relative) above the incumbent, once each (a minimum met before in a polish is not
-polished again): the polishes then start from restarts in other funnels, too.
+restarts that are never polished (in ``bench/results/hopping_vns600.md``, 9 of 10 runs of
+600 s hit; the miss kept 116.325865 from 103 s to 469 s, then ended at 116.253475).
+``polish_gap = δ`` polishes also every minimum within ``δ`` (relative) above the incumbent,
+once each (a minimum met before in a polish is not polished again): the polishes then start
+from restarts in other funnels, too.
 
 *Stages* (``alpha = (α_1, ..., α_L)``, :func:`staged_basin_hopping`) run basin hopping
 with ``α_1``, then with ``α_2`` from the best minimum found, and so on, the budget split
