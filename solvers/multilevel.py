@@ -18,9 +18,11 @@ its max-entropy chain; every edge positive, and the random one breaks the symmet
 symmetric coarse chain would pass on) is Sinkhorn-scaled to row and column sums ``π_p`` of
 the fine problem (``restore_feasibility``), which gives a feasible chain on the fine grid.
 
-Measured (``meetingtime bench multilevel``, ``bench/results/multilevel.md``): see there; on
-6 x 6 to 10 x 10 the prolonged optima of the 3 x 3 to 5 x 5 grids lead the local solve to a
-common, not the best, minimum.
+Measured (``meetingtime bench multilevel``, ``bench/results/multilevel.md``): from the
+prolonged optima of the 3 x 3, 4 x 4 and 5 x 5 grids, SQP on the 6 x 6, 8 x 8 and 10 x 10
+grids ends at a common minimum, never the best known (6 x 6: 40.636008 from all 8 noise
+seeds; 8 x 8: 74.220478 from 7 of 8), no lower than from random starts: a negative result,
+kept as a tool and as a documented dead end.
 """
 
 from __future__ import annotations
