@@ -109,3 +109,22 @@ def test_bench_multilevel_summary_by_hand_and_real_jobs(tmp_path):
     assert math.isfinite(out[0]["coarse_objective"])
     rnd = bm._job(4, "random", 1, 1.0)["starts"][0]
     assert rnd["feasible"] and math.isnan(rnd["coarse_objective"])
+
+
+def test_bench_multilevel_cli_rewrites_a_report_and_refuses_odd_sides(tmp_path, capsys):
+    from bench import multilevel as bm
+    from meetingtime.cli import main
+
+    rows = [{"grid": "4x4", "mode": "random", "index": 0, "status": "ok", "objective": 7.5,
+             "kkt": 1e-9, "feasible": True, "seconds": 1.0, "iterations": 3,
+             "coarse_objective": math.nan, "coarse_seconds": math.nan, "wall_seconds": 2.0,
+             "error": ""}]
+    bm.write_report(rows, tmp_path, n_starts=1, workers=1)
+    out = tmp_path / "again"
+    assert main(["bench", "multilevel", "--from-csv", str(tmp_path / "multilevel.csv"),
+                 "--out", str(out)]) == 0
+    assert "| 4x4 | 7.500000 | random |" in (out / "multilevel.md").read_text()
+    with pytest.raises(SystemExit):
+        main(["bench", "multilevel", "--sides", "5"])
+    assert "even" in capsys.readouterr().err
+    assert main(["bench", "multilevel", "--from-csv", str(tmp_path / "none.csv")]) == 2
