@@ -140,7 +140,8 @@ def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str 
     hop_polish_gap : float
         With ``hop_intensify``, polish also the minima within ``hop_polish_gap``
         (relative) above the incumbent, not only the new bests (each such minimum once;
-        :func:`solvers.hopping.basin_hopping`).  ``0``: new bests only.
+        :func:`solvers.hopping.basin_hopping`).  ``0``: new bests only (measured at 10 x 10,
+        240 s: no gain, ``bench/results/hopping_gap.md``).
 
     Returns
     -------

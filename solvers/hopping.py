@@ -66,7 +66,10 @@ restarts that are never polished (in ``bench/results/hopping_vns600.md``, 9 of 1
 600 s hit; the miss kept 116.325865 from 103 s to 469 s, then ended at 116.253475).
 ``polish_gap = δ`` polishes also every minimum within ``δ`` (relative) above the incumbent,
 once each (a minimum met before in a polish is not polished again): the polishes then start
-from restarts in other funnels, too.
+from restarts in other funnels, too.  Measured, it does not pay at 240 s
+(``bench/results/hopping_gap.md``, side by side, 10 runs each): 8 of 10 hits without a gap,
+6 of 10 with ``δ = 0.01`` and 4 of 10 with ``δ = 0.02`` — the extra polishes take the time
+the restarts need and mostly end on the same floor.  It is off by default.
 
 *Stages* (``alpha = (α_1, ..., α_L)``, :func:`staged_basin_hopping`) run basin hopping
 with ``α_1``, then with ``α_2`` from the best minimum found, and so on, the budget split
