@@ -563,9 +563,9 @@ def test_staged_configuration_in_the_report_and_its_csv(tmp_path):
         (1.0, None), ((1.0, 0.3), None), (1.0, (0.5, 15, None)), (1.0, (0.02, 15, 4))]
     assert _plan("sqp/daqp:1,sqp/daqp:1|0.3,sqp/daqp:1+0.5/15,sqp/daqp:1+0.02/15/4,"
                  "slsqp:0.02:2") == (
-        ("sqp", "daqp", 1.0, None, None), ("sqp", "daqp", (1.0, 0.3), None, None),
-        ("sqp", "daqp", 1.0, None, (0.5, 15, None)), ("sqp", "daqp", 1.0, None, (0.02, 15, 4)),
-        ("slsqp", "", 0.02, 2, None))
+        ("sqp", "daqp", 1.0, None, None, 0.0), ("sqp", "daqp", (1.0, 0.3), None, None, 0.0),
+        ("sqp", "daqp", 1.0, None, (0.5, 15, None), 0.0),
+        ("sqp", "daqp", 1.0, None, (0.02, 15, 4), 0.0), ("slsqp", "", 0.02, 2, None, 0.0))
 
 
 @pytest.mark.parametrize("text", ["sqp", "sqp/daqp:0", "sqp/daqp:1|1.5", "sqp:x",
