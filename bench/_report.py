@@ -9,8 +9,9 @@ import subprocess
 import sys
 from pathlib import Path
 
-__all__ = ["best_known_values", "commit", "invocation", "machine", "missing_csv",
-           "positive_int", "write_csv"]
+__all__ = ["add_report_arguments", "best_known_values", "commit", "invocation", "machine",
+           "missing_csv",
+           "positive_int", "read_start_rows", "start_rows", "write_csv"]
 
 
 def invocation(name: str) -> str | None:
@@ -46,6 +47,17 @@ def best_known_values(text: str) -> dict[str, float]:
             raise argparse.ArgumentTypeError(
                 f"{item!r} is not GRID=VALUE (e.g. '10x10=116.0028')") from None
     return out
+
+
+def add_report_arguments(p, name: str) -> None:
+    """The options every sweep with a CSV of its own shares: ``--best`` (best known values
+    from elsewhere), ``--from-csv`` (rewrite the report of a ``NAME.csv`` without running
+    anything) and ``-q``."""
+    p.add_argument("--best", type=best_known_values, default={},
+                   help="best known values from elsewhere, e.g. '10x10=116.0028'")
+    p.add_argument("--from-csv", default=None,
+                   help=f"write the report of a {name}.csv without running anything")
+    p.add_argument("-q", "--quiet", action="store_true")
 
 
 def positive_int(text: str) -> int:
@@ -119,3 +131,32 @@ def run_row(fn, *args, key: dict, time_limit: float, context, rows: list,
     if checkpoint is not None:
         write_csv(rows, checkpoint, keys=csv_keys)
     return row
+
+
+def start_rows(row: dict, key: dict) -> list[dict]:
+    """The rows of one isolated job that ran several starts (``row["starts"]``, one dict
+    per start): each start's row is ``key``, the job's status and wall time, and the start's
+    values; a job that timed out or crashed is one row with its status and error."""
+    if row["status"] == "ok":
+        return [{**key, "status": "ok", "wall_seconds": row["wall_seconds"], **s}
+                for s in row["starts"]]
+    return [{**key, "status": row["status"], "error": row.get("error", ""),
+             "wall_seconds": row["wall_seconds"], "index": ""}]
+
+
+def read_start_rows(path, numeric) -> list[dict]:
+    """Rows written from :func:`start_rows` back from their CSV: the ``numeric`` columns
+    as floats (``nan`` for an empty cell), ``feasible`` a bool, ``index`` an int (``""``
+    for a failed job's row) and ``iterations`` an int."""
+    import math
+
+    rows = []
+    with open(path, newline="") as f:
+        for r in csv.DictReader(f):
+            for k in numeric:
+                r[k] = float(r[k]) if r.get(k) not in (None, "") else math.nan
+            r["feasible"] = r.get("feasible") == "True"
+            r["index"] = int(r["index"]) if r.get("index") not in (None, "") else ""
+            r["iterations"] = int(r["iterations"]) if r.get("iterations") else 0
+            rows.append(r)
+    return rows

@@ -34,7 +34,7 @@ from datetime import UTC, datetime
 from pathlib import Path
 
 from ._report import (
-    best_known_values,
+    add_report_arguments,
     commit,
     grid_sides,
     invocation,
@@ -241,13 +241,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--time-limit", type=float, default=120.0)
     p.add_argument("--sides", type=grid_sides, default=SIDES)
     p.add_argument("--methods", default=None, help="comma-separated subset of the plan")
-    p.add_argument("--best", type=best_known_values, default={},
-                   help="best known values from elsewhere, e.g. '10x10=117.3481'")
     p.add_argument("--merge", default=None,
                    help="basins.csv of an earlier run: its rows are kept unless rerun here")
-    p.add_argument("--from-csv", default=None,
-                   help="write the report of a basins.csv without running anything")
-    p.add_argument("-q", "--quiet", action="store_true")
+    add_report_arguments(p, "basins")
 
 
 def load_rows(path: Path) -> list[dict]:

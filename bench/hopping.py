@@ -28,7 +28,7 @@ from datetime import UTC, datetime
 from pathlib import Path
 
 from ._report import (
-    best_known_values,
+    add_report_arguments,
     commit,
     grid_sides,
     invocation,
@@ -421,13 +421,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="configurations to run (default: all), e.g. "
                         "'sqp/daqp:1,sqp/daqp:1|0.3,sqp/daqp:1+0.5/15,slsqp:0.02:2' "
                         "(method[/qp]:alpha[+a/p...][~gap][:radius])")
-    p.add_argument("--best", type=best_known_values, default={},
-                   help="best known values from elsewhere, e.g. '10x10=116.0028'")
     p.add_argument("--merge", default=None,
                    help="hopping.csv of an earlier run: its rows are kept, not rerun")
-    p.add_argument("--from-csv", default=None,
-                   help="write the report of a hopping.csv without running anything")
-    p.add_argument("-q", "--quiet", action="store_true")
+    add_report_arguments(p, "hopping")
 
 
 def _run(args) -> int:

@@ -16,7 +16,6 @@ any run here or ``--best``).
 from __future__ import annotations
 
 import argparse
-import csv
 import math
 import statistics
 import time
@@ -25,14 +24,16 @@ from datetime import UTC, datetime
 from pathlib import Path
 
 from ._report import (
-    best_known_values,
+    add_report_arguments,
     commit,
     grid_sides,
     invocation,
     machine,
     missing_csv,
     positive_int,
+    read_start_rows,
     run_row,
+    start_rows,
     write_csv,
 )
 from .design import tolerance
@@ -106,13 +107,7 @@ def run_multilevel(sides=(6, 8, 10), n_starts: int = 8, budgets: dict | None = N
                       key={"grid": f"{k}x{k}", "mode": mode},
                       time_limit=coarse + n_starts * local_limit(k) + 60, context=ctx,
                       rows=done)
-        if row["status"] == "ok":
-            new = [{"grid": row["grid"], "mode": mode, "status": "ok",
-                    "wall_seconds": row["wall_seconds"], **s} for s in row["starts"]]
-        else:
-            new = [{"grid": row["grid"], "mode": mode, "status": row["status"],
-                    "error": row.get("error", ""), "wall_seconds": row["wall_seconds"],
-                    "index": ""}]
+        new = start_rows(row, {"grid": row["grid"], "mode": mode})
         rows.extend(new)
         if checkpoint is not None:
             write_csv(rows, checkpoint, keys=CSV_KEYS)
@@ -192,18 +187,8 @@ def write_report(rows: list[dict], out: Path, n_starts: int, workers: int,
 
 
 def load_rows(path) -> list[dict]:
-    num = {"objective", "kkt", "seconds", "coarse_objective", "coarse_seconds",
-           "wall_seconds"}
-    rows = []
-    with open(path, newline="") as f:
-        for r in csv.DictReader(f):
-            for k in num:
-                r[k] = float(r[k]) if r.get(k) not in (None, "") else math.nan
-            r["feasible"] = r.get("feasible") == "True"
-            r["index"] = int(r["index"]) if r.get("index") not in (None, "") else ""
-            r["iterations"] = int(r["iterations"]) if r.get("iterations") else 0
-            rows.append(r)
-    return rows
+    return read_start_rows(path, {"objective", "kkt", "seconds", "coarse_objective",
+                                  "coarse_seconds", "wall_seconds"})
 
 
 def _even_sides(text: str) -> tuple[int, ...]:
@@ -223,11 +208,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--coarse-start", type=int, default=0,
                    help="replicate of the coarse solve (start and hop seed as bench hopping)")
     p.add_argument("--workers", type=positive_int, default=1)
-    p.add_argument("--best", type=best_known_values, default={},
-                   help="best known values from elsewhere, e.g. '10x10=116.0028'")
-    p.add_argument("--from-csv", default=None,
-                   help="write the report of a multilevel.csv without running anything")
-    p.add_argument("-q", "--quiet", action="store_true")
+    add_report_arguments(p, "multilevel")
 
 
 def _run(args) -> int:

@@ -20,7 +20,6 @@ of ``F*``, the best of any run or ``--best``) and the mean time per start.
 from __future__ import annotations
 
 import argparse
-import csv
 import math
 import statistics
 import time
@@ -29,14 +28,16 @@ from datetime import UTC, datetime
 from pathlib import Path
 
 from ._report import (
-    best_known_values,
+    add_report_arguments,
     commit,
     grid_sides,
     invocation,
     machine,
     missing_csv,
     positive_int,
+    read_start_rows,
     run_row,
+    start_rows,
     write_csv,
 )
 from .isolate import forkserver_context
@@ -111,13 +112,7 @@ def run_symmetry(sides=(8, 10), n_starts: int = 16, workers: int = 1,
         row = run_row(_job, k, mode, name, n_starts,
                       key={"grid": f"{k}x{k}", "mode": mode, "symmetry": name},
                       time_limit=120 * n_starts + 60, context=ctx, rows=done)
-        if row["status"] == "ok":
-            new = [{"grid": row["grid"], "mode": mode, "symmetry": name, "status": "ok",
-                    "wall_seconds": row["wall_seconds"], **s} for s in row["starts"]]
-        else:
-            new = [{"grid": row["grid"], "mode": mode, "symmetry": name,
-                    "status": row["status"], "error": row.get("error", ""),
-                    "wall_seconds": row["wall_seconds"], "index": ""}]
+        new = start_rows(row, {"grid": row["grid"], "mode": mode, "symmetry": name})
         rows.extend(new)
         if checkpoint is not None:
             write_csv(rows, checkpoint, keys=CSV_KEYS)
@@ -210,17 +205,8 @@ def write_report(rows: list[dict], out: Path, n_starts: int, workers: int,
 
 
 def load_rows(path) -> list[dict]:
-    num = {"objective", "restricted", "kkt", "asymmetry", "seconds", "wall_seconds"}
-    rows = []
-    with open(path, newline="") as f:
-        for r in csv.DictReader(f):
-            for k in num:
-                r[k] = float(r[k]) if r.get(k) not in (None, "") else math.nan
-            r["feasible"] = r.get("feasible") == "True"
-            r["index"] = int(r["index"]) if r.get("index") not in (None, "") else ""
-            r["iterations"] = int(r["iterations"]) if r.get("iterations") else 0
-            rows.append(r)
-    return rows
+    return read_start_rows(path, {"objective", "restricted", "kkt", "asymmetry", "seconds",
+                                  "wall_seconds"})
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -228,11 +214,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--starts", type=positive_int, default=16)
     p.add_argument("--sides", type=grid_sides, default=(8, 10))
     p.add_argument("--workers", type=positive_int, default=1)
-    p.add_argument("--best", type=best_known_values, default={},
-                   help="best known values from elsewhere, e.g. '10x10=116.0028'")
-    p.add_argument("--from-csv", default=None,
-                   help="write the report of a symmetry.csv without running anything")
-    p.add_argument("-q", "--quiet", action="store_true")
+    add_report_arguments(p, "symmetry")
 
 
 def _run(args) -> int:
