@@ -9,9 +9,9 @@ import subprocess
 import sys
 from pathlib import Path
 
-__all__ = ["add_report_arguments", "best_known_values", "commit", "invocation", "machine",
-           "missing_csv",
-           "positive_int", "read_start_rows", "start_rows", "write_csv"]
+__all__ = ["add_report_arguments", "best_known_values", "budgets_by_side", "commit",
+           "invocation", "machine", "missing_csv", "positive_int", "read_start_rows",
+           "start_rows", "write_csv"]
 
 
 def invocation(name: str) -> str | None:
@@ -46,6 +46,22 @@ def best_known_values(text: str) -> dict[str, float]:
         except ValueError:
             raise argparse.ArgumentTypeError(
                 f"{item!r} is not GRID=VALUE (e.g. '10x10=116.0028')") from None
+    return out
+
+
+def budgets_by_side(text: str) -> dict:
+    """An argparse ``type`` for ``--budget``: seconds by grid side, ``"8=40,10=90"`` ->
+    ``{8: 40.0, 10: 90.0}`` (a side may be written ``10x10``)."""
+    import argparse
+
+    try:
+        out = {int(k.split("x")[0]): float(v)
+               for k, v in (p.split("=") for p in text.split(",") if p)}
+    except ValueError:
+        out = {}
+    if not out or min(out.values()) <= 0:
+        raise argparse.ArgumentTypeError(
+            f"budgets look like '8=40,10=90' (positive seconds), not {text!r}")
     return out
 
 

@@ -29,6 +29,7 @@ from pathlib import Path
 
 from ._report import (
     add_report_arguments,
+    budgets_by_side,
     commit,
     grid_sides,
     invocation,
@@ -357,18 +358,6 @@ def load_rows(path: Path) -> list[dict]:
     return rows
 
 
-def _budgets(text: str) -> dict:
-    try:
-        out = {int(k.split("x")[0]): float(v)
-               for k, v in (p.split("=") for p in text.split(",") if p)}
-    except ValueError:
-        out = {}
-    if not out or min(out.values()) <= 0:
-        raise argparse.ArgumentTypeError(
-            f"budgets look like '8=40,10=90' (positive seconds), not {text!r}")
-    return out
-
-
 def _plan(text: str) -> tuple:
     """``--plan``: configurations ``method[/qp]:alpha[+a/p[/r]...][~gap][:radius]``,
     comma-separated; stage weights joined by ``|``, ``+a/p`` the intensification
@@ -414,7 +403,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", type=Path, default=Path("bench/results"))
     p.add_argument("--runs", type=positive_int, default=5)
     p.add_argument("--sides", type=grid_sides, default=tuple(BUDGET))
-    p.add_argument("--budget", type=_budgets, default={},
+    p.add_argument("--budget", type=budgets_by_side, default={},
                    help="seconds per run by grid side, e.g. '8=40,10=90'")
     p.add_argument("--workers", type=positive_int, default=1)
     p.add_argument("--plan", type=_plan, default=PLAN,

@@ -25,6 +25,7 @@ from pathlib import Path
 
 from ._report import (
     add_report_arguments,
+    budgets_by_side,
     commit,
     grid_sides,
     invocation,
@@ -37,7 +38,6 @@ from ._report import (
     write_csv,
 )
 from .design import tolerance
-from .hopping import _budgets as parse_budget
 from .isolate import forkserver_context
 from .kinds import warm_up
 
@@ -203,7 +203,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", type=Path, default=Path("bench/results"))
     p.add_argument("--starts", type=positive_int, default=8)
     p.add_argument("--sides", type=_even_sides, default=(6, 8, 10))
-    p.add_argument("--budget", type=parse_budget, default={},
+    p.add_argument("--budget", type=budgets_by_side, default={},
                    help="coarse solve's seconds by fine grid side, e.g. '20=240' (default 30)")
     p.add_argument("--coarse-start", type=int, default=0,
                    help="replicate of the coarse solve (start and hop seed as bench hopping)")
