@@ -95,6 +95,11 @@ def run_multilevel(sides=(6, 8, 10), n_starts: int = 8, budgets: dict | None = N
                    checkpoint: Path | None = None, coarse_start: int = 0) -> list[dict]:
     """One row per (grid, configuration, start); ``budgets[k]`` is the coarse solve's
     budget in seconds for the ``k x k`` grid (default 30), ``coarse_start`` its replicate."""
+    from meetingtime import InvalidOptionError
+
+    for k in sides:
+        if k % 2:
+            raise InvalidOptionError(f"grid side {k} is odd: no coarse grid of half its side")
     ctx = forkserver_context()
     jobs = [(k, mode) for k in sides for mode in MODES]
     rows: list[dict] = []
@@ -116,9 +121,6 @@ def run_multilevel(sides=(6, 8, 10), n_starts: int = 8, budgets: dict | None = N
             print(f"{row['grid']:6s} {mode:10s} {row['status']:7s} "
                   + " ".join(f"{o:.6f}" for o in objs), flush=True)
 
-    for k in sides:
-        if k % 2:
-            raise ValueError(f"grid side {k} is odd: no coarse grid of half its side")
     with ThreadPoolExecutor(max_workers=workers) as pool:
         list(pool.map(one, jobs))
     order = {(f"{k}x{k}", m): i for i, (k, m) in enumerate(jobs)}

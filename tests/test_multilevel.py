@@ -128,3 +128,10 @@ def test_bench_multilevel_cli_rewrites_a_report_and_refuses_odd_sides(tmp_path, 
         main(["bench", "multilevel", "--sides", "5"])
     assert "even" in capsys.readouterr().err
     assert main(["bench", "multilevel", "--from-csv", str(tmp_path / "none.csv")]) == 2
+
+
+def test_run_multilevel_refuses_an_odd_side_with_our_error():
+    from bench.multilevel import run_multilevel
+
+    with pytest.raises(InvalidOptionError, match="grid side 5 is odd"):
+        run_multilevel(sides=(4, 5), n_starts=1, progress=False)
