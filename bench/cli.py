@@ -7,6 +7,7 @@ from types import SimpleNamespace
 from . import (
     basins,
     bounds,
+    cutoff,
     design,
     harness_cli,
     hessian,
@@ -35,6 +36,7 @@ COMMANDS = {
     "hessian": (hessian, "the exact Hessian: structured contraction vs m solves"),
     "symmetry": (symmetry, "local solves from symmetric starts and in fixed subspaces"),
     "multilevel": (multilevel, "coarse-to-fine starts on grids against random starts"),
+    "cutoff": (cutoff, "the end game of a local SQP solve and the hopping's cutoff rule"),
 }
 
 

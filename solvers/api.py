@@ -9,10 +9,16 @@ from types import ModuleType
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-from meetingtime import PursuerProblem, UnknownMethodError, is_reversible, time_reversal
+from meetingtime import (
+    InvalidOptionError,
+    PursuerProblem,
+    UnknownMethodError,
+    is_reversible,
+    time_reversal,
+)
 
 from . import ipopt_casadi, mirror, scipy_methods, sqp
-from .hopping import check_intensify, check_options, staged_basin_hopping
+from .hopping import check_cutoff, check_intensify, check_options, staged_basin_hopping
 from .result import DesignResult, restore_feasibility
 
 __all__ = ["METHODS", "available_methods", "design_pursuer", "starting_points"]
@@ -84,7 +90,8 @@ def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str 
                    time_limit: float | None = None, blas_threads: int | str | None = "auto",
                    hops: int = 0, hop_alpha: float | tuple = 0.8, hop_patience: int | None = None,
                    hop_radius: int | None = None, hop_intensify: tuple | None = None,
-                   hop_polish_gap: float = 0.0, **options) -> DesignResult:
+                   hop_polish_gap: float = 0.0, hop_cutoff: tuple[float, float] | None = None,
+                   **options) -> DesignResult:
     """Design the pursuer minimising the mean meeting time (Problem 1).
 
     Parameters
@@ -142,6 +149,11 @@ def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str 
         (relative) above the incumbent, not only the new bests (each such minimum once;
         :func:`solvers.hopping.basin_hopping`).  ``0``: new bests only (measured at 10 x 10,
         240 s: no gain, ``bench/results/hopping_gap.md``).
+    hop_cutoff : (float, float), optional
+        ``(δ, κ)``: each local solve of the hopping after the first stops once its KKT
+        residual is ``<= κ`` while its objective is above ``(1 + δ)`` times the incumbent's
+        (:func:`solvers.hopping.basin_hopping`; ``cutoff`` of :func:`solvers.sqp.solve`,
+        so methods ``sqp`` and ``sqp-lbfgs`` only), e.g. ``(0.01, 3e-3)``.
 
     Returns
     -------
@@ -154,7 +166,14 @@ def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str 
     if method not in METHODS:
         raise UnknownMethodError(f"unknown method {method!r}; available: {available_methods()}")
     mod, fixed = METHODS[method]
-    check_options(hops, hop_alpha, hop_patience, hop_radius, hop_intensify, hop_polish_gap)
+    check_options(hops, hop_alpha, hop_patience, hop_radius, hop_intensify, hop_polish_gap,
+                  hop_cutoff)
+    if hop_cutoff is not None and mod is not sqp:
+        raise InvalidOptionError(f"hop_cutoff needs a method that stops at a cutoff "
+                                 f"(sqp, sqp-lbfgs), not {method!r}")
+    if hop_cutoff is not None and "cutoff" in options:
+        raise InvalidOptionError("give hop_cutoff (relative to the incumbent) or the SQP's "
+                                 "own cutoff, not both")
     if mod is ipopt_casadi and not ipopt_casadi.available():
         raise UnknownMethodError("IPOPT needs casadi (pip install casadi)")
     t0 = time.perf_counter()
@@ -181,7 +200,8 @@ def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str 
                                     "patience": hop_patience, "seed": seed,
                                     "radius": hop_radius,
                                     "intensify": check_intensify(hop_intensify),
-                                    "polish_gap": float(hop_polish_gap)})
+                                    "polish_gap": float(hop_polish_gap),
+                                    "cutoff": check_cutoff(hop_cutoff)})
     best.extras["total_seconds"] = time.perf_counter() - t0
     return best
 
@@ -194,15 +214,16 @@ def _run_starts(problem, mod, pts, kw, time_limit, t0, hopping) -> DesignResult:
             break  # the first start always runs
         t_start = time.perf_counter()
         if hopping["hops"] > 0 or hopping["intensify"] is not None:
-            def local(x_, limit, label=label):
-                return mod.solve(problem, x_, time_limit=limit, start=label, **kw)
+            def local(x_, limit, label=label, **cut):
+                return mod.solve(problem, x_, time_limit=limit, start=label, **kw, **cut)
 
             res = staged_basin_hopping(problem, local, x, hops=hopping["hops"],
                                        alpha=hopping["alpha"], patience=hopping["patience"],
                                        seed=(hopping["seed"], i), time_limit=left,
                                        radius=hopping["radius"],
                                        intensify=hopping["intensify"],
-                                       polish_gap=hopping["polish_gap"])
+                                       polish_gap=hopping["polish_gap"],
+                                       cutoff=hopping["cutoff"])
         else:
             res = mod.solve(problem, x, time_limit=left, start=label, **kw)
         summaries.append({"start": label, "objective": res.objective, "status": res.status,

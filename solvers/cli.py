@@ -50,6 +50,17 @@ def _gap(text: str) -> float:
     return value
 
 
+def _cutoff(text: str) -> tuple[float, float]:
+    """``--hop-cutoff``: ``DELTA,KAPPA`` (:func:`solvers.hopping.check_cutoff`)."""
+    from .hopping import check_cutoff
+
+    try:
+        return check_cutoff(tuple(float(v) for v in text.split(",")))
+    except ValueError:  # (InvalidOptionError is one)
+        raise argparse.ArgumentTypeError(f"the hop cutoff is DELTA,KAPPA with DELTA >= 0 and "
+                                         f"KAPPA > 0, e.g. 0.01,3e-3, not {text!r}") from None
+
+
 def _alphas(text: str):
     """``--hop-alpha``: one weight, or comma-separated stage weights."""
     try:
@@ -128,7 +139,8 @@ def _cmd(args) -> int:
                          blas_threads=args.blas_threads, hops=args.hops,
                          hop_alpha=args.hop_alpha, hop_patience=args.hop_patience,
                          hop_radius=args.hop_radius, hop_intensify=args.hop_intensify,
-                         hop_polish_gap=args.hop_polish_gap, **extra)
+                         hop_polish_gap=args.hop_polish_gap, hop_cutoff=args.hop_cutoff,
+                         **extra)
     if args.save:
         p = Path(args.save)
         if p.suffix == ".csv":
@@ -194,6 +206,10 @@ def register(subparsers) -> None:
     p.add_argument("--hop-polish-gap", type=_gap, default=0.0,
                    help="with --hop-intensify, polish also the minima within this relative "
                         "gap above the best so far (each once), e.g. 0.01")
+    p.add_argument("--hop-cutoff", type=_cutoff, default=None,
+                   help="DELTA,KAPPA: stop a hop's local solve (sqp) once its KKT residual "
+                        "is <= KAPPA while its objective is above (1 + DELTA) times the "
+                        "best so far, e.g. 0.01,3e-3")
     p.add_argument("--symmetry", default=None,
                    help="SQP on the subspace fixed by this symmetry class of F only "
                         "(names from --list-symmetries; meetingtime.symmetry)")

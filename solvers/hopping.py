@@ -102,7 +102,8 @@ from meetingtime import InvalidOptionError, PursuerProblem
 from .result import DesignResult, restore_feasibility
 
 __all__ = ["IMPROVE_RTOL", "BallPerturbation", "ChainPerturbation", "alphas_of",
-           "basin_hopping", "check_intensify", "check_options", "parse_intensify",
+           "basin_hopping", "check_cutoff", "check_intensify", "check_options",
+           "parse_intensify",
            "polishes_of", "staged_basin_hopping"]
 
 IMPROVE_RTOL = 1e-9  # a hop's minimum replaces the incumbent only if lower by this (relative)
@@ -227,10 +228,28 @@ def polishes_of(intensify) -> tuple[tuple[float, int, int | None], ...]:
     return norm if _is_polish_sequence(norm) else (norm,)
 
 
+def check_cutoff(cutoff) -> tuple[float, float] | None:
+    """``cutoff`` of :func:`basin_hopping` as ``(δ, κ)`` floats (``None``: none).  Raise
+    :class:`meetingtime.InvalidOptionError` unless ``δ >= 0`` and ``κ > 0`` are finite."""
+    if cutoff is None:
+        return None
+    try:
+        delta, kappa = (float(v) for v in cutoff)
+        ok = np.isfinite(delta) and delta >= 0 and np.isfinite(kappa) and kappa > 0
+    except (TypeError, ValueError):
+        ok = False
+    if not ok:
+        raise InvalidOptionError("hop cutoff must be (delta, kappa) with finite delta >= 0 "
+                                 f"and kappa > 0, e.g. (0.01, 3e-3), not {cutoff!r}")
+    return delta, kappa
+
+
 def check_options(hops: int, alpha, patience: int | None,
-                  radius: int | None = None, intensify=None, polish_gap: float = 0.0) -> None:
+                  radius: int | None = None, intensify=None, polish_gap: float = 0.0,
+                  cutoff=None) -> None:
     """Raise :class:`meetingtime.InvalidOptionError` for hopping options out of range."""
     check_intensify(intensify)
+    check_cutoff(cutoff)
     try:
         gap_ok = np.isfinite(float(polish_gap)) and float(polish_gap) >= 0
     except (TypeError, ValueError):
@@ -253,13 +272,15 @@ def check_options(hops: int, alpha, patience: int | None,
 def basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops: int,
                   alpha: float = 0.8, patience: int | None = None, seed=0,
                   time_limit: float | None = None, radius: int | None = None,
-                  intensify: tuple | None = None, polish_gap: float = 0.0) -> DesignResult:
+                  intensify: tuple | None = None, polish_gap: float = 0.0,
+                  cutoff: tuple[float, float] | None = None) -> DesignResult:
     """Monotonic basin hopping from ``x0`` with the local method ``local``.
 
     Parameters
     ----------
     local : callable
-        ``local(x0, time_limit) -> DesignResult`` (one run of a design method).
+        ``local(x0, time_limit) -> DesignResult`` (one run of a design method); with
+        ``cutoff``, ``local(x0, time_limit, cutoff=(F_max, κ))`` (:func:`solvers.sqp.solve`).
     hops : int
         Perturbations after the first local solve (``hops + 1`` local solves at most).
     alpha : float
@@ -294,6 +315,12 @@ def basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops: int,
         incumbent's minimum again or one met before in a polish (equal to ``1e-9``,
         relative): a minimum in a better funnel is rarely lower than the incumbent before
         its polish (module docstring).  ``0``: only new bests are polished.
+    cutoff : (float, float), optional
+        ``(δ, κ)``: each local solve after the first is cut (status ``"cutoff"``, not
+        accepted) at its first iterate with KKT residual ``<= κ`` whose objective is
+        above ``F (1 + δ)``, ``F`` the incumbent's objective (an inner polish's: the
+        minimum it polishes) — a solve that will not end near the incumbent stops before
+        its end game (module docstring).
 
     Returns
     -------
@@ -304,7 +331,8 @@ def basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops: int,
         solve (``hop``, ``objective``, ``status``, ``accepted``, ``best``, ``seconds``
         since the start; ``inner`` true for an intensification's solve).
     """
-    check_options(hops, alpha, patience, radius, polish_gap=polish_gap)
+    check_options(hops, alpha, patience, radius, polish_gap=polish_gap, cutoff=cutoff)
+    cutoff = check_cutoff(cutoff)
     polishes = polishes_of(intensify)
     gap = float(polish_gap)
     polished: list[float] = []  # the minima met in the polishes (and where they began)
@@ -323,13 +351,15 @@ def basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops: int,
         return bool(res.success and res.verification.feasible and np.isfinite(res.objective))
 
     def minimizer(fun, x, *args, **kwargs):
-        res = local(np.asarray(x, float), left())
+        f_inc = best[0].objective if best else np.inf
+        cut = {} if cutoff is None or not np.isfinite(f_inc) else \
+            {"cutoff": (f_inc * (1 + cutoff[0]), cutoff[1])}
+        res = local(np.asarray(x, float), left(), **cut)
         ok = verified(res)
         first[:] = first or [res]
         history.append({"hop": len(history), "objective": res.objective, "status": res.status,
                         "accepted": None, "seconds": time.perf_counter() - t0,
                         "nfev": res.nfev, "ngev": res.ngev})
-        f_inc = best[0].objective if best else np.inf
         if polishes and ok and (time_limit is None or left() > 0) and (
                 lower(res.objective, None, f_inc, None) or near(res.objective, f_inc)):
             res = _intensify(res, f_inc)
@@ -361,14 +391,14 @@ def basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops: int,
             offset = time.perf_counter() - t0
             calls = []
 
-            def inner_local(x_, limit, res=res, calls=calls):  # its first solve: ``res``
+            def inner_local(x_, limit, res=res, calls=calls, **cut):  # first: ``res``
                 calls.append(1)
-                return res if len(calls) == 1 else local(x_, limit)
+                return res if len(calls) == 1 else local(x_, limit, **cut)
 
             inner = basin_hopping(problem, inner_local, problem.from_matrix(res.P),
                                   hops=10**9, alpha=a, patience=p, radius=r,
                                   seed=int(inner_seeds.integers(2**63 - 1)),
-                                  time_limit=left())
+                                  time_limit=left(), cutoff=cutoff)
             for h in inner.extras["hopping"]["history"][1:]:  # ([0]: ``res``, not solved)
                 new = bool(h["accepted"]) and lower(h["best"], None, glob, None)
                 glob = min(glob, h["best"]) if new else glob
@@ -415,6 +445,7 @@ def basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops: int,
     res.extras["hopping"] = {
         "hops": len(history) - 1, "alpha": alpha, "radius": radius,
         "accepted": sum(bool(h["accepted"]) for h in history[1:]),
+        "cut": sum(h["status"] == "cutoff" for h in history),
         "message": " ".join(out.message), "seconds": time.perf_counter() - t0,
         "nfev": sum(h["nfev"] for h in history), "ngev": sum(h["ngev"] for h in history),
         "history": history,
@@ -426,14 +457,14 @@ def staged_basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops
                          alpha, patience: int | None = None, seed=0,
                          time_limit: float | None = None,
                          radius: int | None = None, intensify=None,
-                         polish_gap: float = 0.0) -> DesignResult:
+                         polish_gap: float = 0.0, cutoff=None) -> DesignResult:
     """:func:`basin_hopping` in stages, one per weight of ``alpha = (α_1, ..., α_L)``.
 
     Stage ``s`` hops with ``α_s`` from the best minimum of the stages before it, with an
     even share of what is left of the budget (``time_limit / (L - s + 1)`` of the
     remaining seconds, ``hops // L`` hops, the last stage the rest) and the seed
     ``(*seed, s)``.  A single weight is plain :func:`basin_hopping` with ``seed``.
-    ``intensify`` applies in every stage.
+    ``intensify``, ``polish_gap`` and ``cutoff`` apply in every stage.
 
     Returns
     -------
@@ -446,11 +477,12 @@ def staged_basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops
         ``best`` over the whole run).
     """
     alphas = alphas_of(alpha)
-    check_options(hops, alphas, patience, radius, intensify, polish_gap)
+    check_options(hops, alphas, patience, radius, intensify, polish_gap, cutoff)
     if len(alphas) == 1:
         return basin_hopping(problem, local, x0, hops=hops, alpha=alphas[0],
                              patience=patience, seed=seed, time_limit=time_limit,
-                             radius=radius, intensify=intensify, polish_gap=polish_gap)
+                             radius=radius, intensify=intensify, polish_gap=polish_gap,
+                             cutoff=cutoff)
     t0 = time.perf_counter()
     base = tuple(np.atleast_1d(seed).tolist())
     best, history, x = None, [], np.asarray(x0, float)
@@ -463,7 +495,7 @@ def staged_basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops
         offset = time.perf_counter() - t0
         res = basin_hopping(problem, local, x, hops=n_hops, alpha=a, patience=patience,
                             seed=(*base, s), time_limit=left, radius=radius,
-                            intensify=intensify, polish_gap=polish_gap)
+                            intensify=intensify, polish_gap=polish_gap, cutoff=cutoff)
         f_before = best.objective if best is not None else np.inf
         n_done += res.extras["hopping"]["hops"]
         n_accepted += res.extras["hopping"]["accepted"]
@@ -476,6 +508,7 @@ def staged_basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops
         x = problem.from_matrix(best.P)
     best.extras["hopping"] = {
         "hops": n_done, "alpha": list(alphas), "radius": radius, "accepted": n_accepted,
+        "cut": sum(h["status"] == "cutoff" for h in history),
         "message": res.extras["hopping"]["message"], "seconds": time.perf_counter() - t0,
         "nfev": sum(h["nfev"] for h in history), "ngev": sum(h["ngev"] for h in history),
         "history": history,

@@ -219,6 +219,23 @@ class _Subspace:
         return res
 
 
+def check_cutoff(cutoff) -> tuple[float, float]:
+    """``cutoff`` of :func:`solve` as ``(F_max, κ)``; ``(inf, -inf)`` (never) for ``None``.
+    Raise :class:`meetingtime.InvalidOptionError` unless ``F_max`` is a number (``inf``
+    allowed) and ``κ`` a finite number ``> 0``."""
+    if cutoff is None:
+        return np.inf, -np.inf
+    try:
+        f_max, kappa = (float(v) for v in cutoff)
+        ok = not np.isnan(f_max) and np.isfinite(kappa) and kappa > 0
+    except (TypeError, ValueError):
+        ok = False
+    if not ok:
+        raise InvalidOptionError(f"cutoff must be (F_max, kappa) with a number F_max and a "
+                                 f"finite kappa > 0, not {cutoff!r}")
+    return f_max, kappa
+
+
 def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
           hessian: str = "hybrid", tol: float = 1e-8, max_iter: int = 1000,
           time_limit: float | None = None, radius: float = 0.1, qp_eps: float = 1e-10,
@@ -227,7 +244,7 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
           rounding_steps: int = 5, reduce_qp: bool | str = "auto",
           symmetry=None, curvature_backoff: float | str = "auto",
           eliminate_row_sums: bool | str = "auto", memory: int = 10,
-          callback=None) -> DesignResult:
+          cutoff: tuple[float, float] | None = None, callback=None) -> DesignResult:
     """Run SQP from ``x0`` (feasible, finite objective); see the module docstring.
 
     Parameters
@@ -302,6 +319,15 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
         region allows longer ones; on grids vs the RW evader ``ρ`` stays near 1.5–2 for
         dozens of steps without it.  The ``sqp-no-backoff`` rows of
         ``bench/results/basins.md`` measure what it buys.
+    cutoff : (float, float), optional
+        ``(F_max, κ)``: stop (status ``"cutoff"``, not a success) at the first iterate whose
+        KKT residual is at most ``κ`` and whose objective is above ``F_max``.  SQP's
+        objective only decreases, and near a first-order point little decrease is left
+        (from random starts on the 10 x 10 grid, the objective at the first iterate with
+        residual ``<= 3e-3`` was within 0.8 % of the minimum reached; measured by
+        ``meetingtime bench cutoff``): a run whose minimum cannot beat ``F_max`` is cut
+        before its slow end game.  Basin hopping sets it from the incumbent
+        (``solvers.hopping``, ``cutoff``).
     symmetry : meetingtime.symmetry.EdgeSymmetry, optional
         Search the subspace fixed by this symmetry of ``F`` only: the start is symmetrized,
         each QP is posed on the orbit variables ``z`` (``d = S dz``, :attr:`EdgeSymmetry.basis`;
@@ -339,6 +365,7 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
         curvature_backoff = 0.5 if get_backend(qp_solver).ACTIVE_SET else 1.0
     if isinstance(curvature_backoff, str) or not 0 < curvature_backoff <= 1:
         raise InvalidOptionError(f"curvature_backoff must be in (0, 1], not {curvature_backoff!r}")
+    f_max, kappa = check_cutoff(cutoff)
     sub = None if symmetry is None else _Subspace(symmetry, A)
     x = restore_feasibility(problem, np.asarray(x0, float))
     if sub is not None:
@@ -402,6 +429,9 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
                                        accept_below=tol)
         if kkt <= tol:
             status = "converged"
+            break
+        if kkt <= kappa and f > f_max:
+            status = "cutoff"  # (its minimum is, most likely, above f_max)
             break
         if time_limit is not None and timer.elapsed() + last_iter > time_limit:
             status = "time_limit"  # (an iteration like the last one would end too late)

@@ -577,3 +577,104 @@ def test_bench_hopping_rejects_a_bad_plan_with_a_usage_error(text, capsys):
         main(["bench", "hopping", "--plan", text, "--from-csv", "none.csv"])
     assert exc.value.code == 2
     assert "--plan" in capsys.readouterr().err
+
+
+def test_sqp_cutoff_stops_at_the_first_iterate_below_the_residual_level():
+    """``cutoff=(F_max, κ)`` stops SQP (status ``cutoff``, not a success) at the first
+    iterate whose KKT residual is ``<= κ`` while its objective is above ``F_max``; the run
+    up to there is the uncut run's (same iterates), and ``F_max = inf`` never cuts."""
+    prob = problem("grid:5x5")
+    x0 = prob.random_feasible(3)
+    seen: list[float] = []
+    full = sqp.solve(prob, x0, qp_solver="daqp", tol=1e-8,
+                     callback=lambda x, f: seen.append(f))
+    kkts = [h["kkt"] for h in full.history if "accepted" in h]
+    kappa = 1e-2
+    # the first iterate (after a step) whose residual is <= κ: step j's record holds the
+    # residual of the iterate after step j - 1
+    j = next(i for i in range(1, len(kkts)) if kkts[i] <= kappa)
+    F_max = full.objective * (1 - 1e-3)  # below the minimum: the first such iterate is cut
+    cut = sqp.solve(prob, x0, qp_solver="daqp", tol=1e-8, cutoff=(F_max, kappa))
+    assert cut.status == "cutoff" and not cut.success
+    assert cut.iterations == j + 1 < full.iterations
+    assert cut.claimed_objective == pytest.approx(seen[j - 1], rel=1e-12)
+    assert cut.claimed_objective > F_max and cut.verification.feasible
+    never = sqp.solve(prob, x0, qp_solver="daqp", tol=1e-8, cutoff=(np.inf, kappa))
+    assert never.status == "converged" and never.iterations == full.iterations
+    assert never.objective == pytest.approx(full.objective, rel=1e-12)
+
+
+@pytest.mark.parametrize("cutoff", [(1.0,), (1.0, 0.0), (1.0, -1e-3), (np.nan, 1e-3),
+                                    (1.0, np.inf), "x", (1.0, "y")])
+def test_a_bad_sqp_cutoff_raises(cutoff):
+    with pytest.raises(mt.InvalidOptionError, match="cutoff"):
+        sqp.solve(PROB4, PROB4.random_feasible(0), qp_solver="daqp", cutoff=cutoff)
+
+
+def test_hop_cutoff_passes_the_incumbents_threshold_to_every_solve_after_the_first():
+    """A scripted local method records the cutoff it is given: none for the first solve,
+    then ``((1 + δ) F_inc, κ)`` with the incumbent at each call, in the inner polish too
+    (its incumbent: the minimum it polishes); a cut solve is never accepted and is counted."""
+    prob = PROB4
+    base = sqp.solve(prob, prob.random_feasible(0), qp_solver="daqp", tol=1e-8)
+    script = iter([(10.0, "converged"), (9.0, "converged"), (9.5, "converged"),
+                   (12.0, "cutoff"), (8.0, "converged"), (8.5, "converged")])
+    given = []
+
+    def local(x, limit, **kw):
+        given.append(kw.get("cutoff"))
+        f, status = next(script)
+        return dataclasses.replace(base, objective=f, status=status,
+                                   success=status == "converged")
+
+    res = basin_hopping(prob, local, prob.random_feasible(1), hops=2, alpha=1.0, seed=0,
+                        intensify=(0.5, 1), cutoff=(0.01, 3e-3))
+    hist = res.extras["hopping"]["history"]
+    # 10 (first; polished: 9, a new best, then 9.5 fails), 12 cut, 8 (polished: 8.5 fails)
+    assert [h["objective"] for h in hist] == [10.0, 9.0, 9.5, 12.0, 8.0, 8.5]
+    assert given[0] is None
+    assert given[1] == pytest.approx((10.0 * 1.01, 3e-3))  # the polish of 10
+    assert given[2] == pytest.approx((9.0 * 1.01, 3e-3))   # ... of 9 (the inner incumbent)
+    assert given[3] == pytest.approx((9.0 * 1.01, 3e-3))   # a restart, incumbent 9
+    assert given[5] == pytest.approx((8.0 * 1.01, 3e-3))   # the polish of 8
+    assert [h["accepted"] for h in hist][3] is False and res.extras["hopping"]["cut"] == 1
+    assert res.objective == 8.0
+
+
+@pytest.mark.parametrize("cutoff", [(-0.1, 1e-3), (0.01, 0.0), (np.inf, 1e-3), (0.01,),
+                                    "x"])
+def test_a_bad_hop_cutoff_raises(cutoff):
+    with pytest.raises(mt.InvalidOptionError, match="cutoff"):
+        design_pursuer(PROB4, method="sqp", qp_solver="daqp", hops=1, hop_cutoff=cutoff)
+
+
+def test_hop_cutoff_needs_sqp_and_is_not_given_twice():
+    with pytest.raises(mt.InvalidOptionError, match="sqp"):
+        design_pursuer(PROB4, method="slsqp", hops=1, hop_cutoff=(0.01, 3e-3))
+    with pytest.raises(mt.InvalidOptionError, match="not both"):
+        design_pursuer(PROB4, method="sqp", qp_solver="daqp", hops=1,
+                       hop_cutoff=(0.01, 3e-3), cutoff=(1.0, 1e-3))
+
+
+def test_restarts_with_a_cutoff_through_design_pursuer_and_the_cli(capsys):
+    """On the 6 x 6 grid restarts with a tight cutoff (δ = 0) cut some solves and count
+    them; every cut solve's record is a ``cutoff`` status, never accepted; the CLI takes
+    ``--hop-cutoff`` and rejects a malformed one."""
+    import json
+
+    prob = problem("grid:6x6")
+    res = design_pursuer(prob, method="sqp", qp_solver="daqp", hops=12, hop_alpha=1.0,
+                         seed=1, hop_cutoff=(0.0, 1e-2))
+    hop = res.extras["hopping"]
+    cut = [h for h in hop["history"] if h["status"] == "cutoff"]
+    assert hop["cut"] == len(cut) >= 1
+    assert not any(h["accepted"] for h in cut)
+    assert res.success and res.verification.feasible
+    assert main(["design", "--graph", "grid:3x3", "--qp-solver", "daqp", "--hops", "3",
+                 "--hop-alpha", "1", "--hop-cutoff", "0,1e-2", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["hopping"]["cut"] == sum(h["status"] == "cutoff"
+                                        for h in out["hopping"]["history"])
+    for bad in ("0.01", "-1,1e-3", "0.01,0", "a,b"):
+        with pytest.raises(SystemExit):
+            main(["design", "--graph", "grid:2x2", "--hop-cutoff", bad])

@@ -1,0 +1,72 @@
+"""The end game of a local SQP solve and the cutoff rule (bench.cutoff)."""
+
+from __future__ import annotations
+
+import itertools
+
+import pytest
+
+from bench import cutoff as bc
+from meetingtime.cli import main
+
+
+def row(index: int, F: float, seconds: float, traj: list[tuple[float, float, float]],
+        grid: str = "4x4") -> dict:
+    return {"grid": grid, "part": 0, "index": index, "status": "ok", "objective": F,
+            "kkt": 1e-9, "feasible": True, "seconds": seconds, "iterations": len(traj),
+            "trajectory": ";".join(f"{t}:{f}:{r}" for t, f, r in traj),
+            "wall_seconds": seconds + 1, "error": ""}
+
+
+# start 0 ends at 10 (the lowest: F_inc), 10.04 (0.4 % above) at residual 2e-3 (at 1 s of
+# 2 s); start 1 ends at 11, its objective 11.33 (3 % above) at the first iterate with
+# residual <= 1e-2 (at 1 s of 4 s), 11.011 (0.1 %) at 5e-3 (2 s)
+ROWS = [row(0, 10.0, 2.0, [(0.5, 12.0, 5e-2), (1.0, 10.04, 2e-3), (2.0, 10.0, 1e-9)]),
+        row(1, 11.0, 4.0, [(0.5, 15.0, 2e-1), (1.0, 11.33, 1e-2), (2.0, 11.011, 5e-3),
+                           (4.0, 11.0, 1e-9)])]
+
+
+def test_cut_points_gaps_and_savings_by_hand():
+    assert bc.cut_point(ROWS[1], 10.0, 0.01, 1e-2) == 1.0    # 11.33 > 10.1 at r = 1e-2
+    assert bc.cut_point(ROWS[1], 11.2, 0.02, 1e-2) is None   # 11.33 < 11.424
+    assert bc.cut_point(ROWS[1], 10.0, 0.01, 3e-3) == 4.0    # r <= 3e-3 only at 11.0
+    assert bc.cut_point(ROWS[0], 10.0, 0.01, 1e-2) is None   # never above 10.1 below 1e-2
+    summ = {s["kappa"]: s for s in bc.summarise(ROWS)}
+    s = summ[1e-2]
+    assert s["f_inc"] == 10.0 and s["starts"] == 2 and s["mean_seconds"] == 3.0
+    # end game: start 0 from 1 s of 2 (50 %), start 1 from 1 s of 4 (75 %)
+    assert s["share"] == pytest.approx(0.625)
+    # worst gaps: start 0 0.4 %, start 1 3 %
+    assert s["gap_worst"] == pytest.approx(0.03)
+    assert s["gap_median"] == pytest.approx((0.004 + 0.03) / 2)
+    assert s["unsafe_0.005"] == 1 and s["unsafe_0.01"] == 1 and s["unsafe_0.02"] == 1
+    assert summ[3e-3]["unsafe_0.005"] == 0  # (at r <= 3e-3: 0.4 % and 0.1 %)
+    # start 1 cut at 1 s (3 s of the 6 s saved) for every δ; start 0 never
+    assert s["saved_0.01"] == pytest.approx(0.5)
+    t = summ[1e-3]  # residual <= 1e-3 only at the minima: no end game, no gap, no cut
+    assert t["share"] == 0.0 and t["gap_worst"] == 0.0 and t["saved_0.01"] == 0.0
+    assert bc.summarise(ROWS, best={"4x4": 9.0})[0]["f_inc"] == 9.0
+
+
+def test_report_csv_round_trip_cli_and_real_jobs(tmp_path):
+    bc.write_report(ROWS, tmp_path, n_starts=2, workers=1)
+    text = (tmp_path / "cutoff.md").read_text()
+    assert "| 4x4 | 10.000000 | 2 | 3.00 | 0.01 | 62 % | 1.7e-02 | 3.0e-02 | 1 | 50 % |" in text
+    back = bc.load_rows(tmp_path / "cutoff.csv")
+    assert [bc.trajectory(r) for r in back] == [bc.trajectory(r) for r in ROWS]
+    out = tmp_path / "again"
+    assert main(["bench", "cutoff", "--from-csv", str(tmp_path / "cutoff.csv"),
+                 "--out", str(out)]) == 0
+    assert (out / "cutoff.md").read_text().count("| 4x4 |") == len(bc.KAPPAS)
+    assert main(["bench", "cutoff", "--from-csv", str(tmp_path / "none.csv")]) == 2
+    # a real job: every iterate recorded, the objective non-increasing, the last iterate
+    # the minimum with the result's residual
+    starts = bc._job(4, 0, 2, 3)["starts"]
+    assert [s["index"] for s in starts] == [0, 2]
+    for s in starts:
+        traj = bc.trajectory(s)
+        assert s["feasible"] and len(traj) == s["iterations"] - 1
+        fs = [f for _, f, _ in traj]
+        assert all(b <= a * (1 + 1e-14) for a, b in itertools.pairwise(fs))
+        assert traj[-1][1] == pytest.approx(s["objective"], rel=1e-9)
+        assert traj[-1][2] == pytest.approx(s["kkt"], rel=1e-3)
