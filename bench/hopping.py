@@ -56,7 +56,8 @@ RTOL, RTOL_MID, RTOL_LOOSE = 1e-6, 1e-3, 1e-2  # targets: F* within these (relat
 
 
 def _job(k: int, method: str, qp_solver: str, alpha, radius: int | None, intensify,
-         n_runs: int, index: int, budget: float, polish_gap: float = 0.0) -> dict:
+         n_runs: int, index: int, budget: float, polish_gap: float = 0.0,
+         cutoff: tuple[float, float] | None = None) -> dict:
     from solvers import design_pursuer, starting_points
     from solvers.cli import build_problem
 
@@ -66,20 +67,21 @@ def _job(k: int, method: str, qp_solver: str, alpha, radius: int | None, intensi
     label, x0 = starting_points(prob, n_runs, seed=0)[index]
     res = design_pursuer(prob, method=method, x0=x0, starts=1, seed=index, tol=1e-8,
                          time_limit=budget, hops=10**6, hop_alpha=alpha, hop_radius=radius,
-                         hop_intensify=intensify, hop_polish_gap=polish_gap, **kw)
+                         hop_intensify=intensify, hop_polish_gap=polish_gap,
+                         hop_cutoff=cutoff, **kw)
     hop = res.extras["hopping"]
     # the improvements only: (seconds since the start of the run, best verified so far)
     traj = [(h["seconds"], h["best"]) for h in hop["history"] if h["accepted"]]
     return {"start": label, "objective": res.objective, "solver_status": res.status,
             "kkt": res.kkt_residual, "feasible": res.verification.feasible,
             "seconds": hop["seconds"], "hops": hop["hops"], "accepted": hop["accepted"],
-            "trajectory": ";".join(f"{t:.3f}:{f:.10f}" for t, f in traj)}
+            "cut": hop["cut"], "trajectory": ";".join(f"{t:.3f}:{f:.10f}" for t, f in traj)}
 
 
 CSV_KEYS = ["grid", "method", "qp_solver", "alpha", "radius", "intensify", "polish_gap",
-            "index", "start",
+            "cutoff", "index", "start",
             "status", "solver_status", "feasible", "objective", "kkt", "seconds", "hops",
-            "accepted", "trajectory", "wall_seconds", "error"]
+            "accepted", "cut", "trajectory", "wall_seconds", "error"]
 
 
 def _radius(value) -> int | None:
@@ -115,11 +117,36 @@ def _gap(value) -> float:
     return 0.0 if value in (None, "") else float(value)
 
 
+def _cutoff(value) -> tuple[float, float] | None:
+    """A configuration's cutoff (``hop_cutoff``): ``None`` (or an empty CSV cell: older
+    CSVs have none), or ``(δ, κ)`` from a tuple or a cell ``"0.01/0.001"`` (or the
+    tuple written out, ``"(0.01, 0.001)"``)."""
+    from solvers.hopping import check_cutoff
+
+    if value in (None, ""):
+        return None
+    if isinstance(value, str):
+        try:
+            value = tuple(float(v) for v in
+                          value.strip().strip("()").replace(",", "/").split("/"))
+        except ValueError:
+            from meetingtime import InvalidOptionError
+
+            raise InvalidOptionError(f"not a cutoff (delta/kappa): {value!r}") from None
+    return check_cutoff(value)
+
+
+def _cutoff_cell(value) -> str:
+    c = _cutoff(value)
+    return "" if c is None else f"{c[0]:g}/{c[1]:g}"
+
+
 def _conf(c: tuple) -> tuple:
-    """A plan entry ``(method, qp, alpha, radius, intensify[, polish_gap])`` normalised,
-    with its polish gap (0 when left out)."""
-    m, q, a, rad, it, *g = c
-    return (m, q, _alpha(a), _radius(rad), _intensify(it), _gap(g[0] if g else None))
+    """A plan entry ``(method, qp, alpha, radius, intensify[, polish_gap[, cutoff]])``
+    normalised, with its polish gap (0 when left out) and cutoff (``None``)."""
+    m, q, a, rad, it, *rest = c
+    return (m, q, _alpha(a), _radius(rad), _intensify(it),
+            _gap(rest[0] if rest else None), _cutoff(rest[1] if len(rest) > 1 else None))
 
 
 def _intensify_cell(value) -> str:
@@ -147,7 +174,7 @@ def _alpha(value) -> float | tuple[float, ...]:
 def _key(r: dict) -> tuple:
     return (int(str(r["grid"]).split("x")[0]), r["method"], r["qp_solver"], _alpha(r["alpha"]),
             _radius(r.get("radius")), _intensify(r.get("intensify")),
-            _gap(r.get("polish_gap")), int(r["index"]))
+            _gap(r.get("polish_gap")), _cutoff(r.get("cutoff")), int(r["index"]))
 
 
 def run_hopping(sides=tuple(BUDGET), n_runs: int = 5, budget: dict | None = None,
@@ -162,17 +189,18 @@ def run_hopping(sides=tuple(BUDGET), n_runs: int = 5, budget: dict | None = None
     rows: list[dict] = list(kept.values())
 
     def one(job):
-        k, m, q, a, rad, it, g, i = job
-        row = run_row(_job, k, m, q, a, rad, it, n_runs, i, budget[k], g,
+        k, m, q, a, rad, it, g, cut, i = job
+        row = run_row(_job, k, m, q, a, rad, it, n_runs, i, budget[k], g, cut,
                       key={"grid": f"{k}x{k}", "method": m, "qp_solver": q, "alpha": a,
                            "radius": "" if rad is None else rad,
                            "intensify": _intensify_cell(it), "polish_gap": g or "",
-                           "index": i},
+                           "cutoff": _cutoff_cell(cut), "index": i},
                       time_limit=2 * budget[k] + 60, context=ctx, rows=rows,
                       checkpoint=checkpoint, csv_keys=CSV_KEYS)
         if progress:
             print(f"{row['grid']:6s} {m:6s} a={a!s:<10} r={rad!s:4s} "
-                  f"i={_intensify_cell(it) or '-':6s}{f'~{g:g}' if g else ''} {i:3d} "
+                  f"i={_intensify_cell(it) or '-':6s}{f'~{g:g}' if g else ''}"
+                  f"{'!' + _cutoff_cell(cut) if cut else ''} {i:3d} "
                   f"{row['status']:7s} "
                   f"{row.get('hops', '')!s:>4} hops {row['seconds']:7.1f} s "
                   f"{row.get('objective', math.nan):.8f}", flush=True)
@@ -212,7 +240,7 @@ def _ert(rows: list[dict], target: float) -> tuple[int, float]:
 
 def summarise(rows: list[dict], best: dict | None = None) -> tuple[dict, list[dict]]:
     """``(F* per grid, one summary per (grid, method, qp_solver, alpha, radius,
-    intensify, polish_gap))``."""
+    intensify, polish_gap, cutoff))``."""
     fstar = dict(best or {})
     for r in rows:
         if r["status"] == "ok" and r.get("feasible") and math.isfinite(float(r["objective"])):
@@ -220,7 +248,8 @@ def summarise(rows: list[dict], best: dict | None = None) -> tuple[dict, list[di
     out = []
     def config(r):
         return (r["grid"], r["method"], r["qp_solver"], r["alpha"], _radius(r.get("radius")),
-                _intensify(r.get("intensify")), _gap(r.get("polish_gap")))
+                _intensify(r.get("intensify")), _gap(r.get("polish_gap")),
+                _cutoff(r.get("cutoff")))
 
     for key in dict.fromkeys(config(r) for r in rows):
         rs = [r for r in rows if config(r) == key]
@@ -232,6 +261,8 @@ def summarise(rows: list[dict], best: dict | None = None) -> tuple[dict, list[di
                       if r["status"] == "ok" and r.get("feasible"))
         out.append({"grid": key[0], "method": key[1], "qp_solver": key[2], "alpha": key[3],
                     "radius": key[4], "intensify": key[5], "polish_gap": key[6],
+                    "cutoff": key[7],
+                    "mean_cut": statistics.fmean(int(r.get("cut") or 0) for r in rs),
                     "runs": len(rs), "hits": hits, "ert_seconds": ert, "hits_mid": hits_m,
                     "ert_mid_seconds": ert_m, "hits_loose": hits_l, "ert_loose_seconds": ert_l,
                     "longest_seconds": max(float(r["seconds"]) for r in rs),
@@ -243,8 +274,12 @@ def summarise(rows: list[dict], best: dict | None = None) -> tuple[dict, list[di
 
 
 def _globalisation(alpha, radius: int | None = None, intensify=None,
-                   polish_gap: float = 0.0) -> str:
+                   polish_gap: float = 0.0, cutoff=None) -> str:
     alpha = _alpha(alpha)
+    if cutoff is not None:
+        d, kappa = _cutoff(cutoff)
+        return (f"{_globalisation(alpha, radius, intensify, polish_gap)}, solves cut at KKT "
+                f"<= {kappa:g} above (1 + {d:g}) x the incumbent")
     if intensify is not None:
         from solvers.hopping import polishes_of
 
@@ -262,9 +297,16 @@ def _globalisation(alpha, radius: int | None = None, intensify=None,
     return "restarts" if alpha == 1 else f"hopping α={alpha:g}"
 
 
+def _cut_note(s: dict) -> str:
+    """`` (c cut)``: the mean number of solves cut per run, for a configuration with a
+    cutoff."""
+    return f" ({s['mean_cut']:.1f} cut)" if s.get("cutoff") else ""
+
+
 def _label(s: dict) -> str:
     name = f"{s['method']} ({s['qp_solver']})" if s["qp_solver"] else s["method"]
-    glob = _globalisation(s["alpha"], s["radius"], s.get("intensify"), s.get("polish_gap", 0.0))
+    glob = _globalisation(s["alpha"], s["radius"], s.get("intensify"), s.get("polish_gap", 0.0),
+                          s.get("cutoff"))
     return f"{name} {glob}"
 
 
@@ -293,7 +335,10 @@ def write_report(rows: list[dict], out: Path, n_runs: int, workers: int,
          "hops of weight a until p in a row fail (iterated local search); `ball hopping "
          "r=…` polishes by ball hops, and `…, then …, in turn` runs the polishes in turn, "
          "back to the first after any that lowers the minimum, until each fails (variable "
-         "neighbourhood descent). "
+         "neighbourhood descent); `solves cut at KKT <= k above (1 + d) x the incumbent` adds "
+         "`hop_cutoff=(d, k)` (a local solve stops at its first iterate with KKT residual "
+         "<= k whose objective is above (1 + d) times the incumbent's; `(c cut)`: such "
+         "solves per run, counted in the hops). "
          "F* = the best verified objective of any run" +
          (" or the given --best value" if best else "") + "; a hit = the run's best "
          f"verified minimum within {RTOL:g} (and {RTOL_MID:g}, {RTOL_LOOSE:g}) relative of "
@@ -304,17 +349,18 @@ def write_report(rows: list[dict], out: Path, n_runs: int, workers: int,
          "|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
     for s in summ:
         L.append(f"| {s['grid']} | {fstar[s['grid']]:.6f} | {_label(s)} | {s['runs']} | "
-                 f"{s['longest_seconds']:.0f} | {s['mean_hops']:.1f} | {s['hits']} | "
+                 f"{s['longest_seconds']:.0f} | {s['mean_hops']:.1f}{_cut_note(s)} | "
+                 f"{s['hits']} | "
                  f"{s['ert_seconds']:.1f} | {s['hits_mid']} | {s['ert_mid_seconds']:.1f} | "
                  f"{s['hits_loose']} | {s['ert_loose_seconds']:.1f} "
                  f"| {s['best']:.6f} | {s['median']:.6f} | {s['worst']:.6f} |")
     L += ["", "## SLSQP against SQP with the same globalisation: ERT ratio SLSQP / SQP", ""]
     for grid in dict.fromkeys(s["grid"] for s in summ):
-        for glob in dict.fromkeys((s["alpha"], s["radius"], s["intensify"], s["polish_gap"])
-                                  for s in summ
-                                  if s["grid"] == grid):
-            same = [s for s in summ if s["grid"] == grid
-                    and (s["alpha"], s["radius"], s["intensify"], s["polish_gap"]) == glob]
+        def glob_of(s):
+            return s["alpha"], s["radius"], s["intensify"], s["polish_gap"], s["cutoff"]
+
+        for glob in dict.fromkeys(glob_of(s) for s in summ if s["grid"] == grid):
+            same = [s for s in summ if s["grid"] == grid and glob_of(s) == glob]
             ours = next((s for s in same if s["method"] == "sqp"), None)
             if ours is None:
                 continue
@@ -354,15 +400,16 @@ def load_rows(path: Path) -> list[dict]:
             r["radius"] = _radius(r.get("radius"))  # absent in older CSVs: the whole chain
             r["intensify"] = _intensify(r.get("intensify"))  # (absent in older CSVs: none)
             r["polish_gap"] = _gap(r.get("polish_gap"))  # (absent in older CSVs: 0)
+            r["cutoff"] = _cutoff(r.get("cutoff"))  # (absent in older CSVs: none)
             rows.append(r)
     return rows
 
 
 def _plan(text: str) -> tuple:
-    """``--plan``: configurations ``method[/qp]:alpha[+a/p[/r]...][~gap][:radius]``,
+    """``--plan``: configurations ``method[/qp]:alpha[+a/p[/r]...][~gap][!d/k][:radius]``,
     comma-separated; stage weights joined by ``|``, ``+a/p`` the intensification
     ``(a, p)`` (``+a/p/r``: by ball hops of radius r; several ``+`` polishes run in turn),
-    ``~gap`` its polish gap (``hop_polish_gap``)
+    ``~gap`` its polish gap (``hop_polish_gap``), ``!d/k`` the cutoff (``hop_cutoff=(d, k)``)
     (``sqp/daqp:1,sqp/daqp:1|0.3,sqp/daqp:1+0.5/15,sqp/daqp:1+0.02/15/4,
     sqp/daqp:1+0.02/15/4+0.5/15,sqp/daqp:1+0.02/15/4+0.5/15~0.01,slsqp:0.02:2``)."""
     from solvers.hopping import check_options
@@ -374,7 +421,11 @@ def _plan(text: str) -> tuple:
             if len(parts) not in (2, 3) or not parts[0]:
                 raise ValueError
             method, _, qp = parts[0].partition("/")
-            spec, tilde, gap_text = parts[1].partition("~")
+            spec, bang, cut_text = parts[1].partition("!")
+            cutoff = _cutoff(cut_text) if bang else None
+            if bang and cutoff is None:
+                raise ValueError("'!' needs delta/kappa, e.g. 1!0.01/1e-3")
+            spec, tilde, gap_text = spec.partition("~")
             weights, plus, polish = spec.partition("+")
             alpha = _alpha(weights.split("|"))
             intensify = _intensify(polish) if plus else None
@@ -384,16 +435,17 @@ def _plan(text: str) -> tuple:
                 raise ValueError("'~gap' needs an intensification, e.g. 1+0.5/15~0.01")
             gap = float(gap_text) if tilde else 0.0
             radius = int(parts[2]) if len(parts) == 3 else None
-            check_options(1, alpha, None, radius, intensify, gap)
+            check_options(1, alpha, None, radius, intensify, gap, cutoff)
         except ValueError as exc:
             raise argparse.ArgumentTypeError(
                 f"a configuration looks like 'sqp/daqp:1', 'sqp/daqp:1|0.3', "
                 f"'sqp/daqp:1+0.5/15', 'sqp/daqp:1+0.02/15/4', "
-                f"'sqp/daqp:1+0.02/15/4+0.5/15', 'sqp/daqp:1+0.5/15~0.01' or "
-                f"'slsqp:0.02:2' (method[/qp]:alpha[+a/p[/r]...][~gap][:radius]), "
+                f"'sqp/daqp:1+0.02/15/4+0.5/15', 'sqp/daqp:1+0.5/15~0.01', "
+                f"'sqp/daqp:1!0.01/1e-3' or "
+                f"'slsqp:0.02:2' (method[/qp]:alpha[+a/p[/r]...][~gap][!d/k][:radius]), "
                 f"not {item!r}"
                 + (f" ({exc})" if str(exc) else "")) from None
-        out.append((method, qp, alpha, radius, intensify, gap))
+        out.append((method, qp, alpha, radius, intensify, gap, cutoff))
     if not out:
         raise argparse.ArgumentTypeError("--plan: give at least one configuration")
     return tuple(out)
@@ -409,7 +461,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--plan", type=_plan, default=PLAN,
                    help="configurations to run (default: all), e.g. "
                         "'sqp/daqp:1,sqp/daqp:1|0.3,sqp/daqp:1+0.5/15,slsqp:0.02:2' "
-                        "(method[/qp]:alpha[+a/p...][~gap][:radius])")
+                        "(method[/qp]:alpha[+a/p...][~gap][!d/k][:radius])")
     p.add_argument("--merge", default=None,
                    help="hopping.csv of an earlier run: its rows are kept, not rerun")
     add_report_arguments(p, "hopping")

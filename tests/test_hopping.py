@@ -373,7 +373,7 @@ def test_polishes_in_turn_through_design_pursuer_the_cli_and_the_bench(capsys, t
                            hop_intensify=bad)
     # the bench: plan syntax, label, CSV cell and round trip
     plan = _plan("sqp/daqp:1+0.02/15/4+0.5/15")
-    assert plan == (("sqp", "daqp", 1.0, None, ((0.02, 15, 4), (0.5, 15, None)), 0.0),)
+    assert plan == (("sqp", "daqp", 1.0, None, ((0.02, 15, 4), (0.5, 15, None)), 0.0, None),)
     row = {"grid": "g", "method": "sqp", "qp_solver": "daqp", "alpha": 1.0, "index": 0,
            "status": "ok", "feasible": True, "objective": 10.0, "seconds": 10.0, "hops": 3,
            "radius": None, "intensify": plan[0][4], "trajectory": "2.0:10.0"}
@@ -563,15 +563,19 @@ def test_staged_configuration_in_the_report_and_its_csv(tmp_path):
         (1.0, None), ((1.0, 0.3), None), (1.0, (0.5, 15, None)), (1.0, (0.02, 15, 4))]
     assert _plan("sqp/daqp:1,sqp/daqp:1|0.3,sqp/daqp:1+0.5/15,sqp/daqp:1+0.02/15/4,"
                  "slsqp:0.02:2") == (
-        ("sqp", "daqp", 1.0, None, None, 0.0), ("sqp", "daqp", (1.0, 0.3), None, None, 0.0),
-        ("sqp", "daqp", 1.0, None, (0.5, 15, None), 0.0),
-        ("sqp", "daqp", 1.0, None, (0.02, 15, 4), 0.0), ("slsqp", "", 0.02, 2, None, 0.0))
+        ("sqp", "daqp", 1.0, None, None, 0.0, None),
+        ("sqp", "daqp", (1.0, 0.3), None, None, 0.0, None),
+        ("sqp", "daqp", 1.0, None, (0.5, 15, None), 0.0, None),
+        ("sqp", "daqp", 1.0, None, (0.02, 15, 4), 0.0, None),
+        ("slsqp", "", 0.02, 2, None, 0.0, None))
 
 
 @pytest.mark.parametrize("text", ["sqp", "sqp/daqp:0", "sqp/daqp:1|1.5", "sqp:x",
                                   ":1", "sqp:1:-1", "", "sqp:1+", "sqp:1+0.5",
                                   "sqp:1+1.5/3", "sqp:1+0.5/0", "sqp:1+0.5/3/-1",
-                                  "sqp:1+0.5/3/1.5", "sqp:1+0.5/3/2/2"])
+                                  "sqp:1+0.5/3/1.5", "sqp:1+0.5/3/2/2", "sqp:1!",
+                                  "sqp:1!0.01", "sqp:1!-1/1e-3", "sqp:1!0.01/0",
+                                  "sqp:1!a/b"])
 def test_bench_hopping_rejects_a_bad_plan_with_a_usage_error(text, capsys):
     with pytest.raises(SystemExit) as exc:
         main(["bench", "hopping", "--plan", text, "--from-csv", "none.csv"])
@@ -678,3 +682,41 @@ def test_restarts_with_a_cutoff_through_design_pursuer_and_the_cli(capsys):
     for bad in ("0.01", "-1,1e-3", "0.01,0", "a,b"):
         with pytest.raises(SystemExit):
             main(["design", "--graph", "grid:2x2", "--hop-cutoff", bad])
+
+
+def test_a_cutoff_in_the_bench_plan_label_and_csv(tmp_path):
+    """``!d/k`` in a plan entry is the configuration's ``hop_cutoff``; two configurations
+    told apart by it only are summarised apart, labelled with it, and the CSV keeps it
+    (older CSVs without the column read as none)."""
+    import csv
+
+    from bench.hopping import _plan, load_rows, run_hopping, summarise, write_report
+
+    plan = _plan("sqp/daqp:1+0.5/15!0.01/1e-3,sqp/daqp:1!0.02/3e-3")
+    assert [c[6] for c in plan] == [(0.01, 1e-3), (0.02, 3e-3)]
+    assert _plan("sqp/daqp:1+0.5/15~0.01!0.01/1e-3")[0][5:] == (0.01, (0.01, 1e-3))
+    row = {"grid": "g", "method": "sqp", "qp_solver": "daqp", "alpha": 1.0, "index": 0,
+           "status": "ok", "feasible": True, "objective": 10.0, "seconds": 10.0, "hops": 3,
+           "radius": None, "intensify": None, "trajectory": "2.0:10.0", "cut": 2}
+    rows = [{**row, "cutoff": (0.01, 1e-3)}, {**row, "trajectory": "4.0:10.0", "cut": 0}]
+    _, summ = summarise(rows)
+    assert [(s["cutoff"], s["ert_seconds"], s["mean_cut"]) for s in summ] == \
+        [((0.01, 1e-3), 2.0, 2.0), (None, 4.0, 0.0)]
+    write_report(rows, tmp_path, n_runs=1, workers=1)
+    text = (tmp_path / "hopping.md").read_text()
+    assert ("sqp (daqp) restarts, solves cut at KKT <= 0.001 above (1 + 0.01) x the "
+            "incumbent | 1 | 10 | 3.0 (2.0 cut) | 1 |") in text
+    assert "| sqp (daqp) restarts | 1 | 10 | 3.0 | 1 |" in text
+    assert [r["cutoff"] for r in load_rows(tmp_path / "hopping.csv")] == [(0.01, 1e-3), None]
+    with (tmp_path / "hopping.csv").open() as fh:  # an older CSV: no cutoff column
+        old = [{k: v for k, v in r.items() if k != "cutoff"} for r in csv.DictReader(fh)]
+    with (tmp_path / "old.csv").open("w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(old[0]))
+        w.writeheader()
+        w.writerows(old)
+    assert [r["cutoff"] for r in load_rows(tmp_path / "old.csv")] == [None, None]
+    # a real (short) run through the harness: the row records the cut solves
+    got = run_hopping((4,), n_runs=1, budget={4: 3.0}, progress=False,
+                      plan=_plan("sqp/daqp:1!0/1e-2"))
+    assert got[0]["status"] == "ok" and got[0]["cutoff"] == "0/0.01"
+    assert int(got[0]["cut"]) >= 0 and got[0]["feasible"]
