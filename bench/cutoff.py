@@ -48,6 +48,7 @@ __all__ = ["cut_point", "run_cutoff", "summarise", "trajectory"]
 
 KAPPAS = (1e-2, 3e-3, 1e-3)
 DELTAS = (0.005, 0.01, 0.02)
+NEAR = 0.01  # "near-best" starts: ending within 1 % of F_inc
 CSV_KEYS = ["grid", "part", "index", "status", "objective", "kkt", "feasible", "seconds",
             "iterations", "trajectory", "wall_seconds", "error"]
 
@@ -132,7 +133,11 @@ def summarise(rows: list[dict], best: dict[str, float] | None = None) -> list[di
                  "mean_seconds": total / len(ok),
                  "share": statistics.median(a for a, _ in st),
                  "gap_median": statistics.median(g for _, g in st),
-                 "gap_worst": max(g for _, g in st)}
+                 "gap_worst": max(g for _, g in st),
+                 # the starts that matter most: those ending near the incumbent
+                 "gap_near": max((g for (_, g), r in zip(st, ok, strict=True)
+                                  if r["objective"] <= f_inc * (1 + NEAR)),
+                                 default=float("nan"))}
             for delta in DELTAS:
                 cuts = [(r, cut_point(r, f_inc, delta, kappa)) for r in ok]
                 s[f"unsafe_{delta:g}"] = sum(g >= delta for _, g in st)
@@ -183,22 +188,24 @@ def write_report(rows: list[dict], out: Path, n_starts: int, workers: int,
          f"20 x 20 up) from `problem.random_feasible(s)`, s < {n_starts}. At residual level "
          "κ: `end game` = median share of a solve's time after its first iterate with KKT "
          "residual <= κ; `gap` = (f - F) / F over the iterates with residual <= κ (F the "
-         "minimum the solve reached): median over starts of each start's worst, and the "
-         "worst of all. The cutoff rule (δ, κ) (`hop_cutoff`) stops a solve at its first "
+         "minimum the solve reached): median over starts of each start's worst, the worst of "
+         f"all, and the worst of the starts that end within {100 * NEAR:g} % of F_inc. "
+         "The cutoff rule (δ, κ) (`hop_cutoff`) stops a solve at its first "
          "iterate with residual <= κ and f > F_inc (1 + δ): `unsafe` = starts whose worst "
          "gap is >= δ (a solve like it could be cut although it would end at the "
          "incumbent), `saved` = share of all the starts' time after their cut, for F_inc = "
          "the lowest minimum of the sample" + (" or the --best value" if best else "") + ".", "",
          f"| grid | F_inc | starts | mean time per start (s) | κ | end game | median gap | "
-         f"worst gap | {heads} |",
-         "|---|---:|---:|---:|---:|---:|---:|---:|" + "---:|" * (2 * len(DELTAS))]
+         f"worst gap | worst gap near F_inc | {heads} |",
+         "|---|---:|---:|---:|---:|---:|---:|---:|---:|" + "---:|" * (2 * len(DELTAS))]
     for s in summarise(rows, best):
         cells = " | ".join(f"{s[f'unsafe_{d:g}']} | {100 * s[f'saved_{d:g}']:.0f} %"
                            for d in DELTAS)
         L.append(f"| {s['grid']} | {s['f_inc']:.6f} | {s['starts']}"
                  f"{' (' + str(s['failed']) + ' failed)' if s['failed'] else ''} | "
                  f"{s['mean_seconds']:.2f} | {s['kappa']:g} | {100 * s['share']:.0f} % | "
-                 f"{s['gap_median']:.1e} | {s['gap_worst']:.1e} | {cells} |")
+                 f"{s['gap_median']:.1e} | {s['gap_worst']:.1e} | {s['gap_near']:.1e} | "
+                 f"{cells} |")
     (out / "cutoff.md").write_text("\n".join(L) + "\n")
 
 

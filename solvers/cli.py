@@ -160,8 +160,9 @@ def _cmd(args) -> int:
     print(f"method {res.method}" + (f" (QP backend {res.qp_solver})" if res.qp_solver else "")
           + f", {len(res.extras.get('starts', []))} start(s), best from {res.start!r}"
           + (f", {res.extras['hopping']['hops']} hop(s) "
-             f"({res.extras['hopping']['accepted']} improved)" if "hopping" in res.extras
-             else ""))
+             f"({res.extras['hopping']['accepted']} improved"
+             + (f", {res.extras['hopping']['cut']} cut" if args.hop_cutoff else "") + ")"
+             if "hopping" in res.extras else ""))
     print(f"mean meeting time {res.objective:.10g}  (status {res.status}, KKT residual "
           f"{res.kkt_residual:.1e}, feasible {v.feasible})")
     print(f"time {res.wall_seconds:.3f} s: evaluation {res.eval_seconds:.3f} s, "

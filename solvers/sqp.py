@@ -322,11 +322,13 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
     cutoff : (float, float), optional
         ``(F_max, κ)``: stop (status ``"cutoff"``, not a success) at the first iterate whose
         KKT residual is at most ``κ`` and whose objective is above ``F_max``.  SQP's
-        objective only decreases, and near a first-order point little decrease is left
-        (from random starts on the 10 x 10 grid, the objective at the first iterate with
-        residual ``<= 3e-3`` was within 0.8 % of the minimum reached; measured by
-        ``meetingtime bench cutoff``): a run whose minimum cannot beat ``F_max`` is cut
-        before its slow end game.  Basin hopping sets it from the incumbent
+        objective only decreases, and near a first-order point little decrease is left:
+        from 60 random starts on each of the 6 x 6, 8 x 8 and 10 x 10 grids
+        (``bench/results/cutoff.md``, ``meetingtime bench cutoff``) a solve spends the last
+        27–39 % of its time (median) at residual ``<= 1e-3``, where its objective is
+        within 5e-5 of the minimum it reaches (median; 1.9 % at worst, 0.82 % for the starts
+        that end within 1 % of the sample's best).  A run whose minimum cannot beat
+        ``F_max`` is cut before that end game.  Basin hopping sets it from the incumbent
         (``solvers.hopping``, ``cutoff``).
     symmetry : meetingtime.symmetry.EdgeSymmetry, optional
         Search the subspace fixed by this symmetry of ``F`` only: the start is symmetrized,

@@ -39,19 +39,22 @@ def test_cut_points_gaps_and_savings_by_hand():
     # worst gaps: start 0 0.4 %, start 1 3 %
     assert s["gap_worst"] == pytest.approx(0.03)
     assert s["gap_median"] == pytest.approx((0.004 + 0.03) / 2)
+    assert s["gap_near"] == pytest.approx(0.004)  # (start 1 ends 10 % above F_inc)
     assert s["unsafe_0.005"] == 1 and s["unsafe_0.01"] == 1 and s["unsafe_0.02"] == 1
     assert summ[3e-3]["unsafe_0.005"] == 0  # (at r <= 3e-3: 0.4 % and 0.1 %)
     # start 1 cut at 1 s (3 s of the 6 s saved) for every δ; start 0 never
     assert s["saved_0.01"] == pytest.approx(0.5)
     t = summ[1e-3]  # residual <= 1e-3 only at the minima: no end game, no gap, no cut
     assert t["share"] == 0.0 and t["gap_worst"] == 0.0 and t["saved_0.01"] == 0.0
-    assert bc.summarise(ROWS, best={"4x4": 9.0})[0]["f_inc"] == 9.0
+    below = bc.summarise(ROWS, best={"4x4": 9.0})[0]
+    assert below["f_inc"] == 9.0 and below["gap_near"] != below["gap_near"]  # (none: nan)
 
 
 def test_report_csv_round_trip_cli_and_real_jobs(tmp_path):
     bc.write_report(ROWS, tmp_path, n_starts=2, workers=1)
     text = (tmp_path / "cutoff.md").read_text()
-    assert "| 4x4 | 10.000000 | 2 | 3.00 | 0.01 | 62 % | 1.7e-02 | 3.0e-02 | 1 | 50 % |" in text
+    assert ("| 4x4 | 10.000000 | 2 | 3.00 | 0.01 | 62 % | 1.7e-02 | 3.0e-02 | 4.0e-03 | 1 | "
+            "50 % |") in text
     back = bc.load_rows(tmp_path / "cutoff.csv")
     assert [bc.trajectory(r) for r in back] == [bc.trajectory(r) for r in ROWS]
     out = tmp_path / "again"

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import itertools
+import re
 
 import numpy as np
 import pytest
@@ -679,6 +680,9 @@ def test_restarts_with_a_cutoff_through_design_pursuer_and_the_cli(capsys):
     out = json.loads(capsys.readouterr().out)
     assert out["hopping"]["cut"] == sum(h["status"] == "cutoff"
                                         for h in out["hopping"]["history"])
+    assert main(["design", "--graph", "grid:3x3", "--qp-solver", "daqp", "--hops", "3",
+                 "--hop-alpha", "1", "--hop-cutoff", "0,1e-2"]) == 0
+    assert re.search(r"3 hop\(s\) \(\d+ improved, \d+ cut\)", capsys.readouterr().out)
     for bad in ("0.01", "-1,1e-3", "0.01,0", "a,b"):
         with pytest.raises(SystemExit):
             main(["design", "--graph", "grid:2x2", "--hop-cutoff", bad])
