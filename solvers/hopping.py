@@ -71,6 +71,21 @@ from restarts in other funnels, too.  Measured, it does not pay at 240 s
 6 of 10 with ``δ = 0.01`` and 4 of 10 with ``δ = 0.02`` — the extra polishes take the time
 the restarts need and mostly end on the same floor.  It is off by default.
 
+*Cutoff* (``cutoff = (δ, κ)``): every local solve after the first stops (status
+``"cutoff"``, never accepted) at its first iterate with KKT residual ``<= κ`` whose
+objective is above ``(1 + δ)`` times the incumbent's (:func:`solvers.sqp.solve`'s
+``cutoff``).  SQP's objective only decreases and its end game is long: from 60 random
+starts per grid (``bench/results/cutoff.md``) a solve spends the last 27–38 % of its time
+at residual ``<= 1e-3``, its objective there within 5.4e-5 of its minimum (median) and
+within 0.82 % for every start that ends within 1 % of the best known, so ``(0.01, 1e-3)``
+cuts the restarts that end in worse funnels (most of them) without cutting one that would
+end in the incumbent's.  Measured side by side with the descent above
+(``bench/results/hopping_cutoff.md``, 10 x 10, replicates 0–9, 240 s): 9 of 10 hits with the
+cutoff (ERT 121.8 s; 136 hops per run, 61 of them cut) against 8 of 10 without (142.5 s;
+123 hops) — the replicate that gains reached the best known at 207 s (at 467 s
+in ``hopping_vns600.md``), the one that still misses ends at 116.253475.  A small gain, not
+significant over 10 runs; off by default.
+
 *Stages* (``alpha = (α_1, ..., α_L)``, :func:`staged_basin_hopping`) run basin hopping
 with ``α_1``, then with ``α_2`` from the best minimum found, and so on, the budget split
 evenly over the stages.  ``(1, 0.3)`` is restarts, then hopping near the best restart: on

@@ -325,9 +325,9 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
         objective only decreases, and near a first-order point little decrease is left:
         from 60 random starts on each of the 6 x 6, 8 x 8 and 10 x 10 grids
         (``bench/results/cutoff.md``, ``meetingtime bench cutoff``) a solve spends the last
-        27–39 % of its time (median) at residual ``<= 1e-3``, where its objective is
-        within 5e-5 of the minimum it reaches (median; 1.9 % at worst, 0.82 % for the starts
-        that end within 1 % of the sample's best).  A run whose minimum cannot beat
+        27–38 % of its time (median) at residual ``<= 1e-3``, where its objective is
+        within 5.4e-5 of the minimum it reaches (median; 1.9 % at worst, 0.82 % for the
+        starts that end within 1 % of the best known).  A run whose minimum cannot beat
         ``F_max`` is cut before that end game.  Basin hopping sets it from the incumbent
         (``solvers.hopping``, ``cutoff``).
     symmetry : meetingtime.symmetry.EdgeSymmetry, optional
