@@ -11,7 +11,7 @@ from pathlib import Path
 
 __all__ = ["add_report_arguments", "best_known_values", "budgets_by_side", "commit",
            "invocation", "machine", "missing_csv", "positive_int", "read_start_rows",
-           "start_rows", "write_csv"]
+           "run_sweep", "start_rows", "start_sweep_arguments", "write_csv"]
 
 
 def invocation(name: str) -> str | None:
@@ -176,3 +176,30 @@ def read_start_rows(path, numeric) -> list[dict]:
             r["iterations"] = int(r["iterations"]) if r.get("iterations") else 0
             rows.append(r)
     return rows
+
+
+def run_sweep(args, name: str, run, write, load) -> int:
+    """``meetingtime bench NAME``'s body for a sweep with a CSV of its own: ``--from-csv``
+    rows (``load(path)``) or a fresh run (``run(checkpoint)``, its rows checkpointed to
+    ``NAME.partial.csv`` in ``--out``), then ``write(rows, command)`` (``NAME.md`` in
+    ``--out``).  2 (a usage error) for a ``--from-csv`` path that is not a file."""
+    cmd = invocation(name)
+    if missing_csv(name, args.from_csv):
+        return 2
+    args.out.mkdir(parents=True, exist_ok=True)
+    rows = load(args.from_csv) if args.from_csv else run(args.out / f"{name}.partial.csv")
+    write(rows, cmd)
+    print(f"report: {args.out / (name + '.md')}")
+    return 0
+
+
+def start_sweep_arguments(p, name: str, starts: int, sides: tuple[int, ...],
+                          sides_type=None) -> None:
+    """The options of a sweep over grid sides with several starts per job (symmetry,
+    multilevel, cutoff): ``--out``, ``--starts``, ``--sides`` (parsed by ``sides_type``,
+    :func:`grid_sides` by default), ``--workers`` and :func:`add_report_arguments`."""
+    p.add_argument("--out", type=Path, default=Path("bench/results"))
+    p.add_argument("--starts", type=positive_int, default=starts)
+    p.add_argument("--sides", type=sides_type or grid_sides, default=sides)
+    p.add_argument("--workers", type=positive_int, default=1)
+    add_report_arguments(p, name)

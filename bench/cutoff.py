@@ -28,16 +28,13 @@ from datetime import UTC, datetime
 from pathlib import Path
 
 from ._report import (
-    add_report_arguments,
     commit,
-    grid_sides,
-    invocation,
     machine,
-    missing_csv,
-    positive_int,
     read_start_rows,
     run_row,
+    run_sweep,
     start_rows,
+    start_sweep_arguments,
     write_csv,
 )
 from .design import tolerance
@@ -214,24 +211,14 @@ def load_rows(path) -> list[dict]:
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--out", type=Path, default=Path("bench/results"))
-    p.add_argument("--starts", type=positive_int, default=40)
-    p.add_argument("--sides", type=grid_sides, default=(6, 8, 10))
-    p.add_argument("--workers", type=positive_int, default=1)
-    add_report_arguments(p, "cutoff")
+    start_sweep_arguments(p, "cutoff", starts=40, sides=(6, 8, 10))
 
 
 def _run(args) -> int:
-    cmd = invocation("cutoff")
-    if missing_csv("cutoff", args.from_csv):
-        return 2
-    args.out.mkdir(parents=True, exist_ok=True)
-    if args.from_csv:
-        rows = load_rows(args.from_csv)
-    else:
-        rows = run_cutoff(args.sides, args.starts, args.workers, not args.quiet,
-                          checkpoint=args.out / "cutoff.partial.csv")
-    write_report(rows, args.out, args.starts, args.workers, command=cmd, best=args.best)
-    print(f"report: {args.out / 'cutoff.md'}")
-    return 0
-
+    return run_sweep(
+        args, "cutoff",
+        lambda checkpoint: run_cutoff(args.sides, args.starts, args.workers, not args.quiet,
+                                      checkpoint=checkpoint),
+        lambda rows, cmd: write_report(rows, args.out, args.starts, args.workers,
+                                       command=cmd, best=args.best),
+        load_rows)

@@ -24,17 +24,15 @@ from datetime import UTC, datetime
 from pathlib import Path
 
 from ._report import (
-    add_report_arguments,
     budgets_by_side,
     commit,
     grid_sides,
-    invocation,
     machine,
-    missing_csv,
-    positive_int,
     read_start_rows,
     run_row,
+    run_sweep,
     start_rows,
+    start_sweep_arguments,
     write_csv,
 )
 from .design import tolerance
@@ -202,29 +200,20 @@ def _even_sides(text: str) -> tuple[int, ...]:
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--out", type=Path, default=Path("bench/results"))
-    p.add_argument("--starts", type=positive_int, default=8)
-    p.add_argument("--sides", type=_even_sides, default=(6, 8, 10))
+    start_sweep_arguments(p, "multilevel", starts=8, sides=(6, 8, 10), sides_type=_even_sides)
     p.add_argument("--budget", type=budgets_by_side, default={},
                    help="coarse solve's seconds by fine grid side, e.g. '20=240' (default 30)")
     p.add_argument("--coarse-start", type=int, default=0,
                    help="replicate of the coarse solve (start and hop seed as bench hopping)")
-    p.add_argument("--workers", type=positive_int, default=1)
-    add_report_arguments(p, "multilevel")
 
 
 def _run(args) -> int:
-    cmd = invocation("multilevel")
-    if missing_csv("multilevel", args.from_csv):
-        return 2
-    args.out.mkdir(parents=True, exist_ok=True)
-    if args.from_csv:
-        rows = load_rows(args.from_csv)
-    else:
-        rows = run_multilevel(args.sides, args.starts, args.budget, args.workers,
-                              not args.quiet, checkpoint=args.out / "multilevel.partial.csv",
-                              coarse_start=args.coarse_start)
-    write_report(rows, args.out, args.starts, args.workers, command=cmd, best=args.best,
-                 coarse_start=args.coarse_start)
-    print(f"report: {args.out / 'multilevel.md'}")
-    return 0
+    return run_sweep(
+        args, "multilevel",
+        lambda checkpoint: run_multilevel(args.sides, args.starts, args.budget, args.workers,
+                                          not args.quiet, checkpoint=checkpoint,
+                                          coarse_start=args.coarse_start),
+        lambda rows, cmd: write_report(rows, args.out, args.starts, args.workers,
+                                       command=cmd, best=args.best,
+                                       coarse_start=args.coarse_start),
+        load_rows)

@@ -28,16 +28,13 @@ from datetime import UTC, datetime
 from pathlib import Path
 
 from ._report import (
-    add_report_arguments,
     commit,
-    grid_sides,
-    invocation,
     machine,
-    missing_csv,
-    positive_int,
     read_start_rows,
     run_row,
+    run_sweep,
     start_rows,
+    start_sweep_arguments,
     write_csv,
 )
 from .isolate import forkserver_context
@@ -210,23 +207,14 @@ def load_rows(path) -> list[dict]:
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--out", type=Path, default=Path("bench/results"))
-    p.add_argument("--starts", type=positive_int, default=16)
-    p.add_argument("--sides", type=grid_sides, default=(8, 10))
-    p.add_argument("--workers", type=positive_int, default=1)
-    add_report_arguments(p, "symmetry")
+    start_sweep_arguments(p, "symmetry", starts=16, sides=(8, 10))
 
 
 def _run(args) -> int:
-    cmd = invocation("symmetry")
-    if missing_csv("symmetry", args.from_csv):
-        return 2
-    args.out.mkdir(parents=True, exist_ok=True)
-    if args.from_csv:
-        rows = load_rows(args.from_csv)
-    else:
-        rows = run_symmetry(args.sides, args.starts, args.workers, not args.quiet,
-                            checkpoint=args.out / "symmetry.partial.csv")
-    write_report(rows, args.out, args.starts, args.workers, command=cmd, best=args.best)
-    print(f"report: {args.out / 'symmetry.md'}")
-    return 0
+    return run_sweep(
+        args, "symmetry",
+        lambda checkpoint: run_symmetry(args.sides, args.starts, args.workers, not args.quiet,
+                                        checkpoint=checkpoint),
+        lambda rows, cmd: write_report(rows, args.out, args.starts, args.workers,
+                                       command=cmd, best=args.best),
+        load_rows)
