@@ -84,7 +84,11 @@ end in the incumbent's.  Measured side by side with the descent above
 cutoff (ERT 121.8 s; 136 hops per run, 61 of them cut) against 8 of 10 without (142.5 s;
 123 hops) — the replicate that gains reached the best known at 207 s (at 467 s
 in ``hopping_vns600.md``), the one that still misses ends at 116.253475.  A small gain, not
-significant over 10 runs; off by default.
+significant over 10 runs; off by default.  The level ``κ`` depends on the size: at 20 x 20
+(``bench/results/cutoff_20x20/cutoff.md``, 4 starts) the residual is below ``1e-3`` for the
+last 69 % of a solve while its objective is still up to 19 % above its minimum (median
+0.9 %; above 1 % for 2 of the 4): there ``(0.01, 1e-3)`` could cut a solve that would end
+at the incumbent.
 
 *Stages* (``alpha = (α_1, ..., α_L)``, :func:`staged_basin_hopping`) run basin hopping
 with ``α_1``, then with ``α_2`` from the best minimum found, and so on, the budget split
