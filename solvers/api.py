@@ -171,6 +171,9 @@ def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str 
     if hop_cutoff is not None and mod is not sqp:
         raise InvalidOptionError(f"hop_cutoff needs a method that stops at a cutoff "
                                  f"(sqp, sqp-lbfgs), not {method!r}")
+    if hop_cutoff is not None and hops == 0 and hop_intensify is None:
+        raise InvalidOptionError("hop_cutoff applies to the local solves of basin hopping: "
+                                 "give hops > 0 or hop_intensify (or the SQP's own cutoff)")
     if hop_cutoff is not None and "cutoff" in options:
         raise InvalidOptionError("give hop_cutoff (relative to the incumbent) or the SQP's "
                                  "own cutoff, not both")

@@ -654,6 +654,8 @@ def test_a_bad_hop_cutoff_raises(cutoff):
 
 
 def test_hop_cutoff_needs_sqp_and_is_not_given_twice():
+    with pytest.raises(mt.InvalidOptionError, match="hops > 0"):  # (no hopping: no effect)
+        design_pursuer(PROB4, method="sqp", qp_solver="daqp", hop_cutoff=(0.01, 3e-3))
     with pytest.raises(mt.InvalidOptionError, match="sqp"):
         design_pursuer(PROB4, method="slsqp", hops=1, hop_cutoff=(0.01, 3e-3))
     with pytest.raises(mt.InvalidOptionError, match="not both"):
