@@ -153,7 +153,9 @@ def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str 
         ``(δ, κ)``: each local solve of the hopping after the first stops once its KKT
         residual is ``<= κ`` while its objective is above ``(1 + δ)`` times the incumbent's
         (:func:`solvers.hopping.basin_hopping`; ``cutoff`` of :func:`solvers.sqp.solve`,
-        so methods ``sqp`` and ``sqp-lbfgs`` only), e.g. ``(0.01, 3e-3)``.
+        so methods ``sqp`` and ``sqp-lbfgs`` only), e.g. ``(0.01, 1e-3)``: safe on the
+        grids up to 10 x 10, not at 20 x 20, where ``κ = 1e-3`` comes too early
+        (``bench/results/cutoff.md``, ``bench/results/cutoff_20x20/cutoff.md``).
 
     Returns
     -------

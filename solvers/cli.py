@@ -58,7 +58,7 @@ def _cutoff(text: str) -> tuple[float, float]:
         return check_cutoff(tuple(float(v) for v in text.split(",")))
     except ValueError:  # (InvalidOptionError is one)
         raise argparse.ArgumentTypeError(f"the hop cutoff is DELTA,KAPPA with DELTA >= 0 and "
-                                         f"KAPPA > 0, e.g. 0.01,3e-3, not {text!r}") from None
+                                         f"KAPPA > 0, e.g. 0.01,1e-3, not {text!r}") from None
 
 
 def _alphas(text: str):
@@ -210,7 +210,8 @@ def register(subparsers) -> None:
     p.add_argument("--hop-cutoff", type=_cutoff, default=None,
                    help="DELTA,KAPPA: stop a hop's local solve (sqp) once its KKT residual "
                         "is <= KAPPA while its objective is above (1 + DELTA) times the "
-                        "best so far, e.g. 0.01,3e-3")
+                        "best so far, e.g. 0.01,1e-3 (safe up to 10x10, not at 20x20: "
+                        "bench/results/cutoff.md)")
     p.add_argument("--symmetry", default=None,
                    help="SQP on the subspace fixed by this symmetry class of F only "
                         "(names from --list-symmetries; meetingtime.symmetry)")

@@ -259,7 +259,7 @@ def check_cutoff(cutoff) -> tuple[float, float] | None:
         ok = False
     if not ok:
         raise InvalidOptionError("hop cutoff must be (delta, kappa) with finite delta >= 0 "
-                                 f"and kappa > 0, e.g. (0.01, 3e-3), not {cutoff!r}")
+                                 f"and kappa > 0, e.g. (0.01, 1e-3), not {cutoff!r}")
     return delta, kappa
 
 
