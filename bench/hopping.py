@@ -57,7 +57,7 @@ RTOL, RTOL_MID, RTOL_LOOSE = 1e-6, 1e-3, 1e-2  # targets: F* within these (relat
 
 def _job(k: int, method: str, qp_solver: str, alpha, radius: int | None, intensify,
          n_runs: int, index: int, budget: float, polish_gap: float = 0.0,
-         cutoff: tuple[float, float] | None = None) -> dict:
+         cutoff: tuple[float, float] | None = None, workers: int = 1) -> dict:
     from solvers import design_pursuer, starting_points
     from solvers.cli import build_problem
 
@@ -65,21 +65,29 @@ def _job(k: int, method: str, qp_solver: str, alpha, radius: int | None, intensi
     warm_up(method, **kw)
     prob = build_problem(f"grid:{k}x{k}", "rw")
     label, x0 = starting_points(prob, n_runs, seed=0)[index]
-    res = design_pursuer(prob, method=method, x0=x0, starts=1, seed=index, tol=1e-8,
+    # workers > 1: that many independent runs at once, the first this replicate's serial run
+    res = design_pursuer(prob, method=method, x0=x0, starts=workers, seed=index, tol=1e-8,
                          time_limit=budget, hops=10**6, hop_alpha=alpha, hop_radius=radius,
                          hop_intensify=intensify, hop_polish_gap=polish_gap,
-                         hop_cutoff=cutoff, **kw)
-    hop = res.extras["hopping"]
-    # the improvements only: (seconds since the start of the run, best verified so far)
-    traj = [(h["seconds"], h["best"]) for h in hop["history"] if h["accepted"]]
+                         hop_cutoff=cutoff, workers=workers, **kw)
+    starts = res.extras["starts"]
+    # the improvements only: (seconds since the call began, best verified so far), over
+    # every start: the running minimum of their improvements in time order
+    traj, low = [], math.inf
+    for t, f in sorted(p for s in starts for p in s["improvements"]):
+        if f < low:
+            traj.append((t, f))
+            low = f
     return {"start": label, "objective": res.objective, "solver_status": res.status,
             "kkt": res.kkt_residual, "feasible": res.verification.feasible,
-            "seconds": hop["seconds"], "hops": hop["hops"], "accepted": hop["accepted"],
-            "cut": hop["cut"], "trajectory": ";".join(f"{t:.3f}:{f:.10f}" for t, f in traj)}
+            "seconds": res.extras["total_seconds"], "hops": sum(s["hops"] for s in starts),
+            "accepted": sum(s["accepted"] for s in starts),
+            "cut": sum(s["cut"] for s in starts),
+            "trajectory": ";".join(f"{t:.3f}:{f:.10f}" for t, f in traj)}
 
 
 CSV_KEYS = ["grid", "method", "qp_solver", "alpha", "radius", "intensify", "polish_gap",
-            "cutoff", "index", "start",
+            "cutoff", "workers", "index", "start",
             "status", "solver_status", "feasible", "objective", "kkt", "seconds", "hops",
             "accepted", "cut", "trajectory", "wall_seconds", "error"]
 
@@ -141,12 +149,20 @@ def _cutoff_cell(value) -> str:
     return "" if c is None else f"{c[0]:g}/{c[1]:g}"
 
 
+def _workers(value) -> int:
+    """A configuration's worker processes per run: 1 for ``None`` or an empty CSV cell
+    (older CSVs have none)."""
+    return 1 if value in (None, "") else int(value)
+
+
 def _conf(c: tuple) -> tuple:
-    """A plan entry ``(method, qp, alpha, radius, intensify[, polish_gap[, cutoff]])``
-    normalised, with its polish gap (0 when left out) and cutoff (``None``)."""
+    """A plan entry ``(method, qp, alpha, radius, intensify[, polish_gap[, cutoff[,
+    workers]]])`` normalised, with its polish gap (0 when left out), cutoff (``None``) and
+    workers (1)."""
     m, q, a, rad, it, *rest = c
-    return (m, q, _alpha(a), _radius(rad), _intensify(it),
-            _gap(rest[0] if rest else None), _cutoff(rest[1] if len(rest) > 1 else None))
+    rest += [None] * (3 - len(rest))
+    return (m, q, _alpha(a), _radius(rad), _intensify(it), _gap(rest[0]), _cutoff(rest[1]),
+            _workers(rest[2]))
 
 
 def _intensify_cell(value) -> str:
@@ -174,7 +190,8 @@ def _alpha(value) -> float | tuple[float, ...]:
 def _key(r: dict) -> tuple:
     return (int(str(r["grid"]).split("x")[0]), r["method"], r["qp_solver"], _alpha(r["alpha"]),
             _radius(r.get("radius")), _intensify(r.get("intensify")),
-            _gap(r.get("polish_gap")), _cutoff(r.get("cutoff")), int(r["index"]))
+            _gap(r.get("polish_gap")), _cutoff(r.get("cutoff")), _workers(r.get("workers")),
+            int(r["index"]))
 
 
 def run_hopping(sides=tuple(BUDGET), n_runs: int = 5, budget: dict | None = None,
@@ -189,16 +206,17 @@ def run_hopping(sides=tuple(BUDGET), n_runs: int = 5, budget: dict | None = None
     rows: list[dict] = list(kept.values())
 
     def one(job):
-        k, m, q, a, rad, it, g, cut, i = job
-        row = run_row(_job, k, m, q, a, rad, it, n_runs, i, budget[k], g, cut,
+        k, m, q, a, rad, it, g, cut, w, i = job
+        row = run_row(_job, k, m, q, a, rad, it, n_runs, i, budget[k], g, cut, w,
                       key={"grid": f"{k}x{k}", "method": m, "qp_solver": q, "alpha": a,
                            "radius": "" if rad is None else rad,
                            "intensify": _intensify_cell(it), "polish_gap": g or "",
-                           "cutoff": _cutoff_cell(cut), "index": i},
+                           "cutoff": _cutoff_cell(cut), "workers": w, "index": i},
                       time_limit=2 * budget[k] + 60, context=ctx, rows=rows,
                       checkpoint=checkpoint, csv_keys=CSV_KEYS)
         if progress:
-            print(f"{row['grid']:6s} {m:6s} a={a!s:<10} r={rad!s:4s} "
+            print(f"{row['grid']:6s} {m:6s}{f'*{w}' if w > 1 else ''} a={a!s:<10} "
+                  f"r={rad!s:4s} "
                   f"i={_intensify_cell(it) or '-':6s}{f'~{g:g}' if g else ''}"
                   f"{'!' + _cutoff_cell(cut) if cut else ''} {i:3d} "
                   f"{row['status']:7s} "
@@ -249,7 +267,7 @@ def summarise(rows: list[dict], best: dict | None = None) -> tuple[dict, list[di
     def config(r):
         return (r["grid"], r["method"], r["qp_solver"], r["alpha"], _radius(r.get("radius")),
                 _intensify(r.get("intensify")), _gap(r.get("polish_gap")),
-                _cutoff(r.get("cutoff")))
+                _cutoff(r.get("cutoff")), _workers(r.get("workers")))
 
     for key in dict.fromkeys(config(r) for r in rows):
         rs = [r for r in rows if config(r) == key]
@@ -261,7 +279,7 @@ def summarise(rows: list[dict], best: dict | None = None) -> tuple[dict, list[di
                       if r["status"] == "ok" and r.get("feasible"))
         out.append({"grid": key[0], "method": key[1], "qp_solver": key[2], "alpha": key[3],
                     "radius": key[4], "intensify": key[5], "polish_gap": key[6],
-                    "cutoff": key[7],
+                    "cutoff": key[7], "workers": key[8],
                     "mean_cut": statistics.fmean(int(r.get("cut") or 0) for r in rs),
                     "runs": len(rs), "hits": hits, "ert_seconds": ert, "hits_mid": hits_m,
                     "ert_mid_seconds": ert_m, "hits_loose": hits_l, "ert_loose_seconds": ert_l,
@@ -305,6 +323,8 @@ def _cut_note(s: dict) -> str:
 
 def _label(s: dict) -> str:
     name = f"{s['method']} ({s['qp_solver']})" if s["qp_solver"] else s["method"]
+    w = _workers(s.get("workers"))
+    name += f" x {w} independent runs at once (workers={w})" if w > 1 else ""
     glob = _globalisation(s["alpha"], s["radius"], s.get("intensify"), s.get("polish_gap", 0.0),
                           s.get("cutoff"))
     return f"{name} {glob}"
@@ -338,7 +358,12 @@ def write_report(rows: list[dict], out: Path, n_runs: int, workers: int,
          "neighbourhood descent); `solves cut at KKT <= k above (1 + d) x the incumbent` adds "
          "`hop_cutoff=(d, k)` (a local solve stops at its first iterate with KKT residual "
          "<= k whose objective is above (1 + d) times the incumbent's; `(c cut)`: such "
-         "solves per run, counted in the hops). "
+         "solves per run, counted in the hops); `x W independent runs at once (workers=W)` "
+         "is `design_pursuer(..., starts=W, workers=W)`: W hopping runs in worker processes "
+         "(one BLAS thread each), the first from replicate r's start with hop seed (r, 0) "
+         "as a single run, runs j = 1..W-1 from `starting_points(problem, W - 1, seed=r)` "
+         "with hop seeds (r, j); its time, hops and hit times are the call's (process "
+         "start-up included), the hops summed over the W runs. "
          "F* = the best verified objective of any run" +
          (" or the given --best value" if best else "") + "; a hit = the run's best "
          f"verified minimum within {RTOL:g} (and {RTOL_MID:g}, {RTOL_LOOSE:g}) relative of "
@@ -357,7 +382,8 @@ def write_report(rows: list[dict], out: Path, n_runs: int, workers: int,
     L += ["", "## SLSQP against SQP with the same globalisation: ERT ratio SLSQP / SQP", ""]
     for grid in dict.fromkeys(s["grid"] for s in summ):
         def glob_of(s):
-            return s["alpha"], s["radius"], s["intensify"], s["polish_gap"], s["cutoff"]
+            return (s["alpha"], s["radius"], s["intensify"], s["polish_gap"], s["cutoff"],
+                    _workers(s.get("workers")))
 
         for glob in dict.fromkeys(glob_of(s) for s in summ if s["grid"] == grid):
             same = [s for s in summ if s["grid"] == grid and glob_of(s) == glob]
@@ -382,7 +408,8 @@ def write_report(rows: list[dict], out: Path, n_runs: int, workers: int,
                         f"{s['method']} none in {s['runs']} runs of up to "
                         f"{s['longest_seconds']:.0f} s)"))
                 per = (ours["mean_hops"] + 1) / (s["mean_hops"] + 1)
-                L.append(f"- {grid}, {_globalisation(*glob)}: " + "; ".join(parts)
+                w = f" ({glob[-1]} workers)" if glob[-1] > 1 else ""
+                L.append(f"- {grid}, {_globalisation(*glob[:-1])}{w}: " + "; ".join(parts)
                          + f"; local solves per run {ours['mean_hops'] + 1:.1f} vs "
                          f"{s['mean_hops'] + 1:.1f} ({per:.1f}x)")
     (out / "hopping.md").write_text("\n".join(L) + "\n")
@@ -401,13 +428,16 @@ def load_rows(path: Path) -> list[dict]:
             r["intensify"] = _intensify(r.get("intensify"))  # (absent in older CSVs: none)
             r["polish_gap"] = _gap(r.get("polish_gap"))  # (absent in older CSVs: 0)
             r["cutoff"] = _cutoff(r.get("cutoff"))  # (absent in older CSVs: none)
+            r["workers"] = _workers(r.get("workers"))  # (absent in older CSVs: 1)
             rows.append(r)
     return rows
 
 
 def _plan(text: str) -> tuple:
-    """``--plan``: configurations ``method[/qp]:alpha[+a/p[/r]...][~gap][!d/k][:radius]``,
-    comma-separated; stage weights joined by ``|``, ``+a/p`` the intensification
+    """``--plan``: configurations ``method[/qp][*W]:alpha[+a/p[/r]...][~gap][!d/k][:radius]``,
+    comma-separated; ``*W`` runs W independent runs at once in worker processes
+    (``design_pursuer(..., starts=W, workers=W)``; run the bench itself with ``--workers
+    1`` then), stage weights joined by ``|``, ``+a/p`` the intensification
     ``(a, p)`` (``+a/p/r``: by ball hops of radius r; several ``+`` polishes run in turn),
     ``~gap`` its polish gap (``hop_polish_gap``), ``!d/k`` the cutoff (``hop_cutoff=(d, k)``)
     (``sqp/daqp:1,sqp/daqp:1|0.3,sqp/daqp:1+0.5/15,sqp/daqp:1+0.02/15/4,
@@ -420,7 +450,11 @@ def _plan(text: str) -> tuple:
         try:
             if len(parts) not in (2, 3) or not parts[0]:
                 raise ValueError
-            method, _, qp = parts[0].partition("/")
+            head, star, w_text = parts[0].partition("*")
+            method, _, qp = head.partition("/")
+            workers = int(w_text) if star else 1
+            if workers < 1:
+                raise ValueError("'*W' needs W >= 1 worker processes, e.g. sqp/daqp*2:1")
             spec, bang, cut_text = parts[1].partition("!")
             cutoff = _cutoff(cut_text) if bang else None
             if bang and cutoff is None:
@@ -441,11 +475,11 @@ def _plan(text: str) -> tuple:
                 f"a configuration looks like 'sqp/daqp:1', 'sqp/daqp:1|0.3', "
                 f"'sqp/daqp:1+0.5/15', 'sqp/daqp:1+0.02/15/4', "
                 f"'sqp/daqp:1+0.02/15/4+0.5/15', 'sqp/daqp:1+0.5/15~0.01', "
-                f"'sqp/daqp:1!0.01/1e-3' or "
-                f"'slsqp:0.02:2' (method[/qp]:alpha[+a/p[/r]...][~gap][!d/k][:radius]), "
+                f"'sqp/daqp:1!0.01/1e-3', 'sqp/daqp*2:1' or "
+                f"'slsqp:0.02:2' (method[/qp][*W]:alpha[+a/p[/r]...][~gap][!d/k][:radius]), "
                 f"not {item!r}"
                 + (f" ({exc})" if str(exc) else "")) from None
-        out.append((method, qp, alpha, radius, intensify, gap, cutoff))
+        out.append((method, qp, alpha, radius, intensify, gap, cutoff, workers))
     if not out:
         raise argparse.ArgumentTypeError("--plan: give at least one configuration")
     return tuple(out)
@@ -461,7 +495,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--plan", type=_plan, default=PLAN,
                    help="configurations to run (default: all), e.g. "
                         "'sqp/daqp:1,sqp/daqp:1|0.3,sqp/daqp:1+0.5/15,slsqp:0.02:2' "
-                        "(method[/qp]:alpha[+a/p...][~gap][!d/k][:radius])")
+                        "(method[/qp][*W]:alpha[+a/p...][~gap][!d/k][:radius]; *W: W "
+                        "independent runs at once in worker processes)")
     p.add_argument("--merge", default=None,
                    help="hopping.csv of an earlier run: its rows are kept, not rerun")
     add_report_arguments(p, "hopping")

@@ -51,7 +51,9 @@ def run_isolated(fn, *args, time_limit: float, context: str = "spawn", **kwargs)
     the imports (about 0.6 s here) at every run."""
     ctx = mp.get_context(context)
     q = ctx.Queue()
-    p = ctx.Process(target=_child, args=(fn, args, kwargs, q, os.getpid()), daemon=True)
+    # not daemonic: the function may start processes of its own (design_pursuer's
+    # workers, which end with it); the orphan guard ends the child if the sweep is gone
+    p = ctx.Process(target=_child, args=(fn, args, kwargs, q, os.getpid()), daemon=False)
     t = time.perf_counter()
     p.start()
     out = None

@@ -2,8 +2,13 @@
 
 from __future__ import annotations
 
+import importlib
 import inspect
+import multiprocessing as mp
+import os
 import time
+from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
 from types import ModuleType
 
 import numpy as np
@@ -12,6 +17,7 @@ from threadpoolctl import threadpool_limits
 from meetingtime import (
     InvalidOptionError,
     PursuerProblem,
+    SolverError,
     UnknownMethodError,
     is_reversible,
     time_reversal,
@@ -91,7 +97,7 @@ def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str 
                    hops: int = 0, hop_alpha: float | tuple = 0.8, hop_patience: int | None = None,
                    hop_radius: int | None = None, hop_intensify: tuple | None = None,
                    hop_polish_gap: float = 0.0, hop_cutoff: tuple[float, float] | None = None,
-                   **options) -> DesignResult:
+                   workers: int = 1, **options) -> DesignResult:
     """Design the pursuer minimising the mean meeting time (Problem 1).
 
     Parameters
@@ -113,7 +119,21 @@ def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str 
         ``"auto"`` is one thread for ``n <= 100`` — at these sizes waking a second thread
         costs more than it saves (compare ``meetingtime design --graph grid:4x4 --method
         sqp --qp-solver daqp --blas-threads auto`` and ``--blas-threads none``) — and
-        the library default above; ``None`` leaves the default.
+        the library default above; ``None`` leaves the default.  With ``workers > 1``,
+        ``"auto"`` is one thread in each worker (the workers fill the cores).
+    workers : int
+        Run the starts (each with its own hopping) in this many processes at once
+        (``concurrent.futures.ProcessPoolExecutor``, ``forkserver`` start method where the
+        platform has it): independent runs, start ``i`` with hop seed ``(seed, i)`` as in
+        a serial call, so start 0 is the run ``workers=1`` makes; the best verified result
+        is returned.  ``time_limit`` is the wall-clock budget of the whole call, process
+        start-up included; the first ``workers`` starts begin together and always run, a
+        later one only while budget is left.  A budget search on two cores is
+        ``starts=2, workers=2, hops=10**6, time_limit=T`` (two independent hopping runs of
+        ``T`` seconds).  Each start's improvements (seconds since the call began, best so
+        far) are in ``extras["starts"][i]["improvements"]``.  As with any
+        ``multiprocessing`` code, a script that calls this needs the
+        ``if __name__ == "__main__":`` guard (the workers import the main module).
     hops : int
         Monotonic basin hopping after each start (:func:`solvers.hopping.basin_hopping`):
         ``hops`` times, perturb the best minimum of that start towards a random feasible
@@ -181,6 +201,11 @@ def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str 
                                  "own cutoff, not both")
     if mod is ipopt_casadi and not ipopt_casadi.available():
         raise UnknownMethodError("IPOPT needs casadi (pip install casadi)")
+    if isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) or workers < 1:
+        raise InvalidOptionError(f"workers must be an integer >= 1, not {workers!r}")
+    if workers > 1 and options.get("callback") is not None:
+        raise InvalidOptionError("a callback runs in the worker processes, where it cannot "
+                                 "reach the caller: give workers=1 with a callback")
     t0 = time.perf_counter()
     pts = []
     if x0 is not None:
@@ -197,18 +222,56 @@ def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str 
     kw = dict(fixed, tol=tol, **options)
     if mod is sqp:
         kw["qp_solver"] = qp_solver
+    hopping = {"hops": hops, "alpha": hop_alpha, "patience": hop_patience, "seed": seed,
+               "radius": hop_radius, "intensify": check_intensify(hop_intensify),
+               "polish_gap": float(hop_polish_gap), "cutoff": check_cutoff(hop_cutoff)}
+    parallel = workers > 1 and len(pts) > 1
     if blas_threads == "auto":
-        blas_threads = 1 if problem.n <= BLAS_SINGLE_THREAD_MAX_N else None
-    with threadpool_limits(limits=blas_threads, user_api="blas"):
-        best = _run_starts(problem, mod, pts, kw, time_limit, t0,
-                           hopping={"hops": hops, "alpha": hop_alpha,
-                                    "patience": hop_patience, "seed": seed,
-                                    "radius": hop_radius,
-                                    "intensify": check_intensify(hop_intensify),
-                                    "polish_gap": float(hop_polish_gap),
-                                    "cutoff": check_cutoff(hop_cutoff)})
+        blas_threads = 1 if parallel or problem.n <= BLAS_SINGLE_THREAD_MAX_N else None
+    if parallel:
+        best = _run_parallel(problem, mod, pts, kw, time_limit, hopping, workers, blas_threads)
+    else:
+        with threadpool_limits(limits=blas_threads, user_api="blas"):
+            best = _run_starts(problem, mod, pts, kw, time_limit, t0, hopping)
     best.extras["total_seconds"] = time.perf_counter() - t0
     return best
+
+
+def _solve_start(problem, mod, i: int, label: str, x, kw: dict, left: float | None,
+                 hopping: dict, began: float) -> tuple[DesignResult, dict]:
+    """Start ``i`` (its hopping, if any) with ``left`` seconds; ``(result, summary)``.
+    ``began``: seconds after the call began at which this start began."""
+    t_start = time.perf_counter()
+    if hopping["hops"] > 0 or hopping["intensify"] is not None:
+        def local(x_, limit, **cut):
+            return mod.solve(problem, x_, time_limit=limit, start=label, **kw, **cut)
+
+        res = staged_basin_hopping(problem, local, x, hops=hopping["hops"],
+                                   alpha=hopping["alpha"], patience=hopping["patience"],
+                                   seed=(hopping["seed"], i), time_limit=left,
+                                   radius=hopping["radius"], intensify=hopping["intensify"],
+                                   polish_gap=hopping["polish_gap"], cutoff=hopping["cutoff"])
+        hist = res.extras["hopping"]["history"]
+        improvements = [(began + h["seconds"], h["best"]) for h in hist if h.get("accepted")]
+    else:
+        res = mod.solve(problem, x, time_limit=left, start=label, **kw)
+        improvements = []
+    seconds = time.perf_counter() - t_start
+    if not improvements and res.verification.feasible and np.isfinite(res.objective):
+        improvements = [(began + seconds, res.objective)]
+    summary = {"start": label, "objective": res.objective, "status": res.status,
+               "kkt": res.kkt_residual, "seconds": seconds, "began": began,
+               "feasible": res.verification.feasible, "improvements": improvements,
+               **({k: res.extras["hopping"][k] for k in ("hops", "accepted", "cut")}
+                  if "hopping" in res.extras else {})}
+    return res, summary
+
+
+def _better(res: DesignResult, best: DesignResult | None, best_ok: bool) -> tuple[bool, bool]:
+    """``(take res, res verified)``: a verified finite result beats an unverified one, then
+    the lower objective wins (the earlier start on a tie)."""
+    ok = bool(res.verification.feasible and np.isfinite(res.objective))
+    return best is None or (ok and (not best_ok or res.objective < best.objective)), ok
 
 
 def _run_starts(problem, mod, pts, kw, time_limit, t0, hopping) -> DesignResult:
@@ -217,27 +280,96 @@ def _run_starts(problem, mod, pts, kw, time_limit, t0, hopping) -> DesignResult:
         left = None if time_limit is None else time_limit - (time.perf_counter() - t0)
         if left is not None and left <= 0 and best is not None:
             break  # the first start always runs
-        t_start = time.perf_counter()
-        if hopping["hops"] > 0 or hopping["intensify"] is not None:
-            def local(x_, limit, label=label, **cut):
-                return mod.solve(problem, x_, time_limit=limit, start=label, **kw, **cut)
-
-            res = staged_basin_hopping(problem, local, x, hops=hopping["hops"],
-                                       alpha=hopping["alpha"], patience=hopping["patience"],
-                                       seed=(hopping["seed"], i), time_limit=left,
-                                       radius=hopping["radius"],
-                                       intensify=hopping["intensify"],
-                                       polish_gap=hopping["polish_gap"],
-                                       cutoff=hopping["cutoff"])
-        else:
-            res = mod.solve(problem, x, time_limit=left, start=label, **kw)
-        summaries.append({"start": label, "objective": res.objective, "status": res.status,
-                          "kkt": res.kkt_residual, "seconds": time.perf_counter() - t_start,
-                          "feasible": res.verification.feasible,
-                          **({"hops": res.extras["hopping"]["hops"]}
-                             if "hopping" in res.extras else {})})
-        ok = res.verification.feasible and np.isfinite(res.objective)
-        if best is None or (ok and (not best_ok or res.objective < best.objective)):
+        res, summary = _solve_start(problem, mod, i, label, x, kw, left, hopping,
+                                    began=time.perf_counter() - t0)
+        summaries.append(summary)
+        take, ok = _better(res, best, best_ok)
+        if take:
             best, best_ok = res, ok
     best.extras["starts"] = summaries
+    return best
+
+
+def _problem_spec(problem: PursuerProblem) -> dict:
+    """What rebuilds ``problem`` in a worker (its caches, LU factors among them, stay)."""
+    return {"adjacency": problem.adjacency, "P_e": problem.P_e, "pi_e": problem.pi_e,
+            "pi_p": problem.pi_p, "method": problem.method, "name": problem.name,
+            "strict": problem.strict}
+
+
+def _worker_start(spec: dict, module: str, i: int, label: str, x, kw: dict,
+                  deadline: float | None, wall0: float, hopping: dict, blas_threads,
+                  always: bool):
+    """One start in a worker process: ``None`` when the budget is spent before it began
+    (unless ``always``); else ``(result, summary)``.  ``deadline``, ``wall0``: the call's
+    end and beginning in ``time.time()`` seconds (the one clock the processes share)."""
+    now = time.time()
+    left = None if deadline is None else deadline - now
+    if left is not None and left <= 0 and not always:
+        return None
+    problem = PursuerProblem(**spec)
+    with threadpool_limits(limits=blas_threads, user_api="blas"):
+        return _solve_start(problem, importlib.import_module(module), i, label, x, kw,
+                            None if left is None else max(left, 0.0), hopping,
+                            began=now - wall0)
+
+
+def _watch_caller(caller: int) -> None:
+    """Worker initializer: end the worker once the calling process is gone (killed, even
+    with -9: the pool cannot tell its workers then), checked every second."""
+    import threading
+
+    def watch():
+        while True:
+            time.sleep(1.0)
+            try:
+                os.kill(caller, 0)
+            except ProcessLookupError:
+                os._exit(70)
+            except PermissionError:  # pragma: no cover - pid reused by another user
+                os._exit(70)
+
+    threading.Thread(target=watch, daemon=True).start()
+
+
+def _context():
+    """``forkserver`` where the platform has it (safe with threads, cheap forks), else
+    ``spawn``."""
+    name = "forkserver" if "forkserver" in mp.get_all_start_methods() else "spawn"
+    return mp.get_context(name)
+
+
+def _run_parallel(problem, mod, pts, kw, time_limit, hopping, workers: int,
+                  blas_threads) -> DesignResult:
+    """The starts in ``workers`` processes (:func:`design_pursuer`, ``workers``)."""
+    wall0 = time.time()
+    deadline = None if time_limit is None else wall0 + time_limit
+    spec = _problem_spec(problem)
+    with ProcessPoolExecutor(max_workers=min(workers, len(pts)), mp_context=_context(),
+                             initializer=_watch_caller, initargs=(os.getpid(),)) as pool:
+        futures = [pool.submit(_worker_start, spec, mod.__name__, i, label, x, kw, deadline,
+                               wall0, hopping, blas_threads, i < workers)
+                   for i, (label, x) in enumerate(pts)]
+        try:
+            done = [f.result() for f in futures]
+        except BrokenProcessPool as exc:
+            raise SolverError(
+                "a worker process of design_pursuer(workers > 1) died; a script that "
+                "starts workers needs the `if __name__ == \"__main__\":` guard (the "
+                "workers import the main module), see the traceback above") from exc
+        except BaseException:
+            for f in futures:
+                f.cancel()
+            raise
+    best, best_ok, summaries = None, False, []
+    for out in done:
+        if out is None:  # (not begun: the budget was spent)
+            continue
+        res, summary = out
+        summaries.append(summary)
+        take, ok = _better(res, best, best_ok)
+        if take:
+            best, best_ok = res, ok
+    best.extras["starts"] = summaries
+    best.extras["workers"] = workers
     return best

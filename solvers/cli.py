@@ -94,6 +94,13 @@ def _threads(text: str):
     raise argparse.ArgumentTypeError(f"expected 'auto', 'none' or a positive integer, not {text!r}")
 
 
+def _workers(text: str) -> int:
+    """``--workers``: a positive integer."""
+    if text.isdigit() and int(text) > 0:
+        return int(text)
+    raise argparse.ArgumentTypeError(f"expected a positive integer, not {text!r}")
+
+
 def _symmetry(prob: PursuerProblem, name: str | None):
     """The class representative called ``name`` (``--list-symmetries``), or None."""
     from meetingtime import InvalidOptionError
@@ -140,7 +147,7 @@ def _cmd(args) -> int:
                          hop_alpha=args.hop_alpha, hop_patience=args.hop_patience,
                          hop_radius=args.hop_radius, hop_intensify=args.hop_intensify,
                          hop_polish_gap=args.hop_polish_gap, hop_cutoff=args.hop_cutoff,
-                         **extra)
+                         workers=args.workers, **extra)
     if args.save:
         p = Path(args.save)
         if p.suffix == ".csv":
@@ -158,7 +165,9 @@ def _cmd(args) -> int:
     v = res.verification
     print(f"{prob.name}: n = {prob.n}, {prob.m} edge variables")
     print(f"method {res.method}" + (f" (QP backend {res.qp_solver})" if res.qp_solver else "")
-          + f", {len(res.extras.get('starts', []))} start(s), best from {res.start!r}"
+          + f", {len(res.extras.get('starts', []))} start(s)"
+          + (f" in {res.extras['workers']} worker processes" if "workers" in res.extras else "")
+          + f", best from {res.start!r}"
           + (f", {res.extras['hopping']['hops']} hop(s) "
              f"({res.extras['hopping']['accepted']} improved"
              + (f", {res.extras['hopping']['cut']} cut" if args.hop_cutoff else "") + ")"
@@ -212,6 +221,10 @@ def register(subparsers) -> None:
                         "is <= KAPPA while its objective is above (1 + DELTA) times the "
                         "best so far, e.g. 0.01,1e-3 (safe up to 10x10, not at 20x20: "
                         "bench/results/cutoff.md)")
+    p.add_argument("--workers", type=_workers, default=1,
+                   help="run the starts (each with its own hopping) in this many processes "
+                        "at once, e.g. --starts 2 --workers 2 --hops 1000000 --time-limit "
+                        "240: two independent hopping runs on two cores")
     p.add_argument("--symmetry", default=None,
                    help="SQP on the subspace fixed by this symmetry class of F only "
                         "(names from --list-symmetries; meetingtime.symmetry)")

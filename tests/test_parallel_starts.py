@@ -1,0 +1,155 @@
+"""``design_pursuer(..., workers=W)``: the starts in worker processes (solvers.api)."""
+
+from __future__ import annotations
+
+import itertools
+import math
+import time
+
+import numpy as np
+import pytest
+
+import meetingtime as mt
+from meetingtime import graphs
+from meetingtime.cli import main
+from relaxations import make_evader
+from solvers import design_pursuer
+
+
+def problem(graph, evader="rw"):
+    A = graphs.parse_graph(graph)
+    ev = make_evader(evader, A)
+    return mt.PursuerProblem(A, ev.P, ev.pi, ev.pi)
+
+
+PROB4 = problem("grid:4x4")
+
+
+def _per_start(res):
+    return [(s["start"], s["objective"]) for s in res.extras["starts"]]
+
+
+def test_parallel_starts_reach_what_the_serial_starts_reach():
+    """Without a time limit every start is deterministic: in workers it ends where it ends
+    in turn, and the best of them is returned (a verified, feasible chain)."""
+    kw = dict(method="sqp", qp_solver="daqp", starts=4, seed=3, tol=1e-9)
+    serial = design_pursuer(PROB4, **kw)
+    par = design_pursuer(PROB4, workers=2, **kw)
+    assert [s for s, _ in _per_start(par)] == [s for s, _ in _per_start(serial)]
+    for (_, f1), (_, f2) in zip(_per_start(serial), _per_start(par), strict=True):
+        assert f2 == pytest.approx(f1, rel=1e-9)
+    assert par.objective == pytest.approx(min(f for _, f in _per_start(serial)), rel=1e-9)
+    assert par.extras["workers"] == 2 and "workers" not in serial.extras
+    v = PROB4.verify(par.P)  # the caller's own problem rechecks the chain from the worker
+    assert v.feasible and v.objective == pytest.approx(par.objective, rel=1e-12)
+
+
+def test_parallel_hopping_uses_the_serial_seeds_per_start():
+    """Start i hops with seed (seed, i) in a worker as in turn: with a count of hops (no
+    clock) the hops' objectives agree, and start 0 is the run ``workers=1, starts=1``."""
+    kw = dict(method="sqp", qp_solver="daqp", seed=5, hops=3, hop_alpha=0.5, tol=1e-8)
+    one = design_pursuer(PROB4, starts=1, **kw)
+    serial = design_pursuer(PROB4, starts=2, **kw)
+    par = design_pursuer(PROB4, starts=2, workers=2, **kw)
+    assert par.extras["starts"][0]["objective"] == pytest.approx(one.objective, rel=1e-9)
+    for s1, s2 in zip(serial.extras["starts"], par.extras["starts"], strict=True):
+        assert s2["hops"] == s1["hops"] == 3
+        assert s2["objective"] == pytest.approx(s1["objective"], rel=1e-9)
+        # improvements: (seconds since the call began, best so far), the best non-increasing
+        imp = s2["improvements"]
+        assert imp and all(t >= s2["began"] >= 0 for t, _ in imp)
+        assert all(b2 <= b1 for (_, b1), (_, b2) in itertools.pairwise(imp))
+        assert imp[-1][1] == pytest.approx(s2["objective"], rel=1e-12)
+
+
+def test_parallel_budget_is_the_calls_wall_clock():
+    """With hopping that would go on for ever, the first ``workers`` starts begin together
+    and the later ones never begin: the budget is spent by then."""
+    t = time.perf_counter()
+    res = design_pursuer(PROB4, method="sqp", qp_solver="daqp", starts=4, workers=2,
+                         hops=10**6, hop_alpha=1.0, time_limit=4.0)
+    wall = time.perf_counter() - t
+    starts = res.extras["starts"]
+    assert len(starts) == 2 and [s["start"] for s in starts] == ["maxent", "evader_reversal"]
+    assert all(s["began"] + s["seconds"] <= 4.0 + 5.0 for s in starts)  # (a hop may overrun)
+    assert wall >= 4.0 and all(s["hops"] > 1 for s in starts)
+    assert res.objective == min(s["objective"] for s in starts)
+    assert math.isfinite(res.objective) and res.verification.feasible
+
+
+def test_a_workers_error_is_the_same_error_as_in_turn():
+    for w in (1, 2):
+        with pytest.raises(mt.UnknownMethodError):
+            design_pursuer(PROB4, method="sqp", qp_solver="no-such-backend", starts=2,
+                           workers=w)
+
+
+@pytest.mark.parametrize("workers", [0, -1, 1.5, True, "2"])
+def test_bad_workers_raise(workers):
+    with pytest.raises(mt.InvalidOptionError, match="workers"):
+        design_pursuer(PROB4, method="sqp", qp_solver="daqp", starts=2, workers=workers)
+
+
+def test_a_callback_needs_one_worker():
+    with pytest.raises(mt.InvalidOptionError, match="callback"):
+        design_pursuer(PROB4, method="sqp", qp_solver="daqp", starts=2, workers=2,
+                       callback=lambda *a: None)
+
+
+def test_one_start_or_one_worker_runs_in_this_process():
+    res = design_pursuer(PROB4, method="sqp", qp_solver="daqp", starts=1, workers=2)
+    assert "workers" not in res.extras and len(res.extras["starts"]) == 1
+
+
+def test_cli_design_with_workers(capsys):
+    assert main(["design", "--graph", "grid:3x3", "--method", "sqp", "--qp-solver", "daqp",
+                 "--starts", "3", "--workers", "2"]) == 0
+    out = capsys.readouterr().out
+    assert "3 start(s) in 2 worker processes" in out
+    f = float(out.split("mean meeting time ")[1].split()[0])
+    serial = design_pursuer(problem("grid:3x3"), method="sqp", qp_solver="daqp", starts=3)
+    assert f == pytest.approx(serial.objective, rel=1e-8)
+    with pytest.raises(SystemExit):
+        main(["design", "--graph", "grid:3x3", "--workers", "0"])
+    assert "--workers: expected a positive integer" in capsys.readouterr().err
+    np.testing.assert_allclose(serial.P.sum(1), 1, atol=1e-9)
+
+
+def test_workers_in_the_bench_plan_label_csv_and_a_real_run(tmp_path):
+    """``*W`` in a plan entry is W independent runs at once; configurations told apart by
+    it only are summarised apart, the CSV keeps it (older CSVs without the column read as
+    1), and a real run's trajectory is the running minimum over its W runs."""
+    import csv
+
+    from bench.hopping import _plan, load_rows, run_hopping, summarise, write_report
+
+    plan = _plan("sqp/daqp*2:1+0.5/15,sqp/daqp:1")
+    assert [c[7] for c in plan] == [2, 1] and plan[0][:2] == ("sqp", "daqp")
+    with pytest.raises(Exception, match="W >= 1"):
+        _plan("sqp/daqp*0:1")
+    row = {"grid": "g", "method": "sqp", "qp_solver": "daqp", "alpha": 1.0, "index": 0,
+           "status": "ok", "feasible": True, "objective": 10.0, "seconds": 10.0, "hops": 3,
+           "radius": None, "intensify": None, "trajectory": "2.0:10.0", "cut": 0}
+    rows = [{**row, "workers": 2}, {**row, "trajectory": "4.0:10.0"}]
+    _, summ = summarise(rows)
+    assert [(s["workers"], s["ert_seconds"]) for s in summ] == [(2, 2.0), (1, 4.0)]
+    write_report(rows, tmp_path, n_runs=1, workers=1)
+    text = (tmp_path / "hopping.md").read_text()
+    assert "| sqp (daqp) x 2 independent runs at once (workers=2) restarts | 1 |" in text
+    assert "| sqp (daqp) restarts | 1 |" in text
+    assert [r["workers"] for r in load_rows(tmp_path / "hopping.csv")] == [2, 1]
+    with (tmp_path / "hopping.csv").open() as fh:  # an older CSV: no workers column
+        old = [{k: v for k, v in r.items() if k != "workers"} for r in csv.DictReader(fh)]
+    with (tmp_path / "old.csv").open("w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(old[0]))
+        w.writeheader()
+        w.writerows(old)
+    assert [r["workers"] for r in load_rows(tmp_path / "old.csv")] == [1, 1]
+    got = run_hopping((4,), n_runs=1, budget={4: 4.0}, progress=False,
+                      plan=_plan("sqp/daqp*2:1"))
+    r = got[0]
+    assert r["status"] == "ok" and int(r["workers"]) == 2 and r["feasible"]
+    traj = [tuple(map(float, p.split(":"))) for p in r["trajectory"].split(";")]
+    assert all(t2 >= t1 and f2 < f1 for (t1, f1), (t2, f2) in itertools.pairwise(traj))
+    assert traj[-1][1] == pytest.approx(float(r["objective"]), rel=1e-9)
+    assert int(r["hops"]) >= 2  # (both runs' hops)
