@@ -374,7 +374,8 @@ def test_polishes_in_turn_through_design_pursuer_the_cli_and_the_bench(capsys, t
                            hop_intensify=bad)
     # the bench: plan syntax, label, CSV cell and round trip
     plan = _plan("sqp/daqp:1+0.02/15/4+0.5/15")
-    assert plan == (("sqp", "daqp", 1.0, None, ((0.02, 15, 4), (0.5, 15, None)), 0.0, None),)
+    assert plan == (("sqp", "daqp", 1.0, None, ((0.02, 15, 4), (0.5, 15, None)), 0.0, None,
+                     1),)
     row = {"grid": "g", "method": "sqp", "qp_solver": "daqp", "alpha": 1.0, "index": 0,
            "status": "ok", "feasible": True, "objective": 10.0, "seconds": 10.0, "hops": 3,
            "radius": None, "intensify": plan[0][4], "trajectory": "2.0:10.0"}
@@ -564,11 +565,11 @@ def test_staged_configuration_in_the_report_and_its_csv(tmp_path):
         (1.0, None), ((1.0, 0.3), None), (1.0, (0.5, 15, None)), (1.0, (0.02, 15, 4))]
     assert _plan("sqp/daqp:1,sqp/daqp:1|0.3,sqp/daqp:1+0.5/15,sqp/daqp:1+0.02/15/4,"
                  "slsqp:0.02:2") == (
-        ("sqp", "daqp", 1.0, None, None, 0.0, None),
-        ("sqp", "daqp", (1.0, 0.3), None, None, 0.0, None),
-        ("sqp", "daqp", 1.0, None, (0.5, 15, None), 0.0, None),
-        ("sqp", "daqp", 1.0, None, (0.02, 15, 4), 0.0, None),
-        ("slsqp", "", 0.02, 2, None, 0.0, None))
+        ("sqp", "daqp", 1.0, None, None, 0.0, None, 1),
+        ("sqp", "daqp", (1.0, 0.3), None, None, 0.0, None, 1),
+        ("sqp", "daqp", 1.0, None, (0.5, 15, None), 0.0, None, 1),
+        ("sqp", "daqp", 1.0, None, (0.02, 15, 4), 0.0, None, 1),
+        ("slsqp", "", 0.02, 2, None, 0.0, None, 1))
 
 
 @pytest.mark.parametrize("text", ["sqp", "sqp/daqp:0", "sqp/daqp:1|1.5", "sqp:x",
@@ -576,7 +577,7 @@ def test_staged_configuration_in_the_report_and_its_csv(tmp_path):
                                   "sqp:1+1.5/3", "sqp:1+0.5/0", "sqp:1+0.5/3/-1",
                                   "sqp:1+0.5/3/1.5", "sqp:1+0.5/3/2/2", "sqp:1!",
                                   "sqp:1!0.01", "sqp:1!-1/1e-3", "sqp:1!0.01/0",
-                                  "sqp:1!a/b"])
+                                  "sqp:1!a/b", "sqp/daqp*0:1", "sqp/daqp*x:1", "sqp*:1"])
 def test_bench_hopping_rejects_a_bad_plan_with_a_usage_error(text, capsys):
     with pytest.raises(SystemExit) as exc:
         main(["bench", "hopping", "--plan", text, "--from-csv", "none.csv"])
@@ -700,7 +701,7 @@ def test_a_cutoff_in_the_bench_plan_label_and_csv(tmp_path):
 
     plan = _plan("sqp/daqp:1+0.5/15!0.01/1e-3,sqp/daqp:1!0.02/3e-3")
     assert [c[6] for c in plan] == [(0.01, 1e-3), (0.02, 3e-3)]
-    assert _plan("sqp/daqp:1+0.5/15~0.01!0.01/1e-3")[0][5:] == (0.01, (0.01, 1e-3))
+    assert _plan("sqp/daqp:1+0.5/15~0.01!0.01/1e-3")[0][5:] == (0.01, (0.01, 1e-3), 1)
     row = {"grid": "g", "method": "sqp", "qp_solver": "daqp", "alpha": 1.0, "index": 0,
            "status": "ok", "feasible": True, "objective": 10.0, "seconds": 10.0, "hops": 3,
            "radius": None, "intensify": None, "trajectory": "2.0:10.0", "cut": 2}
