@@ -111,7 +111,8 @@ def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str 
         Number of starting points (:func:`starting_points`); the best verified result
         is returned, with every start's summary in ``extras["starts"]``.
     x0 : array_like, optional
-        A starting chain (``n x n``) or edge vector, used as the first start.
+        A starting chain (``n x n``) or edge vector, used as the first start; the others
+        are the first of :func:`starting_points` that differ from it.
     time_limit : float, optional
         Wall-clock budget in seconds for the whole call (shared by the starts).
     blas_threads : int, "auto" or None
@@ -212,7 +213,12 @@ def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str 
         x0 = np.asarray(x0, float)
         pts.append(("x0", problem.from_matrix(x0) if x0.ndim == 2 else x0))
     if starts > len(pts):
-        pts += starting_points(problem, starts - len(pts), seed)
+        more = starting_points(problem, starts - len(pts), seed)
+        if pts and any(np.array_equal(p[1], pts[0][1]) for p in more):
+            # a start equal to x0 is not solved twice: the next one takes its place
+            more = [p for p in starting_points(problem, starts, seed)
+                    if not np.array_equal(p[1], pts[0][1])]
+        pts += more[:starts - len(pts)]
     accepted = [k for k, v in inspect.signature(mod.solve).parameters.items()
                 if v.kind is v.KEYWORD_ONLY and k not in ("time_limit", "start", "variant")]
     unknown = sorted(set(options) - set(accepted))

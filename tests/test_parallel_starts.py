@@ -153,3 +153,16 @@ def test_workers_in_the_bench_plan_label_csv_and_a_real_run(tmp_path):
     assert all(t2 >= t1 and f2 < f1 for (t1, f1), (t2, f2) in itertools.pairwise(traj))
     assert traj[-1][1] == pytest.approx(float(r["objective"]), rel=1e-9)
     assert int(r["hops"]) >= 2  # (both runs' hops)
+
+
+def test_a_start_equal_to_x0_is_not_solved_twice():
+    from solvers import starting_points
+
+    pts = starting_points(PROB4, 3, seed=0)
+    res = design_pursuer(PROB4, method="sqp", qp_solver="daqp", x0=pts[0][1], starts=2)
+    assert [s["start"] for s in res.extras["starts"]] == ["x0", pts[1][0]]
+    res = design_pursuer(PROB4, method="sqp", qp_solver="daqp", x0=pts[1][1], starts=3)
+    assert [s["start"] for s in res.extras["starts"]] == ["x0", pts[0][0], pts[2][0]]
+    other = PROB4.random_feasible(99)
+    res = design_pursuer(PROB4, method="sqp", qp_solver="daqp", x0=other, starts=2)
+    assert [s["start"] for s in res.extras["starts"]] == ["x0", pts[0][0]]
