@@ -17,6 +17,7 @@ from . import (
     qp_replay,
     relaxations,
     symmetry,
+    workers,
 )
 
 # name -> (module with add_arguments and _run, help)
@@ -37,6 +38,7 @@ COMMANDS = {
     "symmetry": (symmetry, "local solves from symmetric starts and in fixed subspaces"),
     "multilevel": (multilevel, "coarse-to-fine starts on grids against random starts"),
     "cutoff": (cutoff, "the end game of a local SQP solve and the hopping's cutoff rule"),
+    "workers": (workers, "design_pursuer(workers=2) against one run and two side by side"),
 }
 
 

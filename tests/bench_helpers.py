@@ -48,3 +48,15 @@ def segfault_method(problem, x0, settings, time_limit):
     import ctypes
 
     ctypes.string_at(0)  # reads address 0: SIGSEGV
+
+
+def drop_column(src, dst, column: str) -> None:
+    """Write the CSV ``src`` to ``dst`` without ``column``: an older report's CSV."""
+    import csv
+
+    with open(src) as fh:
+        rows = [{k: v for k, v in r.items() if k != column} for r in csv.DictReader(fh)]
+    with open(dst, "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)

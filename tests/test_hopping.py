@@ -695,7 +695,7 @@ def test_a_cutoff_in_the_bench_plan_label_and_csv(tmp_path):
     """``!d/k`` in a plan entry is the configuration's ``hop_cutoff``; two configurations
     told apart by it only are summarised apart, labelled with it, and the CSV keeps it
     (older CSVs without the column read as none)."""
-    import csv
+    from bench_helpers import drop_column
 
     from bench.hopping import _plan, load_rows, run_hopping, summarise, write_report
 
@@ -715,12 +715,7 @@ def test_a_cutoff_in_the_bench_plan_label_and_csv(tmp_path):
             "incumbent | 1 | 10 | 3.0 (2.0 cut) | 1 |") in text
     assert "| sqp (daqp) restarts | 1 | 10 | 3.0 | 1 |" in text
     assert [r["cutoff"] for r in load_rows(tmp_path / "hopping.csv")] == [(0.01, 1e-3), None]
-    with (tmp_path / "hopping.csv").open() as fh:  # an older CSV: no cutoff column
-        old = [{k: v for k, v in r.items() if k != "cutoff"} for r in csv.DictReader(fh)]
-    with (tmp_path / "old.csv").open("w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=list(old[0]))
-        w.writeheader()
-        w.writerows(old)
+    drop_column(tmp_path / "hopping.csv", tmp_path / "old.csv", "cutoff")  # an older CSV
     assert [r["cutoff"] for r in load_rows(tmp_path / "old.csv")] == [None, None]
     # a real (short) run through the harness: the row records the cut solves
     got = run_hopping((4,), n_runs=1, budget={4: 3.0}, progress=False,

@@ -119,7 +119,7 @@ def test_workers_in_the_bench_plan_label_csv_and_a_real_run(tmp_path):
     """``*W`` in a plan entry is W independent runs at once; configurations told apart by
     it only are summarised apart, the CSV keeps it (older CSVs without the column read as
     1), and a real run's trajectory is the running minimum over its W runs."""
-    import csv
+    from bench_helpers import drop_column
 
     from bench.hopping import _plan, load_rows, run_hopping, summarise, write_report
 
@@ -138,12 +138,7 @@ def test_workers_in_the_bench_plan_label_csv_and_a_real_run(tmp_path):
     assert "| sqp (daqp) x 2 independent runs at once (workers=2) restarts | 1 |" in text
     assert "| sqp (daqp) restarts | 1 |" in text
     assert [r["workers"] for r in load_rows(tmp_path / "hopping.csv")] == [2, 1]
-    with (tmp_path / "hopping.csv").open() as fh:  # an older CSV: no workers column
-        old = [{k: v for k, v in r.items() if k != "workers"} for r in csv.DictReader(fh)]
-    with (tmp_path / "old.csv").open("w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=list(old[0]))
-        w.writeheader()
-        w.writerows(old)
+    drop_column(tmp_path / "hopping.csv", tmp_path / "old.csv", "workers")  # an older CSV
     assert [r["workers"] for r in load_rows(tmp_path / "old.csv")] == [1, 1]
     got = run_hopping((4,), n_runs=1, budget={4: 4.0}, progress=False,
                       plan=_plan("sqp/daqp*2:1"))
