@@ -131,7 +131,8 @@ def write_report(rows: list[dict], out: Path, command: str | None = None) -> Non
          "same work, start 1 beside it. `start-up`: seconds from the call to start 0's "
          "beginning in its worker. Throughput: local solves (hops + 1, every start) per "
          "second of the call's wall time (side by side: both calls' solves over the longer "
-         "call).", "",
+         "call); start 1 of `workers=2` is other work, so its call may last longer than "
+         "start 0.", "",
          "| grid | H | start 0 alone (s) | side by side (s) | in a worker (s) | worker start-up "
          "(s) | workers=2 call (s) | same minimum | solves/s alone | side by side | "
          "workers=2 |",
@@ -143,8 +144,8 @@ def write_report(rows: list[dict], out: Path, command: str | None = None) -> Non
         L.append(f"| {s['grid']} | {s['hops']} | {s['alone']:.2f} | {s['pair']:.2f} "
                  f"({s['pair'] / s['alone']:.2f}x) | {s['worker']:.2f} "
                  f"({s['worker'] / s['alone']:.2f}x) | {s['began']:.2f} | {s['call']:.2f} | "
-                 f"{'yes' if s['same'] else 'no'} | {s['rate_alone']:.3f} | "
-                 f"{s['rate_pair']:.3f} | {s['rate_workers']:.3f} |")
+                 f"{'yes' if s['same'] else 'no'} | {s['rate_alone']:.3g} | "
+                 f"{s['rate_pair']:.3g} | {s['rate_workers']:.3g} |")
     (out / "workers.md").write_text("\n".join(L) + "\n")
 
 

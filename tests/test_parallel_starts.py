@@ -145,7 +145,8 @@ def test_workers_in_the_bench_plan_label_csv_and_a_real_run(tmp_path):
     r = got[0]
     assert r["status"] == "ok" and int(r["workers"]) == 2 and r["feasible"]
     traj = [tuple(map(float, p.split(":"))) for p in r["trajectory"].split(";")]
-    assert all(t2 >= t1 and f2 < f1 for (t1, f1), (t2, f2) in itertools.pairwise(traj))
+    # (strictly lower in the run; equal here when two runs differ below the 10 decimals kept)
+    assert all(t2 >= t1 and f2 <= f1 for (t1, f1), (t2, f2) in itertools.pairwise(traj))
     assert traj[-1][1] == pytest.approx(float(r["objective"]), rel=1e-9)
     assert int(r["hops"]) >= 2  # (both runs' hops)
 
@@ -161,3 +162,39 @@ def test_a_start_equal_to_x0_is_not_solved_twice():
     other = PROB4.random_feasible(99)
     res = design_pursuer(PROB4, method="sqp", qp_solver="daqp", x0=other, starts=2)
     assert [s["start"] for s in res.extras["starts"]] == ["x0", pts[0][0]]
+
+
+def test_bench_workers_by_hand_and_a_real_run(tmp_path, capsys):
+    """The summary's slowdowns and throughputs from rows made by hand; a real 3 x 3 run
+    makes the same minimum in every mode, and its CSV gives the same report back."""
+    from bench.workers import load_rows, run_workers, summarise, write_report
+
+    def row(mode, copy, start0, call, solves, began=0.0, f=10.0):
+        return {"grid": "4x4", "mode": mode, "copy": copy, "index": 2, "hops": 3,
+                "status": "ok", "call_seconds": call, "start0_seconds": start0,
+                "start0_began": began, "solves": solves, "objective": f}
+
+    rows = [row("alone", 0, 2.0, 2.0, 4), row("side by side", 0, 3.0, 3.0, 4),
+            row("side by side", 1, 2.0, 2.5, 4), row("workers=2", 0, 2.2, 3.5, 8, began=1.0)]
+    (s,) = summarise(rows)
+    assert (s["alone"], s["pair"], s["worker"], s["began"], s["call"]) == (2.0, 2.5, 2.2, 1.0,
+                                                                           3.5)
+    assert (s["rate_alone"], s["rate_pair"], s["rate_workers"]) == (2.0, 8 / 3.0, 8 / 3.5)
+    assert s["same"]
+    (s,) = summarise([*rows[:3], {**rows[3], "objective": 10.5}])
+    assert not s["same"]
+    (s,) = summarise([*rows[:3], {**rows[3], "status": "crash"}])
+    assert not s["complete"]
+    got = run_workers((3,), hops=1, replicate=2, progress=False)
+    assert [(r["mode"], r["copy"], r["status"]) for r in got] == [
+        ("alone", 0, "ok"), ("side by side", 0, "ok"), ("side by side", 1, "ok"),
+        ("workers=2", 0, "ok")]
+    (s,) = summarise(got)
+    assert s["same"] and s["began"] > 0 and s["call"] >= s["began"] + s["worker"]
+    write_report(got, tmp_path)
+    text = (tmp_path / "workers.md").read_text()
+    assert "| 3x3 | 1 |" in text and "| yes |" in text
+    assert summarise(load_rows(tmp_path / "workers.csv")) == summarise(got)
+    with pytest.raises(SystemExit):
+        main(["bench", "workers", "--hops", "-1"])
+    assert "expected an integer >= 0" in capsys.readouterr().err
