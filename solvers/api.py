@@ -15,6 +15,7 @@ import numpy as np
 from threadpoolctl import threadpool_limits
 
 from meetingtime import (
+    DimensionMismatchError,
     InvalidOptionError,
     PursuerProblem,
     SolverError,
@@ -211,6 +212,10 @@ def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str 
     pts = []
     if x0 is not None:
         x0 = np.asarray(x0, float)
+        if x0.shape not in ((problem.n, problem.n), (problem.m,)):
+            raise DimensionMismatchError(
+                f"x0 must be an {problem.n} x {problem.n} chain or a vector of the "
+                f"{problem.m} edge variables, not of shape {x0.shape}")
         pts.append(("x0", problem.from_matrix(x0) if x0.ndim == 2 else x0))
     if starts > len(pts):
         more = starting_points(problem, starts - len(pts), seed)
@@ -364,8 +369,12 @@ def _run_parallel(problem, mod, pts, kw, time_limit, hopping, workers: int,
                 "starts workers needs the `if __name__ == \"__main__\":` guard (the "
                 "workers import the main module), see the traceback above") from exc
         except BaseException:
+            # the other starts may hop for their whole budget (or for ever, without one):
+            # end them, so that leaving the pool does not wait for them
             for f in futures:
                 f.cancel()
+            for proc in list((getattr(pool, "_processes", None) or {}).values()):
+                proc.terminate()
             raise
     best, best_ok, summaries = None, False, []
     for out in done:

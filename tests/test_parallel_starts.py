@@ -198,3 +198,22 @@ def test_bench_workers_by_hand_and_a_real_run(tmp_path, capsys):
     with pytest.raises(SystemExit):
         main(["bench", "workers", "--hops", "-1"])
     assert "expected an integer >= 0" in capsys.readouterr().err
+
+
+def test_an_error_in_one_worker_ends_the_others():
+    """Start 0 fails in its worker (x0 = 0 has the right shape but is no chain: our
+    MeetingTimeError) while start 1 would hop for the whole budget: the call raises at
+    once, the error it raises in turn, instead of waiting for start 1."""
+    bad = np.zeros(PROB4.m)
+    for w in (1, 2):
+        t = time.perf_counter()
+        with pytest.raises(mt.MeetingTimeError):
+            design_pursuer(PROB4, method="sqp", qp_solver="daqp", x0=bad, starts=2,
+                           workers=w, hops=10**6, hop_alpha=1.0, time_limit=600)
+        assert time.perf_counter() - t < 60
+
+
+def test_x0_of_the_wrong_shape_is_a_clear_error():
+    for x0 in (np.ones(3), np.ones((3, 3))):
+        with pytest.raises(mt.DimensionMismatchError, match="x0 must be"):
+            design_pursuer(PROB4, method="sqp", qp_solver="daqp", x0=x0)
