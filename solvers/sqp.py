@@ -286,9 +286,12 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
         test decides; after this many such steps in a row the run stops (``no_progress``).
     reduce_qp : bool or "auto"
         Solve each QP on the variables that may move (:func:`_reduced_qp`): the variables
-        at zero whose multiplier (from the last QP's duals) pushes them against the bound
-        are held at zero, and the result is certified for the full QP (released and solved
-        again otherwise), so the step is the full QP's step.  ``"auto"``: from ``m >= 100``
+        at zero whose bound multiplier in the last QP (``g + B d - A^T y`` at its solution)
+        was positive are held at zero, and the result is certified for the full QP
+        (released and solved again otherwise), so the step is the full QP's step.  (The
+        reduced cost ``g - A^T y`` without the model term, the predictor before, held
+        20–220 of 530–660 zeros in the middle of a 20 x 20 run, where steps are long: its
+        QPs there took about as long as the full ones.)  ``"auto"``: from ``m >= 100``
         edge variables (below, a dense QP takes well under a millisecond and the
         bookkeeping costs more than it saves) with an active-set backend (``daqp``,
         ``quadprog``: exact zeros and multipliers; an interior-point or ADMM backend's
@@ -413,6 +416,7 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
     history, qps = [], []
     qp_solves = qp_failures = reduced_rounds = backoffs = 0
     status, kkt, d_prev, duals, last_step = "max_iter", np.inf, None, None, np.inf
+    bound_mult = None
     it, t_iter, last_iter = 0, timer.elapsed(), 0.0
     zeros = np.zeros(A.shape[0])
     for it in range(1, max_iter + 1):
@@ -453,9 +457,11 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
         qp_kw = {"eps_abs": qp_eps, "time_limit": qp_limit,
                  "initvals": None if d_prev is None else np.clip(d_prev, lb, ub)}
         fixed = None
-        if reduce_qp and duals is not None:
-            # at zero with a positive reduced cost under the last duals: likely to stay
-            fixed = (x == 0) & (g - A.T @ duals[0] > 0)
+        if reduce_qp and bound_mult is not None:
+            # at zero where the last QP's bound multiplier (its model term B d included)
+            # held the variable at its bound: likely to stay (the step that zeroed a
+            # variable has it active with a positive multiplier)
+            fixed = (x == 0) & (bound_mult > 0)
         if lbfgs:
             res = lifted_qp(B, g, A, lb, ub, qp_solver, **qp_kw)
         elif sub is not None:
@@ -479,6 +485,9 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
             continue
         d = np.clip(res.x, lb, ub)
         duals = None if res.y is None else [res.y]
+        # the QP's bound multipliers w = g + B d - A^T y (our sign; > 0 at an active
+        # lower bound): the next QP's prediction of the variables that stay at zero
+        bound_mult = None if res.y is None else g + B @ d - A.T @ res.y
         # the QP's equality duals are multipliers *at x* (g + B d - A^T y - z = 0): when
         # the step is vanishing they certify x itself, one evaluation and no LP earlier
         if duals is not None:
