@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from itertools import pairwise
 
 import numpy as np
 import pytest
@@ -539,13 +540,48 @@ def test_sqp_eliminating_the_row_sums_takes_the_same_path():
         design_pursuer(prob, qp_solver="daqp", eliminate_row_sums="yes")
 
 
-def test_sqp_with_the_reduced_qp_takes_the_full_qps_path():
-    prob = problem("grid:4x4", "rw", uniform=False)
+@pytest.mark.parametrize("graph", ["grid:4x4", "grid:6x6"])
+def test_sqp_with_the_reduced_qp_takes_the_full_qps_path(graph):
+    prob = problem(graph, "rw", uniform=False)
     a = design_pursuer(prob, qp_solver="daqp", tol=1e-8, reduce_qp=False)
     b = design_pursuer(prob, qp_solver="daqp", tol=1e-8, reduce_qp=True)
     assert b.extras["reduced_qp_rounds"] > 0
     assert a.iterations == b.iterations and a.status == b.status == "converged"
     assert abs(a.objective - b.objective) <= 1e-10 * a.objective
+    np.testing.assert_allclose([h["f"] for h in b.history if "f" in h],
+                               [h["f"] for h in a.history if "f" in h], rtol=1e-9)
+
+
+def test_reduced_qp_holds_the_zeros_the_last_qp_held_at_their_bound(monkeypatch):
+    """The prediction of the variables that stay at zero is the last QP's bound
+    multiplier ``g + B d - A^T y > 0`` (the model term included): every variable the last
+    step set to zero with a positive multiplier is held (a predictor from the reduced cost
+    ``g - A^T y`` alone held few of them where steps are long)."""
+    import solvers.sqp as sqp_mod
+
+    calls = []
+    orig = sqp_mod._reduced_qp
+
+    def spy(B, g, A, lb, ub, fixed, backend, **kw):
+        res, rounds = orig(B, g, A, lb, ub, fixed, backend, **kw)
+        calls.append((B, g, A, lb, ub, fixed.copy(), res))
+        return res, rounds
+
+    monkeypatch.setattr(sqp_mod, "_reduced_qp", spy)
+    prob = problem("grid:6x6", "rw", uniform=False)
+    design_pursuer(prob, qp_solver="daqp", tol=1e-8, reduce_qp=True)
+    assert len(calls) >= 5
+    held = 0
+    for (B, g, A, lb, ub, _, res), (_, _, _, lb_next, _, fixed, _) in pairwise(calls):
+        d = np.clip(res.x, lb, ub)
+        w = g + B @ d - A.T @ res.y
+        zero_next = lb_next == 0  # (lb = max(-x, -radius): the next iterate's zeros)
+        # zeros of the next iterate that this QP held at their bound with w > 0
+        expect = zero_next & (w > 0)
+        assert np.all(fixed[expect]), "a zero with a positive multiplier was not held"
+        assert not np.any(fixed & ~zero_next)
+        held += int(fixed.sum())
+    assert held > 0
 
 
 def test_curvature_backoff_reaches_the_same_kkt_point_and_is_checked():
