@@ -10,7 +10,7 @@ one adjoint solve of the Kronecker system), solves the trust-region QP
 equality duals are the KKT multipliers of the problem itself)
 
 with a backend chosen by name (:mod:`solvers.qp`), on the variables that may move: those
-at zero whose multiplier under the last QP's duals holds them there are fixed, and the
+at zero whose bound multiplier in the last QP held them there are fixed, and the
 reduced QP's answer is certified against the full QP's KKT conditions (:func:`_reduced_qp`),
 so the step is the full QP's at the cost of a smaller one.  The constraints are linear, so the
 QP step keeps feasibility up to the backend's tolerance; :func:`restore_feasibility`
@@ -289,9 +289,10 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
         at zero whose bound multiplier in the last QP (``g + B d - A^T y`` at its solution)
         was positive are held at zero, and the result is certified for the full QP
         (released and solved again otherwise), so the step is the full QP's step.  (The
-        reduced cost ``g - A^T y`` without the model term, the predictor before, held
-        20–220 of 530–660 zeros in the middle of a 20 x 20 run, where steps are long: its
-        QPs there took about as long as the full ones.)  ``"auto"``: from ``m >= 100``
+        reduced cost ``g - A^T y`` without the model term, the predictor before, held few
+        of the zeros where steps are long, and its QPs there took about as long as the
+        full ones: the 20 x 20 solve's QP time went from 157 s to 73 s,
+        ``bench/results/reduced_qp/``.)  ``"auto"``: from ``m >= 100``
         edge variables (below, a dense QP takes well under a millisecond and the
         bookkeeping costs more than it saves) with an active-set backend (``daqp``,
         ``quadprog``: exact zeros and multipliers; an interior-point or ADMM backend's
