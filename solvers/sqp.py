@@ -244,7 +244,8 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
           rounding_steps: int = 5, reduce_qp: bool | str = "auto",
           symmetry=None, curvature_backoff: float | str = "auto",
           eliminate_row_sums: bool | str = "auto", memory: int = 10,
-          cutoff: tuple[float, float] | None = None, callback=None) -> DesignResult:
+          cutoff: tuple[float, float] | None = None, callback=None,
+          initial_model: str = "identity") -> DesignResult:
     """Run SQP from ``x0`` (feasible, finite objective); see the module docstring.
 
     Parameters
@@ -334,6 +335,15 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
         starts that end within 1 % of the best known).  A run whose minimum cannot beat
         ``F_max`` is cut before that end game.  Basin hopping sets it from the incumbent
         (``solvers.hopping``, ``cutoff``).
+    initial_model : {"identity", "exact"}
+        The first model of ``hessian="hybrid"`` or ``"bfgs"``: the scaled identity
+        (gradient-like first steps, for a start far from any minimum) or the exact Hessian
+        at ``x0`` made positive definite (for a start near one, e.g. a perturbation of a
+        minimum, where the identity's first steps rebuild curvature its neighbourhood
+        already has).  Not the hopping default: in an ad hoc comparison from ball-hop
+        perturbations of a local minimum it took fewer iterations at 10 x 10 but was no
+        faster at 20 x 20, where one exact Hessian costs about as much as the steps it
+        saves.
     symmetry : meetingtime.symmetry.EdgeSymmetry, optional
         Search the subspace fixed by this symmetry of ``F`` only: the start is symmetrized,
         each QP is posed on the orbit variables ``z`` (``d = S dz``, :attr:`EdgeSymmetry.basis`;
@@ -346,6 +356,9 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
     if hessian not in ("hybrid", "bfgs", "exact", "lbfgs"):
         raise InvalidOptionError(f"unknown hessian {hessian!r}; use 'hybrid', 'bfgs', "
                                  "'exact' or 'lbfgs'")
+    if initial_model not in ("identity", "exact"):
+        raise InvalidOptionError(f"unknown initial_model {initial_model!r}; use 'identity' "
+                                 "or 'exact'")
     lbfgs = hessian == "lbfgs"
     name = "sqp-lbfgs" if lbfgs else NAME  # (the method's name in the result)
     if lbfgs:
@@ -355,6 +368,9 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
         if curvature_backoff not in ("auto", 1, 1.0):
             raise InvalidOptionError("hessian='lbfgs' rebuilds its model from the stored "
                                      "pairs: curvature_backoff must be 1 ('auto')")
+        if initial_model != "identity":
+            raise InvalidOptionError("hessian='lbfgs' keeps no dense model: initial_model "
+                                     "must be 'identity'")
         curvature_backoff, reduce_qp, eliminate_row_sums = 1.0, False, False
         check_sparse_backend(qp_solver)
     c0 = EvalCounters(**vars(problem.counters))
@@ -412,7 +428,8 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
     if lbfgs:
         B = LBFGSModel(m, scale, memory)
     else:
-        B = np.eye(m) * scale if hessian in ("bfgs", "hybrid") else exact_model(x)
+        B = np.eye(m) * scale if hessian in ("bfgs", "hybrid") and initial_model == "identity" \
+            else exact_model(x)
     n_acc, newton, n_round = 0, hessian == "exact", 0
     history, qps = [], []
     qp_solves = qp_failures = reduced_rounds = backoffs = 0

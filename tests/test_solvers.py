@@ -346,6 +346,25 @@ def test_sqp_rejects_an_unknown_hessian_model():
         design_pursuer(problem("ring:5", "rw"), method="sqp", model="bogus")
 
 
+def test_sqp_initial_model_exact_starts_from_the_hessian_and_reaches_a_kkt_point():
+    """``initial_model="exact"``: the first model is the exact Hessian (its ``m``
+    Hessian-vector products are counted before any refresh is due), and the run still
+    converges to a verified first-order point; the identity start computes none in its
+    first steps."""
+    prob = problem("grid:4x4", "rw", uniform=False)
+    few = {"max_iter": 3, "refresh": 10}
+    ident = design_pursuer(prob, qp_solver="daqp", **few)
+    exact = design_pursuer(prob, qp_solver="daqp", initial_model="exact", **few)
+    assert ident.nhev == 0 and exact.nhev >= prob.m
+    full = design_pursuer(prob, qp_solver="daqp", tol=1e-9, initial_model="exact")
+    assert full.status == "converged" and full.verification.feasible
+    assert full.kkt_residual <= 1e-9
+    with pytest.raises(mt.InvalidOptionError, match="initial_model"):
+        design_pursuer(prob, qp_solver="daqp", initial_model="hessian")
+    with pytest.raises(mt.InvalidOptionError, match="initial_model"):
+        design_pursuer(prob, method="sqp-lbfgs", qp_solver="clarabel", initial_model="exact")
+
+
 @pytest.mark.parametrize("flags", [["--eval-method", "krylov", "--blas-threads", "1"],
                                    ["--eval-method", "dense", "--blas-threads", "none"]])
 def test_cli_design_evaluation_method_and_threads_give_the_same_optimum(capsys, flags):
