@@ -505,7 +505,7 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
         duals = None if res.y is None else [res.y]
         # the QP's bound multipliers w = g + B d - A^T y (our sign; > 0 at an active
         # lower bound): the next QP's prediction of the variables that stay at zero
-        bound_mult = None if res.y is None else g + B @ d - A.T @ res.y
+        bound_mult = g + B @ d - A.T @ res.y if reduce_qp and res.y is not None else None
         # the QP's equality duals are multipliers *at x* (g + B d - A^T y - z = 0): when
         # the step is vanishing they certify x itself, one evaluation and no LP earlier
         if duals is not None:
