@@ -63,11 +63,13 @@ def _job(k: int, method: str, qp_solver: str, alpha, radius: int | None, intensi
     from solvers.cli import build_problem
 
     kw = {"qp_solver": qp_solver} if qp_solver else {}
+    method, portfolio = portfolio_of(method)
     warm_up(method, **kw)
     prob = build_problem(f"grid:{k}x{k}", "rw")
     label, x0 = starting_points(prob, n_runs, seed=0)[index]
     # workers > 1: that many independent runs at once, the first this replicate's serial run
     res = design_pursuer(prob, method=method, x0=x0, starts=workers, seed=index,
+                         portfolio=portfolio,
                          tol=tolerance(k),
                          time_limit=budget, hops=10**6, hop_alpha=alpha, hop_radius=radius,
                          hop_intensify=intensify, hop_polish_gap=polish_gap,
@@ -92,6 +94,27 @@ CSV_KEYS = ["grid", "method", "qp_solver", "alpha", "radius", "intensify", "poli
             "cutoff", "workers", "index", "start",
             "status", "solver_status", "feasible", "objective", "kkt", "seconds", "hops",
             "accepted", "cut", "trajectory", "wall_seconds", "error"]
+
+
+def portfolio_of(method: str) -> tuple[str, list[dict] | None]:
+    """A plan's method cell as ``(design_pursuer method, portfolio)``: ``"sqp"`` is
+    ``("sqp", None)``; variants joined by ``+`` (names of
+    :data:`bench.basins.VARIANTS` or plain methods, one base method), e.g.
+    ``"sqp+sqp-no-backoff"``, are a portfolio, ``("sqp", [{}, {"curvature_backoff":
+    1.0}])``: run ``i`` of a configuration with W workers has the variant ``i mod k``."""
+    from meetingtime import InvalidOptionError
+
+    from .basins import VARIANTS
+
+    names = method.split("+")
+    if len(names) == 1:
+        return method, None
+    parts = [VARIANTS.get(name, (name, {})) for name in names]
+    bases = {base for base, _ in parts}
+    if len(bases) != 1 or not all(names):
+        raise InvalidOptionError(f"a portfolio joins variants of one method, e.g. "
+                                 f"sqp+sqp-no-backoff, not {method!r}")
+    return bases.pop(), [dict(opts) for _, opts in parts]
 
 
 def _radius(value) -> int | None:
@@ -324,7 +347,11 @@ def _cut_note(s: dict) -> str:
 
 
 def _label(s: dict) -> str:
-    name = f"{s['method']} ({s['qp_solver']})" if s["qp_solver"] else s["method"]
+    variants = s["method"].split("+")
+    method = portfolio_of(s["method"])[0]
+    name = f"{method} ({s['qp_solver']})" if s["qp_solver"] else method
+    if len(variants) > 1:
+        name += f" portfolio {', '.join(variants)} (run j: variant j mod {len(variants)})"
     w = _workers(s.get("workers"))
     name += f" x {w} independent runs at once (workers={w})" if w > 1 else ""
     glob = _globalisation(s["alpha"], s["radius"], s.get("intensify"), s.get("polish_gap", 0.0),
@@ -368,7 +395,9 @@ def write_report(rows: list[dict], out: Path, n_runs: int, workers: int,
          "as a single run, runs j = 1..W-1 from the first W - 1 of "
          "`starting_points(problem, W, seed=r)` other than that start, with hop seeds "
          "(r, j); its time, hops and hit times are the call's (process "
-         "start-up included), the hops summed over the W runs. "
+         "start-up included), the hops summed over the W runs; `portfolio a, b (run j: "
+         "variant j mod k)` adds `portfolio=` (run j's local method is variant j mod k; "
+         "`sqp-no-backoff`: SQP with `curvature_backoff=1`). "
          "F* = the best verified objective of any run" +
          (" or the given --best value" if best else "") + "; a hit = the run's best "
          f"verified minimum within {RTOL:g} (and {RTOL_MID:g}, {RTOL_LOOSE:g}) relative of "
@@ -457,6 +486,7 @@ def _plan(text: str) -> tuple:
                 raise ValueError
             head, star, w_text = parts[0].partition("*")
             method, _, qp = head.partition("/")
+            portfolio_of(method)  # (InvalidOptionError, a ValueError, for a bad portfolio)
             workers = int(w_text) if star else 1
             if workers < 1:
                 raise ValueError("'*W' needs W >= 1 worker processes, e.g. sqp/daqp*2:1")

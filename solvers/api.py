@@ -98,7 +98,7 @@ def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str 
                    hops: int = 0, hop_alpha: float | tuple = 0.8, hop_patience: int | None = None,
                    hop_radius: int | None = None, hop_intensify: tuple | None = None,
                    hop_polish_gap: float = 0.0, hop_cutoff: tuple[float, float] | None = None,
-                   workers: int = 1, **options) -> DesignResult:
+                   workers: int = 1, portfolio=None, **options) -> DesignResult:
     """Design the pursuer minimising the mean meeting time (Problem 1).
 
     Parameters
@@ -136,6 +136,17 @@ def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str 
         far) are in ``extras["starts"][i]["improvements"]``.  As with any
         ``multiprocessing`` code, a script that calls this needs the
         ``if __name__ == "__main__":`` guard (the workers import the main module).
+    portfolio : sequence of dict, optional
+        An algorithm portfolio (Gomes & Selman 2001; Huberman, Lukose & Hogg 1997): start
+        ``i`` (its local solves and its hopping) runs with the method's options
+        ``{**options, **portfolio[i % len(portfolio)]}``, e.g. ``portfolio=({},
+        {"curvature_backoff": 1.0})`` with ``starts=2, workers=2``: two hopping runs at once,
+        SQP with and without the curvature backoff.  Variants of one local method reach
+        different minima from the same start (``bench/results/basins.md``: at 20 x 20 from
+        the max-entropy chain, 486.652164 with the backoff and 484.910774 without), and a
+        portfolio on the cores buys that diversity at no extra wall time.  Each entry's
+        keys must be options of ``method`` and not also given in ``options``; each start's
+        entry is in ``extras["starts"][i]["options"]``.
     hops : int
         Monotonic basin hopping after each start (:func:`solvers.hopping.basin_hopping`):
         ``hops`` times, perturb the best minimum of that start towards a random feasible
@@ -233,6 +244,15 @@ def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str 
     kw = dict(fixed, tol=tol, **options)
     if mod is sqp:
         kw["qp_solver"] = qp_solver
+    portfolio = _check_portfolio(portfolio, method, accepted, options)
+    if portfolio is not None and hop_cutoff is not None and \
+            any("cutoff" in e for e in portfolio):
+        raise InvalidOptionError("give hop_cutoff (relative to the incumbent) or the SQP's "
+                                 "own cutoff in the portfolio, not both")
+    if portfolio is not None and workers > 1 and \
+            any(e.get("callback") is not None for e in portfolio):
+        raise InvalidOptionError("a callback runs in the worker processes, where it cannot "
+                                 "reach the caller: give workers=1 with a callback")
     hopping = {"hops": hops, "alpha": hop_alpha, "patience": hop_patience, "seed": seed,
                "radius": hop_radius, "intensify": check_intensify(hop_intensify),
                "polish_gap": float(hop_polish_gap), "cutoff": check_cutoff(hop_cutoff)}
@@ -240,19 +260,55 @@ def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str 
     if blas_threads == "auto":
         blas_threads = 1 if parallel or problem.n <= BLAS_SINGLE_THREAD_MAX_N else None
     if parallel:
-        best = _run_parallel(problem, mod, pts, kw, time_limit, hopping, workers, blas_threads)
+        best = _run_parallel(problem, mod, pts, kw, time_limit, hopping, workers, blas_threads,
+                             portfolio)
     else:
         with threadpool_limits(limits=blas_threads, user_api="blas"):
-            best = _run_starts(problem, mod, pts, kw, time_limit, t0, hopping)
+            best = _run_starts(problem, mod, pts, kw, time_limit, t0, hopping, portfolio)
     best.extras["total_seconds"] = time.perf_counter() - t0
     return best
 
 
+def _check_portfolio(portfolio, method: str, accepted: list[str],
+                     options: dict) -> tuple[dict, ...] | None:
+    """``portfolio`` of :func:`design_pursuer` as a tuple of dicts (``None``: none); raise
+    :class:`meetingtime.InvalidOptionError` for an empty one or an entry that is not a
+    mapping, :class:`UnknownMethodError` for an option ``method`` does not have (as for
+    ``**options``), and :class:`meetingtime.InvalidOptionError` for one also given in
+    ``options``."""
+    if portfolio is None:
+        return None
+    if isinstance(portfolio, dict) or not isinstance(portfolio, list | tuple) or \
+            not portfolio or not all(isinstance(e, dict) for e in portfolio):
+        raise InvalidOptionError("portfolio must be a non-empty sequence of dicts of the "
+                                 "method's options, e.g. ({}, {'curvature_backoff': 1.0}), "
+                                 f"not {portfolio!r}")
+    for entry in portfolio:
+        unknown = sorted(set(entry) - set(accepted))
+        if unknown:
+            raise UnknownMethodError(f"method {method!r} has no option {', '.join(unknown)} "
+                                     f"(in portfolio); its options: {', '.join(sorted(accepted))}")
+        both = sorted(set(entry) & set(options))
+        if both:
+            raise InvalidOptionError(f"{', '.join(both)} given both as an option and in the "
+                                     "portfolio: give it in one place")
+    return tuple(dict(e) for e in portfolio)
+
+
+def _start_options(kw: dict, portfolio: tuple[dict, ...] | None, i: int) -> tuple[dict, dict]:
+    """Start ``i``'s method options and its portfolio entry (``{}`` without one)."""
+    entry = {} if portfolio is None else portfolio[i % len(portfolio)]
+    return {**kw, **entry}, entry
+
+
 def _solve_start(problem, mod, i: int, label: str, x, kw: dict, left: float | None,
-                 hopping: dict, began: float) -> tuple[DesignResult, dict]:
+                 hopping: dict, began: float,
+                 portfolio: tuple[dict, ...] | None = None) -> tuple[DesignResult, dict]:
     """Start ``i`` (its hopping, if any) with ``left`` seconds; ``(result, summary)``.
-    ``began``: seconds after the call began at which this start began."""
+    ``began``: seconds after the call began at which this start began; ``kw``: the
+    method's options, updated by start ``i``'s ``portfolio`` entry."""
     t_start = time.perf_counter()
+    kw, entry = _start_options(kw, portfolio, i)
     if hopping["hops"] > 0 or hopping["intensify"] is not None:
         def local(x_, limit, **cut):
             return mod.solve(problem, x_, time_limit=limit, start=label, **kw, **cut)
@@ -273,6 +329,7 @@ def _solve_start(problem, mod, i: int, label: str, x, kw: dict, left: float | No
     summary = {"start": label, "objective": res.objective, "status": res.status,
                "kkt": res.kkt_residual, "seconds": seconds, "began": began,
                "feasible": res.verification.feasible, "improvements": improvements,
+               **({"options": entry} if portfolio is not None else {}),
                **({k: res.extras["hopping"][k] for k in ("hops", "accepted", "cut")}
                   if "hopping" in res.extras else {})}
     return res, summary
@@ -285,14 +342,15 @@ def _better(res: DesignResult, best: DesignResult | None, best_ok: bool) -> tupl
     return best is None or (ok and (not best_ok or res.objective < best.objective)), ok
 
 
-def _run_starts(problem, mod, pts, kw, time_limit, t0, hopping) -> DesignResult:
+def _run_starts(problem, mod, pts, kw, time_limit, t0, hopping,
+                portfolio=None) -> DesignResult:
     best, best_ok, summaries = None, False, []
     for i, (label, x) in enumerate(pts):
         left = None if time_limit is None else time_limit - (time.perf_counter() - t0)
         if left is not None and left <= 0 and best is not None:
             break  # the first start always runs
         res, summary = _solve_start(problem, mod, i, label, x, kw, left, hopping,
-                                    began=time.perf_counter() - t0)
+                                    began=time.perf_counter() - t0, portfolio=portfolio)
         summaries.append(summary)
         take, ok = _better(res, best, best_ok)
         if take:
@@ -310,7 +368,7 @@ def _problem_spec(problem: PursuerProblem) -> dict:
 
 def _worker_start(spec: dict, module: str, i: int, label: str, x, kw: dict,
                   deadline: float | None, wall0: float, hopping: dict, blas_threads,
-                  always: bool):
+                  always: bool, portfolio=None):
     """One start in a worker process: ``None`` when the budget is spent before it began
     (unless ``always``); else ``(result, summary)``.  ``deadline``, ``wall0``: the call's
     end and beginning in ``time.time()`` seconds (the one clock the processes share)."""
@@ -322,7 +380,7 @@ def _worker_start(spec: dict, module: str, i: int, label: str, x, kw: dict,
     with threadpool_limits(limits=blas_threads, user_api="blas"):
         return _solve_start(problem, importlib.import_module(module), i, label, x, kw,
                             None if left is None else max(left, 0.0), hopping,
-                            began=now - wall0)
+                            began=now - wall0, portfolio=portfolio)
 
 
 def _watch_caller(caller: int) -> None:
@@ -351,7 +409,7 @@ def _context():
 
 
 def _run_parallel(problem, mod, pts, kw, time_limit, hopping, workers: int,
-                  blas_threads) -> DesignResult:
+                  blas_threads, portfolio=None) -> DesignResult:
     """The starts in ``workers`` processes (:func:`design_pursuer`, ``workers``)."""
     wall0 = time.time()
     deadline = None if time_limit is None else wall0 + time_limit
@@ -359,7 +417,7 @@ def _run_parallel(problem, mod, pts, kw, time_limit, hopping, workers: int,
     with ProcessPoolExecutor(max_workers=min(workers, len(pts)), mp_context=_context(),
                              initializer=_watch_caller, initargs=(os.getpid(),)) as pool:
         futures = [pool.submit(_worker_start, spec, mod.__name__, i, label, x, kw, deadline,
-                               wall0, hopping, blas_threads, i < workers)
+                               wall0, hopping, blas_threads, i < workers, portfolio)
                    for i, (label, x) in enumerate(pts)]
         try:
             done = [f.result() for f in futures]

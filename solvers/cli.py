@@ -101,6 +101,20 @@ def _workers(text: str) -> int:
     raise argparse.ArgumentTypeError(f"expected a positive integer, not {text!r}")
 
 
+def _portfolio(text: str) -> list[dict]:
+    """``--portfolio``: a JSON list of option dicts, e.g. ``[{}, {"curvature_backoff": 1}]``
+    (``design_pursuer``'s ``portfolio``)."""
+    try:
+        value = json.loads(text)
+    except json.JSONDecodeError:
+        value = None
+    if not (isinstance(value, list) and value and all(isinstance(e, dict) for e in value)):
+        raise argparse.ArgumentTypeError(
+            'the portfolio is a JSON list of option dicts, e.g. '
+            f"'[{{}}, {{\"curvature_backoff\": 1}}]', not {text!r}")
+    return value
+
+
 def _symmetry(prob: PursuerProblem, name: str | None):
     """The class representative called ``name`` (``--list-symmetries``), or None."""
     from meetingtime import InvalidOptionError
@@ -147,7 +161,7 @@ def _cmd(args) -> int:
                          hop_alpha=args.hop_alpha, hop_patience=args.hop_patience,
                          hop_radius=args.hop_radius, hop_intensify=args.hop_intensify,
                          hop_polish_gap=args.hop_polish_gap, hop_cutoff=args.hop_cutoff,
-                         workers=args.workers, **extra)
+                         workers=args.workers, portfolio=args.portfolio, **extra)
     if args.save:
         p = Path(args.save)
         if p.suffix == ".csv":
@@ -225,6 +239,11 @@ def register(subparsers) -> None:
                    help="run the starts (each with its own hopping) in this many processes "
                         "at once, e.g. --starts 2 --workers 2 --hops 1000000 --time-limit "
                         "240: two independent hopping runs on two cores")
+    p.add_argument("--portfolio", type=_portfolio, default=None,
+                   help="start i runs with the method options of entry i mod k of this "
+                        "JSON list, e.g. --starts 2 --workers 2 --portfolio "
+                        "'[{}, {\"curvature_backoff\": 1}]': SQP with and without the "
+                        "curvature backoff at once")
     p.add_argument("--symmetry", default=None,
                    help="SQP on the subspace fixed by this symmetry class of F only "
                         "(names from --list-symmetries; meetingtime.symmetry)")
