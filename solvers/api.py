@@ -60,9 +60,16 @@ def available_methods() -> list[str]:
 
 def starting_points(problem: PursuerProblem, starts: int, seed: int = 0):
     """``(label, x0)`` pairs: the max-entropy chain with ``π_p`` (the random walk's
-    analogue), the evader's time reversal where it is feasible, the best reversible pursuer
-    (mirror descent, when the evader is reversible and ``n <= 400``), then random feasible
-    chains with seeds ``seed, seed + 1, ...``."""
+    analogue), the evader's time reversal where it is feasible and differs from it, the
+    best reversible pursuer (mirror descent, when the evader is reversible and
+    ``n <= 400``), then random feasible chains with seeds ``seed, seed + 1, ...``.
+
+    A deterministic start equal to one before it (to ``1e-9``) is left out: for the
+    random-walk evader with ``π_p = π_e`` the max-entropy chain *is* the evader and its
+    own reversal (the random walk has the largest entropy rate of any chain on the graph,
+    and it is reversible), and so is the max-entropy evader with uniform ``π``; the two
+    would differ only in the 5 % of noise below (found at 20 x 20:
+    ``bench/results/hopping_portfolio_20x20/hopping.md``)."""
     from relaxations import best_reversible_pursuer, max_entropy_chain
 
     pts = [("maxent", problem.from_matrix(max_entropy_chain(problem.adjacency,
@@ -70,14 +77,17 @@ def starting_points(problem: PursuerProblem, starts: int, seed: int = 0):
     pe, Pe = problem.pi_e, problem.P_e
     if np.allclose(pe, problem.pi_p) and not np.allclose(Pe, np.eye(problem.n)):
         R = time_reversal(Pe, pe)  # stationary pi_e
-        if np.all(R[~problem.adjacency] == 0):
-            pts.append(("evader_reversal", problem.from_matrix(R / R.sum(1, keepdims=True))))
+        x_rev = problem.from_matrix(R / R.sum(1, keepdims=True))
+        if np.all(R[~problem.adjacency] == 0) and not _is_start(x_rev, pts):
+            pts.append(("evader_reversal", x_rev))
     if starts > len(pts) and problem.n <= 400 and is_reversible(Pe, pe, tol=1e-9) \
             and not np.allclose(Pe, np.eye(problem.n)):
         # (to 1e-6, not 1e-8: a start, mixed with 5 % of a random chain below anyway)
         rev = best_reversible_pursuer(problem.adjacency, Pe, pe, problem.pi_p, method="mirror",
                                       tol=1e-6)
-        pts.append(("best_reversible", problem.from_matrix(rev.P)))
+        x_rev = problem.from_matrix(rev.P)
+        if not _is_start(x_rev, pts):
+            pts.append(("best_reversible", x_rev))
     # deterministic starts are symmetric and may sit on symmetric saddle points: mix in 5 %
     # of a random chain (seeded) so that the method can leave the symmetric subspace
     rng_pts = []
@@ -90,6 +100,11 @@ def starting_points(problem: PursuerProblem, starts: int, seed: int = 0):
         pts.append((f"random:{seed + k}", problem.random_feasible(seed + k)))
         k += 1
     return pts[:max(1, starts)]
+
+
+def _is_start(x: np.ndarray, pts: list) -> bool:
+    """Whether the edge vector ``x`` equals (to ``1e-9``) one of the starts ``pts``."""
+    return any(np.allclose(x, y, rtol=0.0, atol=1e-9) for _, y in pts)
 
 
 def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str = "osqp",

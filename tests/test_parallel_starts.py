@@ -70,7 +70,7 @@ def test_parallel_budget_is_the_calls_wall_clock():
                          hops=10**6, hop_alpha=1.0, time_limit=4.0)
     wall = time.perf_counter() - t
     starts = res.extras["starts"]
-    assert len(starts) == 2 and [s["start"] for s in starts] == ["maxent", "evader_reversal"]
+    assert len(starts) == 2 and [s["start"] for s in starts] == ["maxent", "best_reversible"]
     assert all(s["began"] + s["seconds"] <= 4.0 + 5.0 for s in starts)  # (a hop may overrun)
     assert wall >= 4.0 and all(s["hops"] > 1 for s in starts)
     assert res.objective == min(s["objective"] for s in starts)
@@ -217,3 +217,90 @@ def test_x0_of_the_wrong_shape_is_a_clear_error():
     for x0 in (np.ones(3), np.ones((3, 3))):
         with pytest.raises(mt.DimensionMismatchError, match="x0 must be"):
             design_pursuer(PROB4, method="sqp", qp_solver="daqp", x0=x0)
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_a_portfolio_runs_start_i_with_entry_i_mod_k(workers):
+    """Start i's local method has the options of entry i mod k, in turn and in workers:
+    each start ends where a single call from that start with those options ends."""
+    from solvers import starting_points
+
+    kw = dict(method="sqp", qp_solver="daqp", tol=1e-9)
+    portfolio = ({}, {"max_iter": 2})
+    res = design_pursuer(PROB4, starts=3, workers=workers, portfolio=portfolio, **kw)
+    starts = res.extras["starts"]
+    assert [s["options"] for s in starts] == [{}, {"max_iter": 2}, {}]
+    assert [s["status"] for s in starts] == ["converged", "max_iter", "converged"]
+    for (label, x0), s, entry in zip(starting_points(PROB4, 3), starts,
+                                     (*portfolio, portfolio[0]), strict=True):
+        one = design_pursuer(PROB4, x0=x0, **kw, **entry)
+        assert s["start"] == label
+        assert s["objective"] == pytest.approx(one.objective, rel=1e-12)
+    assert res.status == "converged"  # the best verified start, a converged one here
+
+
+def test_a_portfolio_entry_is_checked_like_an_option():
+    kw = dict(method="sqp", qp_solver="daqp", starts=2)
+    for bad in ([], {}, ({"max_iter": 2}, 3), "curvature_backoff"):
+        with pytest.raises(mt.InvalidOptionError, match="portfolio"):
+            design_pursuer(PROB4, portfolio=bad, **kw)
+    with pytest.raises(mt.UnknownMethodError, match="no option curvature_bakoff"):
+        design_pursuer(PROB4, portfolio=({}, {"curvature_bakoff": 1.0}), **kw)
+    with pytest.raises(mt.InvalidOptionError, match="both as an option and in the portfolio"):
+        design_pursuer(PROB4, portfolio=({"max_iter": 3},), max_iter=2, **kw)
+    with pytest.raises(mt.InvalidOptionError, match="cutoff"):
+        design_pursuer(PROB4, portfolio=({"cutoff": (1.0, 1e-3)},), hops=1,
+                       hop_cutoff=(0.01, 1e-3), **kw)
+    with pytest.raises(mt.InvalidOptionError, match="callback"):
+        design_pursuer(PROB4, portfolio=({"callback": lambda *a: None},), workers=2, **kw)
+    with pytest.raises(mt.InvalidOptionError, match="curvature_backoff"):  # the method's check
+        design_pursuer(PROB4, portfolio=({}, {"curvature_backoff": 2.0}), **kw)
+
+
+def test_cli_design_with_a_portfolio(capsys):
+    import json
+
+    assert main(["design", "--graph", "grid:3x3", "--method", "sqp", "--qp-solver", "daqp",
+                 "--starts", "2", "--portfolio", '[{}, {"max_iter": 1}]', "--json"]) == 0
+    starts = json.loads(capsys.readouterr().out)["starts"]
+    assert [(s["options"], s["status"]) for s in starts] == [({}, "converged"),
+                                                               ({"max_iter": 1}, "max_iter")]
+    for bad in ('{"max_iter": 1}', "[]", "[1]", "not json"):
+        with pytest.raises(SystemExit):
+            main(["design", "--graph", "grid:3x3", "--portfolio", bad])
+        assert "the portfolio is a JSON list of option dicts" in capsys.readouterr().err
+
+
+def test_a_portfolio_in_the_bench_plan():
+    """A plan's method ``a+b`` is the portfolio of the named variants of one method."""
+    from bench.hopping import _label, _plan, portfolio_of
+
+    assert portfolio_of("sqp") == ("sqp", None)
+    assert portfolio_of("sqp+sqp-no-backoff") == ("sqp", [{}, {"curvature_backoff": 1.0}])
+    for bad in ("sqp+slsqp", "sqp+", "+sqp"):
+        with pytest.raises(mt.InvalidOptionError, match="variants of one method"):
+            portfolio_of(bad)
+        with pytest.raises(Exception, match="a configuration looks like"):
+            _plan(f"{bad}/daqp*2:1")
+    plan = _plan("sqp+sqp-no-backoff/daqp*2:1")
+    assert plan[0][:2] == ("sqp+sqp-no-backoff", "daqp") and plan[0][7] == 2
+    label = _label({"method": plan[0][0], "qp_solver": "daqp", "workers": 2, "alpha": 1.0,
+                    "radius": None})
+    assert label.startswith("sqp (daqp) portfolio sqp, sqp-no-backoff (run j: variant j mod 2)")
+
+
+def test_the_starts_leave_out_a_chain_equal_to_one_before_it():
+    """For the RW evader (pi_p = pi_e) the max-entropy chain is the evader and its own
+    reversal: the reversal is not a second start (it would differ in its noise only);
+    where the reversal differs (the fast evader of the 3 x 3 grid), it is one."""
+    from relaxations import max_entropy_chain
+    from solvers import starting_points
+
+    np.testing.assert_allclose(max_entropy_chain(PROB4.adjacency, PROB4.pi_p).P, PROB4.P_e,
+                               atol=1e-9)
+    assert [lab for lab, _ in starting_points(PROB4, 3)] == ["maxent", "best_reversible",
+                                                             "random:0"]
+    from solvers.cli import build_problem
+
+    fast = build_problem("grid:3x3", "kemeny")
+    assert [lab for lab, _ in starting_points(fast, 2)] == ["maxent", "evader_reversal"]
