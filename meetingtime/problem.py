@@ -290,7 +290,7 @@ class PursuerProblem:
         return H[self.rows, self.cols]
 
     def hessian(self, x: np.ndarray, chunk: int | None = None,
-                structured: bool = True) -> np.ndarray:
+                structured: bool = True, time_limit: float | None = None) -> np.ndarray:
         """The full ``m x m`` Hessian on the edges, with ``m`` forward solves only.
 
         From the HVP formulas (NOTES.md) the Hessian's bilinear form is
@@ -301,13 +301,21 @@ class PursuerProblem:
         one factorisation (``MeetingSystem.solve_many``); on the Krylov capacitance path the
         ``m`` rank-one solves are never formed (:meth:`KrylovSystem.rank_one_contractions`,
         ``O(n^4)`` in all; ``structured=False`` forces the ``m`` solves).
+
+        ``time_limit`` (seconds) bounds the ``m`` solves where there is no structured path
+        (an iterate whose chain has no well-conditioned eigenbasis, or no capacitance form):
+        their time is estimated from the first few and, as soon as the estimate exceeds
+        the limit, :class:`SolverError` is raised instead of solving on (seen at
+        ``n = 400``: ``m = 1520`` preconditioned GMRES solves, over 15 minutes, where the
+        structured path takes about 20 s).
         """
         with self.counters.timing():
-            H1 = self._hessian_first_term(np.asarray(x, float), chunk, structured)
+            H1 = self._hessian_first_term(np.asarray(x, float), chunk, structured,
+                                          time_limit)
         return H1 + H1.T
 
     def _hessian_first_term(self, x: np.ndarray, chunk: int | None,
-                            structured: bool) -> np.ndarray:
+                            structured: bool, time_limit: float | None = None) -> np.ndarray:
         """``H1`` of :meth:`hessian` (``∇²F = H1 + H1^T``)."""
         _, mt, _, Lam, value = self._solve(np.asarray(x, float), need_grad=True)
         if not np.isfinite(value):
@@ -332,8 +340,19 @@ class PursuerProblem:
                                     finite=mt.finite)
         H1 = np.empty((m, m))
         chunk = chunk or max(8, min(256, int(2e7 // (n * n))))
-        for s in range(0, m, chunk):
-            idx = np.arange(s, min(m, s + chunk))
+        # with a limit, the first few solves alone: they estimate the time of all m
+        starts = list(range(0, m, chunk)) if time_limit is None else \
+            [0, *range(min(chunk, 4), m, chunk)]
+        t0 = time.perf_counter()
+        for k, s in enumerate(starts):
+            if time_limit is not None and s > 0:
+                estimate = (time.perf_counter() - t0) * m / s
+                if estimate > time_limit:
+                    raise SolverError(
+                        f"the exact Hessian needs about {estimate:.0f} s here ({m} solves on "
+                        f"the {system.method} system, no structured path), more than its "
+                        f"limit of {time_limit:.0f} s")
+            idx = np.arange(s, starts[k + 1] if k + 1 < len(starts) else m)
             Cs = np.zeros((idx.size, n, n))
             Cs[np.arange(idx.size), r[idx], :] = R[c[idx]]
             Cs *= mt.finite[None]

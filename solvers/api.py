@@ -159,7 +159,9 @@ def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str 
         SQP with and without the curvature backoff.  Variants of one local method reach
         different minima from the same start (``bench/results/basins.md``: at 20 x 20 from
         the max-entropy chain, 486.652164 with the backoff and 484.910774 without), and a
-        portfolio on the cores buys that diversity at no extra wall time.  Each entry's
+        portfolio on the cores buys that diversity at no extra wall time (measured at
+        20 x 20 with the hopping, it did not change the outcome:
+        ``bench/results/hopping_portfolio_20x20/hopping.md``).  Each entry's
         keys must be options of ``method`` and not also given in ``options``; each start's
         entry is in ``extras["starts"][i]["options"]``.
     hops : int

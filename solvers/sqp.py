@@ -245,7 +245,8 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
           symmetry=None, curvature_backoff: float | str = "auto",
           eliminate_row_sums: bool | str = "auto", memory: int = 10,
           cutoff: tuple[float, float] | None = None, callback=None,
-          initial_model: str = "identity") -> DesignResult:
+          initial_model: str = "identity",
+          hessian_time_limit: float | None = 60.0) -> DesignResult:
     """Run SQP from ``x0`` (feasible, finite objective); see the module docstring.
 
     Parameters
@@ -335,6 +336,14 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
         starts that end within 1 % of the best known).  A run whose minimum cannot beat
         ``F_max`` is cut before that end game.  Basin hopping sets it from the incumbent
         (``solvers.hopping``, ``cutoff``).
+    hessian_time_limit : float, optional
+        Seconds one exact Hessian may take (with ``time_limit``, the time left at most);
+        where its ``m`` solves would take longer (estimated from the first few,
+        :meth:`PursuerProblem.hessian`) it gives way to a BFGS update, like a failed
+        one.  The structured path takes about 20 s at ``n = 400``; an iterate without it
+        (seen at 20 x 20: a chain with no well-conditioned eigenbasis) needed ``m = 1520``
+        GMRES solves there, over 15 minutes, and overran the run's time limit.
+        ``None``: no limit.
     initial_model : {"identity", "exact"}
         The first model of ``hessian="hybrid"`` or ``"bfgs"``: the scaled identity
         (gradient-like first steps, for a start far from any minimum) or the exact Hessian
@@ -419,19 +428,33 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
     def elim(x_):
         return (problem.rows, problem.n, x_) if eliminate_row_sums else None
 
+    if hessian_time_limit is not None and (
+            isinstance(hessian_time_limit, bool)
+            or not isinstance(hessian_time_limit, int | float) or not hessian_time_limit > 0):
+        raise InvalidOptionError(f"hessian_time_limit must be > 0 (or None), not "
+                                 f"{hessian_time_limit!r}")
+
     def exact_model(x_):
-        H = problem.hessian(x_)
+        limit = hessian_time_limit if time_limit is None else \
+            min(hessian_time_limit or np.inf, max(time_limit - timer.elapsed(), 0.0))
+        H = problem.hessian(x_, time_limit=None if limit == np.inf else limit)
         if model in ("face", "face-clip"):
             return _face_model(H, A_dense, x_, 1e-8 * scale, flip=model == "face")
         return _psd(H, 1e-8 * scale)
 
+    start_events = []
     if lbfgs:
         B = LBFGSModel(m, scale, memory)
+    elif hessian in ("bfgs", "hybrid") and initial_model == "identity":
+        B = np.eye(m) * scale
     else:
-        B = np.eye(m) * scale if hessian in ("bfgs", "hybrid") and initial_model == "identity" \
-            else exact_model(x)
+        try:
+            B = exact_model(x)
+        except SolverError as exc:  # (too slow here, or its solves failed): the identity
+            B = np.eye(m) * scale
+            start_events.append({"iter": 0, "event": f"exact Hessian failed: {exc}"})
     n_acc, newton, n_round = 0, hessian == "exact", 0
-    history, qps = [], []
+    history, qps = start_events, []
     qp_solves = qp_failures = reduced_rounds = backoffs = 0
     status, kkt, d_prev, duals, last_step = "max_iter", np.inf, None, None, np.inf
     bound_mult = None

@@ -365,6 +365,40 @@ def test_sqp_initial_model_exact_starts_from_the_hessian_and_reaches_a_kkt_point
         design_pursuer(prob, method="sqp-lbfgs", qp_solver="clarabel", initial_model="exact")
 
 
+def test_a_hessian_over_its_time_limit_is_a_solver_error_not_a_long_wait():
+    """Without the structured path the m solves are timed from the first few: a limit
+    the estimate exceeds raises SolverError before the rest; a generous one changes
+    nothing."""
+    prob = problem("grid:4x4", "rw", uniform=False)
+    x = prob.random_feasible(2)
+    H = prob.hessian(x, structured=False)
+    with pytest.raises(mt.SolverError, match="the exact Hessian needs about"):
+        prob.hessian(x, structured=False, time_limit=1e-9)
+    np.testing.assert_allclose(prob.hessian(x, structured=False, time_limit=1e3), H,
+                               rtol=1e-12, atol=1e-12 * np.abs(H).max())
+
+
+@pytest.mark.parametrize("hessian", ["hybrid", "exact"])
+def test_sqp_gives_way_to_bfgs_when_the_hessian_would_take_too_long(hessian):
+    """``hessian_time_limit``: an exact Hessian that would exceed it is a BFGS update (the
+    identity at the start), recorded in the history; the run still converges (to a
+    minimum of its own: the models differ, and so may the path)."""
+    prob = problem("grid:4x4", "rw", uniform=False)
+    kw = {"qp_solver": "daqp", "tol": 1e-8, "hessian": hessian,
+          "initial_model": "exact", "refresh": 2}
+    res = design_pursuer(prob, hessian_time_limit=1e-9, **kw)
+    events = [h["event"] for h in res.history if "event" in h]
+    assert events and all(e.startswith("exact Hessian failed: the exact Hessian needs about")
+                          for e in events if "Hessian" in e)
+    assert res.nhev == 0  # none was completed
+    assert res.status == "converged" and res.verification.feasible
+    ok = design_pursuer(prob, **kw)
+    assert ok.nhev >= prob.m and not any("failed" in h.get("event", "") for h in ok.history)
+    for bad in (0, -1.0, "60", True):
+        with pytest.raises(mt.InvalidOptionError, match="hessian_time_limit"):
+            design_pursuer(prob, qp_solver="daqp", hessian_time_limit=bad)
+
+
 @pytest.mark.parametrize("flags", [["--eval-method", "krylov", "--blas-threads", "1"],
                                    ["--eval-method", "dense", "--blas-threads", "none"]])
 def test_cli_design_evaluation_method_and_threads_give_the_same_optimum(capsys, flags):
