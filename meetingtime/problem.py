@@ -303,10 +303,10 @@ class PursuerProblem:
         ``O(n^4)`` in all; ``structured=False`` forces the ``m`` solves).
 
         ``time_limit`` (seconds) bounds the ``m`` solves where there is no structured path
-        (an iterate whose chain has no well-conditioned eigenbasis, or no capacitance form):
+        (an iterate where :attr:`KrylovSystem.has_rank_one_contractions` is false):
         their time is estimated from the first few and, as soon as the estimate exceeds
         the limit, :class:`SolverError` is raised instead of solving on (seen at
-        ``n = 400``: ``m = 1520`` preconditioned GMRES solves, over 15 minutes, where the
+        ``n = 400``: ``m = 1920`` preconditioned GMRES solves, over 10 minutes, where the
         structured path takes about 20 s).
         """
         with self.counters.timing():

@@ -341,8 +341,8 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
         where its ``m`` solves would take longer (estimated from the first few,
         :meth:`PursuerProblem.hessian`) it gives way to a BFGS update, like a failed
         one.  The structured path takes about 20 s at ``n = 400``; an iterate without it
-        (seen at 20 x 20: a chain with no well-conditioned eigenbasis) needed ``m = 1520``
-        GMRES solves there, over 15 minutes, and overran the run's time limit.
+        (seen at 20 x 20) needed ``m = 1920``
+        GMRES solves there, over 10 minutes, and overran the run's time limit.
         ``None``: no limit.
     initial_model : {"identity", "exact"}
         The first model of ``hessian="hybrid"`` or ``"bfgs"``: the scaled identity
