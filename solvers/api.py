@@ -66,8 +66,9 @@ def starting_points(problem: PursuerProblem, starts: int, seed: int = 0):
 
     A deterministic start equal to one before it (to ``1e-9``) is left out: for the
     random-walk evader with ``π_p = π_e`` the max-entropy chain *is* the evader and its
-    own reversal (the random walk has the largest entropy rate of any chain on the graph,
-    and it is reversible), and so is the max-entropy evader with uniform ``π``; the two
+    own reversal (of the chains on the graph with the random walk's stationary
+    distribution, the random walk, each row uniform, has the largest entropy rate; and it
+    is reversible), and so is the max-entropy evader with uniform ``π``; the two
     would differ only in the 5 % of noise below (found at 20 x 20:
     ``bench/results/hopping_portfolio_20x20/hopping.md``)."""
     from relaxations import best_reversible_pursuer, max_entropy_chain
@@ -226,16 +227,10 @@ def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str 
     if hop_cutoff is not None and hops == 0 and hop_intensify is None:
         raise InvalidOptionError("hop_cutoff applies to the local solves of basin hopping: "
                                  "give hops > 0 or hop_intensify (or the SQP's own cutoff)")
-    if hop_cutoff is not None and "cutoff" in options:
-        raise InvalidOptionError("give hop_cutoff (relative to the incumbent) or the SQP's "
-                                 "own cutoff, not both")
     if mod is ipopt_casadi and not ipopt_casadi.available():
         raise UnknownMethodError("IPOPT needs casadi (pip install casadi)")
     if isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) or workers < 1:
         raise InvalidOptionError(f"workers must be an integer >= 1, not {workers!r}")
-    if workers > 1 and options.get("callback") is not None:
-        raise InvalidOptionError("a callback runs in the worker processes, where it cannot "
-                                 "reach the caller: give workers=1 with a callback")
     t0 = time.perf_counter()
     pts = []
     if x0 is not None:
@@ -262,12 +257,11 @@ def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str 
     if mod is sqp:
         kw["qp_solver"] = qp_solver
     portfolio = _check_portfolio(portfolio, method, accepted, options)
-    if portfolio is not None and hop_cutoff is not None and \
-            any("cutoff" in e for e in portfolio):
+    every = (options, *(portfolio or ()))  # the options of some start
+    if hop_cutoff is not None and any("cutoff" in o for o in every):
         raise InvalidOptionError("give hop_cutoff (relative to the incumbent) or the SQP's "
-                                 "own cutoff in the portfolio, not both")
-    if portfolio is not None and workers > 1 and \
-            any(e.get("callback") is not None for e in portfolio):
+                                 "own cutoff (in the options or the portfolio), not both")
+    if workers > 1 and any(o.get("callback") is not None for o in every):
         raise InvalidOptionError("a callback runs in the worker processes, where it cannot "
                                  "reach the caller: give workers=1 with a callback")
     hopping = {"hops": hops, "alpha": hop_alpha, "patience": hop_patience, "seed": seed,
