@@ -486,10 +486,13 @@ def _plan(text: str) -> tuple:
                 raise ValueError
             head, star, w_text = parts[0].partition("*")
             method, _, qp = head.partition("/")
-            portfolio_of(method)  # (InvalidOptionError, a ValueError, for a bad portfolio)
+            portfolio = portfolio_of(method)[1]  # (InvalidOptionError is a ValueError)
             workers = int(w_text) if star else 1
             if workers < 1:
                 raise ValueError("'*W' needs W >= 1 worker processes, e.g. sqp/daqp*2:1")
+            if portfolio is not None and workers < len(portfolio):
+                raise ValueError(f"a portfolio of {len(portfolio)} variants needs as many "
+                                 f"runs at once, e.g. *{len(portfolio)}")
             spec, bang, cut_text = parts[1].partition("!")
             cutoff = _cutoff(cut_text) if bang else None
             if bang and cutoff is None:

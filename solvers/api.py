@@ -163,8 +163,9 @@ def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str 
         portfolio on the cores buys that diversity at no extra wall time (measured at
         20 x 20 with the hopping, it did not change the outcome:
         ``bench/results/hopping_portfolio_20x20/hopping.md``).  Each entry's
-        keys must be options of ``method`` and not also given in ``options``; each start's
-        entry is in ``extras["starts"][i]["options"]``.
+        keys must be options of ``method`` and not also given in ``options``, and there
+        must be at least as many starts as entries; each start's entry is in
+        ``extras["starts"][i]["options"]``.
     hops : int
         Monotonic basin hopping after each start (:func:`solvers.hopping.basin_hopping`):
         ``hops`` times, perturb the best minimum of that start towards a random feasible
@@ -257,6 +258,9 @@ def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str 
     if mod is sqp:
         kw["qp_solver"] = qp_solver
     portfolio = _check_portfolio(portfolio, method, accepted, options)
+    if portfolio is not None and len(portfolio) > len(pts):
+        raise InvalidOptionError(f"a portfolio of {len(portfolio)} entries needs as many "
+                                 f"starts, not {len(pts)}: entry i runs from start i")
     every = (options, *(portfolio or ()))  # the options of some start
     if hop_cutoff is not None and any("cutoff" in o for o in every):
         raise InvalidOptionError("give hop_cutoff (relative to the incumbent) or the SQP's "

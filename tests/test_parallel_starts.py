@@ -253,6 +253,9 @@ def test_a_portfolio_entry_is_checked_like_an_option():
                        hop_cutoff=(0.01, 1e-3), **kw)
     with pytest.raises(mt.InvalidOptionError, match="callback"):
         design_pursuer(PROB4, portfolio=({"callback": lambda *a: None},), workers=2, **kw)
+    with pytest.raises(mt.InvalidOptionError, match="needs as many starts, not 1"):
+        design_pursuer(PROB4, method="sqp", qp_solver="daqp", starts=1,
+                       portfolio=({}, {"max_iter": 2}))
     with pytest.raises(mt.InvalidOptionError, match="curvature_backoff"):  # the method's check
         design_pursuer(PROB4, portfolio=({}, {"curvature_backoff": 2.0}), **kw)
 
@@ -282,6 +285,8 @@ def test_a_portfolio_in_the_bench_plan():
             portfolio_of(bad)
         with pytest.raises(Exception, match="a configuration looks like"):
             _plan(f"{bad}/daqp*2:1")
+    with pytest.raises(Exception, match="needs as many runs at once"):
+        _plan("sqp+sqp-no-backoff/daqp:1")  # one run: the second variant would never run
     plan = _plan("sqp+sqp-no-backoff/daqp*2:1")
     assert plan[0][:2] == ("sqp+sqp-no-backoff", "daqp") and plan[0][7] == 2
     label = _label({"method": plan[0][0], "qp_solver": "daqp", "workers": 2, "alpha": 1.0,
