@@ -51,8 +51,8 @@ from .kinds import warm_up
 __all__ = ["ert", "run_basins", "summarise"]
 
 # (method, qp_solver, largest grid side it is run at; SLSQP takes 717 s per start at 20 x 20)
-PLAN = (("sqp", "daqp", 20), ("sqp-no-backoff", "daqp", 20), ("slsqp", "", 10),
-        ("ipopt", "", 8))
+PLAN = (("sqp", "daqp", 20), ("sqp-no-backoff", "daqp", 20), ("sqp-lbfgs", "piqp", 20),
+        ("slsqp", "", 10), ("ipopt", "", 8))
 # ablations: a plan name -> (design_pursuer method, its options)
 VARIANTS = {"sqp-no-backoff": ("sqp", {"curvature_backoff": 1.0})}
 SIDES = (6, 8, 10)
@@ -158,7 +158,9 @@ def write_report(rows: list[dict], out: Path, time_limit: float, n_starts: int,
          f"Machine: {machine()}. Grid k x k vs the RW evader, pi_p = pi_e. On each grid every "
          "method runs from the same starts, the first `runs` of `solvers.starting_points("
          f"problem, N, seed=0)` (N = {n_starts} in the last run; max-entropy chain, evader "
-         "reversal, best reversible pursuer, then seeded random chains), each start in its "
+         "reversal, best reversible pursuer, then seeded random chains; a structured start equal "
+         "to an earlier one is left out: for the RW evader the reversal is the max-entropy "
+         "chain), each start in its "
          "own process with an untimed 2 x 2 warm-up; "
          "KKT tolerance 1e-8 (1e-6 from 20 x 20 up, as in design.md); "
          f"limit {time_limit:g} s per run. F* = the best verified "
@@ -168,7 +170,8 @@ def write_report(rows: list[dict], out: Path, time_limit: float, n_starts: int,
          "ERT (expected running time, COCO's measure) = total time of all runs / successes: "
          "the expected wall time of independent restarts until one reaches F*. "
          "`sqp-no-backoff`: our SQP with `curvature_backoff=1` (the ablation of the model "
-         "backoff after steps that beat the model by 1.5x).", "",
+         "backoff after steps that beat the model by 1.5x); `sqp-lbfgs`: our SQP with the "
+         "limited-memory model and sparse lifted QPs (`hessian=\"lbfgs\"`).", "",
          "| grid | F* | method | QP backend | runs | verified | successes | mean time (s) | "
          "ERT (s) | within 1 % | ERT to 1 % (s) | best | 25 % | median | 75 % | worst | "
          "distinct minima |",
