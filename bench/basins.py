@@ -133,7 +133,10 @@ def summarise(rows: list[dict], best: dict | None = None) -> tuple[dict, list[di
         near = [_ok(r) and float(r["objective"]) <= f * (1 + RTOL_LOOSE) for r in rs]
         secs = [float(r["seconds"]) for r in rs]
         objs = sorted(float(r["objective"]) for r in rs if _ok(r))
-        q = statistics.quantiles(objs, n=4) if len(objs) >= 2 else [math.nan] * 3
+        # "inclusive": the quartiles of the sample, inside [best, worst] (the default
+        # "exclusive" method extrapolates past them for a few runs)
+        q = (statistics.quantiles(objs, n=4, method="inclusive") if len(objs) >= 2
+             else [objs[0]] * 3 if objs else [math.nan] * 3)
         out.append({"grid": key[0], "method": key[1], "qp_solver": key[2], "runs": len(rs),
                     "verified": len(objs), "successes": sum(succ),
                     "success_rate": sum(succ) / len(rs), "mean_seconds": statistics.fmean(secs),
@@ -273,8 +276,7 @@ def _run(args) -> int:
         return 2
     if args.from_csv:
         rows = load_rows(args.from_csv)
-        write_report(rows, args.out, args.time_limit, args.starts, command=cmd, best=best,
-                     merged=True)
+        write_report(rows, args.out, args.time_limit, args.starts, command=cmd, best=best)
         print(f"report: {args.out / 'basins.md'}")
         return 0
     rows = run_basins(args.sides, args.starts,

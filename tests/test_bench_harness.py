@@ -227,6 +227,10 @@ def test_ert_and_basin_summary_by_hand(tmp_path):
     assert by["sqp"]["successes"] == 1 and by["sqp"]["ert_seconds"] == pytest.approx(2.0)
     assert by["slsqp"]["successes"] == 1 and by["slsqp"]["ert_seconds"] == pytest.approx(11.0)
     assert by["slsqp"]["verified"] == 1 and by["sqp"]["distinct_minima"] == 2
+    # quartiles of the sample (linear between order statistics), never outside [best, worst]
+    assert (by["sqp"]["q1"], by["sqp"]["median"], by["sqp"]["q3"]) == \
+        pytest.approx((10.125, 10.25, 10.375))
+    assert by["slsqp"]["q1"] == by["slsqp"]["q3"] == 10.0
     # within 1 % of F*: 10.05 counts there, not at 1e-6
     _, summ3 = summarise([*rows, row("sqp", 2, 10.05, 1.0)])
     s3 = {s["method"]: s for s in summ3}["sqp"]
@@ -267,6 +271,22 @@ def test_bench_basins_ablation_variant_is_sqp_without_the_backoff():
                       methods={"sqp-no-backoff"})
     assert [r["method"] for r in rows] == ["sqp-no-backoff"]
     assert rows[0]["status"] == "ok" and rows[0]["feasible"]
+
+
+def test_bench_basins_runs_the_limited_memory_sqp_with_its_sparse_backend():
+    from bench.basins import PLAN, run_basins
+    from solvers import design_pursuer, starting_points
+    from solvers.cli import build_problem
+
+    assert ("sqp-lbfgs", "piqp", 20) in PLAN
+    rows = run_basins(sides=(3,), n_starts=1, time_limit=60, progress=False,
+                      methods={"sqp-lbfgs"})
+    assert [(r["method"], r["qp_solver"]) for r in rows] == [("sqp-lbfgs", "piqp")]
+    assert rows[0]["status"] == "ok" and rows[0]["feasible"]
+    prob = build_problem("grid:3x3", "rw")
+    direct = design_pursuer(prob, method="sqp-lbfgs", qp_solver="piqp",
+                            x0=starting_points(prob, 1)[0][1])
+    assert float(rows[0]["objective"]) == pytest.approx(direct.objective, rel=1e-6)
 
 
 def test_design_report_speedups_respect_the_objective_and_a_known_best(tmp_path):
