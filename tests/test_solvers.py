@@ -715,3 +715,18 @@ def test_slsqp_stops_before_an_evaluation_that_would_come_after_its_time_limit()
     # check stopped past 1 s and the same evaluation made it ~1.25 s
     assert res.wall_seconds <= 1.15
     assert res.verification.feasible
+
+
+def test_the_committed_best_known_20x20_chain_is_feasible_with_the_objective_quoted():
+    """The README and ``bench/results/hopping_lbfgs_20x20/`` quote 481.148574 for this chain."""
+    from pathlib import Path
+
+    from solvers.cli import build_problem
+
+    path = Path(__file__).parents[1] / "bench/results/hopping_lbfgs_20x20/best_20x20_rw.csv"
+    P = np.loadtxt(path, delimiter=",")
+    prob = build_problem("grid:20x20", "rw")
+    v = prob.verify(P)
+    assert v.feasible, v.residuals
+    assert max(v.residuals.values()) < 1e-12
+    assert v.objective == pytest.approx(481.148574, abs=5e-7)
