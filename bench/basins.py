@@ -4,7 +4,8 @@ Problem 1 is nonconvex and, on grids from 6 x 6 up, has many local minima: which
 local method reaches from one start is a property of the start *and* of the method's path,
 so a one-start comparison is a coin flip.  This benchmark runs every method from the same
 ``N`` starts (:func:`solvers.starting_points` with seed 0: the max-entropy chain, the
-evader's reversal, the best reversible pursuer, then seeded random chains), each start in
+evader's reversal, the best reversible pursuer, then seeded random chains; a structured
+start equal to an earlier one is left out), each start in
 its own process (forked from a preloaded server, :mod:`bench.isolate`) with a wall-clock
 limit, and reports
 
@@ -23,6 +24,9 @@ limit, and reports
 
 ``sqp-no-backoff`` is our SQP with ``curvature_backoff=1`` (:func:`solvers.sqp.solve`): the
 ablation that shows what the model backoff after over-performing steps buys.
+``sqp-lbfgs`` (piqp) is the same SQP with the limited-memory model and sparse lifted QPs:
+3.8x and 5.3x faster than the dense model from the first two starts at 20 x 20
+(``bench/results/basins_lbfgs_20x20/basins.md``).
 """
 
 from __future__ import annotations
