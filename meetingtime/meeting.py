@@ -259,12 +259,16 @@ def mean_meeting_time_grad(
     return _value_and_grad(mt, P_e, np.outer(pi_p, pi_e))[:2]
 
 
-def _value_and_grad(mt: MeetingTimes, P_e, W: np.ndarray):
+def _value_and_grad(mt: MeetingTimes, P_e, W: np.ndarray, Lam0: np.ndarray | None = None):
+    """``(F, dF/dP_p, Λ)`` (NOTES.md, adjoint gradient); ``Lam0`` (e.g. the adjoint of a
+    nearby chain) warm-starts the adjoint solve."""
     n = W.shape[0]
     value = _weighted_sum(W, mt.M)
     if not np.isfinite(value):
         return value, np.full((n, n), np.nan), None
-    Lam = mt.system.solve_adjoint(np.where(mt.finite, W, 0.0))
+    if Lam0 is not None and not np.all(np.isfinite(Lam0)):
+        Lam0 = None
+    Lam = mt.system.solve_adjoint(np.where(mt.finite, W, 0.0), x0=Lam0)
     Xt = _offdiag(np.where(mt.finite, mt.M, 0.0))
     G = _lam_q_xt(Lam, P_e, Xt)
     if not mt.system.all_finite:

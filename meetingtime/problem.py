@@ -132,6 +132,7 @@ class PursuerProblem:
         # the bordered capacitance LU of the last exact Hessian's chain: a preconditioner
         # for the capacitance GMRES of later evaluations (KrylovSystem)
         self._cap_pre = None
+        self._lam0: np.ndarray | None = None  # the last adjoint solution (a warm start)
 
     @contextmanager
     def allowing_infeasible(self):
@@ -202,7 +203,7 @@ class PursuerProblem:
                 return self._cache
             mt = self._cache[1]  # the forward solve is done: the adjoint solve only
             try:
-                value, G, Lam = _value_and_grad(mt, self.P_e, self._W)
+                value, G, Lam = _value_and_grad(mt, self.P_e, self._W, self._lam0)
             except SolverError:
                 pass  # recompute from scratch below (with the fallback)
             else:
@@ -211,6 +212,10 @@ class PursuerProblem:
         P = self.to_matrix(x)
         x0 = self._cache[1].M if self._cache is not None and self._cache[1] is not None \
             else None
+        # the last adjoint warm-starts the next (the last one computed, kept across
+        # objective-only evaluations of a line search)
+        if self._cache is not None and self._cache[3] is not None:
+            self._lam0 = self._cache[3]
         opts = {"basis_e": self._basis_e} if self._basis_e is not None else {}
         if self._cap_pre is not None:
             opts["capacitance_preconditioner"] = self._cap_pre
@@ -259,7 +264,8 @@ class PursuerProblem:
         mt = solve_meeting_times(P, self.P_e, method, x0=x0, stochastic=self.strict,
                                  finite=finite, **opts)
         if need_grad:
-            value, G, Lam = _value_and_grad(mt, self.P_e, self._W)
+            lam0 = self._lam0 if x0 is not None else None
+            value, G, Lam = _value_and_grad(mt, self.P_e, self._W, lam0)
             return (x.copy(), mt, G, Lam, value)
         return (x.copy(), mt, None, None, _weighted_sum(self._W, mt.M))
 

@@ -448,3 +448,65 @@ def test_gmres_spends_a_second_budget_before_giving_up():
     assert 40 < s.stats.iterations <= 80
     with pytest.raises(mt.SolverError, match="GMRES stopped after 40 iterations"):
         system(1).solve(C)
+
+
+@pytest.mark.parametrize("adjoint", [False, True])
+def test_refinement_corrections_are_solved_to_the_accuracy_they_need(adjoint):
+    """A first capacitance solve that stops at 1e-6 (as rounding stops it at 3e-12 .. 9e-12
+    of ``||C||`` for adjoint solves at n = 400): refinement asks each correction for
+    relative accuracy ``0.1 rtol / res`` only, yet ends within ``rtol`` on the true
+    residual, at the dense answer, in fewer GMRES steps than full-accuracy corrections."""
+    from meetingtime.linsolve.krylov import KrylovSystem
+
+    A = graphs.grid(5, 5)
+    P_e = mt.random_walk(A)
+    pi = mt.stationary_distribution(P_e)
+    prob = mt.PursuerProblem(A, P_e, pi, pi)
+    P = prob.to_matrix(prob.random_feasible(3))
+    finite, C = np.ones((25, 25), bool), np.random.default_rng(1).random((25, 25))
+    ref = (mt.meeting_system(P, P_e, "dense").solve_adjoint(C) if adjoint
+           else mt.meeting_system(P, P_e, "dense").solve(C))
+
+    def run(loose: bool):
+        s = KrylovSystem(P, P_e, finite)
+        name = "_cap_adjoint" if adjoint else "_cap_forward"
+        inner, asked = getattr(s, name), []
+
+        def first_inexact(C, x0, rtol=None):
+            asked.append(rtol)
+            if rtol is None:
+                rtol = 1e-6 if len(asked) == 1 else None
+            elif not loose:
+                rtol = None  # every correction to full accuracy (the old behaviour)
+            return inner(C, x0, rtol=rtol)
+
+        setattr(s, name, first_inexact)
+        X = s.solve_adjoint(C) if adjoint else s.solve(C)
+        op = s.apply_adjoint if adjoint else s.apply
+        assert np.linalg.norm(op(X) - C) <= s.rtol * np.linalg.norm(C)
+        np.testing.assert_allclose(X, ref, rtol=1e-10)
+        return s.stats.iterations, asked
+
+    its_loose, asked = run(True)
+    its_full, _ = run(False)
+    assert asked[0] is None and len(asked) >= 2
+    assert all(r > 1e-12 for r in asked[1:])  # looser than the first solve's 1e-13
+    assert its_loose < its_full
+
+
+def test_problem_gradients_with_the_adjoint_warm_start_equal_cold_ones():
+    """PursuerProblem warm-starts each adjoint solve from the last adjoint: the gradient
+    along a path of chains equals a fresh problem's at every point."""
+    A = graphs.grid(5, 5)
+    P_e = mt.random_walk(A)
+    pi = mt.stationary_distribution(P_e)
+    warm = mt.PursuerProblem(A, P_e, pi, pi, method="krylov")
+    x0, x1 = warm.random_feasible(0), warm.random_feasible(1)
+    for t in (0.0, 0.01, 0.2, 0.21, 1.0):
+        x = (1 - t) * x0 + t * x1
+        f, g = warm.value_and_gradient(x)
+        cold = mt.PursuerProblem(A, P_e, pi, pi, method="krylov")
+        f_c, g_c = cold.value_and_gradient(x)
+        assert f == pytest.approx(f_c, rel=1e-12)
+        np.testing.assert_allclose(g, g_c, rtol=1e-9, atol=1e-12 * np.abs(g_c).max())
+        assert warm._lam0 is not None or t == 0.0

@@ -112,7 +112,7 @@ class KrylovSystem(MeetingSystem):
         self.stats.setup_seconds += time.perf_counter() - t
 
     # --- the capacitance path -----------------------------------------------------------
-    def _small_gmres(self, matvec, rhs, z0, adjoint: bool = False):
+    def _small_gmres(self, matvec, rhs, z0, adjoint: bool = False, rtol: float | None = None):
         m = rhs.size
         pre = None
         cap = self._cap_pre
@@ -128,12 +128,12 @@ class KrylovSystem(MeetingSystem):
                 def pre(v):
                     return sla.lu_solve(cap, v, check_finite=False)
         # convergence is judged on the true residual by _refined
-        z, its = dense_gmres(matvec, rhs, z0, pre, rtol=self.rtol * 1e-1,
+        z, its = dense_gmres(matvec, rhs, z0, pre, rtol=self.rtol * 1e-1 if rtol is None else rtol,
                              restart=min(m, 200), cycles=self.maxiter)
         self.stats.iterations += its
         return z
 
-    def _cap_forward(self, C, x0):
+    def _cap_forward(self, C, x0, rtol=None):
         pre, (pi_p, pi_e) = self.pre, self._cap
         n, w = self.n, pi_p * pi_e
         # scaled bordered system: unit column 1/sqrt(n) for φ, unit row w/||w||
@@ -146,10 +146,10 @@ class KrylovSystem(MeetingSystem):
             return np.append(d + pre.diag_inverse_of_sandwich_diag(d) - phi, (w @ d) / sw)
 
         z0 = None if x0 is None else np.append(np.diag(x0), (pi_p @ x0 @ pi_e) * sn)
-        z = self._small_gmres(matvec, rhs, z0)
+        z = self._small_gmres(matvec, rhs, z0, rtol=rtol)
         return G0 + z[n] / sn - pre.inverse_of_sandwich_diag(z[:n])
 
-    def _cap_adjoint(self, C, x0):
+    def _cap_adjoint(self, C, x0, rtol=None):
         pre, (pi_p, pi_e) = self.pre, self._cap
         n, w = self.n, pi_p * pi_e
         sw, sn = np.linalg.norm(w), np.sqrt(n)
@@ -163,7 +163,7 @@ class KrylovSystem(MeetingSystem):
             return np.append(rest, e.sum() / sn)
 
         z0 = None if x0 is None else np.append(self._diag_pt_y_q(x0), x0.sum() * sw)
-        z = self._small_gmres(matvec, rhs, z0, adjoint=True)
+        z = self._small_gmres(matvec, rhs, z0, adjoint=True, rtol=rtol)
         return G0 + (z[n] / sw) * np.outer(pi_p, pi_e) - pre.adjoint_inverse_of_diag(z[:n])
 
     # --- the capacitance path with k recurrent classes of the pursuer --------------------
@@ -176,7 +176,7 @@ class KrylovSystem(MeetingSystem):
     # Λ = G~^{-*}(C) + Σ_a ψ_a l_a π_e^T - G~^{-*}(Diag e), Σ_i h_a[i] e_i = h_a^T C 1.
     # Any basis of the two eigenspaces gives the same X: the bordered rows and columns
     # change by invertible k x k maps only.)
-    def _capk_forward(self, C, x0):
+    def _capk_forward(self, C, x0, rtol=None):
         pre, (H, L, pi_e) = self.pre, self._cap_classes
         n = self.n
         Wk = (L * pi_e).T  # n x k: rows l_a ⊙ π_e
@@ -188,10 +188,10 @@ class KrylovSystem(MeetingSystem):
             return np.concatenate([d + pre.diag_inverse_of_sandwich_diag(d) - H @ phi,
                                    Wk.T @ d])
 
-        z = self._small_gmres(matvec, rhs, None)  # (no warm start: such points are rare)
+        z = self._small_gmres(matvec, rhs, None, rtol=rtol)  # (no warm start: such points are rare)
         return G0 + (H @ z[n:])[:, None] - pre.inverse_of_sandwich_diag(z[:n])
 
-    def _capk_adjoint(self, C, x0):
+    def _capk_adjoint(self, C, x0, rtol=None):
         pre, (H, L, pi_e) = self.pre, self._cap_classes
         n = self.n
         Wl = (L * pi_e).T  # n x k: columns l_a ⊙ π_e
@@ -203,7 +203,7 @@ class KrylovSystem(MeetingSystem):
             rest = e + pre.diag_sandwich_of_adjoint_inverse_of_diag(e) - Wl @ psi
             return np.concatenate([rest, H.T @ e])
 
-        z = self._small_gmres(matvec, rhs, None, adjoint=True)
+        z = self._small_gmres(matvec, rhs, None, adjoint=True, rtol=rtol)
         return G0 + np.outer(L.T @ z[n:], pi_e) - pre.adjoint_inverse_of_diag(z[:n])
 
     def solve_many(self, Cs):
@@ -366,7 +366,11 @@ class KrylovSystem(MeetingSystem):
         for _ in range(self._refine_steps):
             if res <= self.rtol:
                 break
-            X = X + solve(C - op(X), None)
+            # the correction needs relative accuracy rtol / res only (a tenth of it, for
+            # safety), not rtol: the first solve's residual is rounding in the G~^{-1}
+            # applications (3e-12 .. 9e-12 of ||C|| for adjoint solves at n = 400), and a
+            # correction to full accuracy cost as many GMRES steps as the solve itself
+            X = X + solve(C - op(X), None, rtol=min(0.1, 0.1 * self.rtol / res))
             res = np.linalg.norm(op(X) - C) / cnorm
         self.stats.solve_seconds += time.perf_counter() - t
         if res > self.rtol and self._near_stochastic:
