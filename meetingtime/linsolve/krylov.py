@@ -353,7 +353,8 @@ class KrylovSystem(MeetingSystem):
 
     def _refined(self, solve, op, C, x0):
         """``solve`` plus iterative refinement on the true residual (two steps at most,
-        eight for chains whose rows are off by more than rounding).  Where that does not
+        eight for chains whose rows are off by more than rounding; each correction solved
+        to the relative accuracy ``0.1 rtol / res`` it needs, not to ``rtol``).  Where that does not
         reach ``rtol`` (rows off by more than about ``1e-5``: the capacitance formulas are
         then an approximate inverse ``M`` whose error grows with the row error), GMRES on
         the full system ``L M y = C``, ``X = M y``, finishes (an optimizer's slightly
