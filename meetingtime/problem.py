@@ -23,7 +23,13 @@ import numpy as np
 import scipy.sparse as sp
 
 from .chains import chain_structure, check_distribution, validate_chain
-from .errors import DimensionMismatchError, InvalidChainError, MeetingTimeError, SolverError
+from .errors import (
+    DimensionMismatchError,
+    InvalidChainError,
+    InvalidOptionError,
+    MeetingTimeError,
+    SolverError,
+)
 from .finiteness import finite_pairs
 from .graphs import as_adjacency
 from .linsolve.stein import spectral_basis
@@ -99,6 +105,14 @@ class PursuerProblem:
         Evaluate feasible points only (default).  ``False`` lets peers that step outside
         the polytope (interior-point, trust-constr) evaluate any nonnegative ``x``; the
         rows need not sum to 1.
+    eval_rtol : float
+        Relative residual to which the iterative (``"krylov"``) evaluations of
+        :meth:`objective`, :meth:`gradient` and :meth:`hvp` solve the meeting-time and
+        adjoint systems (direct methods are exact to rounding).  ``1e-10`` by default:
+        ``F`` and ``∇F`` to about that relative accuracy, ample for KKT tolerances down
+        to 1e-8, and 18–19 % less time per 20 x 20 local solve than the solver's own
+        ``1e-12`` (``bench/results/eval_rtol_20x20/ab.md``).  :meth:`verify` recomputes
+        the objective with the core evaluator at its own default, whatever this is.
     """
 
     adjacency: np.ndarray
@@ -108,9 +122,12 @@ class PursuerProblem:
     method: str = "auto"
     name: str = ""
     strict: bool = True
+    eval_rtol: float = 1e-10
     counters: EvalCounters = field(default_factory=EvalCounters, repr=False)
 
     def __post_init__(self):
+        if not 0.0 < float(self.eval_rtol) < 1.0:
+            raise InvalidOptionError(f"eval_rtol must be in (0, 1), got {self.eval_rtol!r}")
         self.adjacency = as_adjacency(self.adjacency)
         n = self.adjacency.shape[0]
         P_e = validate_chain(self.P_e, self.adjacency, name="P_e")
@@ -217,6 +234,7 @@ class PursuerProblem:
         if self._cache is not None and self._cache[3] is not None:
             self._lam0 = self._cache[3]
         opts = {"basis_e": self._basis_e} if self._basis_e is not None else {}
+        opts["rtol"] = self.eval_rtol  # (ignored by the direct methods)
         if self._cap_pre is not None:
             opts["capacitance_preconditioner"] = self._cap_pre
         if not np.all(np.isfinite(x)):

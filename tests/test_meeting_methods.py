@@ -510,3 +510,25 @@ def test_problem_gradients_with_the_adjoint_warm_start_equal_cold_ones():
         assert f == pytest.approx(f_c, rel=1e-12)
         np.testing.assert_allclose(g, g_c, rtol=1e-9, atol=1e-12 * np.abs(g_c).max())
         assert warm._lam0 is not None or t == 0.0
+
+
+def test_problem_eval_rtol_reaches_the_krylov_system_and_is_validated():
+    """``PursuerProblem(eval_rtol=...)``: the optimizer's iterative evaluations solve to that
+    relative residual (the system's ``rtol``), agree with a 1e-13 evaluation to about that
+    accuracy, and a tolerance outside (0, 1) is refused."""
+    A = graphs.grid(5, 5)
+    P_e = mt.random_walk(A)
+    pi = mt.stationary_distribution(P_e)
+    tight = mt.PursuerProblem(A, P_e, pi, pi, method="krylov", eval_rtol=1e-13)
+    loose = mt.PursuerProblem(A, P_e, pi, pi, method="krylov", eval_rtol=1e-6)
+    x = tight.random_feasible(2)
+    f_t, g_t = tight.value_and_gradient(x)
+    f_l, g_l = loose.value_and_gradient(x)
+    assert tight._cache[1].system.rtol == 1e-13 and loose._cache[1].system.rtol == 1e-6
+    assert f_l == pytest.approx(f_t, rel=1e-5)
+    assert f_l != f_t  # 1e-6 is not 1e-13: the option takes effect
+    np.testing.assert_allclose(g_l, g_t, rtol=1e-4, atol=1e-6 * np.abs(g_t).max())
+    assert mt.PursuerProblem(A, P_e, pi, pi).eval_rtol == 1e-10
+    for bad in (0.0, 1.0, -1e-3):
+        with pytest.raises(mt.InvalidOptionError, match="eval_rtol"):
+            mt.PursuerProblem(A, P_e, pi, pi, eval_rtol=bad)
