@@ -94,6 +94,17 @@ def _threads(text: str):
     raise argparse.ArgumentTypeError(f"expected 'auto', 'none' or a positive integer, not {text!r}")
 
 
+def _rtol(text: str) -> float:
+    """``--eval-rtol``: a number in (0, 1)."""
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if 0.0 < value < 1.0:
+        return value
+    raise argparse.ArgumentTypeError(f"expected a number in (0, 1), not {text!r}")
+
+
 def _workers(text: str) -> int:
     """``--workers``: a positive integer."""
     if text.isdigit() and int(text) > 0:
@@ -149,6 +160,7 @@ def _list_symmetries(prob: PursuerProblem) -> int:
 def _cmd(args) -> int:
     prob = build_problem(args.graph, args.evader, args.pi_p)
     prob.method = args.eval_method
+    prob.eval_rtol = args.eval_rtol
     if args.list_symmetries:
         return _list_symmetries(prob)
     extra = {}
@@ -253,6 +265,9 @@ def register(subparsers) -> None:
     p.add_argument("--eval-method", default="auto",
                    choices=["auto", "dense", "sparse", "krylov"],
                    help="meeting-time method for the evaluations")
+    p.add_argument("--eval-rtol", default=1e-10, type=_rtol,
+                   help="relative residual of the iterative evaluations (PursuerProblem."
+                        "eval_rtol; the result is verified at the core's default)")
     p.add_argument("--blas-threads", default="auto", type=_threads,
                    help="'auto' (one thread up to n = 100), 'none' (library default) or N")
     p.add_argument("--json", action="store_true")

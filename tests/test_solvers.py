@@ -400,6 +400,7 @@ def test_sqp_gives_way_to_bfgs_when_the_hessian_would_take_too_long(hessian):
 
 
 @pytest.mark.parametrize("flags", [["--eval-method", "krylov", "--blas-threads", "1"],
+                                   ["--eval-method", "krylov", "--eval-rtol", "1e-12"],
                                    ["--eval-method", "dense", "--blas-threads", "none"]])
 def test_cli_design_evaluation_method_and_threads_give_the_same_optimum(capsys, flags):
     assert main(["design", "--graph", "ring:5", "--evader", "rw", "--pi-p", "uniform",
@@ -412,6 +413,13 @@ def test_cli_design_rejects_a_bad_thread_count(capsys):
     with pytest.raises(SystemExit):
         main(["design", "--graph", "ring:5", "--blas-threads", "two"])
     assert "positive integer" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("bad", ["0", "1", "-1e-9", "tiny"])
+def test_cli_design_rejects_a_bad_eval_rtol(capsys, bad):
+    with pytest.raises(SystemExit):
+        main(["design", "--graph", "ring:5", f"--eval-rtol={bad}"])
+    assert "number in (0, 1)" in capsys.readouterr().err
 
 
 def test_gradient_after_objective_at_the_same_point_reuses_the_forward_solve():
