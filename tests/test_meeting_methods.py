@@ -452,7 +452,7 @@ def test_gmres_spends_a_second_budget_before_giving_up():
 
 @pytest.mark.parametrize("adjoint", [False, True])
 def test_refinement_corrections_are_solved_to_the_accuracy_they_need(adjoint):
-    """A first capacitance solve that stops at 1e-6 (as rounding stops it at 3e-12 .. 9e-12
+    """A first capacitance solve that stops at 1e-6 (as rounding stops it at a few 1e-12
     of ``||C||`` for adjoint solves at n = 400): refinement asks each correction for
     relative accuracy ``0.1 rtol / res`` only, yet ends within ``rtol`` on the true
     residual, at the dense answer, in fewer GMRES steps than full-accuracy corrections."""

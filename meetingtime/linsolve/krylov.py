@@ -369,8 +369,9 @@ class KrylovSystem(MeetingSystem):
                 break
             # the correction needs relative accuracy rtol / res only (a tenth of it, for
             # safety), not rtol: the first solve's residual is rounding in the G~^{-1}
-            # applications (3e-12 .. 9e-12 of ||C|| for adjoint solves at n = 400), and a
-            # correction to full accuracy cost as many GMRES steps as the solve itself
+            # applications (a few 1e-12 of ||C|| for adjoint solves at n = 400, seen while
+            # writing this), and a correction to full accuracy cost as many GMRES steps as
+            # the solve itself
             X = X + solve(C - op(X), None, rtol=min(0.1, 0.1 * self.rtol / res))
             res = np.linalg.norm(op(X) - C) / cnorm
         self.stats.solve_seconds += time.perf_counter() - t
