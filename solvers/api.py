@@ -281,6 +281,9 @@ def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str 
         with threadpool_limits(limits=blas_threads, user_api="blas"):
             best = _run_starts(problem, mod, pts, kw, time_limit, t0, hopping, portfolio)
     best.extras["total_seconds"] = time.perf_counter() - t0
+    # how the objective and gradient were evaluated (the verified objective uses the core's
+    # own defaults whatever these are)
+    best.extras["evaluation"] = {"method": problem.method, "eval_rtol": problem.eval_rtol}
     return best
 
 

@@ -184,6 +184,7 @@ def _cmd(args) -> int:
         out = res.summary()
         out["P"] = res.P.tolist()
         out["starts"] = res.extras.get("starts", [])
+        out["evaluation"] = res.extras.get("evaluation", {})
         if "hopping" in res.extras:  # every local solve: objective, status, time, accepted
             out["hopping"] = res.extras["hopping"]
         print(json.dumps(out, default=float))

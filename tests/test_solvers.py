@@ -227,9 +227,10 @@ def test_unknown_method_and_backend():
 def test_cli_design_json(capsys, tmp_path):
     out_file = tmp_path / "P.npy"
     assert main(["design", "--graph", "ring:5", "--evader", "rw", "--pi-p", "uniform",
-                 "--starts", "2", "--json", "--save", str(out_file)]) == 0
+                 "--starts", "2", "--json", "--save", str(out_file), "--eval-rtol", "1e-11"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["objective"] == pytest.approx(56 / 11, rel=1e-8)
+    assert out["evaluation"] == {"method": "auto", "eval_rtol": 1e-11}
     assert np.allclose(np.load(out_file), np.array(out["P"]))
 
 
