@@ -160,7 +160,8 @@ def _list_symmetries(prob: PursuerProblem) -> int:
 def _cmd(args) -> int:
     prob = build_problem(args.graph, args.evader, args.pi_p)
     prob.method = args.eval_method
-    prob.eval_rtol = args.eval_rtol
+    if args.eval_rtol is not None:
+        prob.eval_rtol = args.eval_rtol
     if args.list_symmetries:
         return _list_symmetries(prob)
     extra = {}
@@ -266,9 +267,9 @@ def register(subparsers) -> None:
     p.add_argument("--eval-method", default="auto",
                    choices=["auto", "dense", "sparse", "krylov"],
                    help="meeting-time method for the evaluations")
-    p.add_argument("--eval-rtol", default=1e-10, type=_rtol,
-                   help="relative residual of the iterative evaluations (PursuerProblem."
-                        "eval_rtol; the result is verified at the core's default)")
+    p.add_argument("--eval-rtol", default=None, type=_rtol,
+                   help="relative residual of the iterative evaluations (default: "
+                        "PursuerProblem.eval_rtol's; the result is verified at the core's)")
     p.add_argument("--blas-threads", default="auto", type=_threads,
                    help="'auto' (one thread up to n = 100), 'none' (library default) or N")
     p.add_argument("--json", action="store_true")

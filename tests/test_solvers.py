@@ -231,6 +231,9 @@ def test_cli_design_json(capsys, tmp_path):
     out = json.loads(capsys.readouterr().out)
     assert out["objective"] == pytest.approx(56 / 11, rel=1e-8)
     assert out["evaluation"] == {"method": "auto", "eval_rtol": 1e-11}
+    assert main(["design", "--graph", "ring:5", "--json"]) == 0  # the problem's default
+    assert json.loads(capsys.readouterr().out)["evaluation"]["eval_rtol"] == \
+        mt.PursuerProblem.eval_rtol
     assert np.allclose(np.load(out_file), np.array(out["P"]))
 
 
