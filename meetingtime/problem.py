@@ -126,8 +126,10 @@ class PursuerProblem:
     counters: EvalCounters = field(default_factory=EvalCounters, repr=False)
 
     def __post_init__(self):
-        if not 0.0 < float(self.eval_rtol) < 1.0:
-            raise InvalidOptionError(f"eval_rtol must be in (0, 1), got {self.eval_rtol!r}")
+        if isinstance(self.eval_rtol, bool) or not isinstance(self.eval_rtol, (int, float)) \
+                or not 0.0 < self.eval_rtol < 1.0:
+            raise InvalidOptionError(
+                f"eval_rtol must be a number in (0, 1), got {self.eval_rtol!r}")
         self.adjacency = as_adjacency(self.adjacency)
         n = self.adjacency.shape[0]
         P_e = validate_chain(self.P_e, self.adjacency, name="P_e")

@@ -529,6 +529,6 @@ def test_problem_eval_rtol_reaches_the_krylov_system_and_is_validated():
     assert f_l != f_t  # 1e-6 is not 1e-13: the option takes effect
     np.testing.assert_allclose(g_l, g_t, rtol=1e-4, atol=1e-6 * np.abs(g_t).max())
     assert mt.PursuerProblem(A, P_e, pi, pi).eval_rtol == 1e-10
-    for bad in (0.0, 1.0, -1e-3):
+    for bad in (0.0, 1.0, -1e-3, "1e-10", None, True, float("nan")):
         with pytest.raises(mt.InvalidOptionError, match="eval_rtol"):
             mt.PursuerProblem(A, P_e, pi, pi, eval_rtol=bad)
