@@ -522,7 +522,7 @@ class PursuerProblem:
 
     def random_feasible(self, seed: int, spread: float = 4.0) -> np.ndarray:
         """A random feasible point: random positive edge weights (``U(0,1)^spread``) scaled
-        by Sinkhorn to row and column sums ``π_p`` (so ``π_p`` is stationary)."""
+        to row and column sums ``π_p`` (:func:`balance_flows`; so ``π_p`` is stationary)."""
         rng = np.random.default_rng(seed)
         W = np.where(self.adjacency, rng.random((self.n, self.n)) ** spread + 1e-3, 0.0)
         F = balance_flows(W, self.pi_p)
@@ -531,18 +531,106 @@ class PursuerProblem:
 
 def balance_flows(W: np.ndarray, pi: np.ndarray, tol: float = 1e-15,
                   max_iter: int = 100_000) -> np.ndarray:
-    """``diag(u) W diag(v)`` with row and column sums ``pi`` (Sinkhorn–Knopp on a dense
-    nonnegative ``W``): the flows ``F = Π P`` of a chain with stationary ``pi`` on the
-    support of ``W``.  Column sums are exact after each step; iterates until the row sums
-    are within ``tol`` (relative), or until the error stalls at rounding level (below
-    ``1e-13`` and no longer decreasing: ``tol`` may lie below what floating point attains)."""
+    """``diag(u) W diag(v)`` with row and column sums ``pi``: the flows ``F = Π P`` of a
+    chain with stationary ``pi`` on the support of a nonnegative ``W``.
+
+    The scaling is the minimiser of the convex dual
+
+        φ(a, b) = Σ_ij W_ij exp(a_i + b_j) - π^T a - π^T b,   u = exp(a), v = exp(b),
+
+    found by Newton's method on the sparse support (:func:`_balance_newton`; its Hessian
+    ``[[diag(F 1), F], [F^T, diag(F^T 1)]]`` is a bipartite graph's, solved by sparse LU,
+    a few steps where Sinkhorn–Knopp takes thousands on a grid) and, where Newton does not
+    converge (no balancing on this support, a disconnected support), by Sinkhorn–Knopp
+    for at most ``max_iter`` steps.  Column sums are exact on return; the row sums are
+    within ``tol`` (relative), or at rounding level (below ``1e-13`` and no longer
+    decreasing: ``tol`` may lie below what floating point attains)."""
+    W = np.asarray(W, dtype=float)
+    F = _balance_newton(W, pi, tol)
+    return F if F is not None else _balance_sinkhorn(W, pi, tol, max_iter)
+
+
+def _balance_sinkhorn(W: np.ndarray, pi: np.ndarray, tol: float, max_iter: int) -> np.ndarray:
+    """Sinkhorn–Knopp for :func:`balance_flows`: ``u = π / (W v)``, ``v = π / (W^T u)``;
+    where the scalings run out of floating point (no balancing exists), the last finite
+    pair."""
     u, v = np.ones_like(pi), np.ones_like(pi)
     prev = np.inf
-    for _ in range(max_iter):
-        u = pi / (W @ v)
-        v = pi / (W.T @ u)
-        err = np.abs(u * (W @ v) / pi - 1).max()
-        if err <= tol or (err <= 1e-13 and err >= prev):
-            break
-        prev = err
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore", under="ignore"):
+        for _ in range(max_iter):
+            u_new = pi / (W @ v)
+            v_new = pi / (W.T @ u_new)
+            if not (np.isfinite(u_new).all() and np.isfinite(v_new).all()
+                    and (u_new > 0).all() and (v_new > 0).all()):
+                break
+            u, v = u_new, v_new
+            err = np.abs(u * (W @ v) / pi - 1).max()
+            if err <= tol or (err <= 1e-13 and err >= prev):
+                break
+            prev = err
     return u[:, None] * W * v[None, :]
+
+
+def _balance_newton(W: np.ndarray, pi: np.ndarray, tol: float, max_steps: int = 100):
+    """Newton's method with a backtracking (Armijo) line search on the dual ``φ`` of
+    :func:`balance_flows`, the gauge ``b_{n-1}`` held fixed (``(a + t, b - t)`` leaves
+    ``F`` unchanged).  ``None`` if the support or the iteration rules it out."""
+    from scipy.sparse.linalg import splu
+
+    n = pi.size
+    if W.shape != (n, n) or (W < 0).any() or (pi <= 0).any():
+        return None
+    r, c = np.nonzero(W)
+    w = W[r, c]
+    if np.bincount(r, minlength=n).min() == 0 or np.bincount(c, minlength=n).min() == 0:
+        return None
+    logpi = np.log(pi)
+    # the Hessian's pattern without the gauge's row and column: [[diag, F], [F^T, diag]]
+    keep = c < n - 1
+    diag = np.arange(2 * n - 1)
+    ii = np.concatenate([diag, r[keep], n + c[keep]])
+    jj = np.concatenate([diag, n + c[keep], r[keep]])
+    H = sp.csc_matrix((np.arange(1.0, ii.size + 1), (ii, jj)), shape=(2 * n - 1,) * 2)
+    order = H.data.astype(np.int64) - 1  # data entry k of the CSC form is entry order[k]
+
+    def column_exact(a):  # the best b for a: a Sinkhorn half-step, in logs
+        return logpi - np.log(np.bincount(c, w * np.exp(a[r]), minlength=n))
+
+    def phi(a, b):
+        return np.sum(w * np.exp(a[r] + b[c])) - pi @ a - pi @ b
+
+    a = logpi - np.log(np.bincount(r, w, minlength=n))
+    b = column_exact(a)
+    prev = np.inf
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+        for _ in range(max_steps):
+            f = w * np.exp(a[r] + b[c])
+            rows = np.bincount(r, f, minlength=n)
+            err = np.abs(rows / pi - 1).max()  # b is column-exact here
+            if not np.isfinite(err):
+                return None
+            if err <= tol or (err <= 1e-13 and err >= prev):
+                u, v = np.exp(a), np.exp(b)
+                return u[:, None] * W * v[None, :]
+            prev = err
+            cols = np.bincount(c, f, minlength=n)
+            g = np.concatenate([rows - pi, cols - pi])[:-1]
+            H.data = np.concatenate([rows, cols[:-1], f[keep], f[keep]])[order]
+            try:
+                d = splu(H, permc_spec="MMD_AT_PLUS_A").solve(-g)
+            except RuntimeError:  # singular: a disconnected support
+                return None
+            if not np.all(np.isfinite(d)):
+                return None
+            d = np.append(d, 0.0)
+            da, db = d[:n], d[n:]
+            t, slope = 1.0, g @ d[:-1]  # -slope: the squared Newton decrement
+            if -slope > 1e-8:  # damped steps; then full ones (φ's decrease nears rounding)
+                phi0 = phi(a, b)
+                while phi(a + t * da, b + t * db) > phi0 + 1e-4 * t * slope:
+                    t /= 2
+                    if t < 1e-12:
+                        return None
+            a = a + t * da
+            b = column_exact(a)
+    return None

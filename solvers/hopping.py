@@ -163,7 +163,7 @@ class BallPerturbation:
             p.random_feasible(int(self.rng.integers(2**31 - 1))))
         near = (ball[:, None] | ball[None, :]) & p.adjacency
         W = np.where(near, F_rand, (1 - self.alpha) * F + self.alpha * F_rand)
-        # Sinkhorn to convergence (W is far from balanced near the ball)
+        # balanced to convergence (W is far from balanced near the ball)
         return restore_feasibility(p, p.from_matrix(W / pi[:, None]), iters=100_000)
 
 

@@ -21,10 +21,10 @@ NAME = "mirror"
 
 
 def _feasible(problem: PursuerProblem, x: np.ndarray) -> np.ndarray:
-    """Sinkhorn cannot balance flows whose limit support is smaller than their support
-    (entries decaying to zero, as where the iteration stops short of a boundary optimum):
-    the stationarity error then stays. In that case return the Euclidean projection onto
-    the polytope ``{A x = b, x >= 0}`` instead (a QP, ``H = I``), then clean it up."""
+    """Flows whose support admits no balancing with row and column sums ``π_p``, not even
+    in the limit (:func:`meetingtime.problem.balance_flows` then keeps a stationarity
+    error): return the Euclidean projection onto the polytope ``{A x = b, x >= 0}``
+    instead (a QP, ``H = I``), then clean it up."""
     y = restore_feasibility(problem, x, iters=2000)
     if max(problem.feasibility(y).values()) <= 1e-12:
         return y

@@ -97,10 +97,10 @@ class Timer:
 
 
 def restore_feasibility(problem: PursuerProblem, x: np.ndarray, iters: int = 200) -> np.ndarray:
-    """Clip to the graph's nonnegative orthant, then Sinkhorn-scale the flows
-    ``F = Π_p P`` to row and column sums ``π_p``: removes the QP backend's small
-    feasibility errors without changing the support (a relative change of the order of
-    those errors)."""
+    """Clip to the graph's nonnegative orthant, then scale the flows ``F = Π_p P`` to row
+    and column sums ``π_p`` (:func:`meetingtime.problem.balance_flows`; ``iters`` bounds
+    its Sinkhorn fallback): removes the QP backend's small feasibility errors without
+    changing the support (a relative change of the order of those errors)."""
     pi = problem.pi_p
     F = balance_flows(pi[:, None] * np.clip(problem.to_matrix(x), 0.0, None), pi,
                       max_iter=iters)

@@ -7,6 +7,8 @@ from itertools import pairwise
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import meetingtime as mt
 from meetingtime import graphs
@@ -461,6 +463,85 @@ def test_balance_flows_stops_at_rounding_level_with_an_unattainable_tolerance():
     np.testing.assert_allclose(F.sum(1), pi, rtol=1e-12)
 
 
+@settings(max_examples=40, deadline=None)
+@given(n=st.integers(2, 9), seed=st.integers(0, 10**6), spread=st.floats(0.5, 6.0))
+def test_balance_flows_newton_is_the_sinkhorn_scaling(n, seed, spread):
+    """Newton on the dual and Sinkhorn–Knopp find the same (unique) balancing
+    diag(u) W diag(v) with row and column sums π, on a graph's support: connected,
+    symmetric, with the self-loops (so every entry lies on a positive diagonal and the
+    balancing exists), the weights themselves not symmetric."""
+    from meetingtime.problem import _balance_newton, _balance_sinkhorn
+
+    rng = np.random.default_rng(seed)
+    S = rng.random((n, n)) < 0.3
+    S = S | S.T | np.eye(n, dtype=bool) | np.roll(np.eye(n, dtype=bool), 1, axis=1)
+    S |= S.T
+    W = np.where(S, rng.random((n, n)) ** spread + 1e-3, 0.0)
+    pi = rng.random(n) + 0.05
+    pi /= pi.sum()
+    F = _balance_newton(W, pi, 1e-15)
+    assert F is not None
+    np.testing.assert_allclose(F.sum(1), pi, rtol=1e-12)
+    np.testing.assert_allclose(F.sum(0), pi, rtol=1e-13)
+    assert ((F > 0) == (W > 0)).all()
+    # a diagonal scaling of W: log(F_ij / W_ij) = a_i + b_j on the support (least squares
+    # over the support fits it exactly)
+    r, c = np.nonzero(W)
+    D = np.zeros((r.size, 2 * n))
+    D[np.arange(r.size), r] = 1
+    D[np.arange(r.size), n + c] = 1
+    y = np.log(F[r, c] / W[r, c])
+    ab = np.linalg.lstsq(D, y, rcond=None)[0]
+    np.testing.assert_allclose(D @ ab, y, atol=1e-9)
+    G = _balance_sinkhorn(W, pi, 1e-15, 200_000)
+    np.testing.assert_allclose(F, G, rtol=1e-9, atol=1e-15)
+
+
+def test_balance_flows_newton_converges_on_the_20x20_grid_and_agrees_with_sinkhorn():
+    """The case it is for: random flows on the 400-node grid (Sinkhorn takes thousands of
+    steps there); Newton must converge, not fall back."""
+    from meetingtime.problem import _balance_newton, _balance_sinkhorn
+
+    prob = problem("grid:20x20", "rw", uniform=False)
+    rng = np.random.default_rng(3)
+    W = np.where(prob.adjacency, rng.random((prob.n, prob.n)) ** 4 + 1e-3, 0.0)
+    F = _balance_newton(W, prob.pi_p, 1e-15)
+    assert F is not None
+    np.testing.assert_allclose(F.sum(1), prob.pi_p, rtol=1e-13)
+    np.testing.assert_allclose(F.sum(0), prob.pi_p, rtol=1e-13)
+    np.testing.assert_allclose(F, _balance_sinkhorn(W, prob.pi_p, 1e-15, 100_000),
+                               rtol=1e-9, atol=1e-18)
+
+
+def test_balance_flows_in_the_limit_and_without_any_balancing():
+    """Supports without an exact balancing.  Upper-triangular W, uniform π: only the
+    diagonal carries flow in the limit, and Newton goes there (its off-diagonal entries
+    vanish; Sinkhorn–Knopp only creeps towards it).  [[0, 1], [1, 1]] with π = (0.7, 0.3)
+    has no balancing even in the limit (the flow 0 -> 1 and 1 -> 0 are both π_0 > π_1):
+    Newton gives up, Sinkhorn runs its ``max_iter`` steps, and the result is finite with
+    exact column sums (the row sums cannot be).  A block-diagonal support (the gauge is
+    not unique) is balanced too."""
+    from meetingtime.problem import _balance_newton, balance_flows
+
+    pi = np.full(3, 1 / 3)
+    F = balance_flows(np.triu(np.ones((3, 3))), pi)
+    np.testing.assert_allclose(F.sum(1), pi, rtol=1e-13)
+    np.testing.assert_allclose(F.sum(0), pi, rtol=1e-13)
+    assert np.abs(F - np.diag(pi)).max() < 1e-14
+    W = np.array([[0.0, 1.0], [1.0, 1.0]])
+    pi = np.array([0.7, 0.3])
+    assert _balance_newton(W, pi, 1e-15) is None
+    F = balance_flows(W, pi, max_iter=2000)
+    assert np.isfinite(F).all()
+    np.testing.assert_allclose(F.sum(0), pi, rtol=1e-12)
+    assert np.abs(F.sum(1) - pi).max() > 0.1
+    W2 = np.kron(np.eye(2), np.ones((2, 2)))
+    pi2 = np.array([0.1, 0.2, 0.3, 0.4])
+    F2 = balance_flows(W2, pi2)
+    np.testing.assert_allclose(F2.sum(0), pi2, rtol=1e-12)
+    np.testing.assert_allclose(F2.sum(1), pi2, rtol=1e-12)
+
+
 def test_verbatim_matrix_formulation_is_problem_1():
     from solvers._literal import literal_objective, matrix_formulation
 
@@ -488,15 +569,23 @@ def test_a_misspelt_option_is_an_error_not_ignored(method):
         design_pursuer(prob, method=method, raduis=0.2)
 
 
-def test_mirror_result_is_projected_when_sinkhorn_cannot_balance():
-    """Flows whose support has no total support (here an entry that must vanish) defeat
-    Sinkhorn's linear convergence; the mirror method then projects onto the polytope."""
+def test_mirror_result_is_balanced_in_the_limit_or_projected():
+    """Flows whose support has no total support (here an entry that must vanish) are
+    balanced in the limit (Newton on the dual drives the entry to rounding level, where
+    Sinkhorn's linear convergence stalled); flows whose support has no balancing at all
+    (the flows 0 -> 1 and 1 -> 0 both must be π_0 > π_1) are not, and the mirror method
+    then projects onto the polytope."""
     from solvers.mirror import _feasible
 
     A = graphs.complete(2)
     prob = mt.PursuerProblem(A, np.full((2, 2), 0.5), np.full(2, 0.5), np.full(2, 0.5))
     x = prob.from_matrix(np.array([[0.9, 0.1], [0.0, 1.0]]))
-    assert max(restore_feasibility(prob, x, iters=2000).__array__().shape) == prob.m
+    y = restore_feasibility(prob, x, iters=2000)
+    assert max(prob.feasibility(y).values()) <= 1e-12
+    np.testing.assert_allclose(prob.to_matrix(y), np.eye(2), atol=1e-14)
+    pi = np.array([0.7, 0.3])
+    prob = mt.PursuerProblem(A, np.tile(pi, (2, 1)), pi, pi)
+    x = prob.from_matrix(np.array([[0.0, 1.0], [0.5, 0.5]]))
     assert max(prob.feasibility(restore_feasibility(prob, x, iters=2000)).values()) > 1e-8
     y = _feasible(prob, x)
     assert max(prob.feasibility(y).values()) <= 1e-12
