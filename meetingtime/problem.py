@@ -452,16 +452,32 @@ class PursuerProblem:
         return max(best, max(self.feasibility(x).values()))
 
     @staticmethod
-    def _least_squares_multipliers(At, g, x, free_tol: float = 1e-9) -> np.ndarray:
+    def _least_squares_multipliers(At, g, x, free_tol: float = 1e-9,
+                                   dense_max: int = 200_000) -> np.ndarray:
         """``λ = argmin ||(g - A^T λ)_F||_2`` over the free set ``F = {x_i > free_tol}``
-        (where the reduced gradient must vanish); dense for small problems, LSQR else."""
+        (where the reduced gradient must vanish).  Dense ``lstsq`` up to ``dense_max``
+        entries of ``A_F``; above, the augmented system ``[[I, A_F], [A_F^T, 0]] [r; λ] =
+        [g_F; 0]`` by sparse LU (stable, unlike the normal equations; at 20 x 20 a few ms
+        where LSQR took tens), LSQR where ``A_F`` is rank-deficient (the LU is singular)."""
         free = np.flatnonzero(x > free_tol)
         AF = sp.csr_array(At)[free]
-        if AF.shape[0] * AF.shape[1] <= 200_000:
-            return np.linalg.lstsq(AF.toarray(), g[free], rcond=None)[0]
-        from scipy.sparse.linalg import lsqr
+        gF = g[free]
+        m, k = AF.shape
+        if m * k <= dense_max:
+            return np.linalg.lstsq(AF.toarray(), gF, rcond=None)[0]
+        from scipy.sparse.linalg import lsqr, splu
 
-        return lsqr(AF, g[free], atol=1e-14, btol=1e-14, iter_lim=10 * AF.shape[1])[0]
+        K = sp.bmat([[sp.eye(m), AF], [AF.T, None]], format="csc")
+        try:
+            with np.errstate(all="ignore"):
+                lam = splu(K).solve(np.concatenate([gF, np.zeros(k)]))[m:]
+            # the normal equations A_F^T (g_F - A_F λ) = 0 to rounding, or not trusted
+            if np.isfinite(lam).all() and np.abs(AF.T @ (gF - AF @ lam)).max() <= 1e-10 * max(
+                    1.0, float(np.abs(gF).max()) * float(abs(AF).max())):
+                return lam
+        except RuntimeError:  # singular
+            pass
+        return lsqr(AF, gF, atol=1e-14, btol=1e-14, iter_lim=10 * k)[0]
 
     def _violation_minimising_multipliers(self, At, g, x, free_tol: float = 1e-9):
         """``λ`` minimising ``t`` subject to ``r = g - A^T λ >= -t`` everywhere and

@@ -7,6 +7,7 @@ from itertools import pairwise
 
 import numpy as np
 import pytest
+import scipy.sparse as sp
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -540,6 +541,25 @@ def test_balance_flows_in_the_limit_and_without_any_balancing():
     F2 = balance_flows(W2, pi2)
     np.testing.assert_allclose(F2.sum(0), pi2, rtol=1e-12)
     np.testing.assert_allclose(F2.sum(1), pi2, rtol=1e-12)
+
+
+@pytest.mark.parametrize("rank_deficient", [False, True])
+def test_sparse_least_squares_multipliers_match_dense_lstsq(rank_deficient):
+    """The sparse path of the KKT residual's least-squares multipliers (the augmented
+    system by LU; LSQR where A_F is rank-deficient, here a repeated constraint column)
+    gives dense ``lstsq``'s residual g_F - A_F λ."""
+    prob = problem("grid:4x5", "rw", uniform=False)
+    At = sp.csr_array(prob._constraint_matrices()[2])
+    if rank_deficient:
+        At = sp.hstack([At, At[:, [3]]], format="csr")
+    rng = np.random.default_rng(0)
+    x = np.where(rng.random(prob.m) < 0.25, 0.0, prob.random_feasible(1))
+    g = rng.standard_normal(prob.m)
+    lam = mt.PursuerProblem._least_squares_multipliers(At, g, x, dense_max=0)
+    free = x > 1e-9
+    AF = At.toarray()[free]
+    ref = np.linalg.lstsq(AF, g[free], rcond=None)[0]
+    np.testing.assert_allclose(g[free] - AF @ lam, g[free] - AF @ ref, atol=1e-9)
 
 
 def test_verbatim_matrix_formulation_is_problem_1():
