@@ -453,12 +453,19 @@ class PursuerProblem:
 
     @staticmethod
     def _least_squares_multipliers(At, g, x, free_tol: float = 1e-9,
-                                   dense_max: int = 200_000) -> np.ndarray:
+                                   dense_max: int = 200_000, delta: float = 1e-12
+                                   ) -> np.ndarray:
         """``λ = argmin ||(g - A^T λ)_F||_2`` over the free set ``F = {x_i > free_tol}``
-        (where the reduced gradient must vanish).  Dense ``lstsq`` up to ``dense_max``
-        entries of ``A_F``; above, the augmented system ``[[I, A_F], [A_F^T, 0]] [r; λ] =
-        [g_F; 0]`` by sparse LU (stable, unlike the normal equations; at 20 x 20 a few ms
-        where LSQR took tens), LSQR where ``A_F`` is rank-deficient (the LU is singular)."""
+        (where the reduced gradient must vanish).
+
+        Dense ``lstsq`` up to ``dense_max`` entries of ``A_F``; above, the regularised
+        augmented system ``[[I, A_F], [A_F^T, -δ I]] [r; λ] = [g_F; 0]`` by sparse LU
+        (quasi-definite, so nonsingular although ``A_F`` is rank-deficient near a minimum:
+        each connected piece of the free edges that misses the dropped stationarity row
+        adds a null vector), then two steps of iterative refinement on the unregularised
+        system, which remove the ``O(δ / σ_min^2)`` bias.  LSQR if the normal equations
+        ``A_F^T r = 0`` still do not hold to rounding.  (Any ``λ`` bounds the KKT residual
+        from above; this one makes the bound tight.)"""
         free = np.flatnonzero(x > free_tol)
         AF = sp.csr_array(At)[free]
         gF = g[free]
@@ -467,15 +474,19 @@ class PursuerProblem:
             return np.linalg.lstsq(AF.toarray(), gF, rcond=None)[0]
         from scipy.sparse.linalg import lsqr, splu
 
-        K = sp.bmat([[sp.eye(m), AF], [AF.T, None]], format="csc")
+        K = sp.bmat([[sp.eye(m), AF], [AF.T, -delta * sp.eye(k)]], format="csc")
         try:
             with np.errstate(all="ignore"):
-                lam = splu(K).solve(np.concatenate([gF, np.zeros(k)]))[m:]
-            # the normal equations A_F^T (g_F - A_F λ) = 0 to rounding, or not trusted
-            if np.isfinite(lam).all() and np.abs(AF.T @ (gF - AF @ lam)).max() <= 1e-10 * max(
-                    1.0, float(np.abs(gF).max()) * float(abs(AF).max())):
+                lu = splu(K)
+                z = lu.solve(np.concatenate([gF, np.zeros(k)]))
+                for _ in range(2):
+                    r, lam = z[:m], z[m:]
+                    z = z + lu.solve(np.concatenate([gF - r - AF @ lam, -(AF.T @ r)]))
+            lam = z[m:]
+            scale = max(1.0, float(np.abs(gF).max()) * float(abs(AF).max()))
+            if np.isfinite(lam).all() and np.abs(AF.T @ (gF - AF @ lam)).max() <= 1e-10 * scale:
                 return lam
-        except RuntimeError:  # singular
+        except RuntimeError:  # a singular factorisation
             pass
         return lsqr(AF, gF, atol=1e-14, btol=1e-14, iter_lim=10 * k)[0]
 
@@ -601,6 +612,7 @@ def _balance_newton(W: np.ndarray, pi: np.ndarray, tol: float, max_steps: int = 
     if np.bincount(r, minlength=n).min() == 0 or np.bincount(c, minlength=n).min() == 0:
         return None
     logpi = np.log(pi)
+    delta = 1e-13 * float(pi.max())
     # the Hessian's pattern without the gauge's row and column: [[diag, F], [F^T, diag]]
     keep = c < n - 1
     diag = np.arange(2 * n - 1)
@@ -631,10 +643,12 @@ def _balance_newton(W: np.ndarray, pi: np.ndarray, tol: float, max_steps: int = 
             prev = err
             cols = np.bincount(c, f, minlength=n)
             g = np.concatenate([rows - pi, cols - pi])[:-1]
-            H.data = np.concatenate([rows, cols[:-1], f[keep], f[keep]])[order]
+            # δ on the diagonal: a support whose pieces are joined by vanishing flows (or
+            # not at all) adds a gauge (a_P + t, b_P - t) per piece P; δ pins it down
+            H.data = np.concatenate([rows + delta, cols[:-1] + delta, f[keep], f[keep]])[order]
             try:
                 d = splu(H, permc_spec="MMD_AT_PLUS_A").solve(-g)
-            except RuntimeError:  # singular: a disconnected support
+            except RuntimeError:  # singular
                 return None
             if not np.all(np.isfinite(d)):
                 return None

@@ -464,6 +464,19 @@ def test_balance_flows_stops_at_rounding_level_with_an_unattainable_tolerance():
     np.testing.assert_allclose(F.sum(1), pi, rtol=1e-12)
 
 
+def assert_diagonal_scaling(F, W, atol=1e-9):
+    """``F = diag(u) W diag(v)``: ``log(F_ij / W_ij) = a_i + b_j`` on the support (least
+    squares over the support fits it exactly)."""
+    n = W.shape[0]
+    r, c = np.nonzero(W)
+    D = np.zeros((r.size, 2 * n))
+    D[np.arange(r.size), r] = 1
+    D[np.arange(r.size), n + c] = 1
+    y = np.log(F[r, c] / W[r, c])
+    ab = np.linalg.lstsq(D, y, rcond=None)[0]
+    np.testing.assert_allclose(D @ ab, y, atol=atol)
+
+
 @settings(max_examples=40, deadline=None)
 @given(n=st.integers(2, 9), seed=st.integers(0, 10**6), spread=st.floats(0.5, 6.0))
 def test_balance_flows_newton_is_the_sinkhorn_scaling(n, seed, spread):
@@ -485,15 +498,7 @@ def test_balance_flows_newton_is_the_sinkhorn_scaling(n, seed, spread):
     np.testing.assert_allclose(F.sum(1), pi, rtol=1e-12)
     np.testing.assert_allclose(F.sum(0), pi, rtol=1e-13)
     assert ((F > 0) == (W > 0)).all()
-    # a diagonal scaling of W: log(F_ij / W_ij) = a_i + b_j on the support (least squares
-    # over the support fits it exactly)
-    r, c = np.nonzero(W)
-    D = np.zeros((r.size, 2 * n))
-    D[np.arange(r.size), r] = 1
-    D[np.arange(r.size), n + c] = 1
-    y = np.log(F[r, c] / W[r, c])
-    ab = np.linalg.lstsq(D, y, rcond=None)[0]
-    np.testing.assert_allclose(D @ ab, y, atol=1e-9)
+    assert_diagonal_scaling(F, W)
     G = _balance_sinkhorn(W, pi, 1e-15, 200_000)
     np.testing.assert_allclose(F, G, rtol=1e-9, atol=1e-15)
 
@@ -512,6 +517,31 @@ def test_balance_flows_newton_converges_on_the_20x20_grid_and_agrees_with_sinkho
     np.testing.assert_allclose(F.sum(0), prob.pi_p, rtol=1e-13)
     np.testing.assert_allclose(F, _balance_sinkhorn(W, prob.pi_p, 1e-15, 100_000),
                                rtol=1e-9, atol=1e-18)
+
+
+@pytest.mark.parametrize("link", [0.0, 1e-21, 1e-8])
+def test_balance_flows_newton_on_pieces_joined_by_vanishing_flows(link):
+    """Two blocks of the support joined by flows of weight ``link`` (0: not joined), as
+    the clipped QP steps of a near-deterministic pursuer give: each piece adds a gauge
+    direction, near-singular or singular, which the regularised Newton step pins down.
+    The result is balanced to rounding, a diagonal scaling of W, and the flows between
+    the pieces balance; for link 1e-8 Sinkhorn–Knopp does not get there in 100,000 steps
+    (row sums off by 1e-9, the flows between the pieces by 15 %)."""
+    from meetingtime.problem import _balance_newton, _balance_sinkhorn
+
+    rng = np.random.default_rng(5)
+    B = rng.random((3, 3)) + 0.1
+    W = np.block([[B, link * np.ones((3, 3))], [link * np.ones((3, 3)), B.T]])
+    pi = np.array([0.1, 0.2, 0.1, 0.25, 0.15, 0.2])  # 0.4 / 0.6 per piece
+    F = _balance_newton(W, pi, 1e-15)
+    assert F is not None
+    np.testing.assert_allclose(F.sum(1), pi, rtol=1e-13)
+    np.testing.assert_allclose(F.sum(0), pi, rtol=1e-13)
+    if link > 0:
+        assert_diagonal_scaling(F, W)
+        assert F[:3, 3:].sum() == pytest.approx(F[3:, :3].sum(), rel=1e-6)
+    if link != 1e-8:  # pieces as good as separate: Sinkhorn converges on each
+        np.testing.assert_allclose(F, _balance_sinkhorn(W, pi, 1e-15, 100_000), atol=1e-14)
 
 
 def test_balance_flows_in_the_limit_and_without_any_balancing():
@@ -543,23 +573,27 @@ def test_balance_flows_in_the_limit_and_without_any_balancing():
     np.testing.assert_allclose(F2.sum(1), pi2, rtol=1e-12)
 
 
-@pytest.mark.parametrize("rank_deficient", [False, True])
-def test_sparse_least_squares_multipliers_match_dense_lstsq(rank_deficient):
-    """The sparse path of the KKT residual's least-squares multipliers (the augmented
-    system by LU; LSQR where A_F is rank-deficient, here a repeated constraint column)
-    gives dense ``lstsq``'s residual g_F - A_F λ."""
+@pytest.mark.parametrize(("zeros", "repeat", "delta"), [
+    (0.25, False, 1e-12), (0.6, False, 1e-12), (0.25, True, 1e-12), (0.6, True, 0.0)])
+def test_sparse_least_squares_multipliers_match_dense_lstsq(zeros, repeat, delta):
+    """The sparse path of the KKT residual's least-squares multipliers gives dense
+    ``lstsq``'s residual g_F - A_F λ: with A_F of full column rank, rank-deficient (60 %
+    of the edges at zero: fewer free edges than constraints, as near a vertex minimum;
+    a repeated constraint column) — the regularised LU with refinement — and with no
+    regularisation (the LU is singular: LSQR)."""
     prob = problem("grid:4x5", "rw", uniform=False)
     At = sp.csr_array(prob._constraint_matrices()[2])
-    if rank_deficient:
+    if repeat:
         At = sp.hstack([At, At[:, [3]]], format="csr")
     rng = np.random.default_rng(0)
-    x = np.where(rng.random(prob.m) < 0.25, 0.0, prob.random_feasible(1))
+    x = np.where(rng.random(prob.m) < zeros, 0.0, prob.random_feasible(1))
     g = rng.standard_normal(prob.m)
-    lam = mt.PursuerProblem._least_squares_multipliers(At, g, x, dense_max=0)
+    lam = mt.PursuerProblem._least_squares_multipliers(At, g, x, dense_max=0, delta=delta)
     free = x > 1e-9
     AF = At.toarray()[free]
+    assert repeat or zeros < 0.5 or np.linalg.matrix_rank(AF) < AF.shape[1]
     ref = np.linalg.lstsq(AF, g[free], rcond=None)[0]
-    np.testing.assert_allclose(g[free] - AF @ lam, g[free] - AF @ ref, atol=1e-9)
+    np.testing.assert_allclose(g[free] - AF @ lam, g[free] - AF @ ref, atol=1e-12)
 
 
 def test_verbatim_matrix_formulation_is_problem_1():
