@@ -570,8 +570,9 @@ def balance_flows(W: np.ndarray, pi: np.ndarray, tol: float = 1e-15,
     a few steps where Sinkhorn–Knopp takes thousands on a grid) and, where Newton does not
     converge (no balancing on this support, a disconnected support), by Sinkhorn–Knopp
     for at most ``max_iter`` steps.  Column sums are exact on return; the row sums are
-    within ``tol`` (relative), or at rounding level (below ``1e-13`` and no longer
-    decreasing: ``tol`` may lie below what floating point attains)."""
+    within ``tol`` (relative), or at rounding level (``tol`` may lie below what floating
+    point attains: for Newton below ``ROUNDING_FLOOR`` and no longer falling, for
+    Sinkhorn below ``1e-13`` and no longer decreasing)."""
     W = np.asarray(W, dtype=float)
     F = _balance_newton(W, pi, tol)
     return F if F is not None else _balance_sinkhorn(W, pi, tol, max_iter)
@@ -596,6 +597,9 @@ def _balance_sinkhorn(W: np.ndarray, pi: np.ndarray, tol: float, max_iter: int) 
                 break
             prev = err
     return u[:, None] * W * v[None, :]
+
+
+ROUNDING_FLOOR = 1e-12  # relative row-sum error that counts as rounding for Newton
 
 
 def _balance_newton(W: np.ndarray, pi: np.ndarray, tol: float, max_steps: int = 100):
@@ -629,7 +633,11 @@ def _balance_newton(W: np.ndarray, pi: np.ndarray, tol: float, max_steps: int = 
 
     a = logpi - np.log(np.bincount(r, w, minlength=n))
     b = column_exact(a)
-    prev = np.inf
+    best = (np.inf, a, b)
+
+    def scaled(a, b):
+        return np.exp(a)[:, None] * W * np.exp(b)[None, :]
+
     with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
         for _ in range(max_steps):
             f = w * np.exp(a[r] + b[c])
@@ -637,10 +645,14 @@ def _balance_newton(W: np.ndarray, pi: np.ndarray, tol: float, max_steps: int = 
             err = np.abs(rows / pi - 1).max()  # b is column-exact here
             if not np.isfinite(err):
                 return None
-            if err <= tol or (err <= 1e-13 and err >= prev):
-                u, v = np.exp(a), np.exp(b)
-                return u[:, None] * W * v[None, :]
-            prev = err
+            if err <= tol:
+                return scaled(a, b)
+            # at rounding level: the step did not cut the best error by a tenth (Newton's
+            # steps square it, or halve it on the way to a limit); the best iterate
+            if err > 0.9 * best[0] and best[0] <= ROUNDING_FLOOR:
+                return scaled(*best[1:])
+            if err < best[0]:
+                best = (err, a, b)
             cols = np.bincount(c, f, minlength=n)
             g = np.concatenate([rows - pi, cols - pi])[:-1]
             # δ on the diagonal: a support whose pieces are joined by vanishing flows (or
@@ -663,4 +675,4 @@ def _balance_newton(W: np.ndarray, pi: np.ndarray, tol: float, max_steps: int = 
                         return None
             a = a + t * da
             b = column_exact(a)
-    return None
+    return scaled(*best[1:]) if best[0] <= ROUNDING_FLOOR else None
