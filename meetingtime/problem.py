@@ -568,8 +568,8 @@ def balance_flows(W: np.ndarray, pi: np.ndarray, tol: float = 1e-15,
     found by Newton's method on the sparse support (:func:`_balance_newton`; its Hessian
     ``[[diag(F 1), F], [F^T, diag(F^T 1)]]`` is a bipartite graph's, solved by sparse LU,
     a few steps where Sinkhorn–Knopp takes thousands on a grid) and, where Newton does not
-    converge (no balancing on this support, a disconnected support), by Sinkhorn–Knopp
-    for at most ``max_iter`` steps.  Column sums are exact on return; the row sums are
+    converge (no balancing on this support, not even in the limit), by Sinkhorn–Knopp for
+    at most ``max_iter`` steps.  Column sums are exact on return; the row sums are
     within ``tol`` (relative), or at rounding level (``tol`` may lie below what floating
     point attains: for Newton below ``ROUNDING_FLOOR`` and no longer falling, for
     Sinkhorn below ``1e-13`` and no longer decreasing)."""
