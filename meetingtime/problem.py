@@ -26,6 +26,7 @@ from .chains import chain_structure, check_distribution, validate_chain
 from .errors import (
     DimensionMismatchError,
     InvalidChainError,
+    InvalidDistributionError,
     InvalidOptionError,
     MeetingTimeError,
     SolverError,
@@ -572,8 +573,32 @@ def balance_flows(W: np.ndarray, pi: np.ndarray, tol: float = 1e-15,
     at most ``max_iter`` steps.  Column sums are exact on return; the row sums are
     within ``tol`` (relative), or at rounding level (``tol`` may lie below what floating
     point attains: for Newton below ``ROUNDING_FLOOR`` and no longer falling, for
-    Sinkhorn below ``1e-13`` and no longer decreasing)."""
+    Sinkhorn below ``1e-13`` and no longer decreasing).
+
+    Raises
+    ------
+    DimensionMismatchError
+        If ``W`` is not ``n x n`` for the ``n`` entries of ``pi``.
+    InvalidChainError
+        If ``W`` has a negative or non-finite entry, or a row or column with no positive one.
+    InvalidDistributionError
+        If ``pi`` has an entry that is not positive and finite (a zero row sum cannot be
+        scaled to).
+    """
     W = np.asarray(W, dtype=float)
+    pi = np.asarray(pi, dtype=float)
+    n = pi.size
+    if pi.ndim != 1 or W.shape != (n, n):
+        raise DimensionMismatchError(f"balance_flows: W has shape {W.shape}, pi {pi.shape}; "
+                                     f"W must be n x n for the n entries of pi")
+    if not (np.isfinite(pi).all() and (pi > 0).all()):
+        raise InvalidDistributionError("balance_flows: pi must be positive and finite")
+    if not np.isfinite(W).all() or (W < 0).any():
+        raise InvalidChainError("balance_flows: W must be nonnegative and finite")
+    support = W > 0
+    if not (support.any(1).all() and support.any(0).all()):
+        raise InvalidChainError("balance_flows: a row or column of W has no positive entry, "
+                                "so its sum cannot be scaled to pi")
     F = _balance_newton(W, pi, tol)
     return F if F is not None else _balance_sinkhorn(W, pi, tol, max_iter)
 
@@ -608,13 +633,9 @@ def _balance_newton(W: np.ndarray, pi: np.ndarray, tol: float, max_steps: int = 
     ``F`` unchanged).  ``None`` if the support or the iteration rules it out."""
     from scipy.sparse.linalg import splu
 
-    n = pi.size
-    if W.shape != (n, n) or (W < 0).any() or (pi <= 0).any():
-        return None
+    n = pi.size  # (W and pi checked by balance_flows)
     r, c = np.nonzero(W)
     w = W[r, c]
-    if np.bincount(r, minlength=n).min() == 0 or np.bincount(c, minlength=n).min() == 0:
-        return None
     logpi = np.log(pi)
     delta = 1e-13 * float(pi.max())
     # the Hessian's pattern without the gauge's row and column: [[diag, F], [F^T, diag]]
