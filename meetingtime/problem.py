@@ -33,7 +33,7 @@ from .errors import (
 )
 from .finiteness import finite_pairs
 from .graphs import as_adjacency
-from .linsolve.stein import spectral_basis
+from .linsolve.stein import evader_kernel, spectral_basis
 from .meeting import (
     AUTO_SPARSE_FALLBACK_N,
     MeetingTimes,
@@ -46,6 +46,8 @@ from .meeting import (
 )
 
 __all__ = ["EvalCounters", "PursuerProblem", "Verification", "balance_flows"]
+
+KERNEL_MIN_N = 100  # smallest n whose evaluations use the evader kernel (eval_kernel)
 
 
 @dataclass
@@ -114,6 +116,12 @@ class PursuerProblem:
         to 1e-8, and 14–19 % less time per 20 x 20 local solve than the solver's own
         ``1e-12`` (``bench/results/eval_rtol_20x20/ab.md``).  :meth:`verify` recomputes
         the objective with the core evaluator at its own default, whatever this is.
+    eval_kernel : bool
+        From ``n = KERNEL_MIN_N`` up, precondition the capacitance GMRES of the
+        evaluations by each pursuer's approximate capacitance matrix, built from the
+        evader's low-rank :class:`~meetingtime.linsolve.stein.EvaderKernel` (computed once
+        per problem); ``False`` for the unpreconditioned GMRES.  The answers agree to the
+        solve tolerance either way.
     """
 
     adjacency: np.ndarray
@@ -124,6 +132,7 @@ class PursuerProblem:
     name: str = ""
     strict: bool = True
     eval_rtol: float = 1e-10
+    eval_kernel: bool = True
     counters: EvalCounters = field(default_factory=EvalCounters, repr=False)
 
     def __post_init__(self):
@@ -144,6 +153,7 @@ class PursuerProblem:
         self.rows, self.cols = np.nonzero(self.adjacency)
         self._W = np.outer(self.pi_p, self.pi_e)
         self._basis_e = spectral_basis(self.P_e) if n > 10 else None
+        self._kernel_e = None  # evader_kernel(self._basis_e), built on first use
         self._cache: tuple | None = None
         self._finite_cache: tuple | None = None
         self._all_finite_support: np.ndarray | None = None  # a support known to meet surely
@@ -240,6 +250,9 @@ class PursuerProblem:
         opts["rtol"] = self.eval_rtol  # (ignored by the direct methods)
         if self._cap_pre is not None:
             opts["capacitance_preconditioner"] = self._cap_pre
+        kernel = self._evader_kernel()
+        if kernel is not None:
+            opts["kernel_e"] = kernel
         if not np.all(np.isfinite(x)):
             raise MeetingTimeError("x has NaN or infinite entries")
         if not np.all(x >= -1e-12):
@@ -258,6 +271,15 @@ class PursuerProblem:
             # an infeasible iterate (rows not summing to 1) defeats the fast path: direct LU
             self._cache = self._evaluate(P, x, None, finite, {}, "sparse", need_grad)
         return self._cache
+
+    def _evader_kernel(self):
+        """The evader's :class:`~meetingtime.linsolve.stein.EvaderKernel` (``None`` below
+        ``KERNEL_MIN_N``, with ``eval_kernel=False``, or where it does not apply)."""
+        if not self.eval_kernel or self.n < KERNEL_MIN_N or self._basis_e is None:
+            return None
+        if self._kernel_e is None:
+            self._kernel_e = evader_kernel(self._basis_e) or False
+        return self._kernel_e or None
 
     def _finite(self, P: np.ndarray) -> np.ndarray:
         """:func:`finite_pairs` depends on the supports only: reuse it while the pursuer's

@@ -8,6 +8,7 @@ import pytest
 import scipy.sparse as sp
 from conftest import chain_pairs, random_chain
 from hypothesis import given
+from hypothesis import strategies as st
 
 import meetingtime as mt
 from meetingtime import graphs
@@ -251,6 +252,112 @@ def test_capacitance_preconditioner_from_another_chain_changes_iterations_not_an
         assert s.stats.iterations < plain.stats.iterations
         if most is not None:
             assert s.stats.iterations <= most
+
+
+def _exact_capacitance(pre, n):
+    """``K[:, k] = diag G~^{-1}(P Diag(e_k) Q^T)``: ``n`` applications, the definition."""
+    return np.column_stack([pre.diag_inverse_of_sandwich_diag(np.eye(n)[k]) for k in range(n)])
+
+
+@given(st.integers(12, 40), st.sampled_from(["dense", "sparse", "reversible", "lazy_tour"]),
+       st.integers(0, 2**16))
+def test_evader_kernel_capacitance_approaches_the_exact_matrix(n, kind, seed):
+    """``EvaderKernel``: ``K ≈ Σ_t (V diag(c_t) V^{-1}) ∘ B_t (+ the unit column)`` against
+    ``K`` built column by column, for pursuers in real form (complex pairs), with a real
+    spectrum and reversible, against a reversible evader: the error falls with the kernel's
+    tolerance (1e-4 -> 1e-12), so the formula is exact in the limit and not merely close."""
+    from meetingtime.linsolve.stein import SteinPreconditioner, evader_kernel, spectral_basis
+
+    rng = np.random.default_rng(seed)
+    Q = random_chain(rng, n, "reversible")
+    P = random_chain(rng, n, kind)
+    bq = spectral_basis(Q)
+    assert bq.kind == "symmetric"
+    pre = SteinPreconditioner(P, Q, basis_e=bq)
+    if pre.kind not in ("symmetric", "eig") or not pre._real:
+        return  # (a pursuer with no eigenbasis: the half-Schur form, no kernel)
+    K = _exact_capacitance(pre, n)
+    scale = np.abs(K).max()
+    errors = []
+    for tol in (1e-4, 1e-12):
+        ker = evader_kernel(bq, tol=tol)
+        assert ker is not None and ker.rank <= n - 1
+        assert np.all(np.diff(ker.singular_values) <= 0)
+        np.testing.assert_allclose(ker.G.T @ ker.G, np.eye(ker.rank), atol=1e-12)
+        assert not ker.G[ker.unit].any()
+        Kt = pre.capacitance_approximation(ker)
+        errors.append(np.abs(Kt - K).max() / scale)
+    assert errors[1] <= 1e-9
+    assert errors[1] <= errors[0] or errors[0] <= 1e-9
+
+
+def test_evader_kernel_applies_only_where_its_formula_holds():
+    """``None`` for no basis, an evader with complex eigenvalues, several unit eigenvalues
+    (the fast evader ``P_e = I``), a ``B`` over ``max_bytes``; and a preconditioner built
+    on another basis object declines the kernel instead of using the wrong ``W``."""
+    from meetingtime.linsolve.stein import SteinPreconditioner, evader_kernel, spectral_basis
+
+    rng = np.random.default_rng(5)
+    n = 15
+    Q = random_chain(rng, n, "reversible")
+    bq = spectral_basis(Q)
+    assert evader_kernel(None) is None
+    assert evader_kernel(spectral_basis(np.eye(n))) is None
+    tour = spectral_basis(random_chain(rng, n, "lazy_tour"))
+    assert tour.swap is not None and evader_kernel(tour) is None
+    assert evader_kernel(bq, max_bytes=0) is None
+    ker = evader_kernel(bq)
+    P = random_chain(rng, n, "dense")
+    assert SteinPreconditioner(P, Q, basis_e=spectral_basis(Q)) \
+        .capacitance_approximation(ker) is None
+    assert SteinPreconditioner(P, Q, basis_e=bq).capacitance_approximation(ker) is not None
+
+
+@pytest.mark.parametrize("kind", ["dense", "reversible"])
+def test_kernel_preconditioner_changes_iterations_not_answers(kind):
+    """``KrylovSystem(kernel_e=...)``: the LU of this chain's approximate capacitance matrix
+    preconditions the capacitance GMRES; forward and adjoint solutions as without it, in
+    at most two GMRES steps per call where the plain one takes many more."""
+    from meetingtime.linsolve.krylov import KrylovSystem
+    from meetingtime.linsolve.stein import evader_kernel, spectral_basis
+
+    rng = np.random.default_rng(3)
+    n = 30
+    P_e = random_chain(rng, n, "reversible")
+    P = random_chain(rng, n, kind)
+    bq = spectral_basis(P_e)
+    finite = np.ones((n, n), bool)
+    C = rng.random((n, n))
+    plain = KrylovSystem(P, P_e, finite, basis_e=bq)
+    X, L = plain.solve(C), plain.solve_adjoint(C)
+    s = KrylovSystem(P, P_e, finite, basis_e=bq, kernel_e=evader_kernel(bq))
+    assert any(note.startswith("kernel rank") for note in s.stats.notes)
+    np.testing.assert_allclose(s.solve(C), X, rtol=1e-10, atol=1e-10 * np.abs(X).max())
+    np.testing.assert_allclose(s.solve_adjoint(C), L, rtol=1e-10, atol=1e-10 * np.abs(L).max())
+    assert s.stats.iterations <= 4 < plain.stats.iterations
+
+
+def test_problem_eval_kernel_gives_the_same_objective_and_gradient():
+    """``PursuerProblem(eval_kernel=True)`` (the default, from ``n = KERNEL_MIN_N``) and
+    ``False``: the same ``F`` and ``∇F`` to the evaluation tolerance; the sparse LU agrees."""
+    from meetingtime.linsolve.stein import EvaderKernel
+    from meetingtime.problem import KERNEL_MIN_N
+
+    A = graphs.grid(10, 10)
+    assert A.shape[0] >= KERNEL_MIN_N
+    P_e = mt.random_walk(A)
+    pi = mt.stationary_distribution(P_e)
+    on = mt.PursuerProblem(A, P_e, pi, pi)
+    off = mt.PursuerProblem(A, P_e, pi, pi, eval_kernel=False)
+    for seed in (0, 1):
+        x = on.random_feasible(seed)
+        f1, g1 = on.value_and_gradient(x)
+        f0, g0 = off.value_and_gradient(x)
+        assert isinstance(on._kernel_e, EvaderKernel) and off._kernel_e is None
+        assert f1 == pytest.approx(f0, rel=1e-10)
+        np.testing.assert_allclose(g1, g0, rtol=1e-8, atol=1e-8 * np.abs(g0).max())
+        assert f1 == pytest.approx(mt.mean_meeting_time(on.to_matrix(x), P_e, pi, pi,
+                                                        method="sparse"), rel=1e-9)
 
 
 def assert_deflated_stein_operator(pre, P, Q, rng, atol: float) -> None:

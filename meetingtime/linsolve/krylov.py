@@ -74,6 +74,7 @@ class KrylovSystem(MeetingSystem):
         basis_p=None,
         basis_e=None,
         capacitance_preconditioner=None,
+        kernel_e=None,
     ):
         super().__init__(_as_operator(P_p), _as_operator(P_e), finite)
         t = time.perf_counter()
@@ -104,6 +105,13 @@ class KrylovSystem(MeetingSystem):
                     and self.pre.n_deflated == 1):
                 self._cap = (_left_unit_vector(P_p), _left_unit_vector(P_e))
                 self.stats.notes.append("capacitance")
+                Kd = None if kernel_e is None else self.pre.capacitance_approximation(kernel_e)
+                if Kd is not None:
+                    # this chain's capacitance matrix to the kernel's accuracy: its LU
+                    # preconditions the capacitance GMRES (one or two steps instead of
+                    # about 17 at n = 400), better than an earlier chain's exact one
+                    self._cap_pre = self._bordered_lu(Kd)
+                    self.stats.notes.append(f"kernel rank {kernel_e.rank}")
             elif (self.all_finite and self._direct_ok and self.pre.kind in ("symmetric", "eig")
                   and self.pre.n_deflated > 1):
                 self._cap_classes = _unit_eigenvectors(self.pre, P_e)
@@ -236,21 +244,26 @@ class KrylovSystem(MeetingSystem):
         ``K``, whose column ``k`` is ``diag G~^{-1}(P Diag(e_k) Q^T)``: ``n`` applications,
         unless ``Kd`` is given)."""
         if getattr(self, "_cap_lu", None) is None:
-            pre, (pi_p, pi_e) = self.pre, self._cap
-            n, w = self.n, pi_p * pi_e
-            sw, sn = np.linalg.norm(w), np.sqrt(n)
+            n = self.n
             if Kd is None:
                 Kd = np.empty((n, n))
                 for k in range(n):
                     e = np.zeros(n)
                     e[k] = 1.0
-                    Kd[:, k] = pre.diag_inverse_of_sandwich_diag(e)
-            Bm = np.zeros((n + 1, n + 1))
-            Bm[:n, :n] = np.eye(n) + Kd
-            Bm[:n, n] = -1.0 / sn
-            Bm[n, :n] = w / sw
-            self._cap_lu = sla.lu_factor(Bm)
+                    Kd[:, k] = self.pre.diag_inverse_of_sandwich_diag(e)
+            self._cap_lu = self._bordered_lu(Kd)
         return self._cap_lu
+
+    def _bordered_lu(self, Kd: np.ndarray):
+        """LU factors of ``[[I + K, -1/sqrt(n)], [w^T/||w||, 0]]``, ``w = π_p ⊙ π_e`` (the
+        scaled bordered capacitance matrix of :meth:`_cap_forward`)."""
+        pi_p, pi_e = self._cap
+        n, w = self.n, pi_p * pi_e
+        Bm = np.zeros((n + 1, n + 1))
+        Bm[:n, :n] = np.eye(n) + Kd
+        Bm[:n, n] = -1.0 / np.sqrt(n)
+        Bm[n, :n] = w / np.linalg.norm(w)
+        return sla.lu_factor(Bm, check_finite=False)
 
     @property
     def has_rank_one_contractions(self) -> bool:

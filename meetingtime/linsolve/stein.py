@@ -43,8 +43,8 @@ import scipy.sparse as sp
 
 from ..chains import chain_structure, is_reversible, stationary_distributions
 
-__all__ = ["HalfSchurStein", "PairMultiplier", "SpectralBasis", "SteinPreconditioner",
-           "spectral_basis"]
+__all__ = ["EvaderKernel", "HalfSchurStein", "PairMultiplier", "SpectralBasis",
+           "SteinPreconditioner", "evader_kernel", "spectral_basis"]
 
 UNIT_TOL = 1e-8
 EIG_RECON_TOL = 1e-9
@@ -214,6 +214,83 @@ def spectral_basis(P, kind: str = "auto") -> SpectralBasis | None:
     return None
 
 
+@dataclass(frozen=True)
+class EvaderKernel:
+    r"""A low-rank form, fixed by the evader, of the capacitance matrix's multiplier.
+
+    The capacitance matrix of the meeting-time system (:mod:`meetingtime.linsolve.krylov`)
+    is ``K[i, k] = Σ_{a,b} V[i,a] W[i,b] Rt[a,b] V^{-1}[a,k] W^{-1}[b,k]`` with
+    ``Rt[a, b] = h(λ_a μ_b)``, ``h(z) = z / (1 - z)`` (``λ`` the pursuer's eigenvalues,
+    ``μ`` the evader's).  For every ``|λ| <= 1`` the row ``b ↦ h(λ μ_b)`` over the evader's
+    eigenvalues ``μ_b ≠ 1`` lies, to relative accuracy ``tol``, in the span of the ``r``
+    orthonormal columns of ``G``: ``h(λ_a μ_b) = Σ_t c_t(λ_a) G[b, t]`` with
+    ``c(λ_a) = Rt[a, :] G``.  Hence
+
+        K ≈ Σ_t (V diag(c_t) V^{-1}) ∘ B_t + (V diag(Rt[:, u]) V^{-1}) ∘ (w_u ŵ_u^T),
+        B_t = W diag(G[:, t]) W^{-1},
+
+    the evader's unit eigenvalue's column ``u`` (where ``h`` has its pole at ``λ = 1``, the
+    pair deflated) taken exactly.  The ``B_t`` are the evader's, built once; each pursuer
+    costs ``r + 1`` matrix products, against two per application of ``K`` in GMRES.
+
+    ``G`` comes from the SVD of ``h(λ_s μ_b)`` sampled on the unit circle (clustered near
+    ``λ = 1``, where the rows vary fastest): for fixed ``μ`` the error of the projection is
+    analytic in ``λ`` on ``|λ| < 1 / max|μ_b|`` (``b ≠ u``), so its maximum over the disk is
+    on the circle.  At the 20 x 20 grid's RW evader (``μ_2 = 0.9948``) ``r`` is 21 for
+    ``tol = 1e-6`` and 39 for ``1e-12``.
+    """
+
+    G: np.ndarray            # (n, r), orthonormal columns, row `unit` zero
+    B: np.ndarray            # (r, n, n)
+    unit: int                # the evader's unit eigenvalue's index
+    B_unit: np.ndarray       # (n, n): outer(W[:, unit], W^{-1}[unit, :])
+    singular_values: np.ndarray
+    basis: SpectralBasis     # the evader's basis these were built from
+
+    @property
+    def rank(self) -> int:
+        return self.G.shape[1]
+
+
+KERNEL_TOL = 1e-6
+KERNEL_MAX_BYTES = 2**28
+
+
+def _circle_samples(m: int = 2048, clustered: int = 256) -> np.ndarray:
+    """Points of the unit circle: ``m`` equally spaced, and ``2 clustered`` more at angles
+    ``±10^-6 .. ±0.3`` (geometric) around ``λ = 1``."""
+    t = np.geomspace(1e-6, 0.3, clustered)
+    theta = np.concatenate([np.linspace(0, 2 * np.pi, m, endpoint=False), t, -t])
+    return np.exp(1j * theta)
+
+
+def evader_kernel(basis: SpectralBasis | None, tol: float = KERNEL_TOL,
+                  max_bytes: int = KERNEL_MAX_BYTES) -> EvaderKernel | None:
+    """The :class:`EvaderKernel` of an evader's basis, or ``None`` where it does not apply:
+    no basis, a basis that is not real (complex eigenvalues), not exactly one unit
+    eigenvalue, or ``B`` larger than ``max_bytes``."""
+    if basis is None or basis.swap is not None or np.iscomplexobj(basis.V) \
+            or np.iscomplexobj(basis.lam):
+        return None
+    mu = np.asarray(basis.lam, float)
+    units = np.flatnonzero(np.abs(mu - 1.0) < UNIT_TOL)
+    if units.size != 1:
+        return None
+    u, n = int(units[0]), mu.size
+    lam = _circle_samples()
+    z = np.outer(lam, np.where(np.arange(n) == u, 0.0, mu))
+    S = z / (1.0 - z)
+    _, s, Vt = np.linalg.svd(np.vstack([S.real, S.imag]), full_matrices=False)
+    r = int(np.sum(s > tol * s[0]))
+    if r * n * n * 8 > max_bytes:
+        return None
+    G = Vt[:r].T.copy()
+    G[u] = 0.0
+    W, Winv = basis.V, basis.Vinv
+    B = np.stack([(W * G[:, t]) @ Winv for t in range(r)])
+    return EvaderKernel(G, B, u, np.outer(W[:, u], Winv[u]), s, basis)
+
+
 class SteinPreconditioner:
     """Apply ``G^{-1}`` (and ``G``, and the adjoints) of the deflated Stein operator.
 
@@ -236,6 +313,7 @@ class SteinPreconditioner:
                  unit_tol: float = UNIT_TOL):
         P, Q = _dense(P_p), _dense(P_e)
         bp = bq = None
+        self._basis_q = None  # the evader's basis in use (EvaderKernel checks it)
         if kind != "schur":
             bp = basis_p if basis_p is not None else spectral_basis(P, kind)
             bq = basis_e if basis_e is not None else spectral_basis(Q, kind)
@@ -243,6 +321,7 @@ class SteinPreconditioner:
             self.kind = "symmetric" if bp.kind == bq.kind == "symmetric" else "eig"
             if bp.swap is not None and bq.swap is not None:
                 bp, bq = bp.complex_form(), bq.complex_form()  # no real form for both
+            self._basis_q = bq
             lam, self.V, self.Vinv = bp.lam, bp.V, bp.Vinv
             mu, self.W, self.Winv = bq.lam, bq.V, bq.Vinv
             R = 1.0 - np.outer(lam, mu)
@@ -307,6 +386,47 @@ class SteinPreconditioner:
             return np.einsum("ib,bi->i", self._P.T @ Lam, self._Q)
         Z = self.mul_Rt((self.V.T * e) @ self.W, transpose=True)
         return self._out(np.einsum("ib,bi->i", self.Vinv.T @ Z, self.Winv))
+
+    def capacitance_approximation(self, kernel: EvaderKernel,
+                                  chunk: int = 8) -> np.ndarray | None:
+        """``K ≈ Σ_t (V diag(c_t) V^{-1}) ∘ B_t + (V diag(Rt[:, u]) V^{-1}) ∘ B_u`` with
+        ``c = Rt G`` (:class:`EvaderKernel`), the capacitance matrix ``K d = diag G~^{-1}(P
+        Diag(d) Q^T)`` to the kernel's accuracy; ``None`` where the kernel does not apply
+        (not this evader basis, or complex coordinates).  In the pursuer's real form the
+        multiplier is ``Fr ⊙ Y + Fi ⊙ Y[swap]`` (:class:`PairMultiplier`), so
+        ``V diag(c_t) V^{-1}`` becomes ``(V diag(cr_t) + V[:, swap] diag(ci_t[swap])) V^{-1}``
+        with ``cr = Fr G``, ``ci = Fi G`` (``swap`` is an involution); ``chunk`` terms per
+        product."""
+        if self.kind not in ("symmetric", "eig") or not self._real \
+                or self._basis_q is not kernel.basis:
+            return None
+        m = self.mul_Rt
+        if m.axis is None:
+            Fr, Fi, swap = m.F, None, None
+        elif m.axis == -2:
+            Fr, Fi, swap = m.Fr, m.Fi, m.swap
+        else:
+            return None
+        V, Vinv, n = self.V, self.Vinv, self.V.shape[0]
+        Vs = V[:, swap] if swap is not None else None
+
+        def left(cr, ci):  # V diag(c_t) + V[:, swap] diag(ci_t[swap]), stacked over t
+            out = cr.T[:, None, :] * V[None]
+            if ci is not None:
+                out += ci[swap].T[:, None, :] * Vs[None]
+            return out
+
+        u = kernel.unit
+        K = (left(Fr[:, u:u + 1], None if Fi is None else Fi[:, u:u + 1])[0] @ Vinv) \
+            * kernel.B_unit
+        Cr = Fr @ kernel.G
+        Ci = None if Fi is None else Fi @ kernel.G
+        for t0 in range(0, kernel.rank, chunk):
+            sl = slice(t0, min(kernel.rank, t0 + chunk))
+            L = left(Cr[:, sl], None if Ci is None else Ci[:, sl])
+            A = (L.reshape(-1, n) @ Vinv).reshape(L.shape)
+            K += np.einsum("tik,tik->ik", A, kernel.B[sl])
+        return K
 
     # --- spectral coordinates ----------------------------------------------------------
     def _out(self, Y):
