@@ -280,7 +280,7 @@ def test_evader_kernel_capacitance_approaches_the_exact_matrix(n, kind, seed):
     scale = np.abs(K).max()
     errors = []
     for tol in (1e-4, 1e-12):
-        ker = evader_kernel(bq, tol=tol)
+        ker = evader_kernel(bq, tol=tol, dtype=np.float64)
         assert ker is not None and ker.rank <= n - 1
         assert np.all(np.diff(ker.singular_values) <= 0)
         np.testing.assert_allclose(ker.G.T @ ker.G, np.eye(ker.rank), atol=1e-12)
@@ -289,6 +289,8 @@ def test_evader_kernel_capacitance_approaches_the_exact_matrix(n, kind, seed):
         errors.append(np.abs(Kt - K).max() / scale)
     assert errors[1] <= 1e-9
     assert errors[1] <= errors[0] or errors[0] <= 1e-9
+    single = pre.capacitance_approximation(evader_kernel(bq))  # the default, a preconditioner
+    assert np.abs(single - K).max() <= 1e-4 * scale
 
 
 def test_evader_kernel_applies_only_where_its_formula_holds():

@@ -107,10 +107,14 @@ class KrylovSystem(MeetingSystem):
                 self.stats.notes.append("capacitance")
                 Kd = None if kernel_e is None else self.pre.capacitance_approximation(kernel_e)
                 if Kd is not None:
-                    # this chain's capacitance matrix to the kernel's accuracy: its LU
+                    # this chain's capacitance matrix to the kernel's accuracy: its inverse
                     # preconditions the capacitance GMRES (one or two steps instead of
-                    # about 17 at n = 400), better than an earlier chain's exact one
-                    self._cap_pre = self._bordered_lu(Kd)
+                    # about 17 at n = 400), better than an earlier chain's exact LU.  An
+                    # explicit inverse by NumPy's LAPACK, not SciPy's LU: NumPy and SciPy
+                    # wheels each bundle an OpenBLAS, and with two BLAS threads on two
+                    # cores a SciPy factorisation right after NumPy's products waits for
+                    # NumPy's spinning threads (a 401 x 401 LU took 43 ms instead of 2)
+                    self._cap_pre = np.linalg.inv(self._bordered_matrix(Kd))
                     self.stats.notes.append(f"kernel rank {kernel_e.rank}")
             elif (self.all_finite and self._direct_ok and self.pre.kind in ("symmetric", "eig")
                   and self.pre.n_deflated > 1):
@@ -124,7 +128,18 @@ class KrylovSystem(MeetingSystem):
         m = rhs.size
         pre = None
         cap = self._cap_pre
-        if cap is not None and cap[0].shape == (m, m):
+        if isinstance(cap, np.ndarray) and cap.shape == (m, m):  # an explicit inverse
+            if adjoint:
+                def pre(v):
+                    v = np.array(v, float)
+                    v[-1] = -v[-1]
+                    out = v @ cap
+                    out[-1] = -out[-1]
+                    return out
+            else:
+                def pre(v):
+                    return cap @ v
+        elif cap is not None and not isinstance(cap, np.ndarray) and cap[0].shape == (m, m):
             if adjoint:  # the adjoint bordered matrix is D B^T D, D = diag(1, ..., 1, -1)
                 def pre(v):
                     v = np.array(v, float)
@@ -251,19 +266,19 @@ class KrylovSystem(MeetingSystem):
                     e = np.zeros(n)
                     e[k] = 1.0
                     Kd[:, k] = self.pre.diag_inverse_of_sandwich_diag(e)
-            self._cap_lu = self._bordered_lu(Kd)
+            self._cap_lu = sla.lu_factor(self._bordered_matrix(Kd))
         return self._cap_lu
 
-    def _bordered_lu(self, Kd: np.ndarray):
-        """LU factors of ``[[I + K, -1/sqrt(n)], [w^T/||w||, 0]]``, ``w = π_p ⊙ π_e`` (the
-        scaled bordered capacitance matrix of :meth:`_cap_forward`)."""
+    def _bordered_matrix(self, Kd: np.ndarray) -> np.ndarray:
+        """``[[I + K, -1/sqrt(n)], [w^T/||w||, 0]]``, ``w = π_p ⊙ π_e``: the scaled bordered
+        capacitance matrix of :meth:`_cap_forward`."""
         pi_p, pi_e = self._cap
         n, w = self.n, pi_p * pi_e
         Bm = np.zeros((n + 1, n + 1))
         Bm[:n, :n] = np.eye(n) + Kd
         Bm[:n, n] = -1.0 / np.sqrt(n)
         Bm[n, :n] = w / np.linalg.norm(w)
-        return sla.lu_factor(Bm, check_finite=False)
+        return Bm
 
     @property
     def has_rank_one_contractions(self) -> bool:

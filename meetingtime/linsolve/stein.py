@@ -241,7 +241,7 @@ class EvaderKernel:
     """
 
     G: np.ndarray            # (n, r), orthonormal columns, row `unit` zero
-    B: np.ndarray            # (r, n, n)
+    B: np.ndarray            # (r, n, n), in the working precision (single by default)
     unit: int                # the evader's unit eigenvalue's index
     B_unit: np.ndarray       # (n, n): outer(W[:, unit], W^{-1}[unit, :])
     singular_values: np.ndarray
@@ -265,10 +265,13 @@ def _circle_samples(m: int = 2048, clustered: int = 256) -> np.ndarray:
 
 
 def evader_kernel(basis: SpectralBasis | None, tol: float = KERNEL_TOL,
-                  max_bytes: int = KERNEL_MAX_BYTES) -> EvaderKernel | None:
+                  max_bytes: int = KERNEL_MAX_BYTES,
+                  dtype=np.float32) -> EvaderKernel | None:
     """The :class:`EvaderKernel` of an evader's basis, or ``None`` where it does not apply:
     no basis, a basis that is not real (complex eigenvalues), not exactly one unit
-    eigenvalue, or ``B`` larger than ``max_bytes``."""
+    eigenvalue, or ``B`` larger than ``max_bytes``.  ``dtype`` is the precision of ``B``
+    and of the products of :meth:`SteinPreconditioner.capacitance_approximation`: single
+    by default (a preconditioner), ``np.float64`` to check the formula to rounding."""
     if basis is None or basis.swap is not None or np.iscomplexobj(basis.V) \
             or np.iscomplexobj(basis.lam):
         return None
@@ -282,12 +285,12 @@ def evader_kernel(basis: SpectralBasis | None, tol: float = KERNEL_TOL,
     S = z / (1.0 - z)
     _, s, Vt = np.linalg.svd(np.vstack([S.real, S.imag]), full_matrices=False)
     r = int(np.sum(s > tol * s[0]))
-    if r * n * n * 8 > max_bytes:
+    if r * n * n * np.dtype(dtype).itemsize > max_bytes:
         return None
     G = Vt[:r].T.copy()
     G[u] = 0.0
     W, Winv = basis.V, basis.Vinv
-    B = np.stack([(W * G[:, t]) @ Winv for t in range(r)])
+    B = np.stack([(W * G[:, t]) @ Winv for t in range(r)]).astype(dtype)
     return EvaderKernel(G, B, u, np.outer(W[:, u], Winv[u]), s, basis)
 
 
@@ -396,7 +399,9 @@ class SteinPreconditioner:
         multiplier is ``Fr ⊙ Y + Fi ⊙ Y[swap]`` (:class:`PairMultiplier`), so
         ``V diag(c_t) V^{-1}`` becomes ``(V diag(cr_t) + V[:, swap] diag(ci_t[swap])) V^{-1}``
         with ``cr = Fr G``, ``ci = Fi G`` (``swap`` is an involution); ``chunk`` terms per
-        product."""
+        product.  The terms in the kernel's precision, single by default (half the time of
+        the products and of the memory traffic; a preconditioner needs no more: at 20 x 20
+        the error of ``I + K`` stays below 1e-6 relative, that of the kernel itself)."""
         if self.kind not in ("symmetric", "eig") or not self._real \
                 or self._basis_q is not kernel.basis:
             return None
@@ -407,13 +412,14 @@ class SteinPreconditioner:
             Fr, Fi, swap = m.Fr, m.Fi, m.swap
         else:
             return None
-        V, Vinv, n = self.V, self.Vinv, self.V.shape[0]
+        f32 = kernel.B.dtype
+        V, Vinv, n = self.V.astype(f32), self.Vinv.astype(f32), self.V.shape[0]
         Vs = V[:, swap] if swap is not None else None
 
         def left(cr, ci):  # V diag(c_t) + V[:, swap] diag(ci_t[swap]), stacked over t
-            out = cr.T[:, None, :] * V[None]
+            out = cr.T.astype(f32)[:, None, :] * V[None]
             if ci is not None:
-                out += ci[swap].T[:, None, :] * Vs[None]
+                out += ci[swap].T.astype(f32)[:, None, :] * Vs[None]
             return out
 
         u = kernel.unit
