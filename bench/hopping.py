@@ -20,12 +20,15 @@ from __future__ import annotations
 
 import argparse
 import csv
+import hashlib
 import math
 import statistics
 import sys
 from concurrent.futures import ThreadPoolExecutor
 from datetime import UTC, datetime
 from pathlib import Path
+
+import numpy as np
 
 from ._report import (
     add_report_arguments,
@@ -58,7 +61,8 @@ RTOL, RTOL_MID, RTOL_LOOSE = 1e-6, 1e-3, 1e-2  # targets: F* within these (relat
 
 def _job(k: int, method: str, qp_solver: str, alpha, radius: int | None, intensify,
          n_runs: int, index: int, budget: float, polish_gap: float = 0.0,
-         cutoff: tuple[float, float] | None = None, workers: int = 1) -> dict:
+         cutoff: tuple[float, float] | None = None, workers: int = 1,
+         save: str | None = None) -> dict:
     from solvers import design_pursuer, starting_points
     from solvers.cli import build_problem
 
@@ -82,18 +86,22 @@ def _job(k: int, method: str, qp_solver: str, alpha, radius: int | None, intensi
         if f < low:
             traj.append((t, f))
             low = f
+    chain = ""
+    if save and res.verification.feasible:  # the best verified chain, to check or reuse
+        np.savetxt(save, res.P, delimiter=",")
+        chain = Path(save).name
     return {"start": label, "objective": res.objective, "solver_status": res.status,
             "kkt": res.kkt_residual, "feasible": res.verification.feasible,
             "seconds": res.extras["total_seconds"], "hops": sum(s["hops"] for s in starts),
             "accepted": sum(s["accepted"] for s in starts),
             "cut": sum(s["cut"] for s in starts),
-            "trajectory": ";".join(f"{t:.3f}:{f:.10f}" for t, f in traj)}
+            "trajectory": ";".join(f"{t:.3f}:{f:.10f}" for t, f in traj), "chain": chain}
 
 
 CSV_KEYS = ["grid", "method", "qp_solver", "alpha", "radius", "intensify", "polish_gap",
             "cutoff", "workers", "index", "start",
             "status", "solver_status", "feasible", "objective", "kkt", "seconds", "hops",
-            "accepted", "cut", "trajectory", "wall_seconds", "error"]
+            "accepted", "cut", "trajectory", "chain", "wall_seconds", "error"]
 
 
 def portfolio_of(method: str) -> tuple[str, list[dict] | None]:
@@ -221,18 +229,28 @@ def _key(r: dict) -> tuple:
 
 def run_hopping(sides=tuple(BUDGET), n_runs: int = 5, budget: dict | None = None,
                 workers: int = 1, progress: bool = True, checkpoint: Path | None = None,
-                plan=PLAN, done: list[dict] | None = None) -> list[dict]:
+                plan=PLAN, done: list[dict] | None = None,
+                save_chains: Path | None = None) -> list[dict]:
     """One row per (grid, configuration, replicate); ``workers`` runs at a time.  Every row
-    of ``done`` (an earlier run's, same starts and seeds) is kept, and not rerun."""
+    of ``done`` (an earlier run's, same starts and seeds) is kept, and not rerun.  With
+    ``save_chains`` (a folder) each run's best verified chain is written there as CSV,
+    ``{grid}_{configuration hash}_{replicate}.csv``, named in the row's ``chain``."""
     budget = {**BUDGET, **(budget or {})}
     ctx = forkserver_context()
     jobs = [(k, *_conf(c), i) for k in sides for c in plan for i in range(n_runs)]
     kept = {_key(r): r for r in done or []}
     rows: list[dict] = list(kept.values())
 
+    if save_chains is not None:
+        Path(save_chains).mkdir(parents=True, exist_ok=True)
+
     def one(job):
         k, m, q, a, rad, it, g, cut, w, i = job
-        row = run_row(_job, k, m, q, a, rad, it, n_runs, i, budget[k], g, cut, w,
+        save = None
+        if save_chains is not None:
+            tag = hashlib.sha1(repr(job[1:-1]).encode()).hexdigest()[:8]
+            save = str(Path(save_chains) / f"{k}x{k}_{tag}_{i}.csv")
+        row = run_row(_job, k, m, q, a, rad, it, n_runs, i, budget[k], g, cut, w, save,
                       key={"grid": f"{k}x{k}", "method": m, "qp_solver": q, "alpha": a,
                            "radius": "" if rad is None else rad,
                            "intensify": _intensify_cell(it), "polish_gap": g or "",
@@ -537,6 +555,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "independent runs at once in worker processes)")
     p.add_argument("--merge", default=None,
                    help="hopping.csv of an earlier run: its rows are kept, not rerun")
+    p.add_argument("--save-chains", action="store_true",
+                   help="write each run's best verified chain to OUT/chains/ (CSV)")
     add_report_arguments(p, "hopping")
 
 
@@ -556,7 +576,8 @@ def _run(args) -> int:
         args.out.mkdir(parents=True, exist_ok=True)
         rows = run_hopping(sides, args.runs, args.budget, args.workers, not args.quiet,
                            checkpoint=args.out / "hopping.partial.csv", plan=args.plan,
-                           done=load_rows(args.merge) if args.merge else None)
+                           done=load_rows(args.merge) if args.merge else None,
+                           save_chains=args.out / "chains" if args.save_chains else None)
     write_report(rows, args.out, args.runs, args.workers, command=cmd, best=args.best)
     print(f"report: {args.out / 'hopping.md'}")
     return 0

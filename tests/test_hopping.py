@@ -722,3 +722,22 @@ def test_a_cutoff_in_the_bench_plan_label_and_csv(tmp_path):
                       plan=_plan("sqp/daqp:1!0/1e-2"))
     assert got[0]["status"] == "ok" and got[0]["cutoff"] == "0/0.01"
     assert int(got[0]["cut"]) >= 0 and got[0]["feasible"]
+
+
+def test_bench_hopping_saves_each_runs_best_chain_and_it_verifies(tmp_path):
+    """``run_hopping(save_chains=DIR)``: each row names its CSV in ``chain``; the chain read
+    back is feasible and its objective, recomputed by the problem's independent check, is
+    the row's objective (so a reported minimum can be checked and reused)."""
+    from bench.hopping import _plan, run_hopping
+    from solvers.cli import build_problem
+
+    got = run_hopping((4,), n_runs=2, budget={4: 2.0}, progress=False,
+                      plan=_plan("sqp/daqp:1"), save_chains=tmp_path / "chains")
+    assert len(got) == 2 and len({r["chain"] for r in got}) == 2
+    prob = build_problem("grid:4x4", "rw")
+    for row in got:
+        assert row["status"] == "ok" and row["chain"].startswith("4x4_")
+        P = np.loadtxt(tmp_path / "chains" / row["chain"], delimiter=",")
+        check = prob.verify(P)
+        assert check.feasible
+        assert check.objective == pytest.approx(row["objective"], rel=1e-9)

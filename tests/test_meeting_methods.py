@@ -295,7 +295,8 @@ def test_evader_kernel_capacitance_approaches_the_exact_matrix(n, kind, seed):
 
 def test_evader_kernel_applies_only_where_its_formula_holds():
     """``None`` for no basis, an evader with complex eigenvalues, several unit eigenvalues
-    (the fast evader ``P_e = I``), a ``B`` over ``max_bytes``; and a preconditioner built
+    (the fast evader ``P_e = I``), the eigenvalue -1 (a periodic evader, whose ``h(λ μ)``
+    has a pole on the unit circle), a ``B`` over ``max_bytes``; and a preconditioner built
     on another basis object declines the kernel instead of using the wrong ``W``."""
     from meetingtime.linsolve.stein import SteinPreconditioner, evader_kernel, spectral_basis
 
@@ -308,6 +309,9 @@ def test_evader_kernel_applies_only_where_its_formula_holds():
     tour = spectral_basis(random_chain(rng, n, "lazy_tour"))
     assert tour.swap is not None and evader_kernel(tour) is None
     assert evader_kernel(bq, max_bytes=0) is None
+    shift = np.roll(np.eye(12), 1, axis=1)
+    bipartite = spectral_basis((shift + shift.T) / 2)  # the 12-ring's walk: μ = -1
+    assert bipartite.kind == "symmetric" and evader_kernel(bipartite) is None
     ker = evader_kernel(bq)
     P = random_chain(rng, n, "dense")
     assert SteinPreconditioner(P, Q, basis_e=spectral_basis(Q)) \

@@ -269,7 +269,8 @@ def evader_kernel(basis: SpectralBasis | None, tol: float = KERNEL_TOL,
                   dtype=np.float32) -> EvaderKernel | None:
     """The :class:`EvaderKernel` of an evader's basis, or ``None`` where it does not apply:
     no basis, a basis that is not real (complex eigenvalues), not exactly one unit
-    eigenvalue, or ``B`` larger than ``max_bytes``.  ``dtype`` is the precision of ``B``
+    eigenvalue, another eigenvalue of modulus 1 (``-1``: a periodic evader), or ``B``
+    larger than ``max_bytes``.  ``dtype`` is the precision of ``B``
     and of the products of :meth:`SteinPreconditioner.capacitance_approximation`: single
     by default (a preconditioner), ``np.float64`` to check the formula to rounding."""
     if basis is None or basis.swap is not None or np.iscomplexobj(basis.V) \
@@ -280,6 +281,8 @@ def evader_kernel(basis: SpectralBasis | None, tol: float = KERNEL_TOL,
     if units.size != 1:
         return None
     u, n = int(units[0]), mu.size
+    if np.abs(np.delete(mu, u)).max(initial=0.0) >= 1.0 - UNIT_TOL:
+        return None  # a periodic evader (μ = -1): h(λ μ) has a pole on the unit circle
     lam = _circle_samples()
     z = np.outer(lam, np.where(np.arange(n) == u, 0.0, mu))
     S = z / (1.0 - z)
