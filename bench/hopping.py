@@ -88,7 +88,7 @@ def _job(k: int, method: str, qp_solver: str, alpha, radius: int | None, intensi
             low = f
     chain = ""
     if save and res.verification.feasible:  # the best verified chain, to check or reuse
-        np.savetxt(save, res.P, delimiter=",")
+        np.savetxt(save, res.P, delimiter=",", fmt="%.17g")  # (exact; zeros as 0)
         chain = Path(save).name
     return {"start": label, "objective": res.objective, "solver_status": res.status,
             "kkt": res.kkt_residual, "feasible": res.verification.feasible,
