@@ -120,8 +120,9 @@ class PursuerProblem:
         From ``n = KERNEL_MIN_N`` up, precondition the capacitance GMRES of the
         evaluations by each pursuer's approximate capacitance matrix, built from the
         evader's low-rank :class:`~meetingtime.linsolve.stein.EvaderKernel` (computed once
-        per problem); ``False`` for the unpreconditioned GMRES.  The answers agree to the
-        solve tolerance either way.
+        per problem); ``False``: preconditioned only by an earlier exact Hessian's
+        capacitance LU, if there is one.  The answers agree to the solve tolerance
+        either way.
     """
 
     adjacency: np.ndarray

@@ -109,7 +109,7 @@ class KrylovSystem(MeetingSystem):
                 if Kd is not None:
                     # this chain's capacitance matrix to the kernel's accuracy: its inverse
                     # preconditions the capacitance GMRES (one or two steps instead of
-                    # about 17 at n = 400), better than an earlier chain's exact LU.  An
+                    # about 17 in an ad hoc 20 x 20 profile), better than an earlier chain's exact LU.  An
                     # explicit inverse by NumPy's LAPACK, not SciPy's LU: NumPy and SciPy
                     # wheels each bundle an OpenBLAS, and with two BLAS threads on two
                     # cores a SciPy factorisation right after NumPy's products waits for
@@ -139,7 +139,7 @@ class KrylovSystem(MeetingSystem):
             else:
                 def pre(v):
                     return cap @ v
-        elif cap is not None and not isinstance(cap, np.ndarray) and cap[0].shape == (m, m):
+        elif cap is not None and cap[0].shape == (m, m):  # LU factors
             if adjoint:  # the adjoint bordered matrix is D B^T D, D = diag(1, ..., 1, -1)
                 def pre(v):
                     v = np.array(v, float)

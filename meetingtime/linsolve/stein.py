@@ -236,8 +236,8 @@ class EvaderKernel:
     ``G`` comes from the SVD of ``h(λ_s μ_b)`` sampled on the unit circle (clustered near
     ``λ = 1``, where the rows vary fastest): for fixed ``μ`` the error of the projection is
     analytic in ``λ`` on ``|λ| < 1 / max|μ_b|`` (``b ≠ u``), so its maximum over the disk is
-    on the circle.  At the 20 x 20 grid's RW evader (``μ_2 = 0.9948``) ``r`` is 21 for
-    ``tol = 1e-6`` and 39 for ``1e-12``.
+    on the circle.  At the 20 x 20 grid's RW evader (``μ_2 = 0.9948``) ``r`` is 13, 19, 25
+    and 37 for ``tol = 1e-4, 1e-6, 1e-8, 1e-12`` (16 at 10 x 10 for ``1e-6``).
     """
 
     G: np.ndarray            # (n, r), orthonormal columns, row `unit` zero
@@ -415,14 +415,14 @@ class SteinPreconditioner:
             Fr, Fi, swap = m.Fr, m.Fi, m.swap
         else:
             return None
-        f32 = kernel.B.dtype
-        V, Vinv, n = self.V.astype(f32), self.Vinv.astype(f32), self.V.shape[0]
+        dt = kernel.B.dtype
+        V, Vinv, n = self.V.astype(dt), self.Vinv.astype(dt), self.V.shape[0]
         Vs = V[:, swap] if swap is not None else None
 
         def left(cr, ci):  # V diag(c_t) + V[:, swap] diag(ci_t[swap]), stacked over t
-            out = cr.T.astype(f32)[:, None, :] * V[None]
+            out = cr.T.astype(dt)[:, None, :] * V[None]
             if ci is not None:
-                out += ci[swap].T.astype(f32)[:, None, :] * Vs[None]
+                out += ci[swap].T.astype(dt)[:, None, :] * Vs[None]
             return out
 
         u = kernel.unit
