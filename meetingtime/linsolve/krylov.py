@@ -109,11 +109,12 @@ class KrylovSystem(MeetingSystem):
                 if Kd is not None:
                     # this chain's capacitance matrix to the kernel's accuracy: its inverse
                     # preconditions the capacitance GMRES (one or two steps instead of
-                    # about 17 in an ad hoc 20 x 20 profile), better than an earlier chain's exact LU.  An
-                    # explicit inverse by NumPy's LAPACK, not SciPy's LU: NumPy and SciPy
-                    # wheels each bundle an OpenBLAS, and with two BLAS threads on two
-                    # cores a SciPy factorisation right after NumPy's products waits for
-                    # NumPy's spinning threads (a 401 x 401 LU took 43 ms instead of 2)
+                    # about 17 in an ad hoc 20 x 20 profile), better than an earlier
+                    # chain's exact LU.  An explicit inverse by NumPy's LAPACK, not SciPy's
+                    # LU: NumPy and SciPy wheels each bundle an OpenBLAS, and with two BLAS
+                    # threads on two cores a SciPy factorisation right after NumPy's
+                    # products waits for NumPy's spinning threads (a 401 x 401 LU took
+                    # 43 ms instead of 2)
                     self._cap_pre = np.linalg.inv(self._bordered_matrix(Kd))
                     self.stats.notes.append(f"kernel rank {kernel_e.rank}")
             elif (self.all_finite and self._direct_ok and self.pre.kind in ("symmetric", "eig")
