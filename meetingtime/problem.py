@@ -141,6 +141,8 @@ class PursuerProblem:
                 or not 0.0 < self.eval_rtol < 1.0:
             raise InvalidOptionError(
                 f"eval_rtol must be a number in (0, 1), got {self.eval_rtol!r}")
+        if not isinstance(self.eval_kernel, (bool, np.bool_)):
+            raise InvalidOptionError(f"eval_kernel must be True or False, got {self.eval_kernel!r}")
         self.adjacency = as_adjacency(self.adjacency)
         n = self.adjacency.shape[0]
         P_e = validate_chain(self.P_e, self.adjacency, name="P_e")
@@ -154,7 +156,8 @@ class PursuerProblem:
         self.rows, self.cols = np.nonzero(self.adjacency)
         self._W = np.outer(self.pi_p, self.pi_e)
         self._basis_e = spectral_basis(self.P_e) if n > 10 else None
-        self._kernel_e = None  # evader_kernel(self._basis_e), built on first use
+        # evader_kernel(self._basis_e), built on first use (False: it does not apply)
+        self._kernel_e = None
         self._cache: tuple | None = None
         self._finite_cache: tuple | None = None
         self._all_finite_support: np.ndarray | None = None  # a support known to meet surely

@@ -317,6 +317,10 @@ def test_evader_kernel_applies_only_where_its_formula_holds():
     assert SteinPreconditioner(P, Q, basis_e=spectral_basis(Q)) \
         .capacitance_approximation(ker) is None
     assert SteinPreconditioner(P, Q, basis_e=bq).capacitance_approximation(ker) is not None
+    for bad in ({"tol": 0.0}, {"tol": 1.0}, {"tol": "1e-6"}, {"tol": float("nan")},
+                {"dtype": np.int64}, {"dtype": np.complex128}):
+        with pytest.raises(mt.InvalidOptionError, match="evader_kernel"):
+            evader_kernel(bq, **bad)
 
 
 @pytest.mark.parametrize("kind", ["dense", "reversible"])
@@ -364,6 +368,9 @@ def test_problem_eval_kernel_gives_the_same_objective_and_gradient():
         np.testing.assert_allclose(g1, g0, rtol=1e-8, atol=1e-8 * np.abs(g0).max())
         assert f1 == pytest.approx(mt.mean_meeting_time(on.to_matrix(x), P_e, pi, pi,
                                                         method="sparse"), rel=1e-9)
+    for bad in ("no", 1, None):
+        with pytest.raises(mt.InvalidOptionError, match="eval_kernel"):
+            mt.PursuerProblem(A, P_e, pi, pi, eval_kernel=bad)
 
 
 def assert_deflated_stein_operator(pre, P, Q, rng, atol: float) -> None:

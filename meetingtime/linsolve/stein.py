@@ -42,6 +42,7 @@ import scipy.linalg as sla
 import scipy.sparse as sp
 
 from ..chains import chain_structure, is_reversible, stationary_distributions
+from ..errors import InvalidOptionError
 
 __all__ = ["EvaderKernel", "HalfSchurStein", "PairMultiplier", "SpectralBasis",
            "SteinPreconditioner", "evader_kernel", "spectral_basis"]
@@ -272,7 +273,17 @@ def evader_kernel(basis: SpectralBasis | None, tol: float = KERNEL_TOL,
     eigenvalue, another eigenvalue of modulus 1 (``-1``: a periodic evader), or ``B``
     larger than ``max_bytes``.  ``dtype`` is the precision of ``B``
     and of the products of :meth:`SteinPreconditioner.capacitance_approximation`: single
-    by default (a preconditioner), ``np.float64`` to check the formula to rounding."""
+    by default (a preconditioner), ``np.float64`` to check the formula to rounding.
+
+    Raises
+    ------
+    InvalidOptionError
+        If ``tol`` is not in ``(0, 1)`` or ``dtype`` is not ``float32`` or ``float64``.
+    """
+    if isinstance(tol, bool) or not isinstance(tol, (int, float)) or not 0.0 < tol < 1.0:
+        raise InvalidOptionError(f"evader_kernel: tol must be a number in (0, 1), got {tol!r}")
+    if np.dtype(dtype) not in (np.float32, np.float64):
+        raise InvalidOptionError(f"evader_kernel: dtype must be float32 or float64, got {dtype!r}")
     if basis is None or basis.swap is not None or np.iscomplexobj(basis.V) \
             or np.iscomplexobj(basis.lam):
         return None
