@@ -157,6 +157,34 @@ def _list_symmetries(prob: PursuerProblem) -> int:
     return 0
 
 
+def _start(prob: PursuerProblem, spec: str) -> np.ndarray:
+    """The chain of ``--x0``: a ``.npy``/``.csv`` matrix file (e.g. one ``--save`` wrote)
+    or a chain model's name (``meetingtime evaluate``'s), checked to be a stochastic
+    matrix on the graph (:func:`meetingtime.cli.load_model`), then balanced to the
+    stationary distribution ``π_p`` on its support (Sinkhorn scaling of its flows,
+    :func:`solvers.result.restore_feasibility`): a saved design comes back as it was.
+    Raise :class:`meetingtime.InvalidChainError` if no chain on its support has
+    ``π_p`` stationary."""
+    from meetingtime.cli import load_model
+    from meetingtime.errors import InvalidChainError, InvalidOptionError, MeetingTimeError
+
+    from .result import restore_feasibility
+
+    if Path(spec).suffix in (".npy", ".csv") and not Path(spec).is_file():
+        raise InvalidOptionError(f"--x0: no such file {spec!r}")
+    P0 = load_model(spec, prob.adjacency)
+    try:
+        x = restore_feasibility(prob, prob.from_matrix(P0), iters=100_000)
+    except MeetingTimeError as exc:  # (a support with an empty row or column of flows)
+        raise InvalidChainError(f"--x0 {spec!r}: {exc}") from None
+    P = prob.to_matrix(x)
+    err = float(np.abs(prob.pi_p @ P - prob.pi_p).max())
+    if not err <= 1e-9:
+        raise InvalidChainError(f"--x0 {spec!r}: no chain on its support keeps pi_p "
+                                f"stationary (after balancing, |pi_p P - pi_p| = {err:.1e})")
+    return P
+
+
 def _cmd(args) -> int:
     prob = build_problem(args.graph, args.evader, args.pi_p)
     prob.method = args.eval_method
@@ -169,6 +197,7 @@ def _cmd(args) -> int:
         extra["symmetry"] = _symmetry(prob, args.symmetry)
     res = design_pursuer(prob, method=args.method, qp_solver=args.qp_solver,
                          starts=args.starts, seed=args.seed, tol=args.tol,
+                         x0=None if args.x0 is None else _start(prob, args.x0),
                          time_limit=args.time_limit,
                          blas_threads=args.blas_threads, hops=args.hops,
                          hop_alpha=args.hop_alpha, hop_patience=args.hop_patience,
@@ -223,6 +252,10 @@ def register(subparsers) -> None:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--tol", type=float, default=1e-8)
     p.add_argument("--time-limit", type=float, default=None)
+    p.add_argument("--x0", default=None,
+                   help="first start: a chain from a .npy/.csv file (e.g. one --save wrote, "
+                        "to continue a search) or a chain model's name (rw, ...); made "
+                        "feasible for pi_p first (Sinkhorn scaling) if it is not")
     p.add_argument("--hops", type=int, default=0,
                    help="basin-hopping steps after each start (solvers.hopping); with "
                         "--time-limit, e.g. --hops 1000000 --time-limit 60")

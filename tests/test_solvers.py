@@ -905,3 +905,40 @@ def test_the_committed_best_known_20x20_chain_is_feasible_with_the_objective_quo
     assert v.feasible, v.residuals
     assert max(v.residuals.values()) < 1e-12
     assert v.objective == pytest.approx(481.148574, abs=5e-7)
+
+
+def test_cli_design_x0_continues_from_a_saved_design(capsys, tmp_path):
+    """``--x0`` a chain ``--save`` wrote: the search restarts at that design (its
+    objective again, in few iterations); a model name is a start too."""
+    saved = tmp_path / "P.csv"
+    assert main(["design", "--graph", "grid:3x3", "--evader", "rw", "--save", str(saved),
+                 "--json"]) == 0
+    first = json.loads(capsys.readouterr().out)
+    assert main(["design", "--graph", "grid:3x3", "--evader", "rw", "--x0", str(saved),
+                 "--json"]) == 0
+    again = json.loads(capsys.readouterr().out)
+    assert again["start"] == "x0"
+    assert again["objective"] == pytest.approx(first["objective"], rel=1e-9)
+    assert again["iterations"] < first["iterations"]
+    assert main(["design", "--graph", "grid:3x3", "--evader", "rw", "--pi-p", "uniform",
+                 "--x0", "rw", "--json"]) == 0  # the RW is not stationary for uniform pi
+    out = json.loads(capsys.readouterr().out)
+    assert out["start"] == "x0" and out["feasible"]
+
+
+def test_cli_design_x0_bad_input_is_a_clear_error(capsys, tmp_path):
+    assert main(["design", "--graph", "grid:3x3", "--x0", str(tmp_path / "none.csv")]) == 2
+    assert "no such file" in capsys.readouterr().err
+    wrong = tmp_path / "ring.npy"
+    np.save(wrong, np.full((5, 5), 0.2))
+    assert main(["design", "--graph", "grid:3x3", "--x0", str(wrong)]) == 2
+    assert "5 states" in capsys.readouterr().err
+    # a support on which node 0 is left but never entered: no chain on it has a
+    # positive pi stationary
+    A = graphs.grid(3, 3)
+    P = np.where(A, 1.0, 0.0)
+    P[:, 0] = 0.0
+    np.save(wrong, P / P.sum(1, keepdims=True))
+    assert main(["design", "--graph", "grid:3x3", "--x0", str(wrong)]) == 2
+    err = capsys.readouterr().err
+    assert "--x0" in err and "no positive entry" in err
