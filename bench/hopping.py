@@ -30,6 +30,8 @@ from pathlib import Path
 
 import numpy as np
 
+from meetingtime import InvalidOptionError
+
 from ._report import (
     add_report_arguments,
     budgets_by_side,
@@ -468,21 +470,35 @@ def write_report(rows: list[dict], out: Path, n_runs: int, workers: int,
 
 
 def load_rows(path: Path) -> list[dict]:
+    """The rows of a ``hopping.csv`` (this bench's, or an older one without some columns);
+    :class:`meetingtime.InvalidOptionError` for a row that does not fit its header or a
+    cell that does not parse (not a traceback)."""
     rows = []
     with Path(path).open() as fh:
-        for r in csv.DictReader(fh):
-            r = dict(r)
-            for k in ("objective", "kkt", "seconds", "wall_seconds"):
-                r[k] = float(r[k]) if r.get(k) not in (None, "") else math.nan
-            r["alpha"] = _alpha(r["alpha"])
-            r["index"], r["feasible"] = int(r["index"]), r["feasible"] == "True"
-            r["radius"] = _radius(r.get("radius"))  # absent in older CSVs: the whole chain
-            r["intensify"] = _intensify(r.get("intensify"))  # (absent in older CSVs: none)
-            r["polish_gap"] = _gap(r.get("polish_gap"))  # (absent in older CSVs: 0)
-            r["cutoff"] = _cutoff(r.get("cutoff"))  # (absent in older CSVs: none)
-            r["workers"] = _workers(r.get("workers"))  # (absent in older CSVs: 1)
-            rows.append(r)
+        for line, r in enumerate(csv.DictReader(fh), start=2):
+            if None in r or None in r.values():
+                more = "more" if None in r else "fewer"
+                raise InvalidOptionError(f"{path}: line {line} has {more} cells than the "
+                                         "header (CSVs of different columns concatenated?)")
+            try:
+                rows.append(_parse_row(dict(r)))
+            except (KeyError, ValueError) as exc:
+                raise InvalidOptionError(f"{path}: line {line}: {exc}") from None
     return rows
+
+
+def _parse_row(r: dict) -> dict:
+    """One ``hopping.csv`` row with its numbers and configuration cells parsed."""
+    for k in ("objective", "kkt", "seconds", "wall_seconds"):
+        r[k] = float(r[k]) if r.get(k) not in (None, "") else math.nan
+    r["alpha"] = _alpha(r["alpha"])
+    r["index"], r["feasible"] = int(r["index"]), r["feasible"] == "True"
+    r["radius"] = _radius(r.get("radius"))  # absent in older CSVs: the whole chain
+    r["intensify"] = _intensify(r.get("intensify"))  # (absent in older CSVs: none)
+    r["polish_gap"] = _gap(r.get("polish_gap"))  # (absent in older CSVs: 0)
+    r["cutoff"] = _cutoff(r.get("cutoff"))  # (absent in older CSVs: none)
+    r["workers"] = _workers(r.get("workers"))  # (absent in older CSVs: 1)
+    return r
 
 
 def _plan(text: str) -> tuple:

@@ -207,7 +207,7 @@ def _cmd(args) -> int:
     if args.save:
         p = Path(args.save)
         if p.suffix == ".csv":
-            np.savetxt(p, res.P, delimiter=",")
+            np.savetxt(p, res.P, delimiter=",", fmt="%.17g")  # (exact; zeros as 0)
         else:
             np.save(p, res.P)
     if args.json:

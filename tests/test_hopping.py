@@ -741,3 +741,23 @@ def test_bench_hopping_saves_each_runs_best_chain_and_it_verifies(tmp_path):
         check = prob.verify(P)
         assert check.feasible
         assert check.objective == pytest.approx(row["objective"], rel=1e-9)
+
+
+def test_load_rows_rejects_a_row_that_does_not_fit_its_header(tmp_path):
+    """Two hopping.csv files of different columns concatenated: a clear error naming the
+    line, not a float-conversion traceback; a cell that does not parse likewise."""
+    from bench.hopping import load_rows
+    from meetingtime import InvalidOptionError
+
+    head = "grid,method,qp_solver,alpha,index,feasible,objective,kkt,seconds,wall_seconds"
+    row = "8x8,sqp,daqp,1.0,0,True,73.0,1e-9,10.0,11.0"
+    good = tmp_path / "good.csv"
+    good.write_text(f"{head}\n{row}\n")
+    assert load_rows(good)[0]["objective"] == 73.0
+    for name, text, words in [("longer", f"{head}\n{row},extra.csv\n", "more cells"),
+                              ("shorter", f"{head}\n{row.rsplit(',', 1)[0]}\n", "fewer cells"),
+                              ("nan", f"{head}\n{row.replace('73.0', 'abc')}\n", "line 2")]:
+        bad = tmp_path / f"{name}.csv"
+        bad.write_text(text)
+        with pytest.raises(InvalidOptionError, match=words):
+            load_rows(bad)
