@@ -112,7 +112,6 @@ def portfolio_of(method: str) -> tuple[str, list[dict] | None]:
     :data:`bench.basins.VARIANTS` or plain methods, one base method), e.g.
     ``"sqp+sqp-no-backoff"``, are a portfolio, ``("sqp", [{}, {"curvature_backoff":
     1.0}])``: run ``i`` of a configuration with W workers has the variant ``i mod k``."""
-    from meetingtime import InvalidOptionError
 
     from .basins import VARIANTS
 
@@ -137,7 +136,6 @@ def _intensify(value):
     ``(alpha, patience, radius)`` (from a tuple, or a cell ``"0.5/15"``, ``"0.02/15/4"``
     or ``"(0.5, 15)"``; no radius: the whole-chain move), or several, in turn, as a tuple
     of these (from a tuple of tuples, or a cell ``"0.02/15/4+0.5/15"``)."""
-    from meetingtime import InvalidOptionError
     from solvers.hopping import check_intensify, parse_intensify
 
     if value in (None, ""):
@@ -210,7 +208,6 @@ def _intensify_cell(value) -> str:
 def _alpha(value) -> float | tuple[float, ...]:
     """A configuration's hop weight: a float, or a tuple of stage weights (from a tuple, a
     list, or a CSV cell ``"(1.0, 0.3)"``)."""
-    from meetingtime import InvalidOptionError
     from solvers.hopping import alphas_of
 
     if isinstance(value, str):
