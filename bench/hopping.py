@@ -171,8 +171,6 @@ def _cutoff(value) -> tuple[float, float] | None:
             value = tuple(float(v) for v in
                           value.strip().strip("()").replace(",", "/").split("/"))
         except ValueError:
-            from meetingtime import InvalidOptionError
-
             raise InvalidOptionError(f"not a cutoff (delta/kappa): {value!r}") from None
     return check_cutoff(value)
 
@@ -479,7 +477,9 @@ def load_rows(path: Path) -> list[dict]:
                                          "header (CSVs of different columns concatenated?)")
             try:
                 rows.append(_parse_row(dict(r)))
-            except (KeyError, ValueError) as exc:
+            except KeyError as exc:  # (a column every hopping.csv has)
+                raise InvalidOptionError(f"{path}: no column {exc}") from None
+            except ValueError as exc:
                 raise InvalidOptionError(f"{path}: line {line}: {exc}") from None
     return rows
 

@@ -756,7 +756,9 @@ def test_load_rows_rejects_a_row_that_does_not_fit_its_header(tmp_path):
     assert load_rows(good)[0]["objective"] == 73.0
     for name, text, words in [("longer", f"{head}\n{row},extra.csv\n", "more cells"),
                               ("shorter", f"{head}\n{row.rsplit(',', 1)[0]}\n", "fewer cells"),
-                              ("nan", f"{head}\n{row.replace('73.0', 'abc')}\n", "line 2")]:
+                              ("nan", f"{head}\n{row.replace('73.0', 'abc')}\n", "line 2"),
+                              ("column", head.replace("alpha", "beta") + f"\n{row}\n",
+                               "no column 'alpha'")]:
         bad = tmp_path / f"{name}.csv"
         bad.write_text(text)
         with pytest.raises(InvalidOptionError, match=words):
