@@ -205,9 +205,13 @@ def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str 
         ``(δ, κ)``: each local solve of the hopping after the first stops once its KKT
         residual is ``<= κ`` while its objective is above ``(1 + δ)`` times the incumbent's
         (:func:`solvers.hopping.basin_hopping`; ``cutoff`` of :func:`solvers.sqp.solve`,
-        so methods ``sqp`` and ``sqp-lbfgs`` only), e.g. ``(0.01, 1e-3)``: safe on the
-        grids up to 10 x 10, not at 20 x 20, where ``κ = 1e-3`` comes too early
-        (``bench/results/cutoff.md``, ``bench/results/cutoff_20x20/cutoff.md``).
+        so methods ``sqp`` and ``sqp-lbfgs`` only), e.g. ``(0.01, 1e-3)``: safe for
+        restarts on the grids up to 10 x 10, not at 20 x 20, where ``κ = 1e-3`` comes too
+        early for restarts (``bench/results/cutoff.md``,
+        ``bench/results/cutoff_20x20/cutoff.md``); ``(0, 1e-3)`` for ball hops from a deep
+        20 x 20 minimum: 3.5 times fewer evaluations, at the cost of the hops that
+        improve by less than about ``3e-5`` relative
+        (``bench/results/best_known_20x20/best_known.md``).
 
     Returns
     -------

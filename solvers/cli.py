@@ -280,8 +280,9 @@ def register(subparsers) -> None:
     p.add_argument("--hop-cutoff", type=_cutoff, default=None,
                    help="DELTA,KAPPA: stop a hop's local solve (sqp) once its KKT residual "
                         "is <= KAPPA while its objective is above (1 + DELTA) times the "
-                        "best so far, e.g. 0.01,1e-3 (safe up to 10x10, not at 20x20: "
-                        "bench/results/cutoff.md)")
+                        "best so far, e.g. 0.01,1e-3 (restarts: safe up to 10x10, not at "
+                        "20x20, bench/results/cutoff.md; 0,1e-3 for ball hops from a deep "
+                        "20x20 minimum, bench/results/best_known_20x20/)")
     p.add_argument("--workers", type=_workers, default=1,
                    help="run the starts (each with its own hopping) in this many processes "
                         "at once, e.g. --starts 2 --workers 2 --hops 1000000 --time-limit "
