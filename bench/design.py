@@ -34,6 +34,7 @@ __all__ = ["run_design"]
 # (method, qp_solver, largest grid side it is run at)
 PLAN = (
     ("sqp", "daqp", 20), ("sqp", "osqp", 6), ("sqp", "piqp", 8), ("sqp", "proxqp", 8),
+    ("sqp-lbfgs", "piqp", 30),
     ("slsqp", "", 20), ("ipopt", "", 10), ("trust-constr", "", 5), ("mirror", "", 6),
     ("slsqp-fd", "", 6), ("ipopt-casadi", "", 5), ("trust-constr-fd", "", 3),
     ("slsqp-fd-matrix", "", 5), ("ipopt-casadi-matrix", "", 4),
@@ -96,8 +97,12 @@ def run_design(sides=SIDES, time_limit: float = 600.0, progress: bool = True,
         if methods:
             plan = [p for p in plan if p[0] in methods]
         for method, qp, starts in plan:
-            outs = [run_isolated(_job, k, method, qp, starts, time_limit,
-                                 time_limit=time_limit + 30) for _ in range(repeat)]
+            outs = []
+            for _ in range(repeat):  # a run that did not finish is not run again
+                outs.append(run_isolated(_job, k, method, qp, starts, time_limit,
+                                         time_limit=time_limit + 30))
+                if outs[-1]["status"] != "ok" or outs[-1].get("solver_status") == "time_limit":
+                    break
             out = _median_run(outs)
             row = {"grid": f"{k}x{k}", "method": method, "qp_solver": qp, "starts": starts,
                    "limit": time_limit, **out}
@@ -125,12 +130,14 @@ def write_report(rows: list[dict], out: Path, time_limit: float,
          f"{datetime.now(UTC):%Y-%m-%d %H:%M UTC}, commit `{commit()}`.",
          f"Machine: {machine()}. Grid k x k vs the RW evader, pi_p = pi_e. One start "
          f"(the same for every method) unless `starts` says otherwise; limit {time_limit:g} s "
-         "per run (timeouts are recorded, not dropped). Objective recomputed by the core "
+         "per run (timeouts are recorded, not dropped; with --repeat a run that did not "
+         "finish in the limit is not run again). Objective recomputed by the core "
          "evaluator; gap = (objective - best known) / best known, the best known being the "
          "best verified objective of any run here" + (
              " or the --best value (" + ", ".join(f"{g} {v:.6f}" for g, v in known.items())
-             + ", found by `meetingtime bench basins` or `bench hopping`, "
-             "bench/results/basins.md and hopping.md)"
+             + ", found elsewhere: by `meetingtime bench basins` or `bench hopping`, "
+             "bench/results/basins.md and hopping.md, and at 20 x 20 by the long searches "
+             "of bench/results/best_known_20x20/)"
              if known else "") + ". KKT tolerance 1e-8 "
          "(1e-6 from 20 x 20 up) for every method; BLAS threads as `design_pursuer` sets "
          "them (one up to n = 100). Each run is preceded, in its process, by an untimed "
@@ -142,7 +149,9 @@ def write_report(rows: list[dict], out: Path, time_limit: float,
          "verbatim (all n² entries of P_p, p_ij = 0 off the graph as equality rows), "
          "`slsqp-fd`, `trust-constr-fd` and `ipopt-casadi` the same on the edge variables; "
          "the fair peers `slsqp`, `trust-constr` and `ipopt` get our adjoint gradient (and "
-         "`ipopt` our exact Hessian). `mirror` is our entropic mirror descent. Every method "
+         "`ipopt` our exact Hessian). `sqp-lbfgs` is our SQP with the limited-memory model "
+         "and sparse lifted QPs (`hessian=\"lbfgs\"`), the one run beyond 20 x 20. "
+         "`mirror` is our entropic mirror descent. Every method "
          "has the same 2n - 1 independent equality rows.", "",
          "| grid | method | QP backend | starts | status | feasible | time (s) | eval (s) "
          "| QP (s) | objective | gap | KKT | iterations |",
@@ -169,6 +178,9 @@ def write_report(rows: list[dict], out: Path, time_limit: float,
     by = {(r["grid"], r["method"], r["qp_solver"], r["starts"]): r for r in rows}
     L += ["", "## Speed-ups of SQP (daqp, one start), time ratio peer / SQP", ""]
     L += _speedups(by, rows, 1, PEERS, time_limit)
+    L += ["", "## Speed-ups of SQP with the limited-memory model (`sqp-lbfgs`, piqp, one start), "
+          "time ratio peer / ours", ""]
+    L += _speedups(by, rows, 1, ("sqp", *PEERS), time_limit, ours_key=("sqp-lbfgs", "piqp"))
     L += ["", "## With 4 starts (the same 4 for both): SQP (daqp) against SLSQP with our "
           "gradient, best of 4, time ratio peer / SQP", ""]
     L += _speedups(by, rows, 4, ("slsqp",), time_limit)
@@ -180,17 +192,20 @@ PEERS = ("slsqp-fd-matrix", "ipopt-casadi-matrix", "slsqp-fd", "ipopt-casadi", "
          "trust-constr")
 
 
-def _speedups(by: dict, rows: list[dict], starts: int, peers, time_limit: float) -> list[str]:
-    """One line per grid: each peer's time over SQP's, with a note where the objectives
-    differ (a speed-up only counts at equal or better objective)."""
+def _speedups(by: dict, rows: list[dict], starts: int, peers, time_limit: float,
+              ours_key: tuple[str, str] = ("sqp", "daqp")) -> list[str]:
+    """One line per grid: each peer's time over ours (method and QP backend
+    ``ours_key``), with a note where the objectives differ (a speed-up only counts at
+    equal or better objective).  A peer ``sqp`` is SQP with ``daqp``."""
     out = []
     for grid in dict.fromkeys(r["grid"] for r in rows):
-        ours = by.get((grid, "sqp", "daqp", starts))
+        ours = by.get((grid, *ours_key, starts))
         if not ours or ours["status"] != "ok":
             continue
+        name = "SQP" if ours_key == ("sqp", "daqp") else f"{ours_key[0]} ({ours_key[1]})"
         parts = []
         for peer in peers:
-            p = by.get((grid, peer, "", starts))
+            p = by.get((grid, peer, "daqp" if peer == "sqp" else "", starts))
             if not p:
                 continue
             if p["status"] == "crash":
@@ -204,11 +219,11 @@ def _speedups(by: dict, rows: list[dict], starts: int, peers, time_limit: float)
             tag = ">=" if p["status"] == "timeout" or \
                 p.get("solver_status") == "time_limit" else ""
             note = (" (peer's objective worse)" if worse else
-                    " (**SQP's objective worse**: not a like-for-like speed-up)" if better
+                    f" (**{name}'s objective worse**: not a like-for-like speed-up)" if better
                     else "")
             parts.append(f"{peer} {tag}{ratio:.1f}x{note}")
         if parts:
-            out.append(f"- {grid}: SQP {ours['seconds']:.2f} s; " + "; ".join(parts))
+            out.append(f"- {grid}: {name} {ours['seconds']:.2f} s; " + "; ".join(parts))
     return out
 
 
@@ -257,8 +272,7 @@ def _run(args) -> int:
         key = lambda r: (r["grid"], r["method"], r.get("qp_solver") or "", int(r["starts"]))  # noqa: E731
         new = {key(r) for r in rows}
         old = [r for r in _load_csv(args.merge) if key(r) not in new]
-        order = {f"{k}x{k}": i for i, k in enumerate(SIDES)}
-        rows = sorted(old + rows, key=lambda r: order.get(r["grid"], 99))
+        rows = sorted(old + rows, key=lambda r: int(r["grid"].split("x")[0]))
     cmd = invocation("design")
     known = args.best
     write_report(rows, args.out, args.time_limit, command=cmd, merged=bool(args.merge),
