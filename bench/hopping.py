@@ -28,9 +28,8 @@ from concurrent.futures import ThreadPoolExecutor
 from datetime import UTC, datetime
 from pathlib import Path
 
-import numpy as np
-
 from meetingtime import InvalidOptionError
+from meetingtime.cli import save_chain
 
 from ._report import (
     add_report_arguments,
@@ -90,7 +89,7 @@ def _job(k: int, method: str, qp_solver: str, alpha, radius: int | None, intensi
             low = f
     chain = ""
     if save and res.verification.feasible:  # the best verified chain, to check or reuse
-        np.savetxt(save, res.P, delimiter=",", fmt="%.17g")  # (exact; zeros as 0)
+        save_chain(save, res.P)
         chain = Path(save).name
     return {"start": label, "objective": res.objective, "solver_status": res.status,
             "kkt": res.kkt_residual, "feasible": res.verification.feasible,

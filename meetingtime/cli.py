@@ -21,7 +21,7 @@ import numpy as np
 
 from . import __version__
 from .chains import check_distribution, random_walk, stationary_distribution, validate_chain
-from .errors import MeetingTimeError, UnknownMethodError
+from .errors import InvalidOptionError, MeetingTimeError, UnknownMethodError
 from .graphs import parse_graph
 from .meeting import solve_meeting_times
 
@@ -41,10 +41,41 @@ def _registered_models() -> dict[str, Callable]:
     return models
 
 
+CHAIN_SUFFIXES = (".npy", ".csv")
+
+
+def chain_path(spec: str | Path) -> Path:
+    """``spec`` as the path of a chain file :func:`save_chain` writes and
+    :func:`load_model` reads back: it must end in ``.npy`` or ``.csv`` (checked before a
+    long run, not after it).
+
+    Raises
+    ------
+    InvalidOptionError
+        If the suffix is neither.
+    """
+    path = Path(spec)
+    if path.suffix not in CHAIN_SUFFIXES:
+        raise InvalidOptionError(f"a chain file must end in .npy or .csv, not {str(spec)!r}")
+    return path
+
+
+def save_chain(spec: str | Path, P: np.ndarray) -> Path:
+    """Write the chain ``P`` to ``spec`` (``.npy``: NumPy's binary format; ``.csv``:
+    comma-separated, ``%.17g``, so every entry reads back exactly and zeros as ``0``);
+    :func:`load_model` reads either back.  Returns the path."""
+    path = chain_path(spec)
+    if path.suffix == ".csv":
+        np.savetxt(path, P, delimiter=",", fmt="%.17g")
+    else:
+        np.save(path, P)
+    return path
+
+
 def load_model(spec: str, adjacency: np.ndarray) -> np.ndarray:
     """A chain on ``adjacency`` from a model name or a ``.npy``/``.csv`` matrix file."""
     path = Path(spec)
-    if path.suffix in (".npy", ".csv") and path.exists():
+    if path.suffix in CHAIN_SUFFIXES and path.exists():
         P = np.load(path) if path.suffix == ".npy" else np.loadtxt(path, delimiter=",")
         return validate_chain(P, adjacency, name=spec)
     models = _registered_models()

@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from meetingtime import PursuerProblem
+from meetingtime.cli import CHAIN_SUFFIXES, chain_path, load_model, save_chain
 from meetingtime.graphs import parse_graph
 
 from .api import available_methods, design_pursuer
@@ -21,7 +22,7 @@ def build_problem(graph: str, evader: str, pi: str | None = None) -> PursuerProb
 
     A = parse_graph(graph)
     path = Path(evader)
-    if path.suffix in (".npy", ".csv") and path.exists():
+    if path.suffix in CHAIN_SUFFIXES and path.exists():
         from meetingtime import stationary_distribution
 
         P_e = np.load(path) if path.suffix == ".npy" else np.loadtxt(path, delimiter=",")
@@ -165,12 +166,11 @@ def _start(prob: PursuerProblem, spec: str) -> np.ndarray:
     :func:`solvers.result.restore_feasibility`): a saved design comes back as it was.
     Raise :class:`meetingtime.InvalidChainError` if no chain on its support has
     ``π_p`` stationary."""
-    from meetingtime.cli import load_model
     from meetingtime.errors import InvalidChainError, InvalidOptionError, MeetingTimeError
 
     from .result import restore_feasibility
 
-    if Path(spec).suffix in (".npy", ".csv") and not Path(spec).is_file():
+    if Path(spec).suffix in CHAIN_SUFFIXES and not Path(spec).is_file():
         raise InvalidOptionError(f"--x0: no such file {spec!r}")
     P0 = load_model(spec, prob.adjacency)
     try:
@@ -186,6 +186,8 @@ def _start(prob: PursuerProblem, spec: str) -> np.ndarray:
 
 
 def _cmd(args) -> int:
+    if args.save:
+        chain_path(args.save)  # a bad suffix is an error now, not after the solve
     prob = build_problem(args.graph, args.evader, args.pi_p)
     prob.method = args.eval_method
     if args.eval_rtol is not None:
@@ -205,11 +207,7 @@ def _cmd(args) -> int:
                          hop_polish_gap=args.hop_polish_gap, hop_cutoff=args.hop_cutoff,
                          workers=args.workers, portfolio=args.portfolio, **extra)
     if args.save:
-        p = Path(args.save)
-        if p.suffix == ".csv":
-            np.savetxt(p, res.P, delimiter=",", fmt="%.17g")  # (exact; zeros as 0)
-        else:
-            np.save(p, res.P)
+        save_chain(args.save, res.P)
     if args.json:
         out = res.summary()
         out["P"] = res.P.tolist()
@@ -297,7 +295,9 @@ def register(subparsers) -> None:
                         "(names from --list-symmetries; meetingtime.symmetry)")
     p.add_argument("--list-symmetries", action="store_true",
                    help="print the symmetry classes of F for --graph/--evader and exit")
-    p.add_argument("--save", default=None, help="write P_p to .npy or .csv")
+    p.add_argument("--save", default=None,
+                   help="write P_p to a .npy or .csv file (exact; the suffix is checked "
+                        "before the solve); --x0 and meetingtime evaluate read it back")
     p.add_argument("--eval-method", default="auto",
                    choices=["auto", "dense", "sparse", "krylov"],
                    help="meeting-time method for the evaluations")

@@ -942,3 +942,33 @@ def test_cli_design_x0_bad_input_is_a_clear_error(capsys, tmp_path):
     assert main(["design", "--graph", "grid:3x3", "--x0", str(wrong)]) == 2
     err = capsys.readouterr().err
     assert "--x0" in err and "no positive entry" in err
+
+
+@pytest.mark.parametrize("suffix", [".csv", ".npy"])
+def test_save_chain_reads_back_exactly(tmp_path, suffix):
+    """``meetingtime.cli.save_chain`` then ``load_model``: every entry to the last bit
+    (``%.17g`` in a CSV), zeros included."""
+    from meetingtime.cli import load_model, save_chain
+
+    A = graphs.grid(4, 4)
+    rng = np.random.default_rng(3)
+    P = np.where(A, rng.random(A.shape) ** 3, 0.0)
+    P[0, 1] = 0.0  # an edge at zero
+    P /= P.sum(1, keepdims=True)
+    path = save_chain(tmp_path / f"P{suffix}", P)
+    assert path.name == f"P{suffix}"
+    np.testing.assert_array_equal(load_model(str(path), A), P)
+
+
+def test_cli_design_save_with_another_suffix_fails_before_the_solve(capsys, tmp_path,
+                                                                   monkeypatch):
+    import solvers.cli
+
+    def no_solve(*args, **kwargs):
+        raise AssertionError("the solve ran before --save was checked")
+
+    monkeypatch.setattr(solvers.cli, "design_pursuer", no_solve)
+    assert main(["design", "--graph", "grid:3x3", "--evader", "rw",
+                 "--save", str(tmp_path / "P.txt")]) == 2
+    assert "must end in .npy or .csv" in capsys.readouterr().err
+    assert not list(tmp_path.iterdir())
