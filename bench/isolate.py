@@ -10,27 +10,16 @@ from __future__ import annotations
 import multiprocessing as mp
 import os
 import resource
-import threading
 import time
 import traceback
+
+from meetingtime._process import watch_parent
 
 __all__ = ["forkserver_context", "run_isolated"]
 
 
-def _orphan_guard(parent: int) -> None:
-    """End this process if the sweep that started it is gone (killed, even with -9)."""
-    while True:
-        time.sleep(1.0)
-        try:
-            os.kill(parent, 0)  # works for spawn and forkserver children alike
-        except ProcessLookupError:
-            os._exit(70)
-        except PermissionError:  # pragma: no cover - pid reused by another user
-            os._exit(70)
-
-
 def _child(fn, args, kwargs, queue, parent) -> None:
-    threading.Thread(target=_orphan_guard, args=(parent,), daemon=True).start()
+    watch_parent(parent)  # end if the sweep that started it is gone (killed, even -9)
     base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     try:
         out = fn(*args, **kwargs)

@@ -23,6 +23,7 @@ from meetingtime import (
     is_reversible,
     time_reversal,
 )
+from meetingtime._process import watch_parent
 
 from . import ipopt_casadi, mirror, scipy_methods, sqp
 from .hopping import check_cutoff, check_intensify, check_options, staged_basin_hopping
@@ -405,24 +406,6 @@ def _worker_start(spec: dict, module: str, i: int, label: str, x, kw: dict,
                             began=now - wall0, portfolio=portfolio)
 
 
-def _watch_caller(caller: int) -> None:
-    """Worker initializer: end the worker once the calling process is gone (killed, even
-    with -9: the pool cannot tell its workers then), checked every second."""
-    import threading
-
-    def watch():
-        while True:
-            time.sleep(1.0)
-            try:
-                os.kill(caller, 0)
-            except ProcessLookupError:
-                os._exit(70)
-            except PermissionError:  # pragma: no cover - pid reused by another user
-                os._exit(70)
-
-    threading.Thread(target=watch, daemon=True).start()
-
-
 def _context():
     """``forkserver`` where the platform has it (safe with threads, cheap forks), else
     ``spawn``."""
@@ -437,7 +420,7 @@ def _run_parallel(problem, mod, pts, kw, time_limit, hopping, workers: int,
     deadline = None if time_limit is None else wall0 + time_limit
     spec = _problem_spec(problem)
     with ProcessPoolExecutor(max_workers=min(workers, len(pts)), mp_context=_context(),
-                             initializer=_watch_caller, initargs=(os.getpid(),)) as pool:
+                             initializer=watch_parent, initargs=(os.getpid(),)) as pool:
         futures = [pool.submit(_worker_start, spec, mod.__name__, i, label, x, kw, deadline,
                                wall0, hopping, blas_threads, i < workers, portfolio)
                    for i, (label, x) in enumerate(pts)]

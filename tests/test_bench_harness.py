@@ -394,3 +394,20 @@ def test_design_runs_warm_up_the_same_method_and_backend_untimed(monkeypatch):
 
 def _user_method(problem, x0, settings, time_limit):
     return {"P": problem.to_matrix(x0), "found": True}
+
+
+def test_watch_parent_ends_a_process_once_its_parent_is_gone():
+    """The guard of isolated runs and worker pools (``meetingtime._process``): a process
+    whose parent pid is gone exits with code 70 instead of running on."""
+    import subprocess
+    import sys
+
+    parent = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(1.0)"])
+    child = subprocess.Popen([sys.executable, "-c",
+                              "import time; from meetingtime._process import watch_parent; "
+                              f"watch_parent({parent.pid}, period=0.05); time.sleep(120)"])
+    try:
+        parent.wait()  # (reaped: a zombie's pid would still answer the probe)
+        assert child.wait(timeout=60) == 70
+    finally:
+        child.kill()
