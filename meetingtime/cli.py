@@ -72,12 +72,31 @@ def save_chain(spec: str | Path, P: np.ndarray) -> Path:
     return path
 
 
+def read_array(spec: str | Path) -> np.ndarray:
+    """The array in a ``.npy`` or ``.csv`` file (a chain :func:`save_chain` wrote, a
+    distribution, ...).
+
+    Raises
+    ------
+    InvalidOptionError
+        If the file is missing, has another suffix, or does not hold a numeric array
+        (names the file and what failed, instead of NumPy's traceback).
+    """
+    path = chain_path(spec)
+    try:
+        if path.suffix == ".npy":
+            return np.asarray(np.load(path, allow_pickle=False), dtype=float)
+        return np.loadtxt(path, delimiter=",", ndmin=1)
+    except (OSError, ValueError, TypeError) as exc:
+        raise InvalidOptionError(f"{str(spec)!r} is not a readable numeric "
+                                 f"{path.suffix} array: {exc}") from None
+
+
 def load_model(spec: str, adjacency: np.ndarray) -> np.ndarray:
     """A chain on ``adjacency`` from a model name or a ``.npy``/``.csv`` matrix file."""
     path = Path(spec)
     if path.suffix in CHAIN_SUFFIXES and path.exists():
-        P = np.load(path) if path.suffix == ".npy" else np.loadtxt(path, delimiter=",")
-        return validate_chain(P, adjacency, name=spec)
+        return validate_chain(read_array(path), adjacency, name=spec)
     models = _registered_models()
     if spec not in models:
         raise UnknownMethodError(
@@ -94,9 +113,7 @@ def _distribution(spec: str | None, P: np.ndarray, name: str) -> np.ndarray:
         return stationary_distribution(P)
     if spec == "uniform":
         return check_distribution(np.full(P.shape[0], 1.0 / P.shape[0]), P, name=name)
-    path = Path(spec)
-    v = np.load(path) if path.suffix == ".npy" else np.loadtxt(path, delimiter=",")
-    return check_distribution(v, P, name=name)
+    return check_distribution(read_array(spec), P, name=name)
 
 
 def _cmd_evaluate(args: argparse.Namespace) -> int:
@@ -157,8 +174,10 @@ def register_evaluate(subparsers) -> None:
                    help="ring:N, complete:N, grid:RxC, rgg:N[:R[:SEED]], er:N:P[:SEED] or a file")
     p.add_argument("--pursuer", default="rw", help="model name or .npy/.csv matrix (default rw)")
     p.add_argument("--evader", default="rw", help="model name or .npy/.csv matrix (default rw)")
-    p.add_argument("--pi-p", default=None, help="'uniform' or a vector file; default: stationary")
-    p.add_argument("--pi-e", default=None, help="'uniform' or a vector file; default: stationary")
+    p.add_argument("--pi-p", default=None,
+                   help="'uniform' or .npy/.csv vector (default: stationary)")
+    p.add_argument("--pi-e", default=None,
+                   help="'uniform' or .npy/.csv vector (default: stationary)")
     p.add_argument("--method", default="auto", help="auto, dense, sparse or krylov")
     p.add_argument("--full", action="store_true", help="print the whole matrix M")
     p.add_argument("--json", action="store_true", help="machine-readable output")

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from meetingtime import PursuerProblem
-from meetingtime.cli import CHAIN_SUFFIXES, chain_path, load_model, save_chain
+from meetingtime.cli import CHAIN_SUFFIXES, chain_path, load_model, read_array, save_chain
 from meetingtime.graphs import parse_graph
 
 from .api import available_methods, design_pursuer
@@ -25,7 +25,7 @@ def build_problem(graph: str, evader: str, pi: str | None = None) -> PursuerProb
     if path.suffix in CHAIN_SUFFIXES and path.exists():
         from meetingtime import stationary_distribution
 
-        P_e = np.load(path) if path.suffix == ".npy" else np.loadtxt(path, delimiter=",")
+        P_e = read_array(path)
         pi_e = stationary_distribution(P_e)
     else:
         if evader in ("fast", "kemeny"):  # over all chains, not only reversible ones

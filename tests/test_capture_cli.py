@@ -93,3 +93,21 @@ def test_cli_errors_are_clean(capsys):
     assert "unknown chain model" in capsys.readouterr().err
     assert main(["evaluate", "--graph", "ring:5", "--evader", "identity"]) == 2
     assert "not unique" in capsys.readouterr().err
+
+
+def test_cli_unreadable_matrix_files_are_clear_errors(tmp_path, capsys):
+    """A chain or distribution file that does not hold a numeric array (a bad cell, pickled
+    objects, a missing file) is exit 2 with the file named, not NumPy's traceback."""
+    bad_csv = tmp_path / "bad.csv"
+    bad_csv.write_text("0.5,0.5\n0.5,abc\n")
+    pickled = tmp_path / "obj.npy"
+    np.save(pickled, np.array([{"a": 1}], dtype=object), allow_pickle=True)
+    cases = [(["--pursuer", str(bad_csv), "--evader", "rw"], "bad.csv", "abc"),
+             (["--pursuer", "rw", "--evader", str(pickled)], "obj.npy", "allow_pickle"),
+             (["--pursuer", "rw", "--evader", "rw", "--pi-p", str(tmp_path / "no.csv")],
+              "no.csv", "not found")]
+    for extra, name, reason in cases:
+        assert main(["evaluate", "--graph", "ring:2", *extra]) == 2
+        err = capsys.readouterr().err
+        assert name in err and reason in err and "Traceback" not in err
+    assert issubclass(mt.InvalidOptionError, ValueError)
