@@ -157,26 +157,29 @@ def _gap(value) -> float:
     return 0.0 if value in (None, "") else float(value)
 
 
-def _cutoff(value) -> tuple[float, float] | None:
+def _cutoff(value) -> tuple | None:
     """A configuration's cutoff (``hop_cutoff``): ``None`` (or an empty CSV cell: older
-    CSVs have none), or ``(δ, κ)`` from a tuple or a cell ``"0.01/0.001"`` (or the
-    tuple written out, ``"(0.01, 0.001)"``)."""
+    CSVs have none), or ``(δ, κ)`` (``(δ, κ, "polish")``: the polishes' solves only) from
+    a tuple or a cell ``"0.01/0.001"`` (``"0/0.001/polish"``; or the tuple written out,
+    ``"(0.01, 0.001)"``)."""
     from solvers.hopping import check_cutoff
 
     if value in (None, ""):
         return None
     if isinstance(value, str):
+        parts = [v.strip().strip("'\"") for v in
+                 value.strip().strip("()").replace(",", "/").split("/")]
+        scope = parts[2:] if len(parts) == 3 and parts[2] == "polish" else []
         try:
-            value = tuple(float(v) for v in
-                          value.strip().strip("()").replace(",", "/").split("/"))
+            value = (*(float(v) for v in parts[:len(parts) - len(scope)]), *scope)
         except ValueError:
-            raise InvalidOptionError(f"not a cutoff (delta/kappa): {value!r}") from None
+            raise InvalidOptionError(f"not a cutoff (delta/kappa[/polish]): {value!r}") from None
     return check_cutoff(value)
 
 
 def _cutoff_cell(value) -> str:
     c = _cutoff(value)
-    return "" if c is None else f"{c[0]:g}/{c[1]:g}"
+    return "" if c is None else "/".join([f"{c[0]:g}", f"{c[1]:g}", *c[2:]])
 
 
 def _workers(value) -> int:
@@ -334,8 +337,9 @@ def _globalisation(alpha, radius: int | None = None, intensify=None,
                    polish_gap: float = 0.0, cutoff=None) -> str:
     alpha = _alpha(alpha)
     if cutoff is not None:
-        d, kappa = _cutoff(cutoff)
-        return (f"{_globalisation(alpha, radius, intensify, polish_gap)}, solves cut at KKT "
+        d, kappa, *scope = _cutoff(cutoff)
+        which = "the polishes' solves" if scope else "solves"
+        return (f"{_globalisation(alpha, radius, intensify, polish_gap)}, {which} cut at KKT "
                 f"<= {kappa:g} above (1 + {d:g}) x the incumbent")
     if intensify is not None:
         from solvers.hopping import polishes_of
@@ -403,7 +407,9 @@ def write_report(rows: list[dict], out: Path, n_runs: int, workers: int,
          "neighbourhood descent); `solves cut at KKT <= k above (1 + d) x the incumbent` adds "
          "`hop_cutoff=(d, k)` (a local solve stops at its first iterate with KKT residual "
          "<= k whose objective is above (1 + d) times the incumbent's; `(c cut)`: such "
-         "solves per run, counted in the hops); `x W independent runs at once (workers=W)` "
+         "solves per run, counted in the hops; `the polishes' solves cut …`: "
+         "`hop_cutoff=(d, k, 'polish')`, the restarts uncut); "
+         "`x W independent runs at once (workers=W)` "
          "is `design_pursuer(..., starts=W, workers=W)`: W hopping runs in worker processes "
          "(one BLAS thread each), the first from replicate r's start with hop seed (r, 0) "
          "as a single run, runs j = 1..W-1 from the first W - 1 of "
@@ -498,12 +504,14 @@ def _parse_row(r: dict) -> dict:
 
 
 def _plan(text: str) -> tuple:
-    """``--plan``: configurations ``method[/qp][*W]:alpha[+a/p[/r]...][~gap][!d/k][:radius]``,
-    comma-separated; ``*W`` runs W independent runs at once in worker processes
+    """``--plan``: configurations
+    ``method[/qp][*W]:alpha[+a/p[/r]...][~gap][!d/k[/polish]][:radius]``, comma-separated;
+    ``*W`` runs W independent runs at once in worker processes
     (``design_pursuer(..., starts=W, workers=W)``; run the bench itself with ``--workers
     1`` then), stage weights joined by ``|``, ``+a/p`` the intensification
     ``(a, p)`` (``+a/p/r``: by ball hops of radius r; several ``+`` polishes run in turn),
-    ``~gap`` its polish gap (``hop_polish_gap``), ``!d/k`` the cutoff (``hop_cutoff=(d, k)``)
+    ``~gap`` its polish gap (``hop_polish_gap``), ``!d/k`` the cutoff (``hop_cutoff=(d, k)``;
+    ``!d/k/polish``: ``(d, k, "polish")``, the polishes' solves only)
     (``sqp/daqp:1,sqp/daqp:1|0.3,sqp/daqp:1+0.5/15,sqp/daqp:1+0.02/15/4,
     sqp/daqp:1+0.02/15/4+0.5/15,sqp/daqp:1+0.02/15/4+0.5/15~0.01,slsqp:0.02:2``)."""
     from solvers.hopping import check_options
@@ -526,7 +534,7 @@ def _plan(text: str) -> tuple:
             spec, bang, cut_text = parts[1].partition("!")
             cutoff = _cutoff(cut_text) if bang else None
             if bang and cutoff is None:
-                raise ValueError("'!' needs delta/kappa, e.g. 1!0.01/1e-3")
+                raise ValueError("'!' needs delta/kappa[/polish], e.g. 1!0.01/1e-3")
             spec, tilde, gap_text = spec.partition("~")
             weights, plus, polish = spec.partition("+")
             alpha = _alpha(weights.split("|"))
@@ -537,14 +545,19 @@ def _plan(text: str) -> tuple:
                 raise ValueError("'~gap' needs an intensification, e.g. 1+0.5/15~0.01")
             gap = float(gap_text) if tilde else 0.0
             radius = int(parts[2]) if len(parts) == 3 else None
+            if cutoff is not None and len(cutoff) == 3 and intensify is None:
+                raise ValueError("'!d/k/polish' needs an intensification, e.g. "
+                                 "1+0.5/15!0/1e-3/polish")
             check_options(1, alpha, None, radius, intensify, gap, cutoff)
         except ValueError as exc:
             raise argparse.ArgumentTypeError(
                 f"a configuration looks like 'sqp/daqp:1', 'sqp/daqp:1|0.3', "
                 f"'sqp/daqp:1+0.5/15', 'sqp/daqp:1+0.02/15/4', "
                 f"'sqp/daqp:1+0.02/15/4+0.5/15', 'sqp/daqp:1+0.5/15~0.01', "
-                f"'sqp/daqp:1!0.01/1e-3', 'sqp/daqp*2:1' or "
-                f"'slsqp:0.02:2' (method[/qp][*W]:alpha[+a/p[/r]...][~gap][!d/k][:radius]), "
+                f"'sqp/daqp:1!0.01/1e-3', 'sqp/daqp:1+0.5/15!0/1e-3/polish', "
+                f"'sqp/daqp*2:1' or "
+                f"'slsqp:0.02:2' "
+                f"(method[/qp][*W]:alpha[+a/p[/r]...][~gap][!d/k[/polish]][:radius]), "
                 f"not {item!r}"
                 + (f" ({exc})" if str(exc) else "")) from None
         out.append((method, qp, alpha, radius, intensify, gap, cutoff, workers))

@@ -212,7 +212,9 @@ def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str 
         ``bench/results/cutoff_20x20/cutoff.md``); ``(0, 1e-3)`` for ball hops from a deep
         20 x 20 minimum: 3.5 times fewer evaluations, at the cost of the hops that
         improve by less than about ``3e-5`` relative
-        (``bench/results/best_known_20x20/best_known.md``).
+        (``bench/results/best_known_20x20/best_known.md``).  ``(δ, κ, "polish")`` cuts
+        the solves of the polishes (``hop_intensify``) only; the outer hops (restarts,
+        with ``hop_alpha=1``) run to their end.
 
     Returns
     -------
@@ -233,6 +235,9 @@ def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str 
     if hop_cutoff is not None and hops == 0 and hop_intensify is None:
         raise InvalidOptionError("hop_cutoff applies to the local solves of basin hopping: "
                                  "give hops > 0 or hop_intensify (or the SQP's own cutoff)")
+    if hop_cutoff is not None and len(check_cutoff(hop_cutoff)) == 3 and hop_intensify is None:
+        raise InvalidOptionError("hop_cutoff (delta, kappa, 'polish') cuts the polishes' "
+                                 "solves only: give hop_intensify")
     if mod is ipopt_casadi and not ipopt_casadi.available():
         raise UnknownMethodError("IPOPT needs casadi (pip install casadi)")
     if isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) or workers < 1:

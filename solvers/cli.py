@@ -51,15 +51,20 @@ def _gap(text: str) -> float:
     return value
 
 
-def _cutoff(text: str) -> tuple[float, float]:
-    """``--hop-cutoff``: ``DELTA,KAPPA`` (:func:`solvers.hopping.check_cutoff`)."""
+def _cutoff(text: str) -> tuple:
+    """``--hop-cutoff``: ``DELTA,KAPPA`` or ``DELTA,KAPPA,polish``
+    (:func:`solvers.hopping.check_cutoff`)."""
     from .hopping import check_cutoff
 
+    parts = text.split(",")
     try:
-        return check_cutoff(tuple(float(v) for v in text.split(",")))
+        scope = parts[2:] if len(parts) == 3 and parts[2] == "polish" else []
+        return check_cutoff((*(float(v) for v in parts[:len(parts) - len(scope)]), *scope))
     except ValueError:  # (InvalidOptionError is one)
         raise argparse.ArgumentTypeError(f"the hop cutoff is DELTA,KAPPA with DELTA >= 0 and "
-                                         f"KAPPA > 0, e.g. 0.01,1e-3, not {text!r}") from None
+                                         f"KAPPA > 0, e.g. 0.01,1e-3, or DELTA,KAPPA,polish "
+                                         f"to cut the polishes' solves only, not {text!r}"
+                                         ) from None
 
 
 def _alphas(text: str):
@@ -280,7 +285,8 @@ def register(subparsers) -> None:
                         "is <= KAPPA while its objective is above (1 + DELTA) times the "
                         "best so far, e.g. 0.01,1e-3 (restarts: safe up to 10x10, not at "
                         "20x20, bench/results/cutoff.md; 0,1e-3 for ball hops from a deep "
-                        "20x20 minimum, bench/results/best_known_20x20/)")
+                        "20x20 minimum, bench/results/best_known_20x20/); "
+                        "DELTA,KAPPA,polish: the solves of --hop-intensify's polishes only")
     p.add_argument("--workers", type=_workers, default=1,
                    help="run the starts (each with its own hopping) in this many processes "
                         "at once, e.g. --starts 2 --workers 2 --hops 1000000 --time-limit "

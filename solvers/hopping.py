@@ -88,7 +88,10 @@ significant over 10 runs; off by default.  The level ``κ`` depends on the size:
 (``bench/results/cutoff_20x20/cutoff.md``, 4 starts) the residual is below ``1e-3`` for the
 last 69 % of a solve while its objective is still up to 19 % above its minimum (median
 0.9 %; above 1 % for 2 of the 4): there ``(0.01, 1e-3)`` could cut a solve that would end
-at the incumbent.
+at the incumbent.  ``(δ, κ, "polish")`` cuts the polishes' solves only (with
+``intensify``), where the hops start near the incumbent's minimum and the cut was measured
+safe enough at 20 x 20 (``(0, 1e-3)``, ``bench/results/best_known_20x20/best_known.md``);
+the restarts run to their end.
 
 *Stages* (``alpha = (α_1, ..., α_L)``, :func:`staged_basin_hopping`) run basin hopping
 with ``α_1``, then with ``α_2`` from the best minimum found, and so on, the budget split
@@ -126,6 +129,7 @@ __all__ = ["IMPROVE_RTOL", "BallPerturbation", "ChainPerturbation", "alphas_of",
            "polishes_of", "staged_basin_hopping"]
 
 IMPROVE_RTOL = 1e-9  # a hop's minimum replaces the incumbent only if lower by this (relative)
+CUTOFF_SCOPES = ("all", "polish")  # which local solves a cutoff cuts (``check_cutoff``)
 
 
 class ChainPerturbation:
@@ -247,20 +251,28 @@ def polishes_of(intensify) -> tuple[tuple[float, int, int | None], ...]:
     return norm if _is_polish_sequence(norm) else (norm,)
 
 
-def check_cutoff(cutoff) -> tuple[float, float] | None:
-    """``cutoff`` of :func:`basin_hopping` as ``(δ, κ)`` floats (``None``: none).  Raise
+def check_cutoff(cutoff) -> tuple | None:
+    """``cutoff`` of :func:`basin_hopping` normalised (``None``: none): ``(δ, κ)`` floats,
+    or ``(δ, κ, "polish")`` to cut the solves of the polishes (``intensify``) only, not
+    the outer hops (``(δ, κ, "all")`` is ``(δ, κ)``).  Raise
     :class:`meetingtime.InvalidOptionError` unless ``δ >= 0`` and ``κ > 0`` are finite."""
     if cutoff is None:
         return None
+    scope = "all"
     try:
-        delta, kappa = (float(v) for v in cutoff)
-        ok = np.isfinite(delta) and delta >= 0 and np.isfinite(kappa) and kappa > 0
+        values = tuple(cutoff)
+        if len(values) == 3 and isinstance(values[2], str):
+            values, scope = values[:2], values[2]
+        delta, kappa = (float(v) for v in values)
+        ok = np.isfinite(delta) and delta >= 0 and np.isfinite(kappa) and kappa > 0 \
+            and scope in CUTOFF_SCOPES
     except (TypeError, ValueError):
         ok = False
     if not ok:
         raise InvalidOptionError("hop cutoff must be (delta, kappa) with finite delta >= 0 "
-                                 f"and kappa > 0, e.g. (0.01, 1e-3), not {cutoff!r}")
-    return delta, kappa
+                                 "and kappa > 0, e.g. (0.01, 1e-3), or (delta, kappa, "
+                                 f"'polish') for the polishes' solves only, not {cutoff!r}")
+    return (delta, kappa) if scope == "all" else (delta, kappa, scope)
 
 
 def check_options(hops: int, alpha, patience: int | None,
@@ -334,12 +346,13 @@ def basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops: int,
         incumbent's minimum again or one met before in a polish (equal to ``1e-9``,
         relative): a minimum in a better funnel is rarely lower than the incumbent before
         its polish (module docstring).  ``0``: only new bests are polished.
-    cutoff : (float, float), optional
+    cutoff : (float, float) or (float, float, "polish"), optional
         ``(δ, κ)``: each local solve after the first is cut (status ``"cutoff"``, not
         accepted) at its first iterate with KKT residual ``<= κ`` whose objective is
         above ``F (1 + δ)``, ``F`` the incumbent's objective (an inner polish's: the
         minimum it polishes) — a solve that will not end near the incumbent stops before
-        its end game (module docstring).
+        its end game (module docstring).  ``(δ, κ, "polish")``: the polishes' solves only
+        (needs ``intensify``); the outer hops (restarts, with ``α = 1``) run to the end.
 
     Returns
     -------
@@ -353,6 +366,11 @@ def basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops: int,
     check_options(hops, alpha, patience, radius, polish_gap=polish_gap, cutoff=cutoff)
     cutoff = check_cutoff(cutoff)
     polishes = polishes_of(intensify)
+    if cutoff is not None and len(cutoff) == 3 and not polishes:
+        raise InvalidOptionError("a cutoff of the polishes only needs intensify")
+    # the outer hops' cutoff, and the polishes' (a polish cuts every solve after its first)
+    outer_cut = None if cutoff is None or len(cutoff) == 3 else cutoff
+    inner_cut = None if cutoff is None else cutoff[:2]
     gap = float(polish_gap)
     polished: list[float] = []  # the minima met in the polishes (and where they began)
     t0 = time.perf_counter()
@@ -371,8 +389,8 @@ def basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops: int,
 
     def minimizer(fun, x, *args, **kwargs):
         f_inc = best[0].objective if best else np.inf
-        cut = {} if cutoff is None or not np.isfinite(f_inc) else \
-            {"cutoff": (f_inc * (1 + cutoff[0]), cutoff[1])}
+        cut = {} if outer_cut is None or not np.isfinite(f_inc) else \
+            {"cutoff": (f_inc * (1 + outer_cut[0]), outer_cut[1])}
         res = local(np.asarray(x, float), left(), **cut)
         ok = verified(res)
         first[:] = first or [res]
@@ -417,7 +435,7 @@ def basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops: int,
             inner = basin_hopping(problem, inner_local, problem.from_matrix(res.P),
                                   hops=10**9, alpha=a, patience=p, radius=r,
                                   seed=int(inner_seeds.integers(2**63 - 1)),
-                                  time_limit=left(), cutoff=cutoff)
+                                  time_limit=left(), cutoff=inner_cut)
             for h in inner.extras["hopping"]["history"][1:]:  # ([0]: ``res``, not solved)
                 new = bool(h["accepted"]) and lower(h["best"], None, glob, None)
                 glob = min(glob, h["best"]) if new else glob

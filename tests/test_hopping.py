@@ -647,8 +647,42 @@ def test_hop_cutoff_passes_the_incumbents_threshold_to_every_solve_after_the_fir
     assert res.objective == 8.0
 
 
+def test_a_polish_only_cutoff_leaves_the_outer_hops_uncut():
+    """``cutoff=(δ, κ, "polish")``: the same scripted run as above, but the restart (the
+    outer hop after the first) gets no cutoff while every polish solve gets the polish's
+    threshold; without ``intensify`` it is an error (it would cut nothing)."""
+    prob = PROB4
+    base = sqp.solve(prob, prob.random_feasible(0), qp_solver="daqp", tol=1e-8)
+    script = iter([(10.0, "converged"), (9.0, "converged"), (9.5, "converged"),
+                   (12.0, "converged"), (8.0, "converged"), (8.5, "converged")])
+    given = []
+
+    def local(x, limit, **kw):
+        given.append(kw.get("cutoff"))
+        f, status = next(script)
+        return dataclasses.replace(base, objective=f, status=status,
+                                   success=status == "converged")
+
+    res = basin_hopping(prob, local, prob.random_feasible(1), hops=2, alpha=1.0, seed=0,
+                        intensify=(0.5, 1), cutoff=(0.01, 3e-3, "polish"))
+    assert [h["objective"] for h in res.extras["hopping"]["history"]] == \
+        [10.0, 9.0, 9.5, 12.0, 8.0, 8.5]
+    assert given[0] is None
+    assert given[1] == pytest.approx((10.0 * 1.01, 3e-3))  # the polish of 10
+    assert given[2] == pytest.approx((9.0 * 1.01, 3e-3))   # ... of 9
+    assert given[3] is None and given[4] is None           # the restarts: uncut
+    assert given[5] == pytest.approx((8.0 * 1.01, 3e-3))   # the polish of 8
+    assert res.objective == 8.0
+    with pytest.raises(mt.InvalidOptionError, match="intensify"):
+        basin_hopping(prob, local, prob.random_feasible(1), hops=2, alpha=1.0,
+                      cutoff=(0.01, 3e-3, "polish"))
+    with pytest.raises(mt.InvalidOptionError, match="hop_intensify"):
+        design_pursuer(PROB4, method="sqp", qp_solver="daqp", hops=1,
+                       hop_cutoff=(0.01, 3e-3, "polish"))
+
+
 @pytest.mark.parametrize("cutoff", [(-0.1, 1e-3), (0.01, 0.0), (np.inf, 1e-3), (0.01,),
-                                    "x"])
+                                    "x", (0.01, 1e-3, "outer"), (0.01, 1e-3, 1.0, 2.0)])
 def test_a_bad_hop_cutoff_raises(cutoff):
     with pytest.raises(mt.InvalidOptionError, match="cutoff"):
         design_pursuer(PROB4, method="sqp", qp_solver="daqp", hops=1, hop_cutoff=cutoff)
@@ -686,9 +720,15 @@ def test_restarts_with_a_cutoff_through_design_pursuer_and_the_cli(capsys):
     assert main(["design", "--graph", "grid:3x3", "--qp-solver", "daqp", "--hops", "3",
                  "--hop-alpha", "1", "--hop-cutoff", "0,1e-2"]) == 0
     assert re.search(r"3 hop\(s\) \(\d+ improved, \d+ cut\)", capsys.readouterr().out)
-    for bad in ("0.01", "-1,1e-3", "0.01,0", "a,b"):
+    for bad in ("0.01", "-1,1e-3", "0.01,0", "a,b", "0,1e-3,outer", "0,1e-3,polish,1"):
         with pytest.raises(SystemExit):
             main(["design", "--graph", "grid:2x2", "--hop-cutoff", bad])
+    assert main(["design", "--graph", "grid:3x3", "--qp-solver", "daqp", "--hops", "2",
+                 "--hop-alpha", "1", "--hop-intensify", "0.5,2",
+                 "--hop-cutoff", "0,1e-2,polish", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert not any(h["status"] == "cutoff" for h in out["hopping"]["history"]
+                   if not h.get("inner"))
 
 
 def test_a_cutoff_in_the_bench_plan_label_and_csv(tmp_path):
@@ -702,6 +742,9 @@ def test_a_cutoff_in_the_bench_plan_label_and_csv(tmp_path):
     plan = _plan("sqp/daqp:1+0.5/15!0.01/1e-3,sqp/daqp:1!0.02/3e-3")
     assert [c[6] for c in plan] == [(0.01, 1e-3), (0.02, 3e-3)]
     assert _plan("sqp/daqp:1+0.5/15~0.01!0.01/1e-3")[0][5:] == (0.01, (0.01, 1e-3), 1)
+    assert _plan("sqp/daqp:1+0.5/15!0/1e-3/polish")[0][6] == (0.0, 1e-3, "polish")
+    with pytest.raises(argparse.ArgumentTypeError, match="needs an intensification"):
+        _plan("sqp/daqp:1!0/1e-3/polish")
     row = {"grid": "g", "method": "sqp", "qp_solver": "daqp", "alpha": 1.0, "index": 0,
            "status": "ok", "feasible": True, "objective": 10.0, "seconds": 10.0, "hops": 3,
            "radius": None, "intensify": None, "trajectory": "2.0:10.0", "cut": 2}
@@ -715,6 +758,11 @@ def test_a_cutoff_in_the_bench_plan_label_and_csv(tmp_path):
             "incumbent | 1 | 10 | 3.0 (2.0 cut) | 1 |") in text
     assert "| sqp (daqp) restarts | 1 | 10 | 3.0 | 1 |" in text
     assert [r["cutoff"] for r in load_rows(tmp_path / "hopping.csv")] == [(0.01, 1e-3), None]
+    polish = [{**row, "intensify": (0.5, 15), "cutoff": (0.0, 1e-3, "polish")}]
+    write_report(polish, tmp_path / "p", n_runs=1, workers=1)
+    assert ("polished by hopping α=0.5 (patience 15), the polishes' solves cut at KKT <= "
+            "0.001 above (1 + 0) x the incumbent") in (tmp_path / "p" / "hopping.md").read_text()
+    assert load_rows(tmp_path / "p" / "hopping.csv")[0]["cutoff"] == (0.0, 1e-3, "polish")
     drop_column(tmp_path / "hopping.csv", tmp_path / "old.csv", "cutoff")  # an older CSV
     assert [r["cutoff"] for r in load_rows(tmp_path / "old.csv")] == [None, None]
     # a real (short) run through the harness: the row records the cut solves
