@@ -576,7 +576,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--plan", type=_plan, default=PLAN,
                    help="configurations to run (default: all), e.g. "
                         "'sqp/daqp:1,sqp/daqp:1|0.3,sqp/daqp:1+0.5/15,slsqp:0.02:2' "
-                        "(method[/qp][*W]:alpha[+a/p...][~gap][!d/k][:radius]; *W: W "
+                        "(method[/qp][*W]:alpha[+a/p...][~gap][!d/k[/polish]][:radius]; *W: W "
                         "independent runs at once in worker processes)")
     p.add_argument("--merge", default=None,
                    help="hopping.csv of an earlier run: its rows are kept, not rerun")

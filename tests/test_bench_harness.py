@@ -411,3 +411,25 @@ def test_watch_parent_ends_a_process_once_its_parent_is_gone():
         assert child.wait(timeout=60) == 70
     finally:
         child.kill()
+
+
+def test_every_committed_report_is_indexed_and_every_indexed_one_exists():
+    """``bench/results/README.md`` names every committed report (a Markdown file under
+    ``bench/results/``; the reports inside a study's folder by one of them or the folder),
+    and each path it names exists: a new report left out of the index, or a report moved
+    away from it, fails here."""
+    import re
+
+    results = HERE.parent / "bench" / "results"
+    text = (results / "README.md").read_text()
+    named = set(re.findall(r"`([\w./-]+(?:\.md|/))`", text))
+    assert len(named) >= 40
+    for path in named:
+        assert (results / path).exists(), f"bench/results/README.md names missing {path}"
+    for p in results.rglob("*.md"):
+        rel = p.relative_to(results).as_posix()
+        if rel == "README.md":
+            continue
+        folder = rel.split("/")[0] + "/"
+        assert rel in named or (folder != rel + "/" and any(
+            n.startswith(folder) for n in named)), f"{rel} is not in bench/results/README.md"
