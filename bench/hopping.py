@@ -162,18 +162,12 @@ def _cutoff(value) -> tuple | None:
     CSVs have none), or ``(δ, κ)`` (``(δ, κ, "polish")``: the polishes' solves only) from
     a tuple or a cell ``"0.01/0.001"`` (``"0/0.001/polish"``; or the tuple written out,
     ``"(0.01, 0.001)"``)."""
-    from solvers.hopping import check_cutoff
+    from solvers.hopping import check_cutoff, parse_cutoff
 
     if value in (None, ""):
         return None
     if isinstance(value, str):
-        parts = [v.strip().strip("'\"") for v in
-                 value.strip().strip("()").replace(",", "/").split("/")]
-        scope = parts[2:] if len(parts) == 3 and parts[2] == "polish" else []
-        try:
-            value = (*(float(v) for v in parts[:len(parts) - len(scope)]), *scope)
-        except ValueError:
-            raise InvalidOptionError(f"not a cutoff (delta/kappa[/polish]): {value!r}") from None
+        return parse_cutoff(value.strip().strip("()").replace(",", "/"), "/")
     return check_cutoff(value)
 
 

@@ -53,13 +53,11 @@ def _gap(text: str) -> float:
 
 def _cutoff(text: str) -> tuple:
     """``--hop-cutoff``: ``DELTA,KAPPA`` or ``DELTA,KAPPA,polish``
-    (:func:`solvers.hopping.check_cutoff`)."""
-    from .hopping import check_cutoff
+    (:func:`solvers.hopping.parse_cutoff`)."""
+    from .hopping import parse_cutoff
 
-    parts = text.split(",")
     try:
-        scope = parts[2:] if len(parts) == 3 and parts[2] == "polish" else []
-        return check_cutoff((*(float(v) for v in parts[:len(parts) - len(scope)]), *scope))
+        return parse_cutoff(text, ",")
     except ValueError:  # (InvalidOptionError is one)
         raise argparse.ArgumentTypeError(f"the hop cutoff is DELTA,KAPPA with DELTA >= 0 and "
                                          f"KAPPA > 0, e.g. 0.01,1e-3, or DELTA,KAPPA,polish "

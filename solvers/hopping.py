@@ -125,8 +125,7 @@ from .result import DesignResult, restore_feasibility
 
 __all__ = ["IMPROVE_RTOL", "BallPerturbation", "ChainPerturbation", "alphas_of",
            "basin_hopping", "check_cutoff", "check_intensify", "check_options",
-           "parse_intensify",
-           "polishes_of", "staged_basin_hopping"]
+           "parse_cutoff", "parse_intensify", "polishes_of", "staged_basin_hopping"]
 
 IMPROVE_RTOL = 1e-9  # a hop's minimum replaces the incumbent only if lower by this (relative)
 CUTOFF_SCOPES = ("all", "polish")  # which local solves a cutoff cuts (``check_cutoff``)
@@ -273,6 +272,20 @@ def check_cutoff(cutoff) -> tuple | None:
                                  "and kappa > 0, e.g. (0.01, 1e-3), or (delta, kappa, "
                                  f"'polish') for the polishes' solves only, not {cutoff!r}")
     return (delta, kappa) if scope == "all" else (delta, kappa, scope)
+
+
+def parse_cutoff(text: str, sep: str = ",") -> tuple:
+    """A cutoff written out, ``"DELTA,KAPPA"`` or ``"DELTA,KAPPA,polish"`` (``sep``
+    between the fields), as :func:`check_cutoff` returns it; raise
+    :class:`meetingtime.InvalidOptionError` for anything else."""
+    parts = [v.strip().strip("'\"") for v in text.split(sep)]
+    scope = parts[2:] if len(parts) == 3 and parts[2] in CUTOFF_SCOPES else []
+    try:
+        values = tuple(float(v) for v in parts[:len(parts) - len(scope)])
+    except ValueError:
+        raise InvalidOptionError(f"not a cutoff (delta{sep}kappa[{sep}polish]): "
+                                 f"{text!r}") from None
+    return check_cutoff((*values, *scope))
 
 
 def check_options(hops: int, alpha, patience: int | None,

@@ -617,15 +617,11 @@ def test_a_bad_sqp_cutoff_raises(cutoff):
         sqp.solve(PROB4, PROB4.random_feasible(0), qp_solver="daqp", cutoff=cutoff)
 
 
-def test_hop_cutoff_passes_the_incumbents_threshold_to_every_solve_after_the_first():
-    """A scripted local method records the cutoff it is given: none for the first solve,
-    then ``((1 + δ) F_inc, κ)`` with the incumbent at each call, in the inner polish too
-    (its incumbent: the minimum it polishes); a cut solve is never accepted and is counted."""
-    prob = PROB4
+def _scripted_local(prob, script):
+    """A local method that returns ``script``'s ``(objective, status)`` pairs in turn (a
+    real SQP result with those two fields replaced) and records the cutoff of each call."""
     base = sqp.solve(prob, prob.random_feasible(0), qp_solver="daqp", tol=1e-8)
-    script = iter([(10.0, "converged"), (9.0, "converged"), (9.5, "converged"),
-                   (12.0, "cutoff"), (8.0, "converged"), (8.5, "converged")])
-    given = []
+    script, given = iter(script), []
 
     def local(x, limit, **kw):
         given.append(kw.get("cutoff"))
@@ -633,6 +629,17 @@ def test_hop_cutoff_passes_the_incumbents_threshold_to_every_solve_after_the_fir
         return dataclasses.replace(base, objective=f, status=status,
                                    success=status == "converged")
 
+    return local, given
+
+
+def test_hop_cutoff_passes_the_incumbents_threshold_to_every_solve_after_the_first():
+    """A scripted local method records the cutoff it is given: none for the first solve,
+    then ``((1 + δ) F_inc, κ)`` with the incumbent at each call, in the inner polish too
+    (its incumbent: the minimum it polishes); a cut solve is never accepted and is counted."""
+    prob = PROB4
+    local, given = _scripted_local(prob, [(10.0, "converged"), (9.0, "converged"),
+                                          (9.5, "converged"), (12.0, "cutoff"),
+                                          (8.0, "converged"), (8.5, "converged")])
     res = basin_hopping(prob, local, prob.random_feasible(1), hops=2, alpha=1.0, seed=0,
                         intensify=(0.5, 1), cutoff=(0.01, 3e-3))
     hist = res.extras["hopping"]["history"]
@@ -652,17 +659,9 @@ def test_a_polish_only_cutoff_leaves_the_outer_hops_uncut():
     outer hop after the first) gets no cutoff while every polish solve gets the polish's
     threshold; without ``intensify`` it is an error (it would cut nothing)."""
     prob = PROB4
-    base = sqp.solve(prob, prob.random_feasible(0), qp_solver="daqp", tol=1e-8)
-    script = iter([(10.0, "converged"), (9.0, "converged"), (9.5, "converged"),
-                   (12.0, "converged"), (8.0, "converged"), (8.5, "converged")])
-    given = []
-
-    def local(x, limit, **kw):
-        given.append(kw.get("cutoff"))
-        f, status = next(script)
-        return dataclasses.replace(base, objective=f, status=status,
-                                   success=status == "converged")
-
+    local, given = _scripted_local(prob, [(10.0, "converged"), (9.0, "converged"),
+                                          (9.5, "converged"), (12.0, "converged"),
+                                          (8.0, "converged"), (8.5, "converged")])
     res = basin_hopping(prob, local, prob.random_feasible(1), hops=2, alpha=1.0, seed=0,
                         intensify=(0.5, 1), cutoff=(0.01, 3e-3, "polish"))
     assert [h["objective"] for h in res.extras["hopping"]["history"]] == \
