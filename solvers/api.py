@@ -214,7 +214,10 @@ def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str 
         improve by less than about ``3e-5`` relative
         (``bench/results/best_known_20x20/best_known.md``).  ``(δ, κ, "polish")`` cuts
         the solves of the polishes (``hop_intensify``) only; the outer hops (restarts,
-        with ``hop_alpha=1``) run to their end.
+        with ``hop_alpha=1``) run to their end.  In the README's 10-minute 20 x 20 search
+        ``(0, 1e-3, "polish")`` does 198 hops per call against 106 and ends lower in 4 of
+        5 replicates (median 481.007 against 482.390,
+        ``bench/results/hopping_cut_20x20/hopping.md``).
 
     Returns
     -------

@@ -91,7 +91,12 @@ last 69 % of a solve while its objective is still up to 19 % above its minimum (
 at the incumbent.  ``(δ, κ, "polish")`` cuts the polishes' solves only (with
 ``intensify``), where the hops start near the incumbent's minimum and the cut was measured
 safe enough at 20 x 20 (``(0, 1e-3)``, ``bench/results/best_known_20x20/best_known.md``);
-the restarts run to their end.
+the restarts run to their end.  Measured in ten-minute 20 x 20 calls
+(``bench/results/hopping_cut_20x20/hopping.md``, replicates 0–4, two workers): restarts with
+both polishes and ``(0, 1e-3, "polish")`` do 198 hops per call against 106 without the cutoff
+and end lower in 4 of 5 replicates (median 481.007 against 482.390); ball hopping with every
+hop cut at ``(0, 1e-3)`` does 242 hops against 81 (median of 5: 481.212; lower in 2 of the 3
+replicates the uncut one ran).  None comes within 0.1 % of the best known 479.804.
 
 *Stages* (``alpha = (α_1, ..., α_L)``, :func:`staged_basin_hopping`) run basin hopping
 with ``α_1``, then with ``α_2`` from the best minimum found, and so on, the budget split
