@@ -539,9 +539,6 @@ def _plan(text: str) -> tuple:
                 raise ValueError("'~gap' needs an intensification, e.g. 1+0.5/15~0.01")
             gap = float(gap_text) if tilde else 0.0
             radius = int(parts[2]) if len(parts) == 3 else None
-            if cutoff is not None and len(cutoff) == 3 and intensify is None:
-                raise ValueError("'!d/k/polish' needs an intensification, e.g. "
-                                 "1+0.5/15!0/1e-3/polish")
             check_options(1, alpha, None, radius, intensify, gap, cutoff)
         except ValueError as exc:
             raise argparse.ArgumentTypeError(

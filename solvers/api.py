@@ -238,9 +238,6 @@ def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str 
     if hop_cutoff is not None and hops == 0 and hop_intensify is None:
         raise InvalidOptionError("hop_cutoff applies to the local solves of basin hopping: "
                                  "give hops > 0 or hop_intensify (or the SQP's own cutoff)")
-    if hop_cutoff is not None and len(check_cutoff(hop_cutoff)) == 3 and hop_intensify is None:
-        raise InvalidOptionError("hop_cutoff (delta, kappa, 'polish') cuts the polishes' "
-                                 "solves only: give hop_intensify")
     if mod is ipopt_casadi and not ipopt_casadi.available():
         raise UnknownMethodError("IPOPT needs casadi (pip install casadi)")
     if isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) or workers < 1:

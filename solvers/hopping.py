@@ -298,7 +298,10 @@ def check_options(hops: int, alpha, patience: int | None,
                   cutoff=None) -> None:
     """Raise :class:`meetingtime.InvalidOptionError` for hopping options out of range."""
     check_intensify(intensify)
-    check_cutoff(cutoff)
+    cutoff = check_cutoff(cutoff)
+    if cutoff is not None and len(cutoff) == 3 and not polishes_of(intensify):
+        raise InvalidOptionError("hop cutoff (delta, kappa, 'polish') cuts the polishes' "
+                                 "solves only: it needs an intensification (hop_intensify)")
     try:
         gap_ok = np.isfinite(float(polish_gap)) and float(polish_gap) >= 0
     except (TypeError, ValueError):
@@ -381,11 +384,9 @@ def basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops: int,
         solve (``hop``, ``objective``, ``status``, ``accepted``, ``best``, ``seconds``
         since the start; ``inner`` true for an intensification's solve).
     """
-    check_options(hops, alpha, patience, radius, polish_gap=polish_gap, cutoff=cutoff)
+    check_options(hops, alpha, patience, radius, intensify, polish_gap, cutoff)
     cutoff = check_cutoff(cutoff)
     polishes = polishes_of(intensify)
-    if cutoff is not None and len(cutoff) == 3 and not polishes:
-        raise InvalidOptionError("a cutoff of the polishes only needs intensify")
     # the outer hops' cutoff, and the polishes' (a polish cuts every solve after its first)
     outer_cut = None if cutoff is None or len(cutoff) == 3 else cutoff
     inner_cut = None if cutoff is None else cutoff[:2]
