@@ -63,7 +63,7 @@ RTOL, RTOL_MID, RTOL_LOOSE = 1e-6, 1e-3, 1e-2  # targets: F* within these (relat
 def _job(k: int, method: str, qp_solver: str, alpha, radius: int | None, intensify,
          n_runs: int, index: int, budget: float, polish_gap: float = 0.0,
          cutoff: tuple[float, float] | None = None, workers: int = 1,
-         save: str | None = None) -> dict:
+         save: str | None = None, share: bool = False) -> dict:
     from solvers import design_pursuer, starting_points
     from solvers.cli import build_problem
 
@@ -78,7 +78,7 @@ def _job(k: int, method: str, qp_solver: str, alpha, radius: int | None, intensi
                          tol=tolerance(k),
                          time_limit=budget, hops=10**6, hop_alpha=alpha, hop_radius=radius,
                          hop_intensify=intensify, hop_polish_gap=polish_gap,
-                         hop_cutoff=cutoff, workers=workers, **kw)
+                         hop_cutoff=cutoff, workers=workers, hop_share=share, **kw)
     starts = res.extras["starts"]
     # the improvements only: (seconds since the call began, best verified so far), over
     # every start: the running minimum of their improvements in time order
@@ -96,13 +96,14 @@ def _job(k: int, method: str, qp_solver: str, alpha, radius: int | None, intensi
             "seconds": res.extras["total_seconds"], "hops": sum(s["hops"] for s in starts),
             "accepted": sum(s["accepted"] for s in starts),
             "cut": sum(s["cut"] for s in starts),
+            "adopted": sum(s.get("adopted", 0) for s in starts) if share else "",
             "trajectory": ";".join(f"{t:.3f}:{f:.10f}" for t, f in traj), "chain": chain}
 
 
 CSV_KEYS = ["grid", "method", "qp_solver", "alpha", "radius", "intensify", "polish_gap",
-            "cutoff", "workers", "index", "start",
+            "cutoff", "workers", "share", "index", "start",
             "status", "solver_status", "feasible", "objective", "kkt", "seconds", "hops",
-            "accepted", "cut", "trajectory", "chain", "wall_seconds", "error"]
+            "accepted", "cut", "adopted", "trajectory", "chain", "wall_seconds", "error"]
 
 
 def portfolio_of(method: str) -> tuple[str, list[dict] | None]:
@@ -182,14 +183,20 @@ def _workers(value) -> int:
     return 1 if value in (None, "") else int(value)
 
 
+def _share(value) -> bool:
+    """Whether a configuration's workers share their incumbent (``hop_share``): a bool, or
+    a CSV cell (``"True"``; empty or absent in older CSVs: no)."""
+    return value is True or str(value) == "True"
+
+
 def _conf(c: tuple) -> tuple:
     """A plan entry ``(method, qp, alpha, radius, intensify[, polish_gap[, cutoff[,
-    workers]]])`` normalised, with its polish gap (0 when left out), cutoff (``None``) and
-    workers (1)."""
+    workers[, share]]]])`` normalised, with its polish gap (0 when left out), cutoff
+    (``None``), workers (1) and share (``False``)."""
     m, q, a, rad, it, *rest = c
-    rest += [None] * (3 - len(rest))
+    rest += [None] * (4 - len(rest))
     return (m, q, _alpha(a), _radius(rad), _intensify(it), _gap(rest[0]), _cutoff(rest[1]),
-            _workers(rest[2]))
+            _workers(rest[2]), _share(rest[3]))
 
 
 def _intensify_cell(value) -> str:
@@ -217,7 +224,7 @@ def _key(r: dict) -> tuple:
     return (int(str(r["grid"]).split("x")[0]), r["method"], r["qp_solver"], _alpha(r["alpha"]),
             _radius(r.get("radius")), _intensify(r.get("intensify")),
             _gap(r.get("polish_gap")), _cutoff(r.get("cutoff")), _workers(r.get("workers")),
-            int(r["index"]))
+            _share(r.get("share")), int(r["index"]))
 
 
 def run_hopping(sides=tuple(BUDGET), n_runs: int = 5, budget: dict | None = None,
@@ -238,20 +245,22 @@ def run_hopping(sides=tuple(BUDGET), n_runs: int = 5, budget: dict | None = None
         Path(save_chains).mkdir(parents=True, exist_ok=True)
 
     def one(job):
-        k, m, q, a, rad, it, g, cut, w, i = job
+        k, m, q, a, rad, it, g, cut, w, sh, i = job
         save = None
-        if save_chains is not None:
-            tag = hashlib.sha1(repr(job[1:-1]).encode()).hexdigest()[:8]
+        if save_chains is not None:  # (the tag of an unshared one as before sharing existed)
+            tag = hashlib.sha1(repr(job[1:-1] if sh else job[1:-2]).encode()).hexdigest()[:8]
             save = str(Path(save_chains) / f"{k}x{k}_{tag}_{i}.csv")
-        row = run_row(_job, k, m, q, a, rad, it, n_runs, i, budget[k], g, cut, w, save,
+        row = run_row(_job, k, m, q, a, rad, it, n_runs, i, budget[k], g, cut, w, save, sh,
                       key={"grid": f"{k}x{k}", "method": m, "qp_solver": q, "alpha": a,
                            "radius": "" if rad is None else rad,
                            "intensify": _intensify_cell(it), "polish_gap": g or "",
-                           "cutoff": _cutoff_cell(cut), "workers": w, "index": i},
+                           "cutoff": _cutoff_cell(cut), "workers": w,
+                           "share": sh or "", "index": i},
                       time_limit=2 * budget[k] + 60, context=ctx, rows=rows,
                       checkpoint=checkpoint, csv_keys=CSV_KEYS)
         if progress:
-            print(f"{row['grid']:6s} {m:6s}{f'*{w}' if w > 1 else ''} a={a!s:<10} "
+            print(f"{row['grid']:6s} {m:6s}{f'*{w}' if w > 1 else ''}{'/share' if sh else ''} "
+                  f"a={a!s:<10} "
                   f"r={rad!s:4s} "
                   f"i={_intensify_cell(it) or '-':6s}{f'~{g:g}' if g else ''}"
                   f"{'!' + _cutoff_cell(cut) if cut else ''} {i:3d} "
@@ -303,7 +312,7 @@ def summarise(rows: list[dict], best: dict | None = None) -> tuple[dict, list[di
     def config(r):
         return (r["grid"], r["method"], r["qp_solver"], r["alpha"], _radius(r.get("radius")),
                 _intensify(r.get("intensify")), _gap(r.get("polish_gap")),
-                _cutoff(r.get("cutoff")), _workers(r.get("workers")))
+                _cutoff(r.get("cutoff")), _workers(r.get("workers")), _share(r.get("share")))
 
     for key in dict.fromkeys(config(r) for r in rows):
         rs = [r for r in rows if config(r) == key]
@@ -315,7 +324,7 @@ def summarise(rows: list[dict], best: dict | None = None) -> tuple[dict, list[di
                       if r["status"] == "ok" and r.get("feasible"))
         out.append({"grid": key[0], "method": key[1], "qp_solver": key[2], "alpha": key[3],
                     "radius": key[4], "intensify": key[5], "polish_gap": key[6],
-                    "cutoff": key[7], "workers": key[8],
+                    "cutoff": key[7], "workers": key[8], "share": key[9],
                     "mean_cut": statistics.fmean(int(r.get("cut") or 0) for r in rs),
                     "runs": len(rs), "hits": hits, "ert_seconds": ert, "hits_mid": hits_m,
                     "ert_mid_seconds": ert_m, "hits_loose": hits_l, "ert_loose_seconds": ert_l,
@@ -365,7 +374,9 @@ def _label(s: dict) -> str:
     if len(variants) > 1:
         name += f" portfolio {', '.join(variants)} (run j: variant j mod {len(variants)})"
     w = _workers(s.get("workers"))
-    name += f" x {w} independent runs at once (workers={w})" if w > 1 else ""
+    name += "" if w == 1 else (f" x {w} runs at once sharing their incumbent (workers={w}, "
+                               "hop_share)" if _share(s.get("share")) else
+                               f" x {w} independent runs at once (workers={w})")
     glob = _globalisation(s["alpha"], s["radius"], s.get("intensify"), s.get("polish_gap", 0.0),
                           s.get("cutoff"))
     return f"{name} {glob}"
@@ -431,7 +442,7 @@ def write_report(rows: list[dict], out: Path, n_runs: int, workers: int,
     for grid in dict.fromkeys(s["grid"] for s in summ):
         def glob_of(s):
             return (s["alpha"], s["radius"], s["intensify"], s["polish_gap"], s["cutoff"],
-                    _workers(s.get("workers")))
+                    _share(s.get("share")), _workers(s.get("workers")))
 
         for glob in dict.fromkeys(glob_of(s) for s in summ if s["grid"] == grid):
             same = [s for s in summ if s["grid"] == grid and glob_of(s) == glob]
@@ -457,7 +468,8 @@ def write_report(rows: list[dict], out: Path, n_runs: int, workers: int,
                         f"{s['longest_seconds']:.0f} s)"))
                 per = (ours["mean_hops"] + 1) / (s["mean_hops"] + 1)
                 w = f" ({glob[-1]} workers)" if glob[-1] > 1 else ""
-                L.append(f"- {grid}, {_globalisation(*glob[:-1])}{w}: " + "; ".join(parts)
+                w += ", sharing" if glob[-2] else ""
+                L.append(f"- {grid}, {_globalisation(*glob[:-2])}{w}: " + "; ".join(parts)
                          + f"; local solves per run {ours['mean_hops'] + 1:.1f} vs "
                          f"{s['mean_hops'] + 1:.1f} ({per:.1f}x)")
     (out / "hopping.md").write_text("\n".join(L) + "\n")
@@ -494,16 +506,18 @@ def _parse_row(r: dict) -> dict:
     r["polish_gap"] = _gap(r.get("polish_gap"))  # (absent in older CSVs: 0)
     r["cutoff"] = _cutoff(r.get("cutoff"))  # (absent in older CSVs: none)
     r["workers"] = _workers(r.get("workers"))  # (absent in older CSVs: 1)
+    r["share"] = _share(r.get("share"))  # (absent in older CSVs: no)
     return r
 
 
 def _plan(text: str) -> tuple:
     """``--plan``: configurations
-    ``method[/qp][*W]:alpha[+a/p[/r]...][~gap][!d/k[/polish]][:radius]``, comma-separated;
-    ``*W`` runs W independent runs at once in worker processes
+    ``method[/qp][*W[/share]]:alpha[+a/p[/r]...][~gap][!d/k[/polish]][:radius]``,
+    comma-separated; ``*W`` runs W independent runs at once in worker processes
     (``design_pursuer(..., starts=W, workers=W)``; run the bench itself with ``--workers
-    1`` then), stage weights joined by ``|``, ``+a/p`` the intensification
-    ``(a, p)`` (``+a/p/r``: by ball hops of radius r; several ``+`` polishes run in turn),
+    1`` then), ``*W/share`` W runs that share their incumbent (``hop_share=True``), stage
+    weights joined by ``|``, ``+a/p`` the intensification ``(a, p)`` (``+a/p/r``: by ball
+    hops of radius r; several ``+`` polishes run in turn),
     ``~gap`` its polish gap (``hop_polish_gap``), ``!d/k`` the cutoff (``hop_cutoff=(d, k)``;
     ``!d/k/polish``: ``(d, k, "polish")``, the polishes' solves only)
     (``sqp/daqp:1,sqp/daqp:1|0.3,sqp/daqp:1+0.5/15,sqp/daqp:1+0.02/15/4,
@@ -517,6 +531,12 @@ def _plan(text: str) -> tuple:
             if len(parts) not in (2, 3) or not parts[0]:
                 raise ValueError
             head, star, w_text = parts[0].partition("*")
+            w_text, slash, share_text = w_text.partition("/")
+            if slash and share_text != "share":
+                raise ValueError("'*W/...' takes 'share' only, e.g. sqp/daqp*2/share:1")
+            share = bool(slash)
+            if share and int(w_text) < 2:
+                raise ValueError("'*W/share' needs W >= 2 runs to share, e.g. sqp/daqp*2/share:1")
             method, _, qp = head.partition("/")
             portfolio = portfolio_of(method)[1]  # (InvalidOptionError is a ValueError)
             workers = int(w_text) if star else 1
@@ -546,12 +566,12 @@ def _plan(text: str) -> tuple:
                 f"'sqp/daqp:1+0.5/15', 'sqp/daqp:1+0.02/15/4', "
                 f"'sqp/daqp:1+0.02/15/4+0.5/15', 'sqp/daqp:1+0.5/15~0.01', "
                 f"'sqp/daqp:1!0.01/1e-3', 'sqp/daqp:1+0.5/15!0/1e-3/polish', "
-                f"'sqp/daqp*2:1' or "
+                f"'sqp/daqp*2:1', 'sqp/daqp*2/share:1+0.5/15' or "
                 f"'slsqp:0.02:2' "
-                f"(method[/qp][*W]:alpha[+a/p[/r]...][~gap][!d/k[/polish]][:radius]), "
+                f"(method[/qp][*W[/share]]:alpha[+a/p[/r]...][~gap][!d/k[/polish]][:radius]), "
                 f"not {item!r}"
                 + (f" ({exc})" if str(exc) else "")) from None
-        out.append((method, qp, alpha, radius, intensify, gap, cutoff, workers))
+        out.append((method, qp, alpha, radius, intensify, gap, cutoff, workers, share))
     if not out:
         raise argparse.ArgumentTypeError("--plan: give at least one configuration")
     return tuple(out)
@@ -567,8 +587,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--plan", type=_plan, default=PLAN,
                    help="configurations to run (default: all), e.g. "
                         "'sqp/daqp:1,sqp/daqp:1|0.3,sqp/daqp:1+0.5/15,slsqp:0.02:2' "
-                        "(method[/qp][*W]:alpha[+a/p...][~gap][!d/k[/polish]][:radius]; *W: W "
-                        "independent runs at once in worker processes)")
+                        "(method[/qp][*W[/share]]:alpha[+a/p...][~gap][!d/k[/polish]][:radius]; "
+                        "*W: W independent runs at once in worker processes; *W/share: "
+                        "sharing their incumbent)")
     p.add_argument("--merge", default=None,
                    help="hopping.csv of an earlier run: its rows are kept, not rerun")
     p.add_argument("--save-chains", action="store_true",

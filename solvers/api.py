@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import importlib
 import inspect
 import multiprocessing as mp
@@ -26,7 +27,13 @@ from meetingtime import (
 from meetingtime._process import watch_parent
 
 from . import ipopt_casadi, mirror, scipy_methods, sqp
-from .hopping import check_cutoff, check_intensify, check_options, staged_basin_hopping
+from .hopping import (
+    SharedIncumbent,
+    check_cutoff,
+    check_intensify,
+    check_options,
+    staged_basin_hopping,
+)
 from .result import DesignResult, restore_feasibility
 
 __all__ = ["METHODS", "available_methods", "design_pursuer", "starting_points"]
@@ -115,7 +122,8 @@ def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str 
                    hops: int = 0, hop_alpha: float | tuple = 0.8, hop_patience: int | None = None,
                    hop_radius: int | None = None, hop_intensify: tuple | None = None,
                    hop_polish_gap: float = 0.0, hop_cutoff: tuple[float, float] | None = None,
-                   workers: int = 1, portfolio=None, **options) -> DesignResult:
+                   hop_share: bool = False, workers: int = 1, portfolio=None,
+                   **options) -> DesignResult:
     """Design the pursuer minimising the mean meeting time (Problem 1).
 
     Parameters
@@ -218,6 +226,15 @@ def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str 
         ``(0, 1e-3, "polish")`` does 198 hops per call against 106 and ends lower in 4 of
         5 replicates (median 481.007 against 482.390,
         ``bench/results/hopping_cut_20x20/hopping.md``).
+    hop_share : bool
+        With ``workers > 1`` and hopping: the workers share their incumbent
+        (:class:`solvers.hopping.SharedIncumbent`, held by a ``multiprocessing`` manager
+        process): every verified minimum is offered to it, and a worker whose incumbent is
+        above its minimum solves from that chain at its next hop and polishes it (with
+        ``hop_intensify``), so all workers search around the best minimum any has found —
+        one cooperative search instead of independent runs.  Not reproducible from the
+        seed (which worker adopts when depends on timing); each start's count of solves
+        from the shared chain is ``extras["starts"][i]["adopted"]``.
 
     Returns
     -------
@@ -242,6 +259,8 @@ def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str 
         raise UnknownMethodError("IPOPT needs casadi (pip install casadi)")
     if isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) or workers < 1:
         raise InvalidOptionError(f"workers must be an integer >= 1, not {workers!r}")
+    if not isinstance(hop_share, bool | np.bool_):
+        raise InvalidOptionError(f"hop_share must be True or False, not {hop_share!r}")
     t0 = time.perf_counter()
     pts = []
     if x0 is not None:
@@ -282,6 +301,11 @@ def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str 
                "radius": hop_radius, "intensify": check_intensify(hop_intensify),
                "polish_gap": float(hop_polish_gap), "cutoff": check_cutoff(hop_cutoff)}
     parallel = workers > 1 and len(pts) > 1
+    if hop_share and not (parallel and (hops > 0 or hop_intensify is not None)):
+        raise InvalidOptionError("hop_share shares the incumbent between the hopping runs of "
+                                 "worker processes: give workers > 1, starts > 1 and hops > 0 "
+                                 "(or hop_intensify)")
+    hopping["share"] = bool(hop_share)
     if blas_threads == "auto":
         blas_threads = 1 if parallel or problem.n <= BLAS_SINGLE_THREAD_MAX_N else None
     if parallel:
@@ -345,7 +369,8 @@ def _solve_start(problem, mod, i: int, label: str, x, kw: dict, left: float | No
                                    alpha=hopping["alpha"], patience=hopping["patience"],
                                    seed=(hopping["seed"], i), time_limit=left,
                                    radius=hopping["radius"], intensify=hopping["intensify"],
-                                   polish_gap=hopping["polish_gap"], cutoff=hopping["cutoff"])
+                                   polish_gap=hopping["polish_gap"], cutoff=hopping["cutoff"],
+                                   share=hopping.get("store"))
         hist = res.extras["hopping"]["history"]
         improvements = [(began + h["seconds"], h["best"]) for h in hist if h.get("accepted")]
     else:
@@ -358,8 +383,8 @@ def _solve_start(problem, mod, i: int, label: str, x, kw: dict, left: float | No
                "kkt": res.kkt_residual, "seconds": seconds, "began": began,
                "feasible": res.verification.feasible, "improvements": improvements,
                **({"options": entry} if portfolio is not None else {}),
-               **({k: res.extras["hopping"][k] for k in ("hops", "accepted", "cut")}
-                  if "hopping" in res.extras else {})}
+               **({k: res.extras["hopping"][k] for k in ("hops", "accepted", "cut", "adopted")
+                   if k in res.extras["hopping"]} if "hopping" in res.extras else {})}
     return res, summary
 
 
@@ -424,6 +449,17 @@ def _run_parallel(problem, mod, pts, kw, time_limit, hopping, workers: int,
     wall0 = time.time()
     deadline = None if time_limit is None else wall0 + time_limit
     spec = _problem_spec(problem)
+    with contextlib.ExitStack() as stack:
+        if hopping.get("share"):  # the incumbent the workers share, in a manager process
+            manager = stack.enter_context(_context().Manager())
+            hopping = {**hopping, "store": SharedIncumbent.create(manager)}
+        return _pool_starts(mod, pts, kw, hopping, workers, blas_threads, portfolio, spec,
+                            deadline, wall0)
+
+
+def _pool_starts(mod, pts, kw, hopping, workers, blas_threads, portfolio, spec, deadline,
+                 wall0) -> DesignResult:
+    """The starts of :func:`_run_parallel` in a process pool; the best verified result."""
     with ProcessPoolExecutor(max_workers=min(workers, len(pts)), mp_context=_context(),
                              initializer=watch_parent, initargs=(os.getpid(),)) as pool:
         futures = [pool.submit(_worker_start, spec, mod.__name__, i, label, x, kw, deadline,

@@ -208,7 +208,8 @@ def _cmd(args) -> int:
                          hop_alpha=args.hop_alpha, hop_patience=args.hop_patience,
                          hop_radius=args.hop_radius, hop_intensify=args.hop_intensify,
                          hop_polish_gap=args.hop_polish_gap, hop_cutoff=args.hop_cutoff,
-                         workers=args.workers, portfolio=args.portfolio, **extra)
+                         hop_share=args.hop_share, workers=args.workers,
+                         portfolio=args.portfolio, **extra)
     if args.save:
         save_chain(args.save, res.P)
     if args.json:
@@ -229,7 +230,9 @@ def _cmd(args) -> int:
           + (f", {res.extras['hopping']['hops']} hop(s) "
              f"({res.extras['hopping']['accepted']} improved"
              + (f", {res.extras['hopping']['cut']} cut" if args.hop_cutoff else "") + ")"
-             if "hopping" in res.extras else ""))
+             if "hopping" in res.extras else "")
+          + (f", {sum(s.get('adopted', 0) for s in res.extras['starts'])} solve(s) from "
+             "the shared incumbent" if args.hop_share else ""))
     print(f"mean meeting time {res.objective:.10g}  (status {res.status}, KKT residual "
           f"{res.kkt_residual:.1e}, feasible {v.feasible})")
     print(f"time {res.wall_seconds:.3f} s: evaluation {res.eval_seconds:.3f} s, "
@@ -289,6 +292,10 @@ def register(subparsers) -> None:
                    help="run the starts (each with its own hopping) in this many processes "
                         "at once, e.g. --starts 2 --workers 2 --hops 1000000 --time-limit "
                         "240: two independent hopping runs on two cores")
+    p.add_argument("--hop-share", action="store_true",
+                   help="with --workers > 1: the workers' hopping runs share their best "
+                        "minimum (a worker above it solves from it at its next hop): one "
+                        "cooperative search, not reproducible from --seed")
     p.add_argument("--portfolio", type=_portfolio, default=None,
                    help="start i runs with the method options of entry i mod k of this "
                         "JSON list, e.g. --starts 2 --workers 2 --portfolio "

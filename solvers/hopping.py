@@ -107,6 +107,16 @@ lowest member.  Measured (``bench/results/hopping.md``, side by side with restar
 same budget) it is no better: the same 4 of 20 runs reach the best known at 8 x 8, 6 of 20
 against 12 at 10 x 10 — half the budget's restarts reach the cluster less often.
 
+*Sharing* (``share``, a :class:`SharedIncumbent`): several hopping runs at once (the
+workers of :func:`solvers.design_pursuer` with ``hop_share=True``) offer every verified
+minimum to one store, which keeps the lowest; before each local solve after its first, a run
+whose incumbent is above the store's minimum (by more than ``IMPROVE_RTOL``) solves from
+that chain instead of its perturbation (record ``adopted``), accepts it as a new best and so
+polishes it: the runs' independent searches become one cooperative search that keeps every
+worker on the best funnel found so far (the incumbent-sharing scheme of parallel
+metaheuristics, Crainic & Toulouse 2010), at the cost of their diversity.  Which hop adopts
+depends on the processes' timing, so a shared run is not reproducible from its seed.
+
 The local method is any of
 :data:`solvers.api.METHODS` (``sqp``, ``slsqp``, ``ipopt``, ...), so the peers get the same
 globalisation.  A local result is accepted only if it claims convergence *and* passes the
@@ -128,8 +138,8 @@ from meetingtime import InvalidOptionError, PursuerProblem
 
 from .result import DesignResult, restore_feasibility
 
-__all__ = ["IMPROVE_RTOL", "BallPerturbation", "ChainPerturbation", "alphas_of",
-           "basin_hopping", "check_cutoff", "check_intensify", "check_options",
+__all__ = ["IMPROVE_RTOL", "BallPerturbation", "ChainPerturbation", "SharedIncumbent",
+           "alphas_of", "basin_hopping", "check_cutoff", "check_intensify", "check_options",
            "parse_cutoff", "parse_intensify", "polishes_of", "staged_basin_hopping"]
 
 IMPROVE_RTOL = 1e-9  # a hop's minimum replaces the incumbent only if lower by this (relative)
@@ -173,6 +183,49 @@ class BallPerturbation:
         W = np.where(near, F_rand, (1 - self.alpha) * F + self.alpha * F_rand)
         # balanced to convergence (W is far from balanced near the ball)
         return restore_feasibility(p, p.from_matrix(W / pi[:, None]), iters=100_000)
+
+
+class SharedIncumbent:
+    """The lowest verified minimum that any of several hopping runs has offered.
+
+    ``store`` is a mapping and ``lock`` a lock that the runs share: a
+    ``multiprocessing`` manager's ``dict()`` and ``Lock()`` for worker processes
+    (:meth:`create`), a ``dict`` and a ``threading.Lock`` within one process.
+
+    Parameters
+    ----------
+    store : mutable mapping
+        Holds ``"F"`` (the objective) and ``"x"`` (the edge vector) once a minimum is offered.
+    lock : lock
+        Guards the compare-and-set of :meth:`offer`.
+    """
+
+    def __init__(self, store, lock):
+        self.store, self.lock = store, lock
+
+    @classmethod
+    def create(cls, manager) -> SharedIncumbent:
+        """An empty store held by ``manager`` (``multiprocessing.Manager()``)."""
+        return cls(manager.dict(), manager.Lock())
+
+    def objective(self) -> float:
+        """The lowest objective offered (``inf`` before any)."""
+        return float(self.store.get("F", np.inf))
+
+    def chain(self) -> np.ndarray | None:
+        """The edge vector of the lowest minimum offered (``None`` before any)."""
+        x = self.store.get("x")
+        return None if x is None else np.asarray(x, float)
+
+    def offer(self, f: float, x: np.ndarray) -> bool:
+        """Keep ``(f, x)`` if ``f`` is finite and lower than the store's; whether it was kept."""
+        if not np.isfinite(f):
+            return False
+        with self.lock:
+            if f < self.store.get("F", np.inf):
+                self.store.update({"F": float(f), "x": np.asarray(x, float).copy()})
+                return True
+        return False
 
 
 def alphas_of(alpha) -> tuple[float, ...]:
@@ -325,7 +378,8 @@ def basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops: int,
                   alpha: float = 0.8, patience: int | None = None, seed=0,
                   time_limit: float | None = None, radius: int | None = None,
                   intensify: tuple | None = None, polish_gap: float = 0.0,
-                  cutoff: tuple[float, float] | None = None) -> DesignResult:
+                  cutoff: tuple[float, float] | None = None,
+                  share: SharedIncumbent | None = None) -> DesignResult:
     """Monotonic basin hopping from ``x0`` with the local method ``local``.
 
     Parameters
@@ -374,15 +428,21 @@ def basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops: int,
         minimum it polishes) — a solve that will not end near the incumbent stops before
         its end game (module docstring).  ``(δ, κ, "polish")``: the polishes' solves only
         (needs ``intensify``); the outer hops (restarts, with ``α = 1``) run to the end.
+    share : SharedIncumbent, optional
+        Shared with other runs (module docstring): every verified minimum is offered to
+        it, and a local solve after the first starts from its chain instead of the
+        perturbation when its objective is below the incumbent's (record ``adopted``;
+        the polishes share it too).
 
     Returns
     -------
     DesignResult
         The local result with the lowest verified objective, with ``extras["hopping"]``:
-        ``hops`` (done, inner ones included), ``accepted``, ``message``, ``seconds`` (all
-        hops), ``nfev`` and ``ngev`` (all hops) and ``history``: one record per local
-        solve (``hop``, ``objective``, ``status``, ``accepted``, ``best``, ``seconds``
-        since the start; ``inner`` true for an intensification's solve).
+        ``hops`` (done, inner ones included), ``accepted``, ``adopted`` (with ``share``),
+        ``message``, ``seconds`` (all hops), ``nfev`` and ``ngev`` (all hops) and
+        ``history``: one record per local solve (``hop``, ``objective``, ``status``,
+        ``accepted``, ``best``, ``seconds`` since the start; ``inner`` true for an
+        intensification's solve, ``adopted`` true for a solve from the shared chain).
     """
     check_options(hops, alpha, patience, radius, intensify, polish_gap, cutoff)
     cutoff = check_cutoff(cutoff)
@@ -410,12 +470,18 @@ def basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops: int,
         f_inc = best[0].objective if best else np.inf
         cut = {} if outer_cut is None or not np.isfinite(f_inc) else \
             {"cutoff": (f_inc * (1 + outer_cut[0]), outer_cut[1])}
+        shared = adoptable(f_inc)
+        if shared is not None:  # (a lower minimum than the incumbent: never cut)
+            x, cut = shared, {}
         res = local(np.asarray(x, float), left(), **cut)
         ok = verified(res)
+        if ok and share is not None:
+            share.offer(res.objective, problem.from_matrix(res.P))
         first[:] = first or [res]
         history.append({"hop": len(history), "objective": res.objective, "status": res.status,
                         "accepted": None, "seconds": time.perf_counter() - t0,
-                        "nfev": res.nfev, "ngev": res.ngev})
+                        "nfev": res.nfev, "ngev": res.ngev,
+                        **({"adopted": True} if shared is not None else {})})
         if polishes and ok and (time_limit is None or left() > 0) and (
                 lower(res.objective, None, f_inc, None) or near(res.objective, f_inc)):
             res = _intensify(res, f_inc)
@@ -423,6 +489,14 @@ def basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops: int,
         return so.OptimizeResult(x=problem.from_matrix(res.P),
                                  fun=res.objective if verified(res) else np.inf,
                                  success=verified(res), nfev=res.nfev, njev=res.ngev)
+
+    def adoptable(f_inc: float) -> np.ndarray | None:
+        """The shared chain, when its minimum is lower than the incumbent ``f_inc`` (after
+        this run's first solve only); else ``None``."""
+        if share is None or not np.isfinite(f_inc) or \
+                not lower(share.objective(), None, f_inc, None):
+            return None
+        return share.chain()
 
     def near(f: float, f_inc: float) -> bool:
         """Whether the minimum ``f`` (not lower than the incumbent ``f_inc``) is polished
@@ -454,7 +528,7 @@ def basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops: int,
             inner = basin_hopping(problem, inner_local, problem.from_matrix(res.P),
                                   hops=10**9, alpha=a, patience=p, radius=r,
                                   seed=int(inner_seeds.integers(2**63 - 1)),
-                                  time_limit=left(), cutoff=inner_cut)
+                                  time_limit=left(), cutoff=inner_cut, share=share)
             for h in inner.extras["hopping"]["history"][1:]:  # ([0]: ``res``, not solved)
                 new = bool(h["accepted"]) and lower(h["best"], None, glob, None)
                 glob = min(glob, h["best"]) if new else glob
@@ -502,6 +576,8 @@ def basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops: int,
         "hops": len(history) - 1, "alpha": alpha, "radius": radius,
         "accepted": sum(bool(h["accepted"]) for h in history[1:]),
         "cut": sum(h["status"] == "cutoff" for h in history),
+        **({"adopted": sum(bool(h.get("adopted")) for h in history)}
+           if share is not None else {}),
         "message": " ".join(out.message), "seconds": time.perf_counter() - t0,
         "nfev": sum(h["nfev"] for h in history), "ngev": sum(h["ngev"] for h in history),
         "history": history,
@@ -513,14 +589,15 @@ def staged_basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops
                          alpha, patience: int | None = None, seed=0,
                          time_limit: float | None = None,
                          radius: int | None = None, intensify=None,
-                         polish_gap: float = 0.0, cutoff=None) -> DesignResult:
+                         polish_gap: float = 0.0, cutoff=None,
+                         share: SharedIncumbent | None = None) -> DesignResult:
     """:func:`basin_hopping` in stages, one per weight of ``alpha = (α_1, ..., α_L)``.
 
     Stage ``s`` hops with ``α_s`` from the best minimum of the stages before it, with an
     even share of what is left of the budget (``time_limit / (L - s + 1)`` of the
     remaining seconds, ``hops // L`` hops, the last stage the rest) and the seed
     ``(*seed, s)``.  A single weight is plain :func:`basin_hopping` with ``seed``.
-    ``intensify``, ``polish_gap`` and ``cutoff`` apply in every stage.
+    ``intensify``, ``polish_gap``, ``cutoff`` and ``share`` apply in every stage.
 
     Returns
     -------
@@ -538,7 +615,7 @@ def staged_basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops
         return basin_hopping(problem, local, x0, hops=hops, alpha=alphas[0],
                              patience=patience, seed=seed, time_limit=time_limit,
                              radius=radius, intensify=intensify, polish_gap=polish_gap,
-                             cutoff=cutoff)
+                             cutoff=cutoff, share=share)
     t0 = time.perf_counter()
     base = tuple(np.atleast_1d(seed).tolist())
     best, history, x = None, [], np.asarray(x0, float)
@@ -551,7 +628,8 @@ def staged_basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops
         offset = time.perf_counter() - t0
         res = basin_hopping(problem, local, x, hops=n_hops, alpha=a, patience=patience,
                             seed=(*base, s), time_limit=left, radius=radius,
-                            intensify=intensify, polish_gap=polish_gap, cutoff=cutoff)
+                            intensify=intensify, polish_gap=polish_gap, cutoff=cutoff,
+                            share=share)
         f_before = best.objective if best is not None else np.inf
         n_done += res.extras["hopping"]["hops"]
         n_accepted += res.extras["hopping"]["accepted"]
@@ -565,6 +643,8 @@ def staged_basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops
     best.extras["hopping"] = {
         "hops": n_done, "alpha": list(alphas), "radius": radius, "accepted": n_accepted,
         "cut": sum(h["status"] == "cutoff" for h in history),
+        **({"adopted": sum(bool(h.get("adopted")) for h in history)}
+           if share is not None else {}),
         "message": res.extras["hopping"]["message"], "seconds": time.perf_counter() - t0,
         "nfev": sum(h["nfev"] for h in history), "ngev": sum(h["ngev"] for h in history),
         "history": history,

@@ -309,3 +309,124 @@ def test_the_starts_leave_out_a_chain_equal_to_one_before_it():
 
     fast = build_problem("grid:3x3", "kemeny")
     assert [lab for lab, _ in starting_points(fast, 2)] == ["maxent", "evader_reversal"]
+
+
+def _recording_local(prob, objectives):
+    """A local method that returns ``objectives`` in turn (a real SQP result with the
+    objective replaced) and records the point each call starts from."""
+    import dataclasses
+
+    from solvers import sqp
+
+    base = sqp.solve(prob, prob.random_feasible(0), qp_solver="daqp", tol=1e-8)
+    script, given = iter(objectives), []
+
+    def local(x, limit, **kw):
+        given.append(np.array(x, float))
+        return dataclasses.replace(base, objective=next(script))
+
+    return local, given
+
+
+def test_a_hop_solves_from_the_shared_minimum_when_it_is_lower_and_offers_its_own():
+    """A store holding 5 (chain ``marker``): the run's first solve (10) is its own; the next
+    starts from ``marker`` (5 < 10), is accepted and marked adopted; then the store equals
+    the incumbent and the hop is a perturbation again, whose 4 goes to the store."""
+    import threading
+
+    from solvers.hopping import SharedIncumbent, basin_hopping
+
+    share = SharedIncumbent({}, threading.Lock())
+    marker = PROB4.random_feasible(7)
+    assert share.objective() == math.inf and share.chain() is None
+    assert not share.offer(math.inf, marker) and share.offer(5.0, marker)
+    assert not share.offer(6.0, PROB4.random_feasible(8)) and share.objective() == 5.0
+    local, given = _recording_local(PROB4, [10.0, 5.0, 4.0])
+    res = basin_hopping(PROB4, local, PROB4.random_feasible(1), hops=2, alpha=0.5, seed=0,
+                        share=share)
+    hist = res.extras["hopping"]["history"]
+    assert [h["objective"] for h in hist] == [10.0, 5.0, 4.0]
+    assert [bool(h.get("adopted")) for h in hist] == [False, True, False]
+    assert [h["accepted"] for h in hist[1:]] == [True, True]
+    np.testing.assert_array_equal(given[1], marker)
+    assert not np.allclose(given[2], marker) and res.extras["hopping"]["adopted"] == 1
+    assert share.objective() == 4.0 and res.objective == 4.0
+    np.testing.assert_allclose(share.chain(), PROB4.from_matrix(res.P))
+
+
+def test_a_polish_adopts_the_shared_minimum_too():
+    """With ``intensify``: the first minimum (10) is polished; the store holds 5 by then,
+    so the polish's hop starts from the shared chain, and the polish ends at 5."""
+    import threading
+
+    from solvers.hopping import SharedIncumbent, basin_hopping
+
+    share = SharedIncumbent({}, threading.Lock())
+    marker = PROB4.random_feasible(7)
+    share.offer(5.0, marker)
+    local, given = _recording_local(PROB4, [10.0, 5.0, 6.0])
+    res = basin_hopping(PROB4, local, PROB4.random_feasible(1), hops=0, alpha=1.0, seed=0,
+                        intensify=(0.5, 1), share=share)
+    hist = res.extras["hopping"]["history"]
+    assert [h["objective"] for h in hist] == [10.0, 5.0, 6.0]
+    assert [bool(h.get("inner")) for h in hist] == [False, True, True]
+    assert bool(hist[1].get("adopted")) and not hist[2].get("adopted")
+    np.testing.assert_array_equal(given[1], marker)
+    assert res.objective == 5.0 and res.extras["hopping"]["adopted"] == 1
+
+
+def test_hop_share_in_workers_design_pursuer_and_the_cli(capsys):
+    """Two workers sharing their incumbent through a manager process: the result is
+    verified and no worse than either start's, each start counts its adoptions; sharing
+    needs workers, starts and hops (an error otherwise), in the API and the CLI."""
+    res = design_pursuer(PROB4, method="sqp", qp_solver="daqp", starts=2, workers=2,
+                         hops=4, hop_alpha=0.5, hop_share=True, seed=1)
+    starts = res.extras["starts"]
+    assert res.verification.feasible and len(starts) == 2
+    assert all(isinstance(s["adopted"], int) and 0 <= s["adopted"] <= s["hops"] + 1
+               for s in starts)
+    assert res.objective <= min(s["objective"] for s in starts) * (1 + 1e-12)
+    ind = design_pursuer(PROB4, method="sqp", qp_solver="daqp", starts=2, workers=2,
+                         hops=4, hop_alpha=0.5, seed=1)
+    assert all("adopted" not in s for s in ind.extras["starts"])
+    for bad in ({"workers": 1}, {"starts": 1}, {"hops": 0}):
+        kw = {"starts": 2, "workers": 2, "hops": 2, **bad}
+        with pytest.raises(mt.InvalidOptionError, match="hop_share shares the incumbent"):
+            design_pursuer(PROB4, method="sqp", qp_solver="daqp", hop_share=True, **kw)
+    with pytest.raises(mt.InvalidOptionError, match="hop_share must be True or False"):
+        design_pursuer(PROB4, method="sqp", qp_solver="daqp", starts=2, workers=2, hops=2,
+                       hop_share="yes")
+    assert main(["design", "--graph", "grid:3x3", "--method", "sqp", "--qp-solver", "daqp",
+                 "--starts", "2", "--workers", "2", "--hops", "2", "--hop-share"]) == 0
+    assert "solve(s) from the shared incumbent" in capsys.readouterr().out
+    assert main(["design", "--graph", "grid:3x3", "--hops", "2", "--hop-share"]) == 2
+    assert "hop_share shares the incumbent" in capsys.readouterr().err
+
+
+def test_share_in_the_bench_plan_label_and_csv(tmp_path):
+    """``*W/share`` in a plan: the configuration's share flag, its label, a CSV column that
+    reads back (older CSVs without it: not shared); a malformed one is an error."""
+    from bench_helpers import drop_column
+
+    from bench.hopping import _plan, load_rows, summarise, write_report
+
+    plan = _plan("sqp/daqp*2/share:1+0.5/15,sqp/daqp*2:1+0.5/15")
+    assert [(c[7], c[8]) for c in plan] == [(2, True), (2, False)]
+    for bad in ("sqp/daqp*2/shared:1", "sqp/daqp*1/share:1", "sqp/daqp*2/:1"):
+        with pytest.raises(Exception, match="a configuration looks like"):
+            _plan(bad)
+    row = {"grid": "g", "method": "sqp", "qp_solver": "daqp", "alpha": 1.0, "index": 0,
+           "status": "ok", "feasible": True, "objective": 10.0, "seconds": 10.0, "hops": 3,
+           "radius": None, "intensify": None, "trajectory": "2.0:10.0", "cut": 0,
+           "workers": 2}
+    rows = [{**row, "share": True, "adopted": 2}, {**row, "trajectory": "4.0:10.0"}]
+    _, summ = summarise(rows)
+    assert [(s["share"], s["ert_seconds"]) for s in summ] == [(True, 2.0), (False, 4.0)]
+    write_report(rows, tmp_path, n_runs=1, workers=1)
+    text = (tmp_path / "hopping.md").read_text()
+    assert ("| sqp (daqp) x 2 runs at once sharing their incumbent (workers=2, hop_share) "
+            "restarts | 1 |") in text
+    assert "| sqp (daqp) x 2 independent runs at once (workers=2) restarts | 1 |" in text
+    assert [r["share"] for r in load_rows(tmp_path / "hopping.csv")] == [True, False]
+    drop_column(tmp_path / "hopping.csv", tmp_path / "old.csv", "share")  # an older CSV
+    assert [r["share"] for r in load_rows(tmp_path / "old.csv")] == [False, False]
