@@ -234,7 +234,10 @@ def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str 
         ``hop_intensify``), so all workers search around the best minimum any has found —
         one cooperative search instead of independent runs.  Not reproducible from the
         seed (which worker adopts when depends on timing); each start's count of solves
-        from the shared chain is ``extras["starts"][i]["adopted"]``.
+        from the shared chain is ``extras["starts"][i]["adopted"]``.  Measured in the README's
+        ten-minute 20 x 20 search with the polishes cut: lower in 2 of 5 replicates, median
+        481.103 against 481.007 (``bench/results/hopping_share_20x20/hopping.md``): no gain;
+        off by default.
 
     Returns
     -------

@@ -116,6 +116,10 @@ polishes it: the runs' independent searches become one cooperative search that k
 worker on the best funnel found so far (the incumbent-sharing scheme of parallel
 metaheuristics, Crainic & Toulouse 2010), at the cost of their diversity.  Which hop adopts
 depends on the processes' timing, so a shared run is not reproducible from its seed.
+Measured in ten-minute 20 x 20 calls (``bench/results/hopping_share_20x20/hopping.md``, the
+descent with its polishes cut, replicates 0–4, two workers): lower than the independent runs
+in 2 of 5 replicates (480.426 against 483.371 on one), higher in 3, median 481.103 against
+481.007 — no gain over five replicates; off by default.
 
 The local method is any of
 :data:`solvers.api.METHODS` (``sqp``, ``slsqp``, ``ipopt``, ...), so the peers get the same
