@@ -10,6 +10,7 @@ import os
 import time
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
+from multiprocessing.managers import SyncManager
 from types import ModuleType
 
 import numpy as np
@@ -454,7 +455,9 @@ def _run_parallel(problem, mod, pts, kw, time_limit, hopping, workers: int,
     spec = _problem_spec(problem)
     with contextlib.ExitStack() as stack:
         if hopping.get("share"):  # the incumbent the workers share, in a manager process
-            manager = stack.enter_context(_context().Manager())
+            manager = SyncManager(ctx=_context())
+            manager.start(watch_parent, (os.getpid(),))  # (gone with its caller, as a worker)
+            stack.enter_context(manager)
             hopping = {**hopping, "store": SharedIncumbent.create(manager)}
         return _pool_starts(mod, pts, kw, hopping, workers, blas_threads, portfolio, spec,
                             deadline, wall0)
