@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import contextlib
 import importlib
 import inspect
 import multiprocessing as mp
@@ -453,14 +452,16 @@ def _run_parallel(problem, mod, pts, kw, time_limit, hopping, workers: int,
     wall0 = time.time()
     deadline = None if time_limit is None else wall0 + time_limit
     spec = _problem_spec(problem)
-    with contextlib.ExitStack() as stack:
-        if hopping.get("share"):  # the incumbent the workers share, in a manager process
-            manager = SyncManager(ctx=_context())
-            manager.start(watch_parent, (os.getpid(),))  # (gone with its caller, as a worker)
-            stack.enter_context(manager)
-            hopping = {**hopping, "store": SharedIncumbent.create(manager)}
+    if not hopping.get("share"):
         return _pool_starts(mod, pts, kw, hopping, workers, blas_threads, portfolio, spec,
                             deadline, wall0)
+    # the incumbent the workers share, in a manager process (gone with its caller, as a
+    # worker is)
+    manager = SyncManager(ctx=_context())
+    manager.start(watch_parent, (os.getpid(),))
+    with manager:
+        return _pool_starts(mod, pts, kw, {**hopping, "store": SharedIncumbent.create(manager)},
+                            workers, blas_threads, portfolio, spec, deadline, wall0)
 
 
 def _pool_starts(mod, pts, kw, hopping, workers, blas_threads, portfolio, spec, deadline,
