@@ -47,7 +47,7 @@ from .design import tolerance
 from .isolate import forkserver_context
 from .kinds import warm_up
 
-__all__ = ["hit_time", "run_hopping", "summarise"]
+__all__ = ["hit_time", "patterns_of", "run_hopping", "summarise"]
 
 # (method, qp_solver, hop weight alpha (a tuple: stages), ball radius or None: the whole
 # chain mixed, intensification (alpha, patience) or None)
@@ -68,13 +68,16 @@ def _job(k: int, method: str, qp_solver: str, alpha, radius: int | None, intensi
     from solvers.cli import build_problem
 
     kw = {"qp_solver": qp_solver} if qp_solver else {}
+    method, patterns = patterns_of(method)
     method, portfolio = portfolio_of(method)
     warm_up(method, **kw)
     prob = build_problem(f"grid:{k}x{k}", "rw")
-    label, x0 = starting_points(prob, n_runs, seed=0)[index]
+    # with a start library every replicate starts from it (replicates differ in their hop
+    # seeds); else replicate r from the r-th start of ``starting_points``
+    label, x0 = ("", None) if patterns else starting_points(prob, n_runs, seed=0)[index]
     # workers > 1: that many independent runs at once, the first this replicate's serial run
     res = design_pursuer(prob, method=method, x0=x0, starts=workers, seed=index,
-                         portfolio=portfolio,
+                         portfolio=portfolio, patterns=patterns,
                          tol=tolerance(k),
                          time_limit=budget, hops=10**6, hop_alpha=alpha, hop_radius=radius,
                          hop_intensify=intensify, hop_polish_gap=polish_gap,
@@ -87,6 +90,7 @@ def _job(k: int, method: str, qp_solver: str, alpha, radius: int | None, intensi
         if f < low:
             traj.append((t, f))
             low = f
+    label = label or "+".join(s["start"] for s in starts)
     chain = ""
     if save and res.verification.feasible:  # the best verified chain, to check or reuse
         save_chain(save, res.P)
@@ -104,6 +108,20 @@ CSV_KEYS = ["grid", "method", "qp_solver", "alpha", "radius", "intensify", "poli
             "cutoff", "workers", "share", "index", "start",
             "status", "solver_status", "feasible", "objective", "kkt", "seconds", "hops",
             "accepted", "cut", "adopted", "trajectory", "chain", "wall_seconds", "error"]
+
+
+def patterns_of(method: str) -> tuple[str, str | None]:
+    """A plan's method cell as ``(method, start library)``: ``"sqp-lbfgs@annuli"`` is
+    ``("sqp-lbfgs", "annuli")`` (``design_pursuer(..., patterns="annuli")``: every
+    replicate starts from the library, :mod:`solvers.patterns`), ``"sqp"`` is
+    ``("sqp", None)``."""
+    from solvers.patterns import PATTERNS
+
+    method, at, name = method.partition("@")
+    if at and name not in PATTERNS:
+        raise InvalidOptionError(f"unknown start library {name!r} in {method + at + name!r}; "
+                                 f"known: {', '.join(sorted(PATTERNS))}")
+    return method, (name if at else None)
 
 
 def portfolio_of(method: str) -> tuple[str, list[dict] | None]:
@@ -368,9 +386,12 @@ def _cut_note(s: dict) -> str:
 
 
 def _label(s: dict) -> str:
-    variants = s["method"].split("+")
-    method = portfolio_of(s["method"])[0]
+    base, patterns = patterns_of(s["method"])
+    variants = base.split("+")
+    method = portfolio_of(base)[0]
     name = f"{method} ({s['qp_solver']})" if s["qp_solver"] else method
+    if patterns:
+        name += f" from the {patterns} starts"
     if len(variants) > 1:
         name += f" portfolio {', '.join(variants)} (run j: variant j mod {len(variants)})"
     w = _workers(s.get("workers"))
@@ -519,7 +540,9 @@ def _plan(text: str) -> tuple:
     weights joined by ``|``, ``+a/p`` the intensification ``(a, p)`` (``+a/p/r``: by ball
     hops of radius r; several ``+`` polishes run in turn),
     ``~gap`` its polish gap (``hop_polish_gap``), ``!d/k`` the cutoff (``hop_cutoff=(d, k)``;
-    ``!d/k/polish``: ``(d, k, "polish")``, the polishes' solves only)
+    ``!d/k/polish``: ``(d, k, "polish")``, the polishes' solves only), ``method@annuli``
+    every replicate from the start library ``annuli`` (``design_pursuer(...,
+    patterns="annuli")``; the replicates differ in their seeds)
     (``sqp/daqp:1,sqp/daqp:1|0.3,sqp/daqp:1+0.5/15,sqp/daqp:1+0.02/15/4,
     sqp/daqp:1+0.02/15/4+0.5/15,sqp/daqp:1+0.02/15/4+0.5/15~0.01,slsqp:0.02:2``)."""
     from solvers.hopping import check_options
@@ -538,7 +561,8 @@ def _plan(text: str) -> tuple:
             if share and int(w_text) < 2:
                 raise ValueError("'*W/share' needs W >= 2 runs to share, e.g. sqp/daqp*2/share:1")
             method, _, qp = head.partition("/")
-            portfolio = portfolio_of(method)[1]  # (InvalidOptionError is a ValueError)
+            portfolio = portfolio_of(patterns_of(method)[0])[1]  # (InvalidOptionError
+            # is a ValueError)
             workers = int(w_text) if star else 1
             if workers < 1:
                 raise ValueError("'*W' needs W >= 1 worker processes, e.g. sqp/daqp*2:1")

@@ -34,6 +34,7 @@ from .hopping import (
     check_options,
     staged_basin_hopping,
 )
+from .patterns import pattern_starts
 from .result import DesignResult, restore_feasibility
 
 __all__ = ["METHODS", "available_methods", "design_pursuer", "starting_points"]
@@ -123,7 +124,7 @@ def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str 
                    hop_radius: int | None = None, hop_intensify: tuple | None = None,
                    hop_polish_gap: float = 0.0, hop_cutoff: tuple[float, float] | None = None,
                    hop_share: bool = False, workers: int = 1, portfolio=None,
-                   **options) -> DesignResult:
+                   patterns: str | None = None, **options) -> DesignResult:
     """Design the pursuer minimising the mean meeting time (Problem 1).
 
     Parameters
@@ -239,6 +240,19 @@ def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str 
         481.103 against 481.007 (``bench/results/hopping_share_20x20/hopping.md``): no gain;
         off by default.
 
+    patterns : str, optional
+        A library of structured starts (:func:`solvers.patterns.pattern_starts`;
+        ``"annuli"``: the alternating annuli of circulation on the square grid,
+        :mod:`solvers.patterns`).  The starts after ``x0`` are the library's first
+        chains (then :func:`starting_points` if ``starts`` asks for more); with hopping,
+        the library's other chains are dealt out in turn to the starts (start ``i`` of
+        ``s`` takes the ``i``-th, ``(s + i)``-th, ... of them), whose first outer hops
+        solve from them before any perturbation (``library`` of
+        :func:`solvers.hopping.basin_hopping`; record ``library``).  Without hopping
+        only the first ``starts`` chains are solved.  On the 20 x 20 grid against the RW
+        evader one local solve from the annuli start ``4-4-2`` ends lower than the best
+        of every random-start search before it (README, *The 20 x 20 search*).
+
     Returns
     -------
     DesignResult
@@ -273,6 +287,12 @@ def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str 
                 f"x0 must be an {problem.n} x {problem.n} chain or a vector of the "
                 f"{problem.m} edge variables, not of shape {x0.shape}")
         pts.append(("x0", problem.from_matrix(x0) if x0.ndim == 2 else x0))
+    library: list = []
+    if patterns is not None:
+        library = pattern_starts(problem, patterns)
+        n_first = max(starts - len(pts), 0)
+        pts += library[:n_first]
+        library = library[n_first:]
     if starts > len(pts):
         more = starting_points(problem, starts - len(pts), seed)
         if pts and any(np.array_equal(p[1], pts[0][1]) for p in more):
@@ -309,6 +329,9 @@ def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str 
                                  "worker processes: give workers > 1, starts > 1 and hops > 0 "
                                  "(or hop_intensify)")
     hopping["share"] = bool(hop_share)
+    if library and (hops > 0 or hop_intensify is not None):
+        # dealt out in turn: start i of s takes the library's chains i, s + i, 2 s + i, ...
+        hopping["library"] = [library[i::len(pts)] for i in range(len(pts))]
     if blas_threads == "auto":
         blas_threads = 1 if parallel or problem.n <= BLAS_SINGLE_THREAD_MAX_N else None
     if parallel:
@@ -373,12 +396,15 @@ def _solve_start(problem, mod, i: int, label: str, x, kw: dict, left: float | No
                                    seed=(hopping["seed"], i), time_limit=left,
                                    radius=hopping["radius"], intensify=hopping["intensify"],
                                    polish_gap=hopping["polish_gap"], cutoff=hopping["cutoff"],
-                                   share=hopping.get("store"))
+                                   share=hopping.get("store"),
+                                   library=hopping.get("library", [()] * (i + 1))[i])
         hist = res.extras["hopping"]["history"]
         improvements = [(began + h["seconds"], h["best"]) for h in hist if h.get("accepted")]
+        # the library's chains this start solved from, each with its local minimum
+        library = [(h["library"], h["objective"]) for h in hist if "library" in h]
     else:
         res = mod.solve(problem, x, time_limit=left, start=label, **kw)
-        improvements = []
+        improvements, library = [], []
     seconds = time.perf_counter() - t_start
     if not improvements and res.verification.feasible and np.isfinite(res.objective):
         improvements = [(began + seconds, res.objective)]
@@ -386,6 +412,7 @@ def _solve_start(problem, mod, i: int, label: str, x, kw: dict, left: float | No
                "kkt": res.kkt_residual, "seconds": seconds, "began": began,
                "feasible": res.verification.feasible, "improvements": improvements,
                **({"options": entry} if portfolio is not None else {}),
+               **({"library": library} if library else {}),
                **({k: res.extras["hopping"][k] for k in ("hops", "accepted", "cut", "adopted")
                    if k in res.extras["hopping"]} if "hopping" in res.extras else {})}
     return res, summary

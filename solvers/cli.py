@@ -13,6 +13,7 @@ from meetingtime.cli import CHAIN_SUFFIXES, chain_path, load_model, read_array, 
 from meetingtime.graphs import parse_graph
 
 from .api import available_methods, design_pursuer
+from .patterns import PATTERNS
 
 
 def build_problem(graph: str, evader: str, pi: str | None = None) -> PursuerProblem:
@@ -209,7 +210,7 @@ def _cmd(args) -> int:
                          hop_radius=args.hop_radius, hop_intensify=args.hop_intensify,
                          hop_polish_gap=args.hop_polish_gap, hop_cutoff=args.hop_cutoff,
                          hop_share=args.hop_share, workers=args.workers,
-                         portfolio=args.portfolio, **extra)
+                         portfolio=args.portfolio, patterns=args.patterns, **extra)
     if args.save:
         save_chain(args.save, res.P)
     if args.json:
@@ -296,6 +297,11 @@ def register(subparsers) -> None:
                    help="with --workers > 1: the workers' hopping runs share their best "
                         "minimum (a worker above it solves from it at its next hop): one "
                         "cooperative search, not reproducible from --seed")
+    p.add_argument("--patterns", default=None, choices=sorted(PATTERNS),
+                   help="structured starts (solvers.patterns): the starts after --x0 are "
+                        "the library's first chains, and with hopping the others are the "
+                        "first restarts; annuli: alternating annuli of circulation "
+                        "(square grids only)")
     p.add_argument("--portfolio", type=_portfolio, default=None,
                    help="start i runs with the method options of entry i mod k of this "
                         "JSON list, e.g. --starts 2 --workers 2 --portfolio "

@@ -142,7 +142,8 @@ from meetingtime import InvalidOptionError, PursuerProblem
 
 from .result import DesignResult, restore_feasibility
 
-__all__ = ["IMPROVE_RTOL", "BallPerturbation", "ChainPerturbation", "SharedIncumbent",
+__all__ = ["IMPROVE_RTOL", "BallPerturbation", "ChainPerturbation", "LibraryMoves",
+           "SharedIncumbent",
            "alphas_of", "basin_hopping", "check_cutoff", "check_intensify", "check_options",
            "parse_cutoff", "parse_intensify", "polishes_of", "staged_basin_hopping"]
 
@@ -187,6 +188,33 @@ class BallPerturbation:
         W = np.where(near, F_rand, (1 - self.alpha) * F + self.alpha * F_rand)
         # balanced to convergence (W is far from balanced near the ball)
         return restore_feasibility(p, p.from_matrix(W / pi[:, None]), iters=100_000)
+
+
+class LibraryMoves:
+    """``take_step`` for ``basinhopping``: the chains of a start library in turn (restarts
+    from structured starts, :mod:`solvers.patterns`), then the perturbations of ``move``.
+
+    ``current`` is the label of the chain the last step returned (``None`` for a
+    perturbation); :meth:`put_back` returns it to the front of the library (a solve that
+    started from the shared incumbent instead, ``share``)."""
+
+    def __init__(self, library, move):
+        self.library = [(str(label), np.asarray(x, float)) for label, x in library]
+        self.move, self.current = move, None
+        self._last = None
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        if self.library:
+            self._last = self.library.pop(0)
+            self.current = self._last[0]
+            return self._last[1].copy()
+        self._last = self.current = None
+        return self.move(x)
+
+    def put_back(self) -> None:
+        if self._last is not None:
+            self.library.insert(0, self._last)
+            self._last = self.current = None
 
 
 class SharedIncumbent:
@@ -383,7 +411,8 @@ def basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops: int,
                   time_limit: float | None = None, radius: int | None = None,
                   intensify: tuple | None = None, polish_gap: float = 0.0,
                   cutoff: tuple[float, float] | None = None,
-                  share: SharedIncumbent | None = None) -> DesignResult:
+                  share: SharedIncumbent | None = None,
+                  library=()) -> DesignResult:
     """Monotonic basin hopping from ``x0`` with the local method ``local``.
 
     Parameters
@@ -437,6 +466,12 @@ def basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops: int,
         it, and a local solve after the first starts from its chain instead of the
         perturbation when its objective is below the incumbent's (record ``adopted``;
         the polishes share it too).
+    library : sequence of (str, ndarray), optional
+        Labelled feasible edge vectors (a start library, :mod:`solvers.patterns`): the
+        first outer hops solve from these in turn instead of a perturbation (record
+        ``library``, the label), the later ones from the move's perturbations, whose
+        random draws are then those of the run without a library.  The polishes do not
+        take from it.
 
     Returns
     -------
@@ -477,6 +512,8 @@ def basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops: int,
         shared = adoptable(f_inc)
         if shared is not None:  # (a lower minimum than the incumbent: never cut)
             x, cut = shared, {}
+            step.put_back()  # (a library chain not solved yet stays for the next hop)
+        from_library = step.current if history else None
         res = local(np.asarray(x, float), left(), **cut)
         ok = verified(res)
         if ok and share is not None:
@@ -485,7 +522,8 @@ def basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops: int,
         history.append({"hop": len(history), "objective": res.objective, "status": res.status,
                         "accepted": None, "seconds": time.perf_counter() - t0,
                         "nfev": res.nfev, "ngev": res.ngev,
-                        **({"adopted": True} if shared is not None else {})})
+                        **({"adopted": True} if shared is not None else {}),
+                        **({"library": from_library} if from_library is not None else {})})
         if polishes and ok and (time_limit is None or left() > 0) and (
                 lower(res.objective, None, f_inc, None) or near(res.objective, f_inc)):
             res = _intensify(res, f_inc)
@@ -564,11 +602,12 @@ def basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops: int,
             h["best"] = best[0].objective if best else np.inf
         return time_limit is not None and time.perf_counter() - t0 >= time_limit
 
+    step = LibraryMoves(library, ChainPerturbation(problem, alpha, rng) if radius is None
+                        else BallPerturbation(problem, alpha, radius, rng))
     out = so.basinhopping(
         lambda x: np.inf, x0, niter=hops, T=0.0,
         minimizer_kwargs={"method": minimizer}, accept_test=lower,
-        take_step=ChainPerturbation(problem, alpha, rng) if radius is None else
-        BallPerturbation(problem, alpha, radius, rng), callback=callback,
+        take_step=step, callback=callback,
         niter_success=None if patience is None else patience - 1,
         # SciPy's Metropolis test draws from its own stream (at T = 0 its draws decide
         # nothing): the perturbations are those of ``default_rng(seed)`` alone
@@ -594,14 +633,16 @@ def staged_basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops
                          time_limit: float | None = None,
                          radius: int | None = None, intensify=None,
                          polish_gap: float = 0.0, cutoff=None,
-                         share: SharedIncumbent | None = None) -> DesignResult:
+                         share: SharedIncumbent | None = None,
+                         library=()) -> DesignResult:
     """:func:`basin_hopping` in stages, one per weight of ``alpha = (α_1, ..., α_L)``.
 
     Stage ``s`` hops with ``α_s`` from the best minimum of the stages before it, with an
     even share of what is left of the budget (``time_limit / (L - s + 1)`` of the
     remaining seconds, ``hops // L`` hops, the last stage the rest) and the seed
     ``(*seed, s)``.  A single weight is plain :func:`basin_hopping` with ``seed``.
-    ``intensify``, ``polish_gap``, ``cutoff`` and ``share`` apply in every stage.
+    ``intensify``, ``polish_gap``, ``cutoff`` and ``share`` apply in every stage, the
+    ``library`` in the first.
 
     Returns
     -------
@@ -619,7 +660,7 @@ def staged_basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops
         return basin_hopping(problem, local, x0, hops=hops, alpha=alphas[0],
                              patience=patience, seed=seed, time_limit=time_limit,
                              radius=radius, intensify=intensify, polish_gap=polish_gap,
-                             cutoff=cutoff, share=share)
+                             cutoff=cutoff, share=share, library=library)
     t0 = time.perf_counter()
     base = tuple(np.atleast_1d(seed).tolist())
     best, history, x = None, [], np.asarray(x0, float)
@@ -633,7 +674,7 @@ def staged_basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops
         res = basin_hopping(problem, local, x, hops=n_hops, alpha=a, patience=patience,
                             seed=(*base, s), time_limit=left, radius=radius,
                             intensify=intensify, polish_gap=polish_gap, cutoff=cutoff,
-                            share=share)
+                            share=share, library=library if s == 0 else ())
         f_before = best.objective if best is not None else np.inf
         n_done += res.extras["hopping"]["hops"]
         n_accepted += res.extras["hopping"]["accepted"]

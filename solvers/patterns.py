@@ -1,0 +1,149 @@
+r"""Structured starts for the square grid: alternating annuli of circulation.
+
+The good minima of Problem 1 on the grids are circulations: most nodes send most of their
+mass one way, along lanes a few nodes wide, and neighbouring lanes flow in opposite
+directions (``meetingtime design ... --save P.csv`` and a look at ``argmax`` of each row of
+the best 20 x 20 chains).  The *annuli* start builds such a chain directly.  On the
+``k x k`` grid (node ``r k + c``) the node ``(r, c)`` lies on the square ring
+
+    d(r, c) = min(r, c, k - 1 - r, k - 1 - c),        d = 0, ..., ⌈k/2⌉ - 1
+
+(``d = 0`` the boundary).  A composition ``parts = (w_1, w_2, ...)`` of the ``⌈k/2⌉``
+rings groups them, from the outside in, into bands of ``w_1, w_2, ...`` consecutive rings;
+every node of an even band (the first, the third, ...) sends the weight ``ω`` to its
+successor along its ring counter-clockwise, of an odd band clockwise, and ``1 - ω``
+uniformly to its neighbours and itself (so every edge is positive).  Its flows
+``F = Π_p P`` are then balanced to row and column sums ``π_p``
+(:func:`solvers.result.restore_feasibility`), which makes it a feasible point of Problem 1
+for any ``π_p`` on the grid.  A node alone on the innermost ring (odd ``k``) has no
+successor and only the uniform part.
+
+:func:`annuli_compositions` lists the compositions whose bands are ``min(widths)`` to
+``max(widths)`` rings wide, the innermost band allowed narrower (what is left over), and
+:func:`annuli_starts` their chains — the start library of
+``design_pursuer(..., patterns="annuli")``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from meetingtime import InvalidOptionError, PursuerProblem, graphs
+
+from .result import restore_feasibility
+
+__all__ = ["PATTERNS", "annuli_compositions", "annuli_start", "annuli_starts", "grid_side",
+           "pattern_starts"]
+
+DEFAULT_WIDTHS = (3, 4, 5)
+
+
+def grid_side(adjacency: np.ndarray) -> int | None:
+    """``k`` if ``adjacency`` is the ``k x k`` grid of :func:`meetingtime.graphs.grid`
+    (self-loops, node ``r k + c``), else ``None``."""
+    n = adjacency.shape[0]
+    k = math.isqrt(n)
+    if k * k != n or k < 2:
+        return None
+    return k if np.array_equal(np.asarray(adjacency, bool), graphs.grid(k, k)) else None
+
+
+def _ring_step(r: int, c: int, k: int) -> tuple[int, int]:
+    """The counter-clockwise step ``(dr, dc)`` of ``(r, c)`` along its ring (``(0, 0)`` for
+    the centre of an odd grid): left along the top side, down the left side, right along
+    the bottom, up the right side."""
+    d = min(r, c, k - 1 - r, k - 1 - c)
+    lo, hi = d, k - 1 - d
+    if lo == hi:
+        return 0, 0
+    if r == lo and c > lo:
+        return 0, -1
+    if c == lo and r < hi:
+        return 1, 0
+    if r == hi and c < hi:
+        return 0, 1
+    return -1, 0
+
+
+def annuli_start(problem: PursuerProblem, parts, weight: float = 0.85) -> np.ndarray:
+    """The annuli start (module docstring) as an edge vector of ``problem``.
+
+    Parameters
+    ----------
+    parts : sequence of int
+        Band widths in rings, from the boundary in, summing to ``⌈k/2⌉``.
+    weight : float
+        ``ω``, the weight on the successor along the ring, ``0 < ω < 1``.
+    """
+    k = grid_side(problem.adjacency)
+    if k is None:
+        raise InvalidOptionError("the annuli starts are for the square k x k grid "
+                                 "(meetingtime.graphs.grid(k, k))")
+    rings = (k + 1) // 2
+    parts = tuple(int(w) for w in parts)
+    if any(w < 1 for w in parts) or sum(parts) != rings:
+        raise InvalidOptionError(f"parts must be positive band widths summing to the "
+                                 f"{rings} rings of the {k} x {k} grid, not {parts!r}")
+    if not 0.0 < float(weight) < 1.0:
+        raise InvalidOptionError(f"weight must lie in (0, 1), not {weight!r}")
+    band = np.repeat(np.arange(len(parts)), parts)
+    P = np.zeros((k * k, k * k))
+    for r in range(k):
+        for c in range(k):
+            i = r * k + c
+            nb = np.flatnonzero(problem.adjacency[i])
+            P[i, nb] = (1.0 - weight) / nb.size
+            if band[min(r, c, k - 1 - r, k - 1 - c)] % 2 == 0:
+                dr, dc = _ring_step(r, c, k)
+            else:  # clockwise: the counter-clockwise step of the mirror image (c, r)
+                dc, dr = _ring_step(c, r, k)
+            P[i, (r + dr) * k + (c + dc)] += weight
+    return restore_feasibility(problem, problem.from_matrix(P), iters=100_000)
+
+
+def annuli_compositions(k: int, widths=DEFAULT_WIDTHS) -> list[tuple[int, ...]]:
+    """The band widths of the annuli starts on the ``k x k`` grid: the compositions of its
+    ``⌈k/2⌉`` rings into bands of ``min(widths)`` to ``max(widths)`` rings, the innermost
+    band also narrower (the rings left over), in lexicographic order from the widest
+    first band.  Where no band fits (small grids) the single band of all rings."""
+    lo, hi = min(widths), max(widths)
+    if lo < 1:
+        raise InvalidOptionError(f"band widths must be positive, not {widths!r}")
+    rings = (k + 1) // 2
+    out: list[tuple[int, ...]] = []
+
+    def extend(prefix: tuple[int, ...], left: int) -> None:
+        if left == 0:
+            out.append(prefix)
+            return
+        for w in range(min(hi, left), 0, -1):
+            if w >= lo or w == left:  # a narrow band only innermost
+                extend((*prefix, w), left - w)
+
+    extend((), rings)
+    return out or [(rings,)]
+
+
+def annuli_starts(problem: PursuerProblem, widths=DEFAULT_WIDTHS,
+                  weight: float = 0.85) -> list[tuple[str, np.ndarray]]:
+    """``(label, x0)`` for every composition of :func:`annuli_compositions`, labelled
+    ``"annuli:w1-w2-..."``."""
+    k = grid_side(problem.adjacency)
+    if k is None:
+        raise InvalidOptionError("the annuli starts are for the square k x k grid "
+                                 "(meetingtime.graphs.grid(k, k))")
+    return [("annuli:" + "-".join(map(str, parts)), annuli_start(problem, parts, weight))
+            for parts in annuli_compositions(k, widths)]
+
+
+PATTERNS = {"annuli": annuli_starts}
+
+
+def pattern_starts(problem: PursuerProblem, name: str) -> list[tuple[str, np.ndarray]]:
+    """The start library ``name`` (a key of :data:`PATTERNS`) of ``problem``."""
+    if name not in PATTERNS:
+        raise InvalidOptionError(f"unknown start pattern {name!r}; known: "
+                                 f"{', '.join(sorted(PATTERNS))}")
+    return PATTERNS[name](problem)

@@ -1,0 +1,240 @@
+"""Structured starts (``solvers.patterns``) and the start library of basin hopping."""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+import threading
+
+import numpy as np
+import pytest
+
+from meetingtime import InvalidOptionError, graphs
+from solvers.cli import build_problem
+from solvers.patterns import (
+    annuli_compositions,
+    annuli_start,
+    annuli_starts,
+    grid_side,
+    pattern_starts,
+)
+
+
+def _compositions_by_brute_force(rings: int, lo: int, hi: int) -> list[tuple[int, ...]]:
+    """Every tuple of positive widths summing to ``rings`` whose bands are ``lo..hi`` wide
+    except possibly the last, which may be narrower (an independent enumeration)."""
+    out = []
+    for cuts in itertools.product((False, True), repeat=rings - 1):  # a cut after ring i?
+        ends = [i + 1 for i, cut in enumerate(cuts) if cut] + [rings]
+        parts = tuple(np.diff([0, *ends]).tolist())
+        if all(lo <= w <= hi for w in parts[:-1]) and parts[-1] <= hi:
+            out.append(parts)
+    return out
+
+
+@pytest.mark.parametrize("k", [9, 12, 16, 20])
+def test_the_compositions_are_all_band_splits_in_lexicographic_order(k):
+    got = annuli_compositions(k)
+    rings = (k + 1) // 2
+    assert sorted(got) == sorted(_compositions_by_brute_force(rings, 3, 5))
+    assert got == sorted(got, reverse=True)  # the widest first band first
+    assert len(set(got)) == len(got)
+
+
+def test_the_twenty_grid_has_ten_compositions_and_small_grids_one_band():
+    assert annuli_compositions(20) == [(5, 5), (5, 4, 1), (5, 3, 2), (4, 5, 1), (4, 4, 2),
+                                       (4, 3, 3), (3, 5, 2), (3, 4, 3), (3, 3, 4),
+                                       (3, 3, 3, 1)]
+    assert annuli_compositions(4) == [(2,)]  # no band of 3..5 rings fits: one band
+    assert annuli_compositions(6, widths=(1, 2)) == [(2, 1), (1, 2), (1, 1, 1)]
+
+
+@pytest.mark.parametrize("k, evader, parts", [(6, "rw", (3,)), (6, "rw", (1, 2)),
+                                              (7, "entropy", (2, 2)), (8, "rw", (1, 1, 2))])
+def test_an_annuli_start_is_feasible_with_every_edge_positive(k, evader, parts):
+    prob = build_problem(f"grid:{k}x{k}", evader)
+    x = annuli_start(prob, parts)
+    P = prob.to_matrix(x)
+    np.testing.assert_allclose(P.sum(1), 1.0, atol=1e-12)
+    np.testing.assert_allclose(prob.pi_p @ P, prob.pi_p, atol=1e-12)
+    assert np.all(P[~prob.adjacency] == 0) and np.all(P[prob.adjacency] > 0)
+    assert prob.verify(P).feasible and np.isfinite(prob.objective(x))
+
+
+def _dominant_step(P: np.ndarray, k: int, r: int, c: int) -> tuple[int, int]:
+    i = r * k + c
+    row = P[i].copy()
+    row[i] = 0.0
+    j = int(np.argmax(row))
+    return j // k - r, j % k - c
+
+
+def test_the_bands_circulate_in_alternating_directions():
+    """6 x 6 with bands (1, 2): the boundary ring counter-clockwise (left along the top,
+    down the left side, right along the bottom, up the right side), the two inner rings
+    clockwise; checked in the middle of each side of the outer two rings and all around
+    the innermost."""
+    k = 6
+    P = build_problem(f"grid:{k}x{k}", "entropy").to_matrix(
+        annuli_start(build_problem(f"grid:{k}x{k}", "entropy"), (1, 2)))
+    ccw = {"top": (0, -1), "left": (1, 0), "bottom": (0, 1), "right": (-1, 0)}
+    for d in range(2):
+        lo, hi = d, k - 1 - d
+        mid = (lo + hi + 1) // 2
+        sides = {"top": (lo, mid), "left": (mid - 1, lo), "bottom": (hi, mid - 1),
+                 "right": (mid, hi)}
+        sign = 1 if d == 0 else -1
+        for side, (r, c) in sides.items():
+            want = tuple(sign * v for v in ccw[side])
+            assert _dominant_step(P, k, r, c) == want, (d, side)
+    # the innermost ring, 2 x 2, clockwise: right, down, left, up
+    for (r, c), step in {(2, 2): (0, 1), (2, 3): (1, 0), (3, 3): (0, -1),
+                         (3, 2): (-1, 0)}.items():
+        assert _dominant_step(P, k, r, c) == step, (r, c)
+    # balanced flows: the weight on the ring's successor stays dominant after balancing
+    assert np.all(P.max(1) > 0.5)
+
+
+def test_annuli_start_errors_and_grid_detection():
+    prob = build_problem("grid:6x6", "rw")
+    with pytest.raises(InvalidOptionError, match="summing to the 3 rings"):
+        annuli_start(prob, (2, 2))
+    with pytest.raises(InvalidOptionError, match="positive band widths"):
+        annuli_start(prob, (4, -1))
+    with pytest.raises(InvalidOptionError, match=r"weight must lie in \(0, 1\)"):
+        annuli_start(prob, (3,), weight=1.0)
+    ring = build_problem("ring:9", "rw")
+    with pytest.raises(InvalidOptionError, match="square k x k grid"):
+        annuli_start(ring, (1,))
+    with pytest.raises(InvalidOptionError, match="square k x k grid"):
+        annuli_starts(build_problem("grid:3x4", "rw"))
+    with pytest.raises(InvalidOptionError, match="unknown start pattern 'spiral'"):
+        pattern_starts(prob, "spiral")
+    assert grid_side(graphs.grid(5, 5)) == 5 and grid_side(graphs.grid(3, 4)) is None
+    assert grid_side(graphs.ring(9)) is None and grid_side(graphs.complete(4)) is None
+    assert issubclass(InvalidOptionError, ValueError)
+
+
+def test_library_moves_take_the_library_first_then_the_move_and_put_back():
+    from solvers.hopping import LibraryMoves
+
+    calls = []
+
+    def move(x):
+        calls.append(1)
+        return x + 1.0
+
+    lib = [("a", np.zeros(2)), ("b", np.ones(2))]
+    step = LibraryMoves(lib, move)
+    np.testing.assert_array_equal(step(np.full(2, 5.0)), np.zeros(2))
+    assert step.current == "a" and not calls
+    step.put_back()  # "a" again next
+    assert step.current is None
+    assert step(np.zeros(2)).tolist() == [0.0, 0.0] and step.current == "a"
+    assert step(np.zeros(2)).tolist() == [1.0, 1.0] and step.current == "b"
+    assert step(np.full(2, 5.0)).tolist() == [6.0, 6.0] and step.current is None
+    assert calls == [1]
+
+
+PROB4 = build_problem("grid:4x4", "rw")
+
+
+def _recording_local(prob, objectives):
+    """A local method returning ``objectives`` in turn (a real SQP result with the
+    objective replaced), recording the point each call starts from."""
+    from solvers import sqp
+
+    base = sqp.solve(prob, prob.random_feasible(0), qp_solver="daqp", tol=1e-8)
+    script, given = iter(objectives), []
+
+    def local(x, limit, **kw):
+        given.append(np.array(x, float))
+        return dataclasses.replace(base, objective=next(script))
+
+    return local, given
+
+
+def test_basin_hopping_solves_from_the_library_first_then_perturbs():
+    from solvers.hopping import basin_hopping
+
+    lib = [("L0", PROB4.random_feasible(11)), ("L1", PROB4.random_feasible(12))]
+    local, given = _recording_local(PROB4, [10.0, 9.0, 12.0, 8.0])
+    res = basin_hopping(PROB4, local, PROB4.random_feasible(1), hops=3, alpha=1.0, seed=0,
+                        library=lib)
+    hist = res.extras["hopping"]["history"]
+    assert [h.get("library") for h in hist] == [None, "L0", "L1", None]
+    np.testing.assert_array_equal(given[1], lib[0][1])
+    np.testing.assert_array_equal(given[2], lib[1][1])
+    assert [h["accepted"] for h in hist[1:]] == [True, False, True]
+    # the hop after the library is the run's first perturbation without a library
+    local2, given2 = _recording_local(PROB4, [10.0, 8.0])
+    basin_hopping(PROB4, local2, PROB4.random_feasible(1), hops=1, alpha=1.0, seed=0)
+    np.testing.assert_array_equal(given[3], given2[1])
+
+
+def test_a_library_chain_waits_while_the_shared_minimum_is_adopted():
+    """The store holds a lower minimum at the first hop: that hop solves from the store's
+    chain, and the library's chain is solved at the next hop instead of being lost."""
+    from solvers.hopping import SharedIncumbent, basin_hopping
+
+    share = SharedIncumbent({}, threading.Lock())
+    marker = PROB4.random_feasible(7)
+    share.offer(5.0, marker)
+    lib = [("L0", PROB4.random_feasible(11))]
+    local, given = _recording_local(PROB4, [10.0, 5.0, 6.0])
+    res = basin_hopping(PROB4, local, PROB4.random_feasible(1), hops=2, alpha=1.0, seed=0,
+                        share=share, library=lib)
+    hist = res.extras["hopping"]["history"]
+    assert [bool(h.get("adopted")) for h in hist] == [False, True, False]
+    assert [h.get("library") for h in hist] == [None, None, "L0"]
+    np.testing.assert_array_equal(given[1], marker)
+    np.testing.assert_array_equal(given[2], lib[0][1])
+
+
+def test_design_pursuer_deals_the_library_out_to_the_starts():
+    """9 x 9: compositions (5,), (4, 1), (3, 2); two starts take the first two, and the
+    third is start 0's first restart (start 1 has none left)."""
+    from solvers import design_pursuer
+
+    prob = build_problem("grid:9x9", "rw")
+    res = design_pursuer(prob, method="sqp", qp_solver="daqp", starts=2, hops=1,
+                         hop_alpha=1.0, patterns="annuli", tol=1e-6)
+    s0, s1 = res.extras["starts"]
+    assert (s0["start"], s1["start"]) == ("annuli:5", "annuli:4-1")
+    assert [lab for lab, _ in s0["library"]] == ["annuli:3-2"] and "library" not in s1
+    assert res.verification.feasible
+    assert s0["library"][0][1] >= res.objective - 1e-9 * res.objective
+    # without hopping only the first ``starts`` chains run
+    plain = design_pursuer(prob, method="sqp", qp_solver="daqp", starts=1, patterns="annuli",
+                           tol=1e-6)
+    assert [s["start"] for s in plain.extras["starts"]] == ["annuli:5"]
+    with pytest.raises(InvalidOptionError, match="square k x k grid"):
+        design_pursuer(build_problem("ring:6", "rw"), patterns="annuli")
+
+
+def test_cli_and_bench_plan_take_the_annuli_starts(capsys):
+    import argparse
+
+    from bench.hopping import _label, _plan, patterns_of
+    from meetingtime.cli import main
+
+    assert main(["design", "--graph", "grid:6x6", "--method", "sqp", "--qp-solver", "daqp",
+                 "--patterns", "annuli", "--json"]) == 0
+    import json
+
+    out = json.loads(capsys.readouterr().out)
+    assert out["starts"][0]["start"] == "annuli:3" and out["feasible"]
+    with pytest.raises(SystemExit):
+        main(["design", "--graph", "grid:6x6", "--patterns", "spiral"])
+    assert main(["design", "--graph", "ring:6", "--patterns", "annuli"]) == 2
+    assert "square k x k grid" in capsys.readouterr().err
+    assert patterns_of("sqp-lbfgs@annuli") == ("sqp-lbfgs", "annuli")
+    assert patterns_of("sqp") == ("sqp", None)
+    (cfg,) = _plan("sqp-lbfgs@annuli/piqp*2:1+0.02/15/4+0.5/15!0/1e-3/polish")
+    assert cfg[0] == "sqp-lbfgs@annuli" and cfg[1] == "piqp" and cfg[7] == 2
+    with pytest.raises(argparse.ArgumentTypeError, match="unknown start library 'spiral'"):
+        _plan("sqp@spiral/daqp:1")
+    label = _label({"method": "sqp-lbfgs@annuli", "qp_solver": "piqp", "workers": 2,
+                    "share": False, "alpha": 1.0, "radius": None, "intensify": None,
+                    "polish_gap": 0.0, "cutoff": None})
+    assert label.startswith("sqp-lbfgs (piqp) from the annuli starts")
