@@ -56,7 +56,9 @@ __all__ = ["ert", "run_basins", "summarise"]
 
 # (method, qp_solver, largest grid side it is run at; SLSQP takes 717 s per start at 20 x 20)
 PLAN = (("sqp", "daqp", 20), ("sqp-no-backoff", "daqp", 20), ("sqp-lbfgs", "piqp", 20),
-        ("slsqp", "", 10), ("ipopt", "", 8))
+        ("slsqp", "", 10), ("ipopt", "", 8), ("sqp-lbfgs@annuli", "piqp", 30))
+# ``method@name``: from the chains of the start library ``name`` (solvers.patterns) instead
+# of ``solvers.starting_points``, as many runs as the library has chains (at most --starts)
 # ablations: a plan name -> (design_pursuer method, its options)
 VARIANTS = {"sqp-no-backoff": ("sqp", {"curvature_backoff": 1.0})}
 SIDES = (6, 8, 10)
@@ -68,12 +70,17 @@ def _job(k: int, method: str, qp_solver: str, n_starts: int, index: int,
          time_limit: float) -> dict:
     from solvers import design_pursuer, starting_points
     from solvers.cli import build_problem
+    from solvers.patterns import pattern_starts
 
+    from .hopping import patterns_of
+
+    method, patterns = patterns_of(method)
     method, options = VARIANTS.get(method, (method, {}))
     kw = {"qp_solver": qp_solver, **options} if qp_solver else dict(options)
     warm_up(method, **kw)
     prob = build_problem(f"grid:{k}x{k}", "rw")
-    label, x0 = starting_points(prob, n_starts, seed=0)[index]
+    label, x0 = (pattern_starts(prob, patterns) if patterns else
+                 starting_points(prob, n_starts, seed=0))[index]
     res = design_pursuer(prob, method=method, x0=x0, starts=1, tol=tolerance(k),
                          time_limit=time_limit, **kw)
     return {"start": label, "objective": res.objective, "solver_status": res.status,
@@ -98,7 +105,7 @@ def run_basins(sides=SIDES, n_starts: int = 20, time_limit: float = 120.0,
         for method, qp, kmax in PLAN:
             if k > kmax or (methods and method not in methods):
                 continue
-            for i in range(n_starts):
+            for i in range(_runs(k, method, n_starts)):
                 row = run_row(_job, k, method, qp, n_starts, i, time_limit,
                               key={"grid": f"{k}x{k}", "method": method, "qp_solver": qp,
                                    "index": i},
@@ -110,6 +117,20 @@ def run_basins(sides=SIDES, n_starts: int = 20, time_limit: float = 120.0,
                           f"{row['seconds']:8.2f} s {row.get('objective', math.nan):.8f}",
                           flush=True)
     return rows
+
+
+def _runs(k: int, method: str, n_starts: int) -> int:
+    """Runs of ``method`` on the ``k x k`` grid: ``n_starts``, at most the size of its start
+    library (``method@name``)."""
+    from solvers.cli import build_problem
+    from solvers.patterns import pattern_starts
+
+    from .hopping import patterns_of
+
+    patterns = patterns_of(method)[1]
+    if patterns is None:
+        return n_starts
+    return min(n_starts, len(pattern_starts(build_problem(f"grid:{k}x{k}", "rw"), patterns)))
 
 
 def ert(seconds: list[float], success: list[bool]) -> float:
@@ -167,7 +188,8 @@ def write_report(rows: list[dict], out: Path, time_limit: float, n_starts: int,
          f"problem, N, seed=0)` (N = {n_starts} in the last run; max-entropy chain, evader "
          "reversal, best reversible pursuer, then seeded random chains; a structured start equal "
          "to an earlier one is left out: for the RW evader the reversal is the max-entropy "
-         "chain), each start in its "
+         "chain; `method@annuli`: the chains of the start library `annuli` instead, "
+         "`solvers.patterns`, labelled by their band widths), each start in its "
          "own process with an untimed 2 x 2 warm-up; "
          "KKT tolerance 1e-8 (1e-6 from 20 x 20 up, as in design.md); "
          f"limit {time_limit:g} s per run. F* = the best verified "
@@ -226,14 +248,14 @@ def write_report(rows: list[dict], out: Path, time_limit: float, n_starts: int,
     meths = list(dict.fromkeys(s["method"] for s in summ))
     for grid in dict.fromkeys(r["grid"] for r in rows):
         for i in sorted({r["index"] for r in rows if r["grid"] == grid}):
-            cells, label = [], ""
+            cells, labels = [], {}  # (a start library's methods start elsewhere)
             for m in meths:
                 r = next((r for r in rows if r["grid"] == grid and r["method"] == m
                           and r["index"] == i), None)
                 if r is None:
                     cells.append("")
                     continue
-                label = r.get("start") or label
+                labels[r.get("start") or ""] = None
                 if not _ok(r):
                     cells.append("infeasible" if r["status"] == "ok" and not r.get("feasible")
                                  else r.get("solver_status") or r["status"])
@@ -241,6 +263,7 @@ def write_report(rows: list[dict], out: Path, time_limit: float, n_starts: int,
                 hit = float(r["objective"]) <= fstar[grid] * (1 + RTOL)
                 cells.append(("**" if hit else "") + f"{float(r['objective']):.5f}" +
                              ("**" if hit else ""))
+            label = " / ".join(lab for lab in labels if lab)
             L.append(f"| {grid} | {label} | " + " | ".join(cells) + " |")
     (out / "basins.md").write_text("\n".join(L) + "\n")
 

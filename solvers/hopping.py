@@ -121,6 +121,11 @@ descent with its polishes cut, replicates 0–4, two workers): lower than the in
 in 2 of 5 replicates (480.426 against 483.371 on one), higher in 3, median 481.103 against
 481.007 — no gain over five replicates; off by default.
 
+*Library* (``library``, labelled chains, :class:`LibraryMoves`): the first outer hops solve
+from the chains of a start library in turn (structured starts, :mod:`solvers.patterns`)
+before any perturbation: restarts from a designed set of chains, then from random ones,
+each new best polished as usual.
+
 The local method is any of
 :data:`solvers.api.METHODS` (``sqp``, ``slsqp``, ``ipopt``, ...), so the peers get the same
 globalisation.  A local result is accepted only if it claims convergence *and* passes the

@@ -238,3 +238,22 @@ def test_cli_and_bench_plan_take_the_annuli_starts(capsys):
                     "share": False, "alpha": 1.0, "radius": None, "intensify": None,
                     "polish_gap": 0.0, "cutoff": None})
     assert label.startswith("sqp-lbfgs (piqp) from the annuli starts")
+
+
+def test_bench_basins_runs_the_library_one_chain_per_process(tmp_path):
+    """9 x 9 has three annuli chains: three runs (not --starts), labelled by their bands,
+    each the local minimum of a plain solve from that chain."""
+    from bench.basins import PLAN, run_basins, write_report
+    from solvers import design_pursuer
+
+    assert ("sqp-lbfgs@annuli", "piqp", 30) in PLAN
+    rows = run_basins(sides=(9,), n_starts=20, time_limit=120, progress=False,
+                      methods={"sqp-lbfgs@annuli"})
+    assert [r["start"] for r in rows] == ["annuli:5", "annuli:4-1", "annuli:3-2"]
+    assert all(r["status"] == "ok" and r["feasible"] for r in rows)
+    prob = build_problem("grid:9x9", "rw")
+    direct = design_pursuer(prob, method="sqp-lbfgs", qp_solver="piqp",
+                            x0=annuli_start(prob, (4, 1)), tol=1e-8)
+    assert float(rows[1]["objective"]) == pytest.approx(direct.objective, rel=1e-6)
+    write_report(rows, tmp_path, 120.0, 20)
+    assert "| 9x9 | annuli:4-1 |" in (tmp_path / "basins.md").read_text()
