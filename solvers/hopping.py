@@ -475,8 +475,9 @@ def basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops: int,
         Labelled feasible edge vectors (a start library, :mod:`solvers.patterns`): the
         first outer hops solve from these in turn instead of a perturbation (record
         ``library``, the label), the later ones from the move's perturbations, whose
-        random draws are then those of the run without a library.  The polishes do not
-        take from it.
+        random draws are then those of the run without a library.  A library chain's
+        solve is a restart and is never cut (``cutoff``); the polishes do not take from
+        the library.
 
     Returns
     -------
@@ -512,13 +513,15 @@ def basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops: int,
 
     def minimizer(fun, x, *args, **kwargs):
         f_inc = best[0].objective if best else np.inf
-        cut = {} if outer_cut is None or not np.isfinite(f_inc) else \
-            {"cutoff": (f_inc * (1 + outer_cut[0]), outer_cut[1])}
+        from_library = step.current if history else None
+        # (a library chain is a restart, not a hop near the incumbent: never cut)
+        cut = {} if outer_cut is None or not np.isfinite(f_inc) or from_library is not None \
+            else {"cutoff": (f_inc * (1 + outer_cut[0]), outer_cut[1])}
         shared = adoptable(f_inc)
         if shared is not None:  # (a lower minimum than the incumbent: never cut)
             x, cut = shared, {}
             step.put_back()  # (a library chain not solved yet stays for the next hop)
-        from_library = step.current if history else None
+            from_library = None
         res = local(np.asarray(x, float), left(), **cut)
         ok = verified(res)
         if ok and share is not None:

@@ -257,3 +257,36 @@ def test_bench_basins_runs_the_library_one_chain_per_process(tmp_path):
     assert float(rows[1]["objective"]) == pytest.approx(direct.objective, rel=1e-6)
     write_report(rows, tmp_path, 120.0, 20)
     assert "| 9x9 | annuli:4-1 |" in (tmp_path / "basins.md").read_text()
+
+
+@pytest.mark.parametrize("name, quoted", [("annuli_polish_20x20_rw.csv", 477.3578741386),
+                                          ("annuli442_20x20_rw.csv", 479.6803707147)])
+def test_the_committed_annuli_chains_are_feasible_with_the_objectives_quoted(name, quoted):
+    """``bench/results/best_known_20x20/best_known.md`` and the README quote these."""
+    from pathlib import Path
+
+    path = Path(__file__).parents[1] / "bench/results/best_known_20x20" / name
+    P = np.loadtxt(path, delimiter=",")
+    v = build_problem("grid:20x20", "rw").verify(P)
+    assert v.feasible, v.residuals
+    assert max(v.residuals.values()) < 1e-12
+    assert v.objective == pytest.approx(quoted, abs=5e-10)
+
+
+def test_a_library_solve_is_never_cut_but_the_hops_after_it_are():
+    """``cutoff=(0, 1e-3)`` cuts every outer hop near the incumbent; the library's chains
+    are restarts, solved to their end: the local method gets no cutoff for them."""
+    from solvers.hopping import basin_hopping
+
+    got = []
+    local, _ = _recording_local(PROB4, [10.0, 9.0, 9.5, 9.7])
+
+    def recording(x, limit, **cut):
+        got.append(cut.get("cutoff"))
+        return local(x, limit, **cut)
+
+    lib = [("L0", PROB4.random_feasible(11)), ("L1", PROB4.random_feasible(12))]
+    basin_hopping(PROB4, recording, PROB4.random_feasible(1), hops=3, alpha=0.02, radius=1,
+                  seed=0, cutoff=(0.0, 1e-3), library=lib)
+    assert got[:3] == [None, None, None]
+    assert got[3] == (9.0, 1e-3)  # the first ball hop: cut above the incumbent 9
