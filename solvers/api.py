@@ -250,8 +250,10 @@ def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str 
         solve from them before any perturbation (``library`` of
         :func:`solvers.hopping.basin_hopping`; record ``library``).  Without hopping
         only the first ``starts`` chains are solved.  On the 20 x 20 grid against the RW
-        evader one local solve from the annuli start ``4-4-2`` ends lower than the best
-        of every random-start search before it (README, *The 20 x 20 search*).
+        evader one local solve from the annuli start ``4-4-2`` ended lower than every
+        random-start search before it, and the best known value comes from it
+        (``bench/results/best_known_20x20/best_known.md``); at 8 x 8 its minima are above
+        the best known (``bench/results/annuli_20x20/basins.md``).  Off by default.
 
     Returns
     -------

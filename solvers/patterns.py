@@ -22,6 +22,17 @@ successor and only the uniform part.
 ``max(widths)`` rings wide, the innermost band allowed narrower (what is left over), and
 :func:`annuli_starts` their chains — the start library of
 ``design_pursuer(..., patterns="annuli")``.
+
+Measured on the 20 x 20 grid against the RW evader: one ``sqp-lbfgs`` solve from the split
+``(4, 4, 2)`` ended at 479.680371, lower than any search from random starts had reached
+(ten-minute searches 480.43–483.75; 34 minutes of ball hops 479.803817), and ball hops from
+that minimum reached 477.357874, the best known value
+(``bench/results/best_known_20x20/best_known.md``); the ten-minute searches from the
+library are in ``bench/results/annuli_20x20/``.  One solve from each chain, each in its own
+process (``bench/results/annuli_20x20/basins.md``): at 20 x 20 the ten minima are
+480.16–483.99 (from random starts 485.57–502.96, ``bench/results/basins_lbfgs_20x20/``); at
+10 x 10 the split ``(3, 2)`` reaches the best known 116.002846 in 1.2 s; at 8 x 8 the two
+chains end at 74.22 and 73.92, above the best known 72.976.
 """
 
 from __future__ import annotations
