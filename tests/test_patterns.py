@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
-import dataclasses
 import itertools
 import threading
 
 import numpy as np
 import pytest
+from test_parallel_starts import _recording_local  # (tests/ is on the path)
 
 from meetingtime import InvalidOptionError, graphs
 from solvers.cli import build_problem
@@ -137,21 +137,6 @@ def test_library_moves_take_the_library_first_then_the_move_and_put_back():
 
 
 PROB4 = build_problem("grid:4x4", "rw")
-
-
-def _recording_local(prob, objectives):
-    """A local method returning ``objectives`` in turn (a real SQP result with the
-    objective replaced), recording the point each call starts from."""
-    from solvers import sqp
-
-    base = sqp.solve(prob, prob.random_feasible(0), qp_solver="daqp", tol=1e-8)
-    script, given = iter(objectives), []
-
-    def local(x, limit, **kw):
-        given.append(np.array(x, float))
-        return dataclasses.replace(base, objective=next(script))
-
-    return local, given
 
 
 def test_basin_hopping_solves_from_the_library_first_then_perturbs():
