@@ -399,7 +399,8 @@ def _solve_start(problem, mod, i: int, label: str, x, kw: dict, left: float | No
                                    radius=hopping["radius"], intensify=hopping["intensify"],
                                    polish_gap=hopping["polish_gap"], cutoff=hopping["cutoff"],
                                    share=hopping.get("store"),
-                                   library=hopping.get("library", [()] * (i + 1))[i])
+                                   library=hopping["library"][i] if "library" in hopping
+                                   else ())
         hist = res.extras["hopping"]["history"]
         improvements = [(began + h["seconds"], h["best"]) for h in hist if h.get("accepted")]
         # the library's chains this start solved from, each with its local minimum
