@@ -61,6 +61,15 @@ def grid_side(adjacency: np.ndarray) -> int | None:
     return k if np.array_equal(np.asarray(adjacency, bool), graphs.grid(k, k)) else None
 
 
+def _annuli_side(problem: PursuerProblem) -> int:
+    """``k`` of ``problem``'s ``k x k`` grid; :class:`InvalidOptionError` for any other graph."""
+    k = grid_side(problem.adjacency)
+    if k is None:
+        raise InvalidOptionError("the annuli starts are for the square k x k grid "
+                                 "(meetingtime.graphs.grid(k, k))")
+    return k
+
+
 def _ring_step(r: int, c: int, k: int) -> tuple[int, int]:
     """The counter-clockwise step ``(dr, dc)`` of ``(r, c)`` along its ring (``(0, 0)`` for
     the centre of an odd grid): left along the top side, down the left side, right along
@@ -88,10 +97,7 @@ def annuli_start(problem: PursuerProblem, parts, weight: float = 0.85) -> np.nda
     weight : float
         ``ω``, the weight on the successor along the ring, ``0 < ω < 1``.
     """
-    k = grid_side(problem.adjacency)
-    if k is None:
-        raise InvalidOptionError("the annuli starts are for the square k x k grid "
-                                 "(meetingtime.graphs.grid(k, k))")
+    k = _annuli_side(problem)
     rings = (k + 1) // 2
     parts = tuple(int(w) for w in parts)
     if any(w < 1 for w in parts) or sum(parts) != rings:
@@ -141,10 +147,7 @@ def annuli_starts(problem: PursuerProblem, widths=DEFAULT_WIDTHS,
                   weight: float = 0.85) -> list[tuple[str, np.ndarray]]:
     """``(label, x0)`` for every composition of :func:`annuli_compositions`, labelled
     ``"annuli:w1-w2-..."``."""
-    k = grid_side(problem.adjacency)
-    if k is None:
-        raise InvalidOptionError("the annuli starts are for the square k x k grid "
-                                 "(meetingtime.graphs.grid(k, k))")
+    k = _annuli_side(problem)
     return [("annuli:" + "-".join(map(str, parts)), annuli_start(problem, parts, weight))
             for parts in annuli_compositions(k, widths)]
 
