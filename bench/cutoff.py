@@ -16,6 +16,16 @@ gap is below ``δ``; the report counts the starts whose worst gap is not (``unsa
 time it saves depends on the incumbent: the report gives it for ``F_inc`` the lowest
 minimum of the sample (the late phase of a run, when restarts seldom beat the incumbent)
 as the share of all the starts' time after their cut.
+
+With ``--from-chain CHAIN`` the starts are ball hops from that chain instead (the moves of
+:class:`solvers.hopping.BallPerturbation`, ``--hop-radius``, ``--hop-alpha``, the draws of
+``default_rng(s)``), solved by ``--method`` with ``--qp-solver`` on one BLAS thread (as in
+a worker of the hopping): the end game of the solves of basin hopping near a deep minimum,
+where the improvements left are small, at the finer residual levels ``KAPPAS_HOPS`` and
+margins ``DELTAS_HOPS`` (F_inc the chain's objective, or ``--best`` if lower).  A solve
+that ends below F_inc by ``ε`` is cut by ``(δ, κ)`` when its gap at ``κ`` exceeds about
+``δ + ε``: the gaps say which tiers of a cutoff (``hop_cutoff=((δ_1, κ_1), ...)``) keep
+such solves.
 """
 
 from __future__ import annotations
@@ -45,6 +55,8 @@ __all__ = ["cut_point", "run_cutoff", "summarise", "trajectory"]
 
 KAPPAS = (1e-2, 3e-3, 1e-3)
 DELTAS = (0.005, 0.01, 0.02)
+KAPPAS_HOPS = (1e-2, 1e-3, 1e-4, 1e-5)  # (the levels and margins with --from-chain)
+DELTAS_HOPS = (1e-5, 1e-4, 1e-3)
 NEAR = 0.01  # "near-best" starts: ending within 1 % of F_inc
 CSV_KEYS = ["grid", "part", "index", "status", "objective", "kkt", "feasible", "seconds",
             "iterations", "trajectory", "wall_seconds", "error"]
@@ -55,30 +67,58 @@ def local_limit(k: int) -> float:
     return 900.0 if k >= 20 else 120.0
 
 
-def _recorded_solve(prob, x0, k: int):
-    """SQP (daqp) from ``x0`` with every iterate's ``(t, f)`` recorded: ``(result,
-    records, seconds)``."""
+def _recorded_solve(prob, x0, k: int, method: str = "sqp", qp_solver: str = "daqp",
+                    threads: int | None = None):
+    """``method`` (``sqp`` or ``sqp-lbfgs``) with ``qp_solver`` from ``x0``, every
+    iterate's ``(t, f)`` recorded: ``(result, records, seconds)``.  BLAS threads:
+    ``threads``, or one up to n = 100 and the default above."""
     from threadpoolctl import threadpool_limits
 
     from solvers import sqp
+    from solvers.api import METHODS
 
     rec: list[tuple[float, float]] = []
+    mod, opts = METHODS[method]
+    if mod is not sqp:
+        raise ValueError(f"bench cutoff records the SQP methods only, not {method!r}")
     t0 = time.perf_counter()
-    with threadpool_limits(limits=1 if prob.n <= 100 else None, user_api="blas"):
-        res = sqp.solve(prob, x0, qp_solver="daqp", tol=tolerance(k),
-                        time_limit=local_limit(k),
+    limit = threads if threads is not None else 1 if prob.n <= 100 else None
+    with threadpool_limits(limits=limit, user_api="blas"):
+        res = sqp.solve(prob, x0, qp_solver=qp_solver, tol=tolerance(k),
+                        time_limit=local_limit(k), **opts,
                         callback=lambda x, f: rec.append((time.perf_counter() - t0, f)))
     return res, rec, time.perf_counter() - t0
 
 
-def _job(k: int, part: int, parts: int, n_starts: int) -> dict:
+def _starts(prob, n_starts: int, hops: dict | None):
+    """Start ``s`` for ``s < n_starts``: ``problem.random_feasible(s)``, or with ``hops``
+    the ball hop from its chain with the draws of ``default_rng(s)``."""
+    if hops is None:
+        return prob.random_feasible
+    import numpy as np
+
+    from solvers.hopping import BallPerturbation
+
+    x = prob.from_matrix(np.loadtxt(hops["chain"], delimiter=","))
+
+    def start(s: int):
+        move = BallPerturbation(prob, hops["alpha"], hops["radius"], np.random.default_rng(s))
+        return move(x)
+
+    return start
+
+
+def _job(k: int, part: int, parts: int, n_starts: int, hops: dict | None = None) -> dict:
     from solvers.cli import build_problem
 
-    warm_up("sqp", qp_solver="daqp")
+    method, qp = (hops["method"], hops["qp_solver"]) if hops else ("sqp", "daqp")
+    warm_up(method, qp_solver=qp)
     prob = build_problem(f"grid:{k}x{k}", "rw")
+    start = _starts(prob, n_starts, hops)
     out = []
     for s in range(part, n_starts, parts):
-        res, rec, seconds = _recorded_solve(prob, prob.random_feasible(s), k)
+        res, rec, seconds = _recorded_solve(prob, start(s), k, method, qp,
+                                            threads=1 if hops else None)
         # the residual of the iterate after step j is computed at the start of step j + 1
         # (the records with "accepted", one per callback); the last iterate's is the result's
         kkts = [*[h["kkt"] for h in res.history if "accepted" in h][1:], res.kkt_residual]
@@ -112,31 +152,35 @@ def _stats(row: dict, kappa: float) -> tuple[float, float]:
     return 1 - below[0][0] / T, max((f - F) / F for _, f in below)
 
 
-def summarise(rows: list[dict], best: dict[str, float] | None = None) -> list[dict]:
-    """Per (grid, κ): starts, median end-game share, median and worst gap, and per ``δ``
-    the unsafe starts and the share of time saved with ``F_inc`` the sample's lowest
-    minimum (or ``best[grid]``, if lower)."""
+def summarise(rows: list[dict], best: dict[str, float] | None = None,
+              kappas=KAPPAS, deltas=DELTAS, f_inc: dict[str, float] | None = None
+              ) -> list[dict]:
+    """Per (grid, κ in ``kappas``): starts, median end-game share, median and worst gap,
+    and per ``δ`` in ``deltas`` the unsafe starts and the share of time saved with
+    ``F_inc`` the sample's lowest minimum (or ``best[grid]`` or ``f_inc[grid]``, if
+    lower)."""
     out = []
     for grid in dict.fromkeys(r["grid"] for r in rows):
         ok = [r for r in rows if r["grid"] == grid and r["status"] == "ok" and r["feasible"]]
         if not ok:
             continue
-        f_inc = min([r["objective"] for r in ok] + [(best or {}).get(grid, float("inf"))])
+        f_inc_ = min([r["objective"] for r in ok] + [(best or {}).get(grid, float("inf")),
+                                                    (f_inc or {}).get(grid, float("inf"))])
         total = sum(r["seconds"] for r in ok)
-        for kappa in KAPPAS:
+        for kappa in kappas:
             st = [_stats(r, kappa) for r in ok]
             s = {"grid": grid, "kappa": kappa, "starts": len(ok),
-                 "failed": sum(r["grid"] == grid for r in rows) - len(ok), "f_inc": f_inc,
+                 "failed": sum(r["grid"] == grid for r in rows) - len(ok), "f_inc": f_inc_,
                  "mean_seconds": total / len(ok),
                  "share": statistics.median(a for a, _ in st),
                  "gap_median": statistics.median(g for _, g in st),
                  "gap_worst": max(g for _, g in st),
                  # the starts that matter most: those ending near the incumbent
                  "gap_near": max((g for (_, g), r in zip(st, ok, strict=True)
-                                  if r["objective"] <= f_inc * (1 + NEAR)),
+                                  if r["objective"] <= f_inc_ * (1 + NEAR)),
                                  default=float("nan"))}
-            for delta in DELTAS:
-                cuts = [(r, cut_point(r, f_inc, delta, kappa)) for r in ok]
+            for delta in deltas:
+                cuts = [(r, cut_point(r, f_inc_, delta, kappa)) for r in ok]
                 s[f"unsafe_{delta:g}"] = sum(g >= delta for _, g in st)
                 s[f"saved_{delta:g}"] = sum(r["seconds"] - c for r, c in cuts
                                             if c is not None) / total
@@ -145,8 +189,10 @@ def summarise(rows: list[dict], best: dict[str, float] | None = None) -> list[di
 
 
 def run_cutoff(sides=(6, 8, 10), n_starts: int = 40, workers: int = 1,
-               progress: bool = True, checkpoint: Path | None = None) -> list[dict]:
-    """One row per (grid, start); each grid's starts split over ``workers`` jobs."""
+               progress: bool = True, checkpoint: Path | None = None,
+               hops: dict | None = None) -> list[dict]:
+    """One row per (grid, start); each grid's starts split over ``workers`` jobs
+    (``hops``: ball hops from a chain, :func:`_starts`)."""
     ctx = forkserver_context()
     jobs = [(k, p) for k in sides for p in range(workers)]
     rows: list[dict] = []
@@ -155,7 +201,7 @@ def run_cutoff(sides=(6, 8, 10), n_starts: int = 40, workers: int = 1,
     def one(job):
         k, part = job
         n_here = len(range(part, n_starts, workers))
-        row = run_row(_job, k, part, workers, n_starts,
+        row = run_row(_job, k, part, workers, n_starts, hops,
                       key={"grid": f"{k}x{k}", "part": part},
                       time_limit=n_here * (local_limit(k) + 10) + 60, context=ctx, rows=done)
         new = start_rows(row, {"grid": row["grid"], "part": part})
@@ -172,17 +218,30 @@ def run_cutoff(sides=(6, 8, 10), n_starts: int = 40, workers: int = 1,
                                        r["index"] if r["index"] != "" else -1))
 
 
+def _header(n_starts: int, hops: dict | None) -> str:
+    if hops is None:
+        return ("SQP (daqp) to KKT tolerance 1e-8 (1e-6 from 20 x 20 up) from "
+                f"`problem.random_feasible(s)`, s < {n_starts}")
+    return (f"{hops['method']} ({hops['qp_solver']}) to KKT tolerance 1e-8 (1e-6 from 20 x 20 "
+            f"up), one BLAS thread, from the ball hops (radius {hops['radius']}, α = "
+            f"{hops['alpha']:g}) of `{hops['chain']}` with the draws of `default_rng(s)`, "
+            f"s < {n_starts} (F_inc: the chain's objective, {hops['objective']:.10f}, or "
+            "the lowest minimum below it)")
+
+
 def write_report(rows: list[dict], out: Path, n_starts: int, workers: int,
-                 command: str | None = None, best: dict | None = None) -> None:
+                 command: str | None = None, best: dict | None = None,
+                 hops: dict | None = None) -> None:
     write_csv(rows, out / "cutoff.csv", keys=CSV_KEYS)
+    kappas, deltas = (KAPPAS_HOPS, DELTAS_HOPS) if hops else (KAPPAS, DELTAS)
+    f_inc = {r["grid"]: hops["objective"] for r in rows} if hops else None
     stamp = datetime.now(UTC).strftime("%Y-%m-%d %H:%M UTC")
-    heads = " | ".join(f"unsafe δ={d:g} | saved δ={d:g}" for d in DELTAS)
+    heads = " | ".join(f"unsafe δ={d:g} | saved δ={d:g}" for d in deltas)
     L = ["# The end game of a local SQP solve, and the cutoff rule", "",
          f"Generated by `{command or 'meetingtime bench cutoff'}` on {stamp}, commit "
          f"`{commit()}`.",
          f"Machine: {machine()}; {workers} job(s) at a time, each in its own process. Grid "
-         "k x k vs the RW evader, pi_p = pi_e, SQP (daqp) to KKT tolerance 1e-8 (1e-6 from "
-         f"20 x 20 up) from `problem.random_feasible(s)`, s < {n_starts}. At residual level "
+         f"k x k vs the RW evader, pi_p = pi_e, {_header(n_starts, hops)}. At residual level "
          "κ: `end game` = median share of a solve's time after its first iterate with KKT "
          "residual <= κ; `gap` = (f - F) / F over the iterates with residual <= κ (F the "
          "minimum the solve reached): median over starts of each start's worst, the worst of "
@@ -194,10 +253,10 @@ def write_report(rows: list[dict], out: Path, n_starts: int, workers: int,
          "the lowest minimum of the sample" + (" or the --best value" if best else "") + ".", "",
          f"| grid | F_inc | starts | mean time per start (s) | κ | end game | median gap | "
          f"worst gap | worst gap near F_inc | {heads} |",
-         "|---|---:|---:|---:|---:|---:|---:|---:|---:|" + "---:|" * (2 * len(DELTAS))]
-    for s in summarise(rows, best):
+         "|---|---:|---:|---:|---:|---:|---:|---:|---:|" + "---:|" * (2 * len(deltas))]
+    for s in summarise(rows, best, kappas, deltas, f_inc):
         cells = " | ".join(f"{s[f'unsafe_{d:g}']} | {100 * s[f'saved_{d:g}']:.0f} %"
-                           for d in DELTAS)
+                           for d in deltas)
         L.append(f"| {s['grid']} | {s['f_inc']:.6f} | {s['starts']}"
                  f"{' (' + str(s['failed']) + ' failed)' if s['failed'] else ''} | "
                  f"{s['mean_seconds']:.2f} | {s['kappa']:g} | {100 * s['share']:.0f} % | "
@@ -212,13 +271,49 @@ def load_rows(path) -> list[dict]:
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     start_sweep_arguments(p, "cutoff", starts=40, sides=(6, 8, 10))
+    p.add_argument("--from-chain", type=Path, default=None,
+                   help="starts: ball hops from this chain (a CSV of P_p, a k x k grid's) "
+                        "instead of random chains; the grid is the chain's")
+    p.add_argument("--hop-radius", type=int, default=4, help="with --from-chain")
+    p.add_argument("--hop-alpha", type=float, default=0.02, help="with --from-chain")
+    p.add_argument("--method", choices=("sqp", "sqp-lbfgs"), default="sqp-lbfgs",
+                   help="with --from-chain (random starts: sqp)")
+    p.add_argument("--qp-solver", default="piqp", help="with --from-chain (random starts: "
+                                                       "daqp)")
+
+
+def _hops(args) -> dict | None:
+    """The ball hops of ``--from-chain`` (None without it); its grid replaces ``--sides``."""
+    if args.from_chain is None:
+        return None
+    import numpy as np
+
+    from meetingtime import InvalidOptionError
+    from solvers.cli import build_problem
+    from solvers.hopping import check_options
+
+    P = np.loadtxt(args.from_chain, delimiter=",")
+    k = round(float(np.sqrt(P.shape[0])))
+    if P.ndim != 2 or P.shape != (k * k, k * k):
+        raise InvalidOptionError(f"--from-chain: not a k x k grid's chain: {args.from_chain}")
+    check_options(1, args.hop_alpha, None, args.hop_radius)
+    prob = build_problem(f"grid:{k}x{k}", "rw")
+    res = prob.verify(P)
+    if not res.feasible:
+        raise InvalidOptionError(f"--from-chain: {args.from_chain} is not a feasible pursuer "
+                                 f"of the {k} x {k} grid vs the RW evader")
+    args.sides = (k,)
+    return {"chain": str(args.from_chain), "radius": args.hop_radius,
+            "alpha": args.hop_alpha, "method": args.method, "qp_solver": args.qp_solver,
+            "objective": float(res.objective), "side": k}
 
 
 def _run(args) -> int:
+    hops = _hops(args)
     return run_sweep(
         args, "cutoff",
         lambda checkpoint: run_cutoff(args.sides, args.starts, args.workers, not args.quiet,
-                                      checkpoint=checkpoint),
+                                      checkpoint=checkpoint, hops=hops),
         lambda rows, cmd: write_report(rows, args.out, args.starts, args.workers,
-                                       command=cmd, best=args.best),
+                                       command=cmd, best=args.best, hops=hops),
         load_rows)

@@ -191,8 +191,9 @@ def _cutoff(value) -> tuple | None:
 
 
 def _cutoff_cell(value) -> str:
-    c = _cutoff(value)
-    return "" if c is None else "/".join([f"{c[0]:g}", f"{c[1]:g}", *c[2:]])
+    from solvers.hopping import format_cutoff
+
+    return format_cutoff(_cutoff(value), "/")
 
 
 def _workers(value) -> int:
@@ -358,10 +359,13 @@ def _globalisation(alpha, radius: int | None = None, intensify=None,
                    polish_gap: float = 0.0, cutoff=None) -> str:
     alpha = _alpha(alpha)
     if cutoff is not None:
-        d, kappa, *scope = _cutoff(cutoff)
-        which = "the polishes' solves" if scope else "solves"
-        return (f"{_globalisation(alpha, radius, intensify, polish_gap)}, {which} cut at KKT "
-                f"<= {kappa:g} above (1 + {d:g}) x the incumbent")
+        from solvers.hopping import cutoff_tiers
+
+        tiers, scope = cutoff_tiers(_cutoff(cutoff))
+        which = "the polishes' solves" if scope == "polish" else "solves"
+        at = ", ".join(f"at KKT <= {kappa:g} above (1 + {d:g}) x" for d, kappa in tiers)
+        return (f"{_globalisation(alpha, radius, intensify, polish_gap)}, {which} cut {at} "
+                f"the incumbent")
     if intensify is not None:
         from solvers.hopping import polishes_of
 
@@ -545,7 +549,8 @@ def _plan(text: str) -> tuple:
     weights joined by ``|``, ``+a/p`` the intensification ``(a, p)`` (``+a/p/r``: by ball
     hops of radius r; several ``+`` polishes run in turn),
     ``~gap`` its polish gap (``hop_polish_gap``), ``!d/k`` the cutoff (``hop_cutoff=(d, k)``;
-    ``!d/k/polish``: ``(d, k, "polish")``, the polishes' solves only), ``method@annuli``
+    ``!d/k/polish``: ``(d, k, "polish")``, the polishes' solves only; tiers joined by ``;``,
+    ``!2e-4/1e-3;0/1e-5``: ``((2e-4, 1e-3), (0, 1e-5))``), ``method@annuli``
     every replicate from the start library ``annuli`` (``design_pursuer(...,
     patterns="annuli")``; the replicates differ in their seeds)
     (``sqp/daqp:1,sqp/daqp:1|0.3,sqp/daqp:1+0.5/15,sqp/daqp:1+0.02/15/4,

@@ -211,7 +211,7 @@ def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str 
         (relative) above the incumbent, not only the new bests (each such minimum once;
         :func:`solvers.hopping.basin_hopping`).  ``0``: new bests only (measured at 10 x 10,
         240 s: no gain, ``bench/results/hopping_gap.md``).
-    hop_cutoff : (float, float), optional
+    hop_cutoff : (float, float) or a sequence of such tiers, optional
         ``(δ, κ)``: each local solve of the hopping after the first stops once its KKT
         residual is ``<= κ`` while its objective is above ``(1 + δ)`` times the incumbent's
         (:func:`solvers.hopping.basin_hopping`; ``cutoff`` of :func:`solvers.sqp.solve`,

@@ -53,7 +53,7 @@ def _gap(text: str) -> float:
 
 
 def _cutoff(text: str) -> tuple:
-    """``--hop-cutoff``: ``DELTA,KAPPA`` or ``DELTA,KAPPA,polish``
+    """``--hop-cutoff``: ``DELTA,KAPPA`` or ``DELTA,KAPPA,polish``, tiers joined by ``;``
     (:func:`solvers.hopping.parse_cutoff`)."""
     from .hopping import parse_cutoff
 
@@ -62,7 +62,8 @@ def _cutoff(text: str) -> tuple:
     except ValueError:  # (InvalidOptionError is one)
         raise argparse.ArgumentTypeError(f"the hop cutoff is DELTA,KAPPA with DELTA >= 0 and "
                                          f"KAPPA > 0, e.g. 0.01,1e-3, or DELTA,KAPPA,polish "
-                                         f"to cut the polishes' solves only, not {text!r}"
+                                         f"to cut the polishes' solves only, tiers joined by ';' "
+                                         f"(2e-4,1e-3;0,1e-5), not {text!r}"
                                          ) from None
 
 
@@ -288,7 +289,9 @@ def register(subparsers) -> None:
                         "best so far, e.g. 0.01,1e-3 (restarts: safe up to 10x10, not at "
                         "20x20, bench/results/cutoff.md; 0,1e-3 for ball hops from a deep "
                         "20x20 minimum, bench/results/best_known_20x20/); "
-                        "DELTA,KAPPA,polish: the solves of --hop-intensify's polishes only")
+                        "DELTA,KAPPA,polish: the solves of --hop-intensify's polishes only; "
+                        "tiers joined by ';', e.g. '2e-4,1e-3;0,1e-5': cut at the first "
+                        "iterate that any tier cuts")
     p.add_argument("--workers", type=_workers, default=1,
                    help="run the starts (each with its own hopping) in this many processes "
                         "at once, e.g. --starts 2 --workers 2 --hops 1000000 --time-limit "

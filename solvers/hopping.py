@@ -150,7 +150,8 @@ from .result import DesignResult, restore_feasibility
 __all__ = ["IMPROVE_RTOL", "BallPerturbation", "ChainPerturbation", "LibraryMoves",
            "SharedIncumbent",
            "alphas_of", "basin_hopping", "check_cutoff", "check_intensify", "check_options",
-           "parse_cutoff", "parse_intensify", "polishes_of", "staged_basin_hopping"]
+           "cutoff_tiers", "format_cutoff", "parse_cutoff", "parse_intensify", "polishes_of",
+           "staged_basin_hopping"]
 
 IMPROVE_RTOL = 1e-9  # a hop's minimum replaces the incumbent only if lower by this (relative)
 CUTOFF_SCOPES = ("all", "polish")  # which local solves a cutoff cuts (``check_cutoff``)
@@ -348,39 +349,77 @@ def polishes_of(intensify) -> tuple[tuple[float, int, int | None], ...]:
 def check_cutoff(cutoff) -> tuple | None:
     """``cutoff`` of :func:`basin_hopping` normalised (``None``: none): ``(δ, κ)`` floats,
     or ``(δ, κ, "polish")`` to cut the solves of the polishes (``intensify``) only, not
-    the outer hops (``(δ, κ, "all")`` is ``(δ, κ)``).  Raise
-    :class:`meetingtime.InvalidOptionError` unless ``δ >= 0`` and ``κ > 0`` are finite."""
+    the outer hops (``(δ, κ, "all")`` is ``(δ, κ)``); several *tiers*
+    ``((δ_1, κ_1), (δ_2, κ_2), ...)`` (with ``"polish"`` last for the polishes only) cut
+    a solve at its first iterate that any tier cuts (module docstring), one tier is
+    written ``(δ, κ)``.  Raise :class:`meetingtime.InvalidOptionError` unless every
+    ``δ >= 0`` and ``κ > 0`` are finite."""
     if cutoff is None:
         return None
     scope = "all"
     try:
         values = tuple(cutoff)
-        if len(values) == 3 and isinstance(values[2], str):
-            values, scope = values[:2], values[2]
-        delta, kappa = (float(v) for v in values)
-        ok = np.isfinite(delta) and delta >= 0 and np.isfinite(kappa) and kappa > 0 \
-            and scope in CUTOFF_SCOPES
+        if values and isinstance(values[-1], str):
+            values, scope = values[:-1], values[-1]
+        pairs = values if values and all(np.ndim(v) == 1 for v in values) else (values,)
+        tiers = tuple((float(d), float(k)) for d, k in pairs)
+        ok = bool(tiers) and scope in CUTOFF_SCOPES and all(
+            np.isfinite(d) and d >= 0 and np.isfinite(k) and k > 0 for d, k in tiers)
     except (TypeError, ValueError):
         ok = False
     if not ok:
         raise InvalidOptionError("hop cutoff must be (delta, kappa) with finite delta >= 0 "
                                  "and kappa > 0, e.g. (0.01, 1e-3), or (delta, kappa, "
-                                 f"'polish') for the polishes' solves only, not {cutoff!r}")
-    return (delta, kappa) if scope == "all" else (delta, kappa, scope)
+                                 "'polish') for the polishes' solves only, or tiers "
+                                 "((delta_1, kappa_1), (delta_2, kappa_2)[, 'polish']), "
+                                 f"not {cutoff!r}")
+    body = tiers[0] if len(tiers) == 1 else tiers
+    return body if scope == "all" else (*body, scope)
+
+
+def cutoff_tiers(cutoff) -> tuple[tuple[tuple[float, float], ...], str]:
+    """``(tiers, scope)`` of a cutoff (:func:`check_cutoff`): the ``(δ, κ)`` pairs and
+    ``"all"`` or ``"polish"``; ``((), "all")`` for ``None``."""
+    c = check_cutoff(cutoff)
+    if c is None:
+        return (), "all"
+    scope = c[-1] if isinstance(c[-1], str) else "all"
+    body = c[:-1] if isinstance(c[-1], str) else c
+    return (body if np.ndim(body[0]) == 1 else (tuple(body),)), scope
+
+
+def format_cutoff(cutoff, sep: str = ",") -> str:
+    """A cutoff written out as :func:`parse_cutoff` reads it: ``"0,0.001"``,
+    ``"0,0.001,polish"``, tiers joined by ``;`` (``"0.0002,0.001;0,1e-05"``); ``""`` for
+    ``None``."""
+    tiers, scope = cutoff_tiers(cutoff)
+    text = ";".join(f"{d:g}{sep}{k:g}" for d, k in tiers)
+    return text + (f"{sep}{scope}" if tiers and scope != "all" else "")
 
 
 def parse_cutoff(text: str, sep: str = ",") -> tuple:
     """A cutoff written out, ``"DELTA,KAPPA"`` or ``"DELTA,KAPPA,polish"`` (``sep``
-    between the fields), as :func:`check_cutoff` returns it; raise
-    :class:`meetingtime.InvalidOptionError` for anything else."""
-    parts = [v.strip().strip("'\"") for v in text.split(sep)]
-    scope = parts[2:] if len(parts) == 3 and parts[2] in CUTOFF_SCOPES else []
+    between the fields), tiers joined by ``;`` (``"2e-4,1e-3;0,1e-5"``), as
+    :func:`check_cutoff` returns it; raise :class:`meetingtime.InvalidOptionError` for
+    anything else."""
+    fields = [[v.strip().strip("'\"") for v in tier.split(sep)] for tier in text.split(";")]
+    scope = [fields[-1].pop()] if fields[-1][-1] in CUTOFF_SCOPES else []
     try:
-        values = tuple(float(v) for v in parts[:len(parts) - len(scope)])
+        tiers = [tuple(float(v) for v in tier) for tier in fields]
+        if any(len(t) != 2 for t in tiers):
+            raise ValueError
     except ValueError:
-        raise InvalidOptionError(f"not a cutoff (delta{sep}kappa[{sep}polish]): "
-                                 f"{text!r}") from None
-    return check_cutoff((*values, *scope))
+        raise InvalidOptionError(f"not a cutoff (delta{sep}kappa[;delta{sep}kappa...]"
+                                 f"[{sep}polish]): {text!r}") from None
+    return check_cutoff((*tiers, *scope))
+
+
+def _thresholds(tiers, f_inc: float) -> tuple:
+    """The SQP cutoff (:func:`solvers.sqp.solve`) of hop-cutoff ``tiers`` with the
+    incumbent ``f_inc``: ``(F_max, κ)`` with ``F_max = (1 + δ) f_inc``, one pair per
+    tier (a tuple of them for several)."""
+    pairs = tuple((f_inc * (1 + d), k) for d, k in tiers)
+    return pairs[0] if len(pairs) == 1 else pairs
 
 
 def check_options(hops: int, alpha, patience: int | None,
@@ -389,7 +428,7 @@ def check_options(hops: int, alpha, patience: int | None,
     """Raise :class:`meetingtime.InvalidOptionError` for hopping options out of range."""
     check_intensify(intensify)
     cutoff = check_cutoff(cutoff)
-    if cutoff is not None and len(cutoff) == 3 and not polishes_of(intensify):
+    if cutoff_tiers(cutoff)[1] == "polish" and not polishes_of(intensify):
         raise InvalidOptionError("hop cutoff (delta, kappa, 'polish') cuts the polishes' "
                                  "solves only: it needs an intensification (hop_intensify)")
     try:
@@ -493,8 +532,9 @@ def basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops: int,
     cutoff = check_cutoff(cutoff)
     polishes = polishes_of(intensify)
     # the outer hops' cutoff, and the polishes' (a polish cuts every solve after its first)
-    outer_cut = None if cutoff is None or len(cutoff) == 3 else cutoff
-    inner_cut = None if cutoff is None else cutoff[:2]
+    tiers, scope = cutoff_tiers(cutoff)
+    outer_cut = tiers if tiers and scope == "all" else None
+    inner_cut = check_cutoff(tiers) if tiers else None
     gap = float(polish_gap)
     polished: list[float] = []  # the minima met in the polishes (and where they began)
     t0 = time.perf_counter()
@@ -516,7 +556,7 @@ def basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops: int,
         from_library = step.current if history else None
         # (a library chain is a restart, not a hop near the incumbent: never cut)
         cut = {} if outer_cut is None or not np.isfinite(f_inc) or from_library is not None \
-            else {"cutoff": (f_inc * (1 + outer_cut[0]), outer_cut[1])}
+            else {"cutoff": _thresholds(outer_cut, f_inc)}
         shared = adoptable(f_inc)
         if shared is not None:  # (a lower minimum than the incumbent: never cut)
             x, cut = shared, {}

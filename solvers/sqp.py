@@ -219,21 +219,25 @@ class _Subspace:
         return res
 
 
-def check_cutoff(cutoff) -> tuple[float, float]:
-    """``cutoff`` of :func:`solve` as ``(F_max, κ)``; ``(inf, -inf)`` (never) for ``None``.
-    Raise :class:`meetingtime.InvalidOptionError` unless ``F_max`` is a number (``inf``
-    allowed) and ``κ`` a finite number ``> 0``."""
+def check_cutoff(cutoff) -> tuple[tuple[float, float], ...]:
+    """``cutoff`` of :func:`solve` as a tuple of tiers ``(F_max, κ)``; ``()`` (never) for
+    ``None``.  ``cutoff`` is one pair ``(F_max, κ)`` or a sequence of pairs.  Raise
+    :class:`meetingtime.InvalidOptionError` unless every ``F_max`` is a number (``inf``
+    allowed) and every ``κ`` a finite number ``> 0``."""
     if cutoff is None:
-        return np.inf, -np.inf
+        return ()
     try:
-        f_max, kappa = (float(v) for v in cutoff)
-        ok = not np.isnan(f_max) and np.isfinite(kappa) and kappa > 0
+        pairs = [cutoff] if np.ndim(cutoff) == 1 else list(cutoff)
+        tiers = tuple((float(f_max), float(kappa)) for f_max, kappa in pairs)
+        ok = bool(tiers) and all(not np.isnan(f) and np.isfinite(k) and k > 0
+                                 for f, k in tiers)
     except (TypeError, ValueError):
         ok = False
     if not ok:
-        raise InvalidOptionError(f"cutoff must be (F_max, kappa) with a number F_max and a "
-                                 f"finite kappa > 0, not {cutoff!r}")
-    return f_max, kappa
+        raise InvalidOptionError(f"cutoff must be (F_max, kappa), or a sequence of such "
+                                 f"pairs, with a number F_max and a finite kappa > 0, "
+                                 f"not {cutoff!r}")
+    return tiers
 
 
 def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
@@ -244,7 +248,7 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
           rounding_steps: int = 5, reduce_qp: bool | str = "auto",
           symmetry=None, curvature_backoff: float | str = "auto",
           eliminate_row_sums: bool | str = "auto", memory: int = 10,
-          cutoff: tuple[float, float] | None = None, callback=None,
+          cutoff=None, callback=None,
           initial_model: str = "identity",
           hessian_time_limit: float | None = 60.0) -> DesignResult:
     """Run SQP from ``x0`` (feasible, finite objective); see the module docstring.
@@ -325,9 +329,11 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
         region allows longer ones; on grids vs the RW evader ``ρ`` stays near 1.5–2 for
         dozens of steps without it.  The ``sqp-no-backoff`` rows of
         ``bench/results/basins.md`` measure what it buys.
-    cutoff : (float, float), optional
+    cutoff : (float, float) or a sequence of such pairs, optional
         ``(F_max, κ)``: stop (status ``"cutoff"``, not a success) at the first iterate whose
-        KKT residual is at most ``κ`` and whose objective is above ``F_max``.  SQP's
+        KKT residual is at most ``κ`` and whose objective is above ``F_max``; with several
+        tiers ``((F_1, κ_1), (F_2, κ_2), ...)``, at the first iterate that one of them
+        stops (a coarse level far above, a fine one just above).  SQP's
         objective only decreases, and near a first-order point little decrease is left:
         from 60 random starts on each of the 6 x 6, 8 x 8 and 10 x 10 grids
         (``bench/results/cutoff.md``, ``meetingtime bench cutoff``) a solve spends the last
@@ -396,7 +402,7 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
         curvature_backoff = 0.5 if get_backend(qp_solver).ACTIVE_SET else 1.0
     if isinstance(curvature_backoff, str) or not 0 < curvature_backoff <= 1:
         raise InvalidOptionError(f"curvature_backoff must be in (0, 1], not {curvature_backoff!r}")
-    f_max, kappa = check_cutoff(cutoff)
+    tiers = check_cutoff(cutoff)
     sub = None if symmetry is None else _Subspace(symmetry, A)
     x = restore_feasibility(problem, np.asarray(x0, float))
     if sub is not None:
@@ -477,7 +483,7 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
         if kkt <= tol:
             status = "converged"
             break
-        if kkt <= kappa and f > f_max:
+        if any(kkt <= kappa and f > f_max for f_max, kappa in tiers):
             status = "cutoff"  # (its minimum is, most likely, above f_max)
             break
         if time_limit is not None and timer.elapsed() + last_iter > time_limit:

@@ -73,3 +73,41 @@ def test_report_csv_round_trip_cli_and_real_jobs(tmp_path):
         assert all(b <= a * (1 + 1e-14) for a, b in itertools.pairwise(fs))
         assert traj[-1][1] == pytest.approx(s["objective"], rel=1e-9)
         assert traj[-1][2] == pytest.approx(s["kkt"], rel=1e-3)
+
+
+def test_hops_from_a_chain_start_near_it_and_report_the_finer_levels(tmp_path):
+    """``--from-chain``: start ``s`` is the ball hop of the chain with the draws of
+    ``default_rng(s)`` (the same move basin hopping makes), solved by SQP-L-BFGS; the
+    report has a row per level of ``KAPPAS_HOPS`` with F_inc the chain's objective, and
+    names the chain and the move; a chain of another shape is an error."""
+    import numpy as np
+
+    import meetingtime as mt
+    from solvers import design_pursuer
+    from solvers.cli import build_problem
+    from solvers.hopping import BallPerturbation
+
+    prob = build_problem("grid:4x4", "rw")
+    best = design_pursuer(prob, method="sqp", qp_solver="daqp", seed=0)
+    chain = tmp_path / "chain.csv"
+    np.savetxt(chain, best.P, delimiter=",")
+    hops = {"chain": str(chain), "radius": 1, "alpha": 0.02, "method": "sqp-lbfgs",
+            "qp_solver": "piqp", "objective": best.objective, "side": 4}
+    x = prob.from_matrix(np.loadtxt(chain, delimiter=","))
+    start = bc._starts(prob, 2, hops)
+    want = BallPerturbation(prob, 0.02, 1, np.random.default_rng(1))(x)
+    assert np.array_equal(start(1), want) and not np.allclose(want, x)
+    rows = bc.run_cutoff(sides=(4,), n_starts=2, workers=1, progress=False, hops=hops)
+    assert [r["index"] for r in rows] == [0, 1] and all(r["feasible"] for r in rows)
+    bc.write_report(rows, tmp_path, n_starts=2, workers=1, hops=hops)
+    text = (tmp_path / "cutoff.md").read_text()
+    assert text.count("| 4x4 |") == len(bc.KAPPAS_HOPS)
+    assert "ball hops (radius 1" in text and str(chain) in text
+    f_inc = min(best.objective, *(r["objective"] for r in rows))
+    assert "unsafe δ=1e-05" in text and f"| 4x4 | {f_inc:.6f} | 2 |" in text
+    bad = tmp_path / "bad.csv"
+    np.savetxt(bad, np.ones((3, 3)) / 3, delimiter=",")
+    with pytest.raises(mt.InvalidOptionError, match="from-chain"):
+        bc._hops(bc.argparse.Namespace(from_chain=bad, hop_alpha=0.02, hop_radius=1,
+                                       method="sqp-lbfgs", qp_solver="piqp"))
+    assert main(["bench", "cutoff", "--from-chain", str(bad), "--out", str(tmp_path)]) == 2

@@ -617,6 +617,64 @@ def test_a_bad_sqp_cutoff_raises(cutoff):
         sqp.solve(PROB4, PROB4.random_feasible(0), qp_solver="daqp", cutoff=cutoff)
 
 
+def test_sqp_cutoff_tiers_cut_at_the_first_iterate_any_tier_cuts():
+    """Tiers ``((F_1, κ_1), (F_2, κ_2))``: the run stops at the first iterate that one
+    tier cuts.  A coarse tier that never cuts (``F_1 = inf``) leaves the fine tier's cut
+    as it is alone; a fine tier that never cuts leaves the coarse tier's."""
+    prob = problem("grid:5x5")
+    x0 = prob.random_feasible(3)
+    full = sqp.solve(prob, x0, qp_solver="daqp", tol=1e-8)
+    below = full.objective * (1 - 1e-3)
+    coarse = sqp.solve(prob, x0, qp_solver="daqp", tol=1e-8, cutoff=(below, 1e-2))
+    fine = sqp.solve(prob, x0, qp_solver="daqp", tol=1e-8, cutoff=(below, 1e-5))
+    assert coarse.status == fine.status == "cutoff"
+    assert coarse.iterations < fine.iterations < full.iterations
+    for tiers, alone in ((((np.inf, 1e-2), (below, 1e-5)), fine),
+                         (((below, 1e-2), (np.inf, 1e-5)), coarse),
+                         (((below, 1e-2), (below, 1e-5)), coarse)):
+        cut = sqp.solve(prob, x0, qp_solver="daqp", tol=1e-8, cutoff=tiers)
+        assert (cut.status, cut.iterations) == ("cutoff", alone.iterations)
+        assert cut.claimed_objective == pytest.approx(alone.claimed_objective, rel=1e-12)
+    with pytest.raises(mt.InvalidOptionError, match="cutoff"):
+        sqp.solve(prob, x0, qp_solver="daqp", cutoff=((below, 1e-2), (below, 0.0)))
+
+
+def test_hop_cutoff_tiers_are_normalised_written_and_read_back():
+    """A tiered hop cutoff normalises (one tier is ``(δ, κ)``), is written with ``;``
+    between its tiers and parsed back to the same value; a malformed one raises."""
+    from solvers.hopping import check_cutoff, cutoff_tiers, format_cutoff, parse_cutoff
+
+    assert check_cutoff(((0.01, 1e-3),)) == (0.01, 1e-3)
+    two = check_cutoff(((2e-4, 1e-3), (0, 1e-5)))
+    assert two == ((2e-4, 1e-3), (0.0, 1e-5))
+    assert cutoff_tiers(two) == (two, "all")
+    assert cutoff_tiers((0, 1e-3, "polish")) == (((0.0, 1e-3),), "polish")
+    assert cutoff_tiers(None) == ((), "all")
+    for c in (two, (*two, "polish"), (0.0, 1e-3), (0.0, 1e-3, "polish")):
+        for sep in (",", "/"):
+            assert parse_cutoff(format_cutoff(c, sep), sep) == c
+    assert format_cutoff(two) == "0.0002,0.001;0,1e-05"
+    assert parse_cutoff("2e-4,1e-3;0,1e-5,polish") == (*two, "polish")
+    for bad in ("0,1e-3;", "0,1e-3;1", "0,1e-3,polish;0,1e-4", "0,1e-3;0,-1"):
+        with pytest.raises(mt.InvalidOptionError, match="cutoff"):
+            parse_cutoff(bad)
+    with pytest.raises(mt.InvalidOptionError, match="cutoff"):
+        check_cutoff(((0.01, 1e-3), (0.01,)))
+
+
+def test_hop_cutoff_tiers_pass_each_tiers_threshold_to_the_solves():
+    """With tiers ``((δ_1, κ_1), (δ_2, κ_2))`` every solve after the first gets
+    ``(((1 + δ_1) F_inc, κ_1), ((1 + δ_2) F_inc, κ_2))``, the polishes' too."""
+    prob = PROB4
+    local, given = _scripted_local(prob, [(10.0, "converged"), (9.0, "converged"),
+                                          (9.5, "converged"), (12.0, "cutoff")])
+    basin_hopping(prob, local, prob.random_feasible(1), hops=1, alpha=1.0, seed=0,
+                  intensify=(0.5, 1), cutoff=((0.01, 3e-3), (0.0, 1e-5)))
+    assert given[0] is None
+    for g, f_inc in zip(given[1:], (10.0, 9.0, 9.0), strict=True):
+        assert np.allclose(g, ((f_inc * 1.01, 3e-3), (f_inc, 1e-5)))
+
+
 def _scripted_local(prob, script):
     """A local method that returns ``script``'s ``(objective, status)`` pairs in turn (a
     real SQP result with those two fields replaced) and records the cutoff of each call."""
