@@ -98,6 +98,18 @@ and end lower in 4 of 5 replicates (median 481.007 against 482.390); ball hoppin
 hop cut at ``(0, 1e-3)`` does 242 hops against 81 (median of 5: 481.212; lower in 2 of the 3
 replicates the uncut one ran).  None comes within 0.1 % of the best known 479.804.
 
+*Tiers* (``cutoff = ((δ_1, κ_1), (δ_2, κ_2), ...)``) cut a solve at its first iterate that
+any tier cuts: a coarse level for the hops far above the incumbent, a finer one for those
+just above.  At the floor of a funnel the improvements left are smaller than the
+objective's error at ``κ = 1e-3``: of 12 ball hops from the best known 20 x 20 chain
+solved to the end (``bench/results/cutoff_hops_20x20/cutoff.md``, ``meetingtime bench cutoff
+--from-chain``) two end at its minimum, 1.3e-5 and 5.9e-5 above it at their first iterate
+with residual ``<= 1e-3``, and ``(0, 1e-3)`` cuts both, also from an incumbent 1e-5 above
+the floor; ``((2e-4, 1e-3), (0, 1e-5))`` lets one of them through from there for 3 % more
+time.  A coarse margin is costly: ``((1e-3, 1e-3), (1e-4, 1e-5))`` also runs to their end
+the hops that return to the incumbent's own minimum (107 hops in a ten-minute 20 x 20
+search against 234).
+
 *Stages* (``alpha = (α_1, ..., α_L)``, :func:`staged_basin_hopping`) run basin hopping
 with ``α_1``, then with ``α_2`` from the best minimum found, and so on, the budget split
 evenly over the stages.  ``(1, 0.3)`` is restarts, then hopping near the best restart: on
