@@ -226,7 +226,10 @@ def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str 
         with ``hop_alpha=1``) run to their end.  In the README's 10-minute 20 x 20 search
         ``(0, 1e-3, "polish")`` does 198 hops per call against 106 and ends lower in 4 of
         5 replicates (median 481.007 against 482.390,
-        ``bench/results/hopping_cut_20x20/hopping.md``).
+        ``bench/results/hopping_cut_20x20/hopping.md``).  Several tiers
+        ``((δ_1, κ_1), (δ_2, κ_2), ...)`` cut at the first iterate one of them cuts
+        (:mod:`solvers.hopping`; measured at 20 x 20: no gain,
+        ``bench/results/annuli_20x20/tiers/hopping.md``).
     hop_share : bool
         With ``workers > 1`` and hopping: the workers share their incumbent
         (:class:`solvers.hopping.SharedIncumbent`, held by a ``multiprocessing`` manager
