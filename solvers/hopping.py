@@ -106,12 +106,12 @@ solved to the end (``bench/results/cutoff_hops_20x20/cutoff.md``, ``meetingtime 
 --from-chain``) two end at its minimum, 1.3e-5 and 5.9e-5 above it at their first iterate
 with residual ``<= 1e-3``, and ``(0, 1e-3)`` cuts both, also from an incumbent 1e-5 above
 the floor; ``((2e-4, 1e-3), (0, 1e-5))`` lets one of them through from there for 3 % more
-time.  In ten-minute 20 x 20 searches from the annuli library it loses all the same
-(``bench/results/annuli_20x20/tiers/hopping.md``, side by side with ``(0, 1e-3)``,
-replicates 0–3): 124 hops per call against 226 — far from the floor many hops end within
-2e-4 of the incumbent and run on to residual 1e-5 — and a median end of 478.366 against
-477.384; ``((1e-3, 1e-3), (1e-4, 1e-5))`` made 107 hops in its one replicate.  Off by
-default.
+time.  In ten-minute 20 x 20 searches from the annuli library it shows no gain
+(``bench/results/annuli_20x20/tiers/hopping.md``, replicates 0–3 against those of
+``(0, 1e-3)``, which ran on a faster day): a median end of 478.366 against 477.384, about
+11 % fewer hops than ``(0, 1e-3)`` the same day; ``((1e-3, 1e-3), (1e-4, 1e-5))``, which also
+runs to their end the hops that return to the incumbent's own minimum, made 107 hops in its
+one replicate against 139.  Off by default.
 
 *Stages* (``alpha = (α_1, ..., α_L)``, :func:`staged_basin_hopping`) run basin hopping
 with ``α_1``, then with ``α_2`` from the best minimum found, and so on, the budget split
