@@ -97,9 +97,10 @@ def _starts(prob, n_starts: int, hops: dict | None):
         return prob.random_feasible
     import numpy as np
 
+    from meetingtime.cli import read_array
     from solvers.hopping import BallPerturbation
 
-    x = prob.from_matrix(np.loadtxt(hops["chain"], delimiter=","))
+    x = prob.from_matrix(read_array(hops["chain"]))
 
     def start(s: int):
         move = BallPerturbation(prob, hops["alpha"], hops["radius"], np.random.default_rng(s))
@@ -272,7 +273,7 @@ def load_rows(path) -> list[dict]:
 def add_arguments(p: argparse.ArgumentParser) -> None:
     start_sweep_arguments(p, "cutoff", starts=40, sides=(6, 8, 10))
     p.add_argument("--from-chain", type=Path, default=None,
-                   help="starts: ball hops from this chain (a CSV of P_p, a k x k grid's) "
+                   help="starts: ball hops from this chain (P_p of a k x k grid, .csv or .npy) "
                         "instead of random chains; the grid is the chain's")
     p.add_argument("--hop-radius", type=int, default=4, help="with --from-chain")
     p.add_argument("--hop-alpha", type=float, default=0.02, help="with --from-chain")
@@ -289,10 +290,11 @@ def _hops(args) -> dict | None:
     import numpy as np
 
     from meetingtime import InvalidOptionError
+    from meetingtime.cli import read_array
     from solvers.cli import build_problem
     from solvers.hopping import check_options
 
-    P = np.loadtxt(args.from_chain, delimiter=",")
+    P = read_array(args.from_chain)  # (.csv or .npy; a clear error for a bad file)
     k = round(float(np.sqrt(P.shape[0])))
     if P.ndim != 2 or P.shape != (k * k, k * k):
         raise InvalidOptionError(f"--from-chain: not a k x k grid's chain: {args.from_chain}")
@@ -305,7 +307,7 @@ def _hops(args) -> dict | None:
     args.sides = (k,)
     return {"chain": str(args.from_chain), "radius": args.hop_radius,
             "alpha": args.hop_alpha, "method": args.method, "qp_solver": args.qp_solver,
-            "objective": float(res.objective), "side": k}
+            "objective": float(res.objective)}
 
 
 def _run(args) -> int:

@@ -92,7 +92,7 @@ def test_hops_from_a_chain_start_near_it_and_report_the_finer_levels(tmp_path):
     chain = tmp_path / "chain.csv"
     np.savetxt(chain, best.P, delimiter=",")
     hops = {"chain": str(chain), "radius": 1, "alpha": 0.02, "method": "sqp-lbfgs",
-            "qp_solver": "piqp", "objective": best.objective, "side": 4}
+            "qp_solver": "piqp", "objective": best.objective}
     x = prob.from_matrix(np.loadtxt(chain, delimiter=","))
     start = bc._starts(prob, 2, hops)
     want = BallPerturbation(prob, 0.02, 1, np.random.default_rng(1))(x)
@@ -111,3 +111,6 @@ def test_hops_from_a_chain_start_near_it_and_report_the_finer_levels(tmp_path):
         bc._hops(bc.argparse.Namespace(from_chain=bad, hop_alpha=0.02, hop_radius=1,
                                        method="sqp-lbfgs", qp_solver="piqp"))
     assert main(["bench", "cutoff", "--from-chain", str(bad), "--out", str(tmp_path)]) == 2
+    for missing in (tmp_path / "none.csv", tmp_path / "chain.txt"):  # (a clear error)
+        assert main(["bench", "cutoff", "--from-chain", str(missing),
+                     "--out", str(tmp_path)]) == 2

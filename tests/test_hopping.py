@@ -675,6 +675,19 @@ def test_hop_cutoff_tiers_pass_each_tiers_threshold_to_the_solves():
         assert np.allclose(g, ((f_inc * 1.01, 3e-3), (f_inc, 1e-5)))
 
 
+def test_the_cli_takes_a_tiered_hop_cutoff_and_rejects_a_malformed_one(capsys):
+    import json
+
+    assert main(["design", "--graph", "grid:3x3", "--qp-solver", "daqp", "--hops", "3",
+                 "--hop-alpha", "1", "--hop-cutoff", "0.01,1e-2;0,1e-5", "--json"]) == 0
+    hop = json.loads(capsys.readouterr().out)["hopping"]
+    assert hop["hops"] == 3 and len(hop["history"]) == 4
+    assert hop["cut"] == sum(h["status"] == "cutoff" for h in hop["history"])
+    for bad in ("0.01,1e-2;", "0.01,1e-2;0", "0.01,1e-2;0,-1"):
+        with pytest.raises(SystemExit):
+            main(["design", "--graph", "grid:2x2", "--hop-cutoff", bad])
+
+
 def _scripted_local(prob, script):
     """A local method that returns ``script``'s ``(objective, status)`` pairs in turn (a
     real SQP result with those two fields replaced) and records the cutoff of each call."""
