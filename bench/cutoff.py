@@ -25,7 +25,9 @@ where the improvements left are small, at the finer residual levels ``KAPPAS_HOP
 margins ``DELTAS_HOPS`` (F_inc the chain's objective, or ``--best`` if lower).  A solve
 that ends below F_inc by ``ε`` is cut by ``(δ, κ)`` when its gap at ``κ`` exceeds about
 ``δ + ε``: the gaps say which tiers of a cutoff (``hop_cutoff=((δ_1, κ_1), ...)``) keep
-such solves.
+such solves.  ``--save-lower`` keeps the end chains of the hops that end lower than
+F_inc (new best minima: ``chains/{k}x{k}_hop{s}.csv`` in ``--out``, named in the row's
+``chain``), so that a new best known can be checked (``meetingtime evaluate``) and reused.
 """
 
 from __future__ import annotations
@@ -59,7 +61,7 @@ KAPPAS_HOPS = (1e-2, 1e-3, 1e-4, 1e-5)  # (the levels and margins with --from-ch
 DELTAS_HOPS = (1e-5, 1e-4, 1e-3)
 NEAR = 0.01  # "near-best" starts: ending within 1 % of F_inc
 CSV_KEYS = ["grid", "part", "index", "status", "objective", "kkt", "feasible", "seconds",
-            "iterations", "trajectory", "wall_seconds", "error"]
+            "iterations", "trajectory", "chain", "wall_seconds", "error"]
 
 
 def local_limit(k: int) -> float:
@@ -125,10 +127,28 @@ def _job(k: int, part: int, parts: int, n_starts: int, hops: dict | None = None)
         kkts = [*[h["kkt"] for h in res.history if "accepted" in h][1:], res.kkt_residual]
         traj = ";".join(f"{t:.4f}:{f:.12g}:{r:.3e}"
                         for (t, f), r in zip(rec, kkts, strict=True))
+        ok = bool(res.verification.feasible and res.success)
         out.append({"index": s, "objective": res.objective, "kkt": res.kkt_residual,
-                    "feasible": res.verification.feasible and res.success,
-                    "seconds": seconds, "iterations": res.iterations, "trajectory": traj})
+                    "feasible": ok, "seconds": seconds, "iterations": res.iterations,
+                    "trajectory": traj, "chain": _save_lower(hops, k, s, res, ok)})
     return {"starts": out}
+
+
+def _save_lower(hops: dict | None, k: int, s: int, res, ok: bool) -> str:
+    """With ``hops["save"]`` (a folder, ``--save-lower``): write the verified end chain of
+    hop ``s`` if it is lower than the chain it hopped from (by more than
+    ``IMPROVE_RTOL``, relative) and return its file name; else ``""``."""
+    from meetingtime.cli import save_chain
+    from solvers.hopping import IMPROVE_RTOL
+
+    f_inc = hops["objective"] if hops else None
+    if not (hops and hops.get("save") and ok
+            and res.objective < f_inc - IMPROVE_RTOL * abs(f_inc)):
+        return ""
+    path = Path(hops["save"]) / f"{k}x{k}_hop{s}.csv"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    save_chain(path, res.P)
+    return path.name
 
 
 def trajectory(row: dict) -> list[tuple[float, float, float]]:
@@ -263,6 +283,13 @@ def write_report(rows: list[dict], out: Path, n_starts: int, workers: int,
                  f"{s['mean_seconds']:.2f} | {s['kappa']:g} | {100 * s['share']:.0f} % | "
                  f"{s['gap_median']:.1e} | {s['gap_worst']:.1e} | {s['gap_near']:.1e} | "
                  f"{cells} |")
+    lower = [r for r in rows if r.get("chain")]
+    if lower:
+        L += ["", "Hops that end lower than the chain they hop from (their end chains, "
+              "`--save-lower`):", "", "| grid | hop | objective | KKT | chain |",
+              "|---|---:|---:|---:|---|"]
+        L += [f"| {r['grid']} | {r['index']} | {r['objective']:.10f} | {r['kkt']:.1e} | "
+              f"`chains/{r['chain']}` |" for r in lower]
     (out / "cutoff.md").write_text("\n".join(L) + "\n")
 
 
@@ -281,11 +308,18 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="with --from-chain (random starts: sqp)")
     p.add_argument("--qp-solver", default="piqp", help="with --from-chain (random starts: "
                                                        "daqp)")
+    p.add_argument("--save-lower", action="store_true",
+                   help="with --from-chain: write the end chains of the hops that end lower "
+                        "than the chain (chains/ in --out)")
 
 
 def _hops(args) -> dict | None:
     """The ball hops of ``--from-chain`` (None without it); its grid replaces ``--sides``."""
     if args.from_chain is None:
+        if getattr(args, "save_lower", False):
+            from meetingtime import InvalidOptionError
+            raise InvalidOptionError("--save-lower keeps the hops' chains: it needs "
+                                     "--from-chain")
         return None
     import numpy as np
 
@@ -307,7 +341,8 @@ def _hops(args) -> dict | None:
     args.sides = (k,)
     return {"chain": str(args.from_chain), "radius": args.hop_radius,
             "alpha": args.hop_alpha, "method": args.method, "qp_solver": args.qp_solver,
-            "objective": float(res.objective)}
+            "objective": float(res.objective),
+            "save": str(args.out / "chains") if getattr(args, "save_lower", False) else None}
 
 
 def _run(args) -> int:

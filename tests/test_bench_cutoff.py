@@ -114,3 +114,40 @@ def test_hops_from_a_chain_start_near_it_and_report_the_finer_levels(tmp_path):
     for missing in (tmp_path / "none.csv", tmp_path / "chain.txt"):  # (a clear error)
         assert main(["bench", "cutoff", "--from-chain", str(missing),
                      "--out", str(tmp_path)]) == 2
+
+
+def test_save_lower_keeps_the_chains_of_the_hops_that_end_below_the_chain(tmp_path):
+    """``--save-lower``: every hop that ends lower than the chain it hops from has its end
+    chain written and named in its row and the report, and the file is that minimum (the
+    core evaluator's objective of it is the row's); a hop that does not end lower keeps
+    none; without ``--from-chain`` the option is an error."""
+    import types
+
+    import numpy as np
+
+    import meetingtime as mt
+    from solvers.cli import build_problem
+
+    prob = build_problem("grid:4x4", "rw")
+    P0 = prob.to_matrix(prob.random_feasible(3))  # (far from any minimum)
+    f0 = prob.verify(P0).objective
+    hops = {"chain": "start.csv", "radius": 1, "alpha": 0.02, "method": "sqp-lbfgs",
+            "qp_solver": "piqp", "objective": f0, "save": str(tmp_path / "chains")}
+    np.savetxt(tmp_path / "start.csv", P0, delimiter=",")
+    hops["chain"] = str(tmp_path / "start.csv")
+    rows = bc.run_cutoff(sides=(4,), n_starts=2, workers=1, progress=False, hops=hops)
+    assert all(r["objective"] < f0 for r in rows)
+    for r in rows:
+        assert r["chain"] == f"4x4_hop{r['index']}.csv"
+        P = np.loadtxt(tmp_path / "chains" / r["chain"], delimiter=",")
+        check = prob.verify(P)
+        assert check.feasible and check.objective == pytest.approx(r["objective"], rel=1e-12)
+    bc.write_report(rows, tmp_path, n_starts=2, workers=1, hops=hops)
+    text = (tmp_path / "cutoff.md").read_text()
+    assert all(f"`chains/4x4_hop{i}.csv`" in text for i in (0, 1))
+    above = types.SimpleNamespace(objective=f0 * (1 + 1e-12), P=P0)
+    assert bc._save_lower(hops, 4, 7, above, True) == ""
+    assert not (tmp_path / "chains" / "4x4_hop7.csv").exists()
+    with pytest.raises(mt.InvalidOptionError, match="from-chain"):
+        bc._hops(bc.argparse.Namespace(from_chain=None, save_lower=True))
+    assert main(["bench", "cutoff", "--save-lower", "--out", str(tmp_path)]) == 2
