@@ -244,13 +244,17 @@ def test_bench_basins_runs_the_library_one_chain_per_process(tmp_path):
     assert "| 9x9 | annuli:4-1 |" in (tmp_path / "basins.md").read_text()
 
 
-@pytest.mark.parametrize("name, quoted", [("annuli_polish_20x20_rw.csv", 477.3578741386),
-                                          ("annuli442_20x20_rw.csv", 479.6803707147)])
+@pytest.mark.parametrize("name, quoted", [
+    ("best_known_20x20/annuli_polish_20x20_rw.csv", 477.3578741386),
+    ("best_known_20x20/annuli442_20x20_rw.csv", 479.6803707147),
+    ("floor_20x20/chains/20x20_hop21.csv", 477.3564541451),
+    ("floor_20x20/stalled_20x20_rw.csv", 477.3677764398)])
 def test_the_committed_annuli_chains_are_feasible_with_the_objectives_quoted(name, quoted):
-    """``bench/results/best_known_20x20/best_known.md`` and the README quote these."""
+    """``bench/results/best_known_20x20/best_known.md``, ``bench/results/floor_20x20/`` and
+    the README quote these."""
     from pathlib import Path
 
-    path = Path(__file__).parents[1] / "bench/results/best_known_20x20" / name
+    path = Path(__file__).parents[1] / "bench/results" / name
     P = np.loadtxt(path, delimiter=",")
     v = build_problem("grid:20x20", "rw").verify(P)
     assert v.feasible, v.residuals
