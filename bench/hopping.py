@@ -144,9 +144,24 @@ def portfolio_of(method: str) -> tuple[str, list[dict] | None]:
     return bases.pop(), [dict(opts) for _, opts in parts]
 
 
-def _radius(value) -> int | None:
-    """The ball radius of a row (``None``, or an empty CSV cell: the whole-chain move)."""
-    return None if value in (None, "") else int(value)
+def _radius(value) -> int | tuple[int, ...] | None:
+    """The ball radius of a row (``None``, or an empty CSV cell: the whole-chain move), or
+    mixed radii (a tuple, or a cell ``"4|2"``; :func:`solvers.hopping.check_radius`)."""
+    from solvers.hopping import check_radius
+
+    if value in (None, ""):
+        return None
+    if isinstance(value, str):
+        value = [int(v) for v in value.strip().strip("()").replace("|", ",").split(",")
+                 if v.strip()]
+    return check_radius(value)
+
+
+def _radius_cell(value) -> str:
+    """A configuration's radius as a CSV cell (``""``, ``"4"``, mixed ``"4|2"``)."""
+    from solvers.hopping import format_radius
+
+    return format_radius(_radius(value))
 
 
 def _intensify(value):
@@ -271,7 +286,7 @@ def run_hopping(sides=tuple(BUDGET), n_runs: int = 5, budget: dict | None = None
             save = str(Path(save_chains) / f"{k}x{k}_{tag}_{i}.csv")
         row = run_row(_job, k, m, q, a, rad, it, n_runs, i, budget[k], g, cut, w, save, sh,
                       key={"grid": f"{k}x{k}", "method": m, "qp_solver": q, "alpha": a,
-                           "radius": "" if rad is None else rad,
+                           "radius": _radius_cell(rad),
                            "intensify": _intensify_cell(it), "polish_gap": g or "",
                            "cutoff": _cutoff_cell(cut), "workers": w,
                            "share": sh or "", "index": i},
@@ -280,7 +295,7 @@ def run_hopping(sides=tuple(BUDGET), n_runs: int = 5, budget: dict | None = None
         if progress:
             print(f"{row['grid']:6s} {m:6s}{f'*{w}' if w > 1 else ''}{'/share' if sh else ''} "
                   f"a={a!s:<10} "
-                  f"r={rad!s:4s} "
+                  f"r={_radius_cell(rad) or None!s:4s} "
                   f"i={_intensify_cell(it) or '-':6s}{f'~{g:g}' if g else ''}"
                   f"{'!' + _cutoff_cell(cut) if cut else ''} {i:3d} "
                   f"{row['status']:7s} "
@@ -379,7 +394,7 @@ def _globalisation(alpha, radius: int | None = None, intensify=None,
     if isinstance(alpha, tuple):  # stages
         return ", then ".join(_globalisation(a, radius) for a in alpha)
     if radius is not None:
-        return f"ball hopping r={radius} α={alpha:g}"
+        return f"ball hopping r={_radius_cell(radius)} α={alpha:g}"
     return "restarts" if alpha == 1 else f"hopping α={alpha:g}"
 
 
@@ -431,7 +446,8 @@ def write_report(rows: list[dict], out: Path, n_runs: int, workers: int,
          "hop_alpha=α, time_limit=budget)` (monotonic basin hopping, "
          "`solvers.hopping`); `restarts` is the same with α = 1 (each hop a new random "
          "chain); `ball hopping r α` adds `hop_radius=r` (each hop redraws the flows within "
-         "graph distance r of a random node and mixes α of a random chain in elsewhere); "
+         "graph distance r of a random node and mixes α of a random chain in elsewhere; "
+         "`r=4|2`: `hop_radius=(4, 2)`, each hop's radius drawn from these, uniformly); "
          "`restarts, then hopping α=0.3` is `hop_alpha=(1, 0.3)`: restarts for half the "
          "budget, then hopping from the best of them (`solvers.hopping."
          "staged_basin_hopping`); `each new best polished by hopping α=a (patience p)` "
@@ -550,7 +566,8 @@ def _plan(text: str) -> tuple:
     hops of radius r; several ``+`` polishes run in turn),
     ``~gap`` its polish gap (``hop_polish_gap``), ``!d/k`` the cutoff (``hop_cutoff=(d, k)``;
     ``!d/k/polish``: ``(d, k, "polish")``, the polishes' solves only; tiers joined by ``;``,
-    ``!2e-4/1e-3;0/1e-5``: ``((2e-4, 1e-3), (0, 1e-5))``), ``method@annuli``
+    ``!2e-4/1e-3;0/1e-5``: ``((2e-4, 1e-3), (0, 1e-5))``), ``:radius`` the ball move
+    (``:4|2``: mixed radii, ``hop_radius=(4, 2)``), ``method@annuli``
     every replicate from the start library ``annuli`` (``design_pursuer(...,
     patterns="annuli")``; the replicates differ in their seeds)
     (``sqp/daqp:1,sqp/daqp:1|0.3,sqp/daqp:1+0.5/15,sqp/daqp:1+0.02/15/4,
@@ -592,7 +609,7 @@ def _plan(text: str) -> tuple:
             if tilde and intensify is None:
                 raise ValueError("'~gap' needs an intensification, e.g. 1+0.5/15~0.01")
             gap = float(gap_text) if tilde else 0.0
-            radius = int(parts[2]) if len(parts) == 3 else None
+            radius = _radius(parts[2]) if len(parts) == 3 else None
             check_options(1, alpha, None, radius, intensify, gap, cutoff)
         except ValueError as exc:
             raise argparse.ArgumentTypeError(

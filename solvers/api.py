@@ -32,6 +32,7 @@ from .hopping import (
     check_cutoff,
     check_intensify,
     check_options,
+    check_radius,
     staged_basin_hopping,
 )
 from .patterns import pattern_starts
@@ -121,7 +122,8 @@ def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str 
                    starts: int = 1, seed: int = 0, x0=None, tol: float = 1e-8,
                    time_limit: float | None = None, blas_threads: int | str | None = "auto",
                    hops: int = 0, hop_alpha: float | tuple = 0.8, hop_patience: int | None = None,
-                   hop_radius: int | None = None, hop_intensify: tuple | None = None,
+                   hop_radius: int | tuple[int, ...] | None = None,
+                   hop_intensify: tuple | None = None,
                    hop_polish_gap: float = 0.0, hop_cutoff: tuple[float, float] | None = None,
                    hop_share: bool = False, workers: int = 1, portfolio=None,
                    patterns: str | None = None, **options) -> DesignResult:
@@ -191,11 +193,12 @@ def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str 
         is restarts, then hopping near the best of them.
     hop_patience : int, optional
         End a start's hopping after this many hops in a row without a new best.
-    hop_radius : int, optional
+    hop_radius : int or tuple of int, optional
         ``None``: a hop mixes the whole chain with a random one (weight ``hop_alpha``).
         ``r``: a hop redraws the flows within graph distance ``r`` of a random node and
         mixes ``hop_alpha`` (small, e.g. 0.02) of a random chain in elsewhere
-        (:class:`solvers.hopping.BallPerturbation`).
+        (:class:`solvers.hopping.BallPerturbation`); ``(r_1, r_2, ...)``: each hop draws
+        its radius from these, uniformly (mixed radii, e.g. ``(4, 2)``).
     hop_intensify : (float, int), (float, int, int) or a sequence of these, optional
         ``(α_i, p)``: every new best minimum of the hopping is first searched around by
         an inner hopping with weight ``α_i`` until ``p`` hops in a row fail to improve it;
@@ -326,7 +329,7 @@ def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str 
         raise InvalidOptionError("a callback runs in the worker processes, where it cannot "
                                  "reach the caller: give workers=1 with a callback")
     hopping = {"hops": hops, "alpha": hop_alpha, "patience": hop_patience, "seed": seed,
-               "radius": hop_radius, "intensify": check_intensify(hop_intensify),
+               "radius": check_radius(hop_radius), "intensify": check_intensify(hop_intensify),
                "polish_gap": float(hop_polish_gap), "cutoff": check_cutoff(hop_cutoff)}
     parallel = workers > 1 and len(pts) > 1
     if hop_share and not (parallel and (hops > 0 or hop_intensify is not None)):

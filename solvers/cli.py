@@ -67,6 +67,17 @@ def _cutoff(text: str) -> tuple:
                                          ) from None
 
 
+def _radius(text: str):
+    """``--hop-radius``: one radius, or comma-separated radii (mixed radii, e.g. ``4,2``)."""
+    from .hopping import check_radius
+
+    try:
+        return check_radius([int(v) for v in text.split(",")])
+    except ValueError:  # (InvalidOptionError is one)
+        raise argparse.ArgumentTypeError(f"the hop radius is an integer >= 0, or several "
+                                         f"comma-separated (4,2), not {text!r}") from None
+
+
 def _alphas(text: str):
     """``--hop-alpha``: one weight, or comma-separated stage weights."""
     try:
@@ -271,9 +282,10 @@ def register(subparsers) -> None:
                         "then hopping near the best of them")
     p.add_argument("--hop-patience", type=int, default=None,
                    help="end a start's hopping after this many hops without a new best")
-    p.add_argument("--hop-radius", type=int, default=None,
+    p.add_argument("--hop-radius", type=_radius, default=None,
                    help="ball move: redraw the flows within this graph distance of a "
-                        "random node, --hop-alpha (e.g. 0.02) of a random chain elsewhere")
+                        "random node, --hop-alpha (e.g. 0.02) of a random chain elsewhere; "
+                        "several, e.g. 4,2: each hop draws its radius from them (mixed)")
     p.add_argument("--hop-intensify", type=_intensify, default=None,
                    help="ALPHA,PATIENCE[,RADIUS]: search around every new best minimum by "
                         "hops of weight ALPHA (ball hops of RADIUS) until PATIENCE in a row "

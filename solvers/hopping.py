@@ -113,6 +113,15 @@ time.  In ten-minute 20 x 20 searches from the annuli library it shows no gain
 runs to their end the hops that return to the incumbent's own minimum, made 107 hops in its
 one replicate against 139.  Off by default.
 
+*The floor* (``bench/results/floor_20x20/``, 24 ball hops solved to their end from each
+chain): from the best known 20 x 20 chain of the time one hop of radius 4 ended 3.0e-6
+lower (477.356454, the best known now), a solve ``(0, 1e-3)`` would have cut; from the end
+of a ten-minute search (477.367776) 6 of 24 hops of radius 2 end lower (by up to 2.1e-5)
+against 1 of 24 of radius 4, each solve 37 % cheaper — the small ball walks the floor.
+Polishing every new best by radius-2 hops (``intensify=(0.02, 10, 2)``) from the start of a
+search spends the time the library's restarts need (one ten-minute replicate, 480.066,
+``bench/results/annuli_20x20/vns2/``).
+
 *Stages* (``alpha = (α_1, ..., α_L)``, :func:`staged_basin_hopping`) run basin hopping
 with ``α_1``, then with ``α_2`` from the best minimum found, and so on, the budget split
 evenly over the stages.  ``(1, 0.3)`` is restarts, then hopping near the best restart: on
@@ -165,8 +174,8 @@ from .result import DesignResult, restore_feasibility
 __all__ = ["IMPROVE_RTOL", "BallPerturbation", "ChainPerturbation", "LibraryMoves",
            "SharedIncumbent",
            "alphas_of", "basin_hopping", "check_cutoff", "check_intensify", "check_options",
-           "cutoff_tiers", "format_cutoff", "parse_cutoff", "parse_intensify", "polishes_of",
-           "staged_basin_hopping"]
+           "check_radius", "cutoff_tiers", "format_cutoff", "format_radius", "parse_cutoff",
+           "parse_intensify", "polishes_of", "staged_basin_hopping"]
 
 IMPROVE_RTOL = 1e-9  # a hop's minimum replaces the incumbent only if lower by this (relative)
 CUTOFF_SCOPES = ("all", "polish")  # which local solves a cutoff cuts (``check_cutoff``)
@@ -189,19 +198,27 @@ class ChainPerturbation:
 
 class BallPerturbation:
     """``take_step`` for ``basinhopping``: redraw the flows near a random node (see the
-    module docstring); ``α`` of the random flows elsewhere."""
+    module docstring); ``α`` of the random flows elsewhere.  ``radius`` is one radius, or
+    a tuple of radii of which each hop draws one, uniformly (*mixed radii*: the large ball
+    moves between funnels, the small one walks a funnel's floor; the draw comes first, so
+    one radius makes the draws of a single-radius move)."""
 
-    def __init__(self, problem: PursuerProblem, alpha: float, radius: int,
+    def __init__(self, problem: PursuerProblem, alpha: float, radius,
                  rng: np.random.Generator):
         from scipy.sparse.csgraph import shortest_path
 
-        self.problem, self.alpha, self.radius, self.rng = problem, float(alpha), radius, rng
+        self.problem, self.alpha, self.rng = problem, float(alpha), rng
+        self.radius = check_radius(radius)
+        if self.radius is None:
+            raise InvalidOptionError("the ball move needs a radius >= 0")
         # hop distances on the graph (self-loops do not shorten any path)
         self.distance = shortest_path(problem.adjacency.astype(float), unweighted=True)
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
         p, pi = self.problem, self.problem.pi_p
-        ball = self.distance[int(self.rng.integers(p.n))] <= self.radius
+        r = self.radius if not isinstance(self.radius, tuple) else \
+            self.radius[int(self.rng.integers(len(self.radius)))]
+        ball = self.distance[int(self.rng.integers(p.n))] <= r
         F = pi[:, None] * p.to_matrix(x)
         F_rand = pi[:, None] * p.to_matrix(
             p.random_feasible(int(self.rng.integers(2**31 - 1))))
@@ -294,6 +311,31 @@ def alphas_of(alpha) -> tuple[float, ...]:
 def _is_radius(r) -> bool:
     """Whether ``r`` is a ball radius: ``None`` (no ball) or an integer ``>= 0``."""
     return r is None or (isinstance(r, int | np.integer) and not isinstance(r, bool) and r >= 0)
+
+
+def check_radius(radius) -> int | tuple[int, ...] | None:
+    """A hop radius normalised: ``None`` (the whole-chain move), an integer ``r >= 0``, or
+    a tuple of at least two such radii (mixed radii, :class:`BallPerturbation`; a sequence
+    of one is that radius).  Raise :class:`meetingtime.InvalidOptionError` otherwise."""
+    if _is_radius(radius):
+        return None if radius is None else int(radius)
+    try:
+        radii = tuple(radius)
+    except TypeError:
+        radii = ()
+    if not radii or not all(r is not None and _is_radius(r) for r in radii):
+        raise InvalidOptionError(f"hop radius must be an integer >= 0 (or None), or a "
+                                 f"sequence of such integers (mixed radii), not {radius!r}")
+    radii = tuple(int(r) for r in radii)
+    return radii[0] if len(radii) == 1 else radii
+
+
+def format_radius(radius, sep: str = "|") -> str:
+    """A hop radius written out (``""`` for ``None``, ``"4"``, mixed ``"4|2"``)."""
+    radius = check_radius(radius)
+    if radius is None:
+        return ""
+    return sep.join(str(r) for r in (radius if isinstance(radius, tuple) else (radius,)))
 
 
 def _check_polish(polish) -> tuple[float, int, int | None]:
@@ -452,8 +494,7 @@ def check_options(hops: int, alpha, patience: int | None,
         gap_ok = False
     if not gap_ok:
         raise InvalidOptionError(f"polish gap must be a number >= 0, not {polish_gap!r}")
-    if not _is_radius(radius):
-        raise InvalidOptionError(f"hop radius must be an integer >= 0 (or None), not {radius!r}")
+    check_radius(radius)
     alphas = alphas_of(alpha)
     if not alphas:
         raise InvalidOptionError("hop alpha: give at least one stage weight")
@@ -484,10 +525,11 @@ def basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops: int,
     alpha : float
         Weight of the random chain in the perturbation, ``0 < α <= 1`` (outside the ball,
         for the ball move).
-    radius : int, optional
+    radius : int or tuple of int, optional
         ``None``: the convex combination with a random chain (:class:`ChainPerturbation`).
         ``r >= 0``: the ball move (:class:`BallPerturbation`), flows redrawn within graph
-        distance ``r`` of a random node.
+        distance ``r`` of a random node; ``(r_1, r_2, ...)``: each hop's radius drawn
+        from these, uniformly (mixed radii).
     patience : int, optional
         Stop after this many hops in a row without a new best (SciPy's ``niter_success``).
     seed : int or sequence of int
@@ -544,7 +586,7 @@ def basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops: int,
         intensification's solve, ``adopted`` true for a solve from the shared chain).
     """
     check_options(hops, alpha, patience, radius, intensify, polish_gap, cutoff)
-    cutoff = check_cutoff(cutoff)
+    cutoff, radius = check_cutoff(cutoff), check_radius(radius)
     polishes = polishes_of(intensify)
     # the outer hops' cutoff, and the polishes' (a polish cuts every solve after its first)
     tiers, scope = cutoff_tiers(cutoff)

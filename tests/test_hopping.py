@@ -881,3 +881,74 @@ def test_load_rows_rejects_a_row_that_does_not_fit_its_header(tmp_path):
         bad.write_text(text)
         with pytest.raises(InvalidOptionError, match=words):
             load_rows(bad)
+
+
+def test_mixed_radii_draw_the_radius_first_then_make_that_radius_move():
+    """``radius=(r_1, r_2)``: each hop draws its radius uniformly from the tuple, then
+    makes the single-radius move with the generator's next draws; over a few seeds both
+    radii are drawn, and every move is feasible."""
+    prob = problem("ring:24")
+    x = prob.random_feasible(3)
+    radii, drawn = (3, 0), set()
+    for seed in range(8):
+        mixed = BallPerturbation(prob, 0.02, radii, np.random.default_rng(seed))(x.copy())
+        rng = np.random.default_rng(seed)
+        r = radii[int(rng.integers(len(radii)))]
+        drawn.add(r)
+        single = BallPerturbation(prob, 0.02, r, rng)(x.copy())
+        assert np.array_equal(mixed, single)
+        P = prob.to_matrix(mixed)
+        assert np.abs(P.sum(1) - 1).max() < 1e-12 and mixed.min() > 0
+    assert drawn == set(radii)
+    # one radius in a sequence is that radius: the draws of the single-radius move
+    assert np.array_equal(BallPerturbation(prob, 0.02, [2], np.random.default_rng(1))(x),
+                          BallPerturbation(prob, 0.02, 2, np.random.default_rng(1))(x))
+
+
+def test_check_radius_normalises_and_rejects_bad_radii():
+    from solvers.hopping import check_radius, format_radius
+
+    assert check_radius(None) is None and check_radius(4) == 4 and check_radius([4]) == 4
+    assert check_radius([4, 2]) == (4, 2) and check_radius(np.array([1, 0])) == (1, 0)
+    assert [format_radius(r) for r in (None, 4, (4, 2))] == ["", "4", "4|2"]
+    for bad in (-1, 1.5, True, (), (4, -1), (4, None), (4, 2.5), "4", (4, True)):
+        with pytest.raises(mt.InvalidOptionError, match="radius"):
+            check_radius(bad)
+    prob = problem("grid:3x3")
+    with pytest.raises(mt.InvalidOptionError, match="radius"):
+        design_pursuer(prob, method="sqp", qp_solver="daqp", hops=1, hop_radius=(1, -1))
+
+
+def test_mixed_radii_through_design_pursuer_the_cli_and_the_bench_plan(capsys, tmp_path):
+    """``hop_radius=(1, 0)`` runs (the record keeps the tuple; the same seed gives the same
+    run), the CLI reads ``--hop-radius 1,0``, the bench plan ``:4|2`` (a CSV cell
+    ``4|2``, read back as the tuple, labelled ``r=4|2``)."""
+    import json
+
+    from bench.hopping import _plan, load_rows, write_report
+
+    prob = problem("grid:3x3")
+    runs = [design_pursuer(prob, method="sqp", qp_solver="daqp", hops=4, hop_alpha=0.05,
+                           hop_radius=[1, 0], seed=3) for _ in range(2)]
+    assert runs[0].extras["hopping"]["radius"] == (1, 0)
+    assert runs[0].objective == runs[1].objective and runs[0].verification.feasible
+    assert [h["objective"] for h in runs[0].extras["hopping"]["history"]] == \
+        [h["objective"] for h in runs[1].extras["hopping"]["history"]]
+    assert main(["design", "--graph", "grid:3x3", "--qp-solver", "daqp", "--hops", "2",
+                 "--hop-alpha", "0.05", "--hop-radius", "1,0", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["hopping"]["radius"] == [1, 0]
+    for bad in ("1,-1", "1,x", ""):
+        with pytest.raises(SystemExit):
+            main(["design", "--graph", "grid:3x3", "--hop-radius", bad])
+        assert "--hop-radius" in capsys.readouterr().err
+    conf = _plan("sqp/daqp:0.02:4|2")[0]
+    assert conf[3] == (4, 2)
+    with pytest.raises(argparse.ArgumentTypeError):
+        _plan("sqp/daqp:0.02:4|-2")
+    row = {"grid": "4x4", "method": "sqp", "qp_solver": "daqp", "alpha": 0.02,
+           "radius": "4|2", "index": 0, "status": "ok", "feasible": True,
+           "objective": 10.0, "kkt": 1e-9, "seconds": 1.0, "hops": 3, "accepted": 1,
+           "trajectory": "0.5:10.0", "wall_seconds": 1.5}
+    write_report([row], tmp_path, n_runs=1, workers=1)
+    assert "ball hopping r=4|2 α=0.02" in (tmp_path / "hopping.md").read_text()
+    assert load_rows(tmp_path / "hopping.csv")[0]["radius"] == (4, 2)
