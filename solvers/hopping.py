@@ -120,7 +120,11 @@ of a ten-minute search (477.367776) 6 of 24 hops of radius 2 end lower (by up to
 against 1 of 24 of radius 4, each solve 37 % cheaper — the small ball walks the floor.
 Polishing every new best by radius-2 hops (``intensify=(0.02, 10, 2)``) from the start of a
 search spends the time the library's restarts need (one ten-minute replicate, 480.066,
-``bench/results/annuli_20x20/vns2/``).
+``bench/results/annuli_20x20/vns2/``), and radius 2 alone moves between funnels too slowly
+(one replicate, 478.369, ``bench/results/annuli_20x20/ball2/``).  *Mixed radii*
+(``radius=(4, 2)``, :class:`BallPerturbation`: each hop draws its radius) end no lower than
+radius 4 in four ten-minute replicates (median 477.385 against 477.384,
+``bench/results/annuli_20x20/mixed/``).
 
 *Stages* (``alpha = (α_1, ..., α_L)``, :func:`staged_basin_hopping`) run basin hopping
 with ``α_1``, then with ``α_2`` from the best minimum found, and so on, the budget split
