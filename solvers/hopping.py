@@ -115,7 +115,8 @@ one replicate against 139.  Off by default.
 
 *The floor* (``bench/results/floor_20x20/``, 24 ball hops solved to their end from each
 chain): from the best known 20 x 20 chain of the time one hop of radius 4 ended 3.0e-6
-lower (477.356454, the best known now), a solve ``(0, 1e-3)`` would have cut; from the end
+lower (477.356454; twenty minutes of hops from it then 477.355047, the best known), a solve
+``(0, 1e-3)`` would have cut; from the end
 of a ten-minute search (477.367776) 6 of 24 hops of radius 2 end lower (by up to 2.1e-5)
 against 1 of 24 of radius 4, each solve 37 % cheaper — the small ball walks the floor.
 Polishing every new best by radius-2 hops (``intensify=(0.02, 10, 2)``) from the start of a
