@@ -127,7 +127,8 @@ search spends the time the library's restarts need (one ten-minute replicate, 48
 radius 4 in four ten-minute replicates (median 477.385 against 477.384,
 ``bench/results/annuli_20x20/mixed/``); with the tiers ``((1e-4, 1e-3), (1e-5, 1e-5))`` as well,
 four replicates end lower than with ``(0, 1e-3)`` (median 477.365 against 477.385), one walking
-on down the floor to 477.358775, 7.8e-6 above the best known (``bench/results/annuli_20x20/mixtiers/``).
+on down the floor to 477.358775, 7.8e-6 above the best known
+(``bench/results/annuli_20x20/mixtiers/``).
 
 *Stages* (``alpha = (α_1, ..., α_L)``, :func:`staged_basin_hopping`) run basin hopping
 with ``α_1``, then with ``α_2`` from the best minimum found, and so on, the budget split
