@@ -141,9 +141,10 @@ def _save_lower(hops: dict | None, k: int, s: int, res, ok: bool) -> str:
     from meetingtime.cli import save_chain
     from solvers.hopping import IMPROVE_RTOL
 
-    f_inc = hops["objective"] if hops else None
-    if not (hops and hops.get("save") and ok
-            and res.objective < f_inc - IMPROVE_RTOL * abs(f_inc)):
+    if not (hops and hops.get("save") and ok):
+        return ""
+    f_inc = hops["objective"]
+    if res.objective >= f_inc - IMPROVE_RTOL * abs(f_inc):
         return ""
     path = Path(hops["save"]) / f"{k}x{k}_hop{s}.csv"
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -315,8 +316,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def _hops(args) -> dict | None:
     """The ball hops of ``--from-chain`` (None without it); its grid replaces ``--sides``."""
+    save_lower = getattr(args, "save_lower", False)  # (absent: an older Namespace)
     if args.from_chain is None:
-        if getattr(args, "save_lower", False):
+        if save_lower:
             from meetingtime import InvalidOptionError
             raise InvalidOptionError("--save-lower keeps the hops' chains: it needs "
                                      "--from-chain")
@@ -342,7 +344,7 @@ def _hops(args) -> dict | None:
     return {"chain": str(args.from_chain), "radius": args.hop_radius,
             "alpha": args.hop_alpha, "method": args.method, "qp_solver": args.qp_solver,
             "objective": float(res.objective),
-            "save": str(args.out / "chains") if getattr(args, "save_lower", False) else None}
+            "save": str(args.out / "chains") if save_lower else None}
 
 
 def _run(args) -> int:
