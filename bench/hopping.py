@@ -19,6 +19,7 @@ two configurations' ERTs is a speed-up at equal objective.
 from __future__ import annotations
 
 import argparse
+import ast
 import csv
 import hashlib
 import math
@@ -194,14 +195,21 @@ def _gap(value) -> float:
 def _cutoff(value) -> tuple | None:
     """A configuration's cutoff (``hop_cutoff``): ``None`` (or an empty CSV cell: older
     CSVs have none), or ``(δ, κ)`` (``(δ, κ, "polish")``: the polishes' solves only) from
-    a tuple or a cell ``"0.01/0.001"`` (``"0/0.001/polish"``; or the tuple written out,
-    ``"(0.01, 0.001)"``)."""
+    a tuple or a cell ``"0.01/0.001"`` (``"0/0.001/polish"``; tiers
+    ``"1e-4/1e-3;1e-5/1e-5"``; or the tuple written out, ``"(0.01, 0.001)"``,
+    ``"((0.0001, 0.001), (1e-05, 1e-05))"``, as the CSVs hold it)."""
     from solvers.hopping import check_cutoff, parse_cutoff
 
     if value in (None, ""):
         return None
     if isinstance(value, str):
-        return parse_cutoff(value.strip().strip("()").replace(",", "/"), "/")
+        text = value.strip()
+        if not text.startswith("("):
+            return parse_cutoff(text, "/")
+        try:
+            return check_cutoff(ast.literal_eval(text))
+        except (ValueError, SyntaxError, TypeError):
+            raise InvalidOptionError(f"not a cutoff: {value!r}") from None
     return check_cutoff(value)
 
 

@@ -842,6 +842,29 @@ def test_a_cutoff_in_the_bench_plan_label_and_csv(tmp_path):
     assert int(got[0]["cut"]) >= 0 and got[0]["feasible"]
 
 
+def test_tiered_cutoffs_survive_the_bench_csv(tmp_path):
+    """A tiered cutoff written to ``hopping.csv`` (as the tuple, or as the plan writes it)
+    reads back as the same tiers, so ``--merge`` and ``--from-csv`` take such a CSV; a cell
+    that is no cutoff is an error naming the file and line."""
+    from bench.hopping import load_rows, write_report
+
+    tiers = ((1e-4, 1e-3), (1e-5, 1e-5))
+    row = {"grid": "g", "method": "sqp", "qp_solver": "daqp", "alpha": 1.0, "index": 0,
+           "status": "ok", "feasible": True, "objective": 10.0, "seconds": 10.0, "hops": 3,
+           "radius": None, "intensify": None, "trajectory": "2.0:10.0", "cut": 2}
+    rows = [{**row, "cutoff": tiers}, {**row, "index": 1, "cutoff": "1e-4/1e-3;1e-5/1e-5"},
+            {**row, "index": 2, "cutoff": (0.0, 1e-3, "polish"),
+             "intensify": (0.5, 15)}]
+    write_report(rows, tmp_path, n_runs=3, workers=1)
+    got = [r["cutoff"] for r in load_rows(tmp_path / "hopping.csv")]
+    assert got == [tiers, tiers, (0.0, 1e-3, "polish")]
+    text = (tmp_path / "hopping.csv").read_text()
+    bad = tmp_path / "bad.csv"
+    bad.write_text(text.replace('"((0.0001, 0.001), (1e-05, 1e-05))"', '"((0.0001, 0.001)"', 1))
+    with pytest.raises(mt.InvalidOptionError, match=r"bad.csv: line 2: not a cutoff"):
+        load_rows(bad)
+
+
 def test_bench_hopping_saves_each_runs_best_chain_and_it_verifies(tmp_path):
     """``run_hopping(save_chains=DIR)``: each row names its CSV in ``chain``; the chain read
     back is feasible and its objective, recomputed by the problem's independent check, is
