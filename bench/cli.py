@@ -16,6 +16,7 @@ from . import (
     multilevel,
     qp_replay,
     relaxations,
+    relink,
     symmetry,
     workers,
 )
@@ -38,6 +39,7 @@ COMMANDS = {
     "symmetry": (symmetry, "local solves from symmetric starts and in fixed subspaces"),
     "multilevel": (multilevel, "coarse-to-fine starts on grids against random starts"),
     "cutoff": (cutoff, "the end game of a local SQP solve and the hopping's cutoff rule"),
+    "relink": (relink, "the patches where local minima differ, each moved into the best"),
     "workers": (workers, "design_pursuer(workers=2) against one run and two side by side"),
 }
 

@@ -36,6 +36,7 @@ from .hopping import (
     staged_basin_hopping,
 )
 from .patterns import pattern_starts
+from .relink import relink
 from .result import DesignResult, restore_feasibility
 
 __all__ = ["METHODS", "available_methods", "design_pursuer", "starting_points"]
@@ -126,7 +127,8 @@ def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str 
                    hop_intensify: tuple | None = None,
                    hop_polish_gap: float = 0.0, hop_cutoff: tuple[float, float] | None = None,
                    hop_share: bool = False, workers: int = 1, portfolio=None,
-                   patterns: str | None = None, **options) -> DesignResult:
+                   patterns: str | None = None, hop_relink: float = 0.0,
+                   **options) -> DesignResult:
     """Design the pursuer minimising the mean meeting time (Problem 1).
 
     Parameters
@@ -261,6 +263,16 @@ def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str 
         (``bench/results/best_known_20x20/best_known.md``); at 8 x 8 its minima are above
         the best known (``bench/results/annuli_20x20/basins.md``).  Off by default.
 
+    hop_relink : float
+        With ``starts > 1``: the share ``0 <= f < 1`` of ``time_limit`` kept for the end,
+        when the best start's chain is relinked with the other starts' chains patch by
+        patch (:func:`solvers.relink.relink`: each patch where another chain differs is
+        moved into the best one and solved locally from there, a lower minimum kept; the
+        hop cutoff, if any, cuts these solves too).  The starts get ``(1 - f)`` of the
+        budget; without a ``time_limit`` the relinking has none.  Record
+        ``extras["relink"]`` (with ``began``, seconds after the call began).  ``0``
+        (default): none.
+
     Returns
     -------
     DesignResult
@@ -286,6 +298,7 @@ def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str 
         raise InvalidOptionError(f"workers must be an integer >= 1, not {workers!r}")
     if not isinstance(hop_share, bool | np.bool_):
         raise InvalidOptionError(f"hop_share must be True or False, not {hop_share!r}")
+    relink_share = _check_relink(hop_relink, starts)
     t0 = time.perf_counter()
     pts = []
     if x0 is not None:
@@ -342,12 +355,18 @@ def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str 
         hopping["library"] = [library[i::len(pts)] for i in range(len(pts))]
     if blas_threads == "auto":
         blas_threads = 1 if parallel or problem.n <= BLAS_SINGLE_THREAD_MAX_N else None
+    budget = None if time_limit is None else time_limit * (1.0 - relink_share)
     if parallel:
-        best = _run_parallel(problem, mod, pts, kw, time_limit, hopping, workers, blas_threads,
-                             portfolio)
+        best, results = _run_parallel(problem, mod, pts, kw, budget, hopping, workers,
+                                      blas_threads, portfolio)
     else:
         with threadpool_limits(limits=blas_threads, user_api="blas"):
-            best = _run_starts(problem, mod, pts, kw, time_limit, t0, hopping, portfolio)
+            best, results = _run_starts(problem, mod, pts, kw, budget, t0, hopping,
+                                        portfolio)
+    if relink_share > 0:
+        with threadpool_limits(limits=blas_threads, user_api="blas"):
+            best = _relink_ends(problem, mod, kw, portfolio, best, results, t0, time_limit,
+                                hopping["cutoff"])
     best.extras["total_seconds"] = time.perf_counter() - t0
     # how the objective and gradient were evaluated (the verified objective uses the core's
     # own defaults whatever these are)
@@ -427,6 +446,46 @@ def _solve_start(problem, mod, i: int, label: str, x, kw: dict, left: float | No
     return res, summary
 
 
+def _check_relink(hop_relink, starts: int) -> float:
+    """``hop_relink`` of :func:`design_pursuer` as a float; raise
+    :class:`meetingtime.InvalidOptionError` out of ``[0, 1)`` or without other starts."""
+    try:
+        f = float(hop_relink)
+    except (TypeError, ValueError):
+        f = np.nan
+    if isinstance(hop_relink, bool) or not 0.0 <= f < 1.0:
+        raise InvalidOptionError(f"hop_relink is the share of the time limit kept for "
+                                 f"relinking, 0 <= f < 1, not {hop_relink!r}")
+    if f > 0 and starts < 2:
+        raise InvalidOptionError("hop_relink relinks the best start's chain with the other "
+                                 "starts' chains: give starts >= 2")
+    return f
+
+
+def _relink_ends(problem, mod, kw, portfolio, best: DesignResult, results, t0: float,
+                 time_limit: float | None, cutoff) -> DesignResult:
+    """The best verified result relinked with the other verified ones
+    (:func:`solvers.relink.relink`) in what is left of ``time_limit``; ``best`` as it is
+    when it is not verified or no other result is."""
+    ok = [r for r in results
+          if r is not best and r.verification.feasible and np.isfinite(r.objective)]
+    began = time.perf_counter() - t0
+    if not (best.verification.feasible and np.isfinite(best.objective)) or not ok:
+        best.extras["relink"] = {"tried": 0, "accepted": 0, "seconds": 0.0, "history": [],
+                                 "began": began}
+        return best
+    opts = _start_options(kw, portfolio, 0)[0]
+
+    def local(x_, limit, **cut):
+        return mod.solve(problem, x_, time_limit=limit, start="relink", **opts, **cut)
+
+    left = None if time_limit is None else max(0.0, time_limit - began)
+    out = relink(problem, local, best, sorted(ok, key=lambda r: r.objective),
+                 time_limit=left, cutoff=cutoff)
+    out.extras["relink"]["began"] = began
+    return out
+
+
 def _better(res: DesignResult, best: DesignResult | None, best_ok: bool) -> tuple[bool, bool]:
     """``(take res, res verified)``: a verified finite result beats an unverified one, then
     the lower objective wins (the earlier start on a tie)."""
@@ -436,7 +495,7 @@ def _better(res: DesignResult, best: DesignResult | None, best_ok: bool) -> tupl
 
 def _run_starts(problem, mod, pts, kw, time_limit, t0, hopping,
                 portfolio=None) -> DesignResult:
-    best, best_ok, summaries = None, False, []
+    best, best_ok, summaries, results = None, False, [], []
     for i, (label, x) in enumerate(pts):
         left = None if time_limit is None else time_limit - (time.perf_counter() - t0)
         if left is not None and left <= 0 and best is not None:
@@ -444,11 +503,12 @@ def _run_starts(problem, mod, pts, kw, time_limit, t0, hopping,
         res, summary = _solve_start(problem, mod, i, label, x, kw, left, hopping,
                                     began=time.perf_counter() - t0, portfolio=portfolio)
         summaries.append(summary)
+        results.append(res)
         take, ok = _better(res, best, best_ok)
         if take:
             best, best_ok = res, ok
     best.extras["starts"] = summaries
-    return best
+    return best, results
 
 
 def _problem_spec(problem: PursuerProblem) -> dict:
@@ -484,7 +544,8 @@ def _context():
 
 def _run_parallel(problem, mod, pts, kw, time_limit, hopping, workers: int,
                   blas_threads, portfolio=None) -> DesignResult:
-    """The starts in ``workers`` processes (:func:`design_pursuer`, ``workers``)."""
+    """The starts in ``workers`` processes (:func:`design_pursuer`, ``workers``):
+    ``(the best verified result, every result)``."""
     wall0 = time.time()
     deadline = None if time_limit is None else wall0 + time_limit
     spec = _problem_spec(problem)
@@ -502,7 +563,8 @@ def _run_parallel(problem, mod, pts, kw, time_limit, hopping, workers: int,
 
 def _pool_starts(mod, pts, kw, hopping, workers, blas_threads, portfolio, spec, deadline,
                  wall0) -> DesignResult:
-    """The starts of :func:`_run_parallel` in a process pool; the best verified result."""
+    """The starts of :func:`_run_parallel` in a process pool: ``(the best verified result,
+    every result)``."""
     with ProcessPoolExecutor(max_workers=min(workers, len(pts)), mp_context=_context(),
                              initializer=watch_parent, initargs=(os.getpid(),)) as pool:
         futures = [pool.submit(_worker_start, spec, mod.__name__, i, label, x, kw, deadline,
@@ -523,15 +585,16 @@ def _pool_starts(mod, pts, kw, hopping, workers, blas_threads, portfolio, spec, 
             for proc in list((getattr(pool, "_processes", None) or {}).values()):
                 proc.terminate()
             raise
-    best, best_ok, summaries = None, False, []
+    best, best_ok, summaries, results = None, False, [], []
     for out in done:
         if out is None:  # (not begun: the budget was spent)
             continue
         res, summary = out
         summaries.append(summary)
+        results.append(res)
         take, ok = _better(res, best, best_ok)
         if take:
             best, best_ok = res, ok
     best.extras["starts"] = summaries
     best.extras["workers"] = workers
-    return best
+    return best, results

@@ -222,7 +222,8 @@ def _cmd(args) -> int:
                          hop_radius=args.hop_radius, hop_intensify=args.hop_intensify,
                          hop_polish_gap=args.hop_polish_gap, hop_cutoff=args.hop_cutoff,
                          hop_share=args.hop_share, workers=args.workers,
-                         portfolio=args.portfolio, patterns=args.patterns, **extra)
+                         portfolio=args.portfolio, patterns=args.patterns,
+                         hop_relink=args.hop_relink, **extra)
     if args.save:
         save_chain(args.save, res.P)
     if args.json:
@@ -232,6 +233,8 @@ def _cmd(args) -> int:
         out["evaluation"] = res.extras.get("evaluation", {})
         if "hopping" in res.extras:  # every local solve: objective, status, time, accepted
             out["hopping"] = res.extras["hopping"]
+        if "relink" in res.extras:  # every transplant: patch, objective, accepted
+            out["relink"] = res.extras["relink"]
         print(json.dumps(out, default=float))
         return 0
     v = res.verification
@@ -245,7 +248,10 @@ def _cmd(args) -> int:
              + (f", {res.extras['hopping']['cut']} cut" if args.hop_cutoff else "") + ")"
              if "hopping" in res.extras else "")
           + (f", {sum(s.get('adopted', 0) for s in res.extras['starts'])} solve(s) from "
-             "the shared incumbent" if args.hop_share else ""))
+             "the shared incumbent" if args.hop_share else "")
+          + (f", relinked: {res.extras['relink']['accepted']} of "
+             f"{res.extras['relink']['tried']} transplant(s) lower"
+             if "relink" in res.extras else ""))
     print(f"mean meeting time {res.objective:.10g}  (status {res.status}, KKT residual "
           f"{res.kkt_residual:.1e}, feasible {v.feasible})")
     print(f"time {res.wall_seconds:.3f} s: evaluation {res.eval_seconds:.3f} s, "
@@ -312,6 +318,12 @@ def register(subparsers) -> None:
                    help="with --workers > 1: the workers' hopping runs share their best "
                         "minimum (a worker above it solves from it at its next hop): one "
                         "cooperative search, not reproducible from --seed")
+    p.add_argument("--hop-relink", type=float, default=0.0, metavar="SHARE",
+                   help="with --starts > 1: keep this share of --time-limit (0 <= SHARE < "
+                        "1) for the end, when the best start's chain is relinked with the "
+                        "others' patch by patch (solvers.relink: each patch where another "
+                        "chain differs is moved into it and solved from there, a lower "
+                        "minimum kept), e.g. 0.1")
     p.add_argument("--patterns", default=None, choices=sorted(PATTERNS),
                    help="structured starts (solvers.patterns): the starts after --x0 are "
                         "the library's first chains, and with hopping the others are the "

@@ -1,0 +1,187 @@
+r"""``meetingtime bench relink``: where local minima differ, and what each difference costs.
+
+For a chain ``A`` (``--chain``) and each other chain ``B`` (``--others``), on one graph
+against one evader: the number of nodes whose most likely successor differs
+(:func:`solvers.relink.direction_field`: 0 when the two minima share their lanes), the
+patches where their rows differ (:func:`solvers.relink.difference_patches`), and for each
+patch ``S`` one local solve (``--method``, ``--qp-solver``, KKT tolerance ``--tol``, one
+BLAS thread) from ``A`` with the rows of ``B`` on ``S`` (:func:`solvers.relink.transplant`),
+independently of the other patches.  ``change`` is the solve's objective relative to
+``F_A``: below 0, a lower minimum than ``A`` (its chain kept with ``--save-lower``).  The
+report sets the sum of the patches' changes against ``(F_B - F_A) / F_A``: equal when the
+objective is additive over the patches, which is what relinking
+(``design_pursuer(..., hop_relink=f)``) counts on.
+
+Every objective is recomputed by the core evaluator (``problem.verify``) and a result is
+used only if feasible.
+"""
+
+from __future__ import annotations
+
+import csv
+import time
+from datetime import UTC, datetime
+from pathlib import Path
+
+import numpy as np
+
+from meetingtime import InvalidOptionError
+
+from ._report import commit, invocation, machine, write_csv
+
+__all__ = ["relink_rows", "write_report"]
+
+KEYS = ["chain", "other", "F_chain", "F_other", "field_differs", "patch", "size", "rows",
+        "cols", "objective", "change", "status", "kkt", "feasible", "seconds", "saved"]
+
+
+def _span(nodes, k: int | None) -> tuple[str, str]:
+    """The row and column ranges of a patch on the ``k x k`` grid (``""`` off grids)."""
+    if k is None:
+        return "", ""
+    r, c = np.divmod(np.asarray(nodes), k)
+    return f"{r.min()}-{r.max()}", f"{c.min()}-{c.max()}"
+
+
+def relink_rows(graph: str, evader: str, chain: str, others: list[str], *,
+                method: str = "sqp-lbfgs", qp_solver: str = "piqp", tol: float = 1e-6,
+                save_lower: Path | None = None, progress: bool = True) -> list[dict]:
+    """One row per patch of each pair (module docstring)."""
+    from threadpoolctl import threadpool_limits
+
+    from meetingtime.cli import read_array
+    from solvers import design_pursuer
+    from solvers.cli import build_problem
+    from solvers.patterns import grid_side
+    from solvers.relink import difference_patches, direction_field, transplant
+
+    prob = build_problem(graph, evader)
+    k = grid_side(prob.adjacency)
+    def feasible(path):
+        P = read_array(path)  # (.csv or .npy; a clear error for a bad file)
+        if P.shape != (prob.n, prob.n):
+            raise InvalidOptionError(f"{path}: not a chain of {graph} ({prob.n} x {prob.n}), "
+                                     f"but {P.shape}")
+        v = prob.verify(P)
+        if not v.feasible:
+            raise InvalidOptionError(f"{path} is not a feasible pursuer of {graph} vs "
+                                     f"{evader}")
+        return P, v
+
+    P_a, ver = feasible(chain)
+    f_a = ver.objective
+    rows = []
+    for other in others:
+        P_b, vb = feasible(other)
+        field = int((direction_field(P_a) != direction_field(P_b)).sum())
+        for j, S in enumerate(difference_patches(prob, P_a, P_b)):
+            x0 = transplant(prob, P_a, P_b, S)
+            t = time.perf_counter()
+            with threadpool_limits(1, user_api="blas"):
+                res = design_pursuer(prob, method=method, qp_solver=qp_solver, x0=x0, tol=tol)
+            seconds = time.perf_counter() - t
+            ok = bool(res.verification.feasible and np.isfinite(res.objective))
+            change = (res.objective - f_a) / f_a if ok else np.nan
+            saved = ""
+            if save_lower is not None and ok and change < 0:
+                from meetingtime.cli import save_chain
+
+                Path(save_lower).mkdir(parents=True, exist_ok=True)
+                name = f"{Path(other).stem}_patch{j}.csv"
+                save_chain(Path(save_lower) / name, res.P)
+                saved = name
+            r_span, c_span = _span(S, k)
+            rows.append({"chain": chain, "other": other, "F_chain": f_a, "F_other": vb.objective,
+                         "field_differs": field, "patch": j, "size": int(S.size),
+                         "rows": r_span, "cols": c_span, "objective": res.objective,
+                         "change": change, "status": res.status, "kkt": res.kkt_residual,
+                         "feasible": ok, "seconds": seconds, "saved": saved})
+            if progress:
+                print(f"{Path(other).name}: patch {j} ({S.size} nodes, rows {r_span}, cols "
+                      f"{c_span}) -> {res.objective:.10f} ({change:+.2e}) {seconds:.1f} s",
+                      flush=True)
+    return rows
+
+
+def _num(r: dict, key: str) -> float:
+    return float(r[key]) if r[key] not in ("", None) else np.nan
+
+
+def write_report(rows: list[dict], out: Path, header: str = "") -> None:
+    """``relink.csv`` and ``relink.md`` in ``out``."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    write_csv(rows, out / "relink.csv", KEYS)
+    L = ["# Relinking: the patches where two local minima differ", ""]
+    if header:
+        L += [header, ""]
+    L += [__doc__.split("\n\n", 1)[1].strip().replace("``", "`"), "",
+          "| chain | other | F (chain) | F (other) | nodes whose successor differs | patch | "
+          "nodes | rows | cols | solved from the transplant | change (relative) | s |",
+          "|---|---|---:|---:|---:|---:|---:|---|---|---:|---:|---:|"]
+    for r in rows:
+        L.append(f"| `{Path(r['chain']).name}` | `{Path(r['other']).name}` | "
+                 f"{_num(r, 'F_chain'):.10f} | {_num(r, 'F_other'):.10f} | "
+                 f"{r['field_differs']} | {r['patch']} | {r['size']} | {r['rows']} | "
+                 f"{r['cols']} | {_num(r, 'objective'):.10f} | {_num(r, 'change'):+.2e} | "
+                 f"{_num(r, 'seconds'):.1f} |")
+    L += ["", "## Additivity: the patches' changes against the whole difference", "",
+          "| chain | other | patches | sum of the changes | (F_other - F_chain) / F_chain | "
+          "lower than the chain |", "|---|---|---:|---:|---:|---:|"]
+    pairs: dict[tuple, list[dict]] = {}
+    for r in rows:
+        pairs.setdefault((r["chain"], r["other"]), []).append(r)
+    for (a, b), rs in pairs.items():
+        total = sum(_num(r, "change") for r in rs)
+        diff = (_num(rs[0], "F_other") - _num(rs[0], "F_chain")) / _num(rs[0], "F_chain")
+        lower = sum(_num(r, "change") < 0 for r in rs)
+        L.append(f"| `{Path(a).name}` | `{Path(b).name}` | {len(rs)} | {total:+.3e} | "
+                 f"{diff:+.3e} | {lower} |")
+    (out / "relink.md").write_text("\n".join(L) + "\n")
+
+
+def load_rows(path) -> list[dict]:
+    with Path(path).open() as fh:
+        return list(csv.DictReader(fh))
+
+
+def add_arguments(p) -> None:
+    p.add_argument("--graph", default="grid:20x20")
+    p.add_argument("--evader", default="rw")
+    p.add_argument("--chain", required=True, help="the chain A (CSV or .npy)")
+    p.add_argument("--others", required=True,
+                   help="comma-separated chains B whose patches are moved into A")
+    p.add_argument("--method", default="sqp-lbfgs")
+    p.add_argument("--qp-solver", default="piqp")
+    p.add_argument("--tol", type=float, default=1e-6)
+    p.add_argument("--save-lower", action="store_true",
+                   help="write each solve that ends lower than A to OUT/chains/")
+    p.add_argument("--from-csv", default=None,
+                   help="write the report of a relink.csv without running anything")
+    p.add_argument("--out", type=Path, default=Path("bench/results"))
+    p.add_argument("-q", "--quiet", action="store_true")
+
+
+def _run(args) -> int:
+    cmd = invocation("relink")
+    if args.from_csv:
+        if not Path(args.from_csv).is_file():
+            raise InvalidOptionError(f"--from-csv: no such CSV file: {args.from_csv}")
+        write_report(load_rows(args.from_csv), args.out)
+        print(f"report: {args.out / 'relink.md'}")
+        return 0
+    others = [s for s in args.others.split(",") if s]
+    if not others:
+        raise InvalidOptionError("--others: give at least one chain")
+    rows = relink_rows(args.graph, args.evader, args.chain, others, method=args.method,
+                       qp_solver=args.qp_solver, tol=args.tol,
+                       save_lower=args.out / "chains" if args.save_lower else None,
+                       progress=not args.quiet)
+    stamp = datetime.now(UTC).strftime("%Y-%m-%d %H:%M UTC")
+    header = (f"Generated by `{cmd or 'relink_rows(...)'}` on {stamp}, commit `{commit()}`.  "
+              f"Machine: {machine()}; one solve at a time, one BLAS thread; "
+              f"{args.graph} vs the {args.evader} evader, `{args.method}` "
+              f"({args.qp_solver}), KKT tolerance {args.tol:g}.")
+    write_report(rows, args.out, header)
+    print(f"report: {args.out / 'relink.md'}")
+    return 0

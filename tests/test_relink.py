@@ -1,0 +1,148 @@
+"""Relinking local minima patch by patch (solvers.relink, design_pursuer(hop_relink=...),
+meetingtime bench relink)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from meetingtime import InvalidOptionError
+from meetingtime.cli import main
+from solvers import design_pursuer
+from solvers.cli import build_problem
+from solvers.relink import difference_patches, direction_field, relink, transplant
+
+PROB = build_problem("grid:4x4", "rw")
+
+
+def _minimum(seed: int):
+    return design_pursuer(PROB, method="sqp", qp_solver="daqp", x0=PROB.random_feasible(seed))
+
+
+def test_patches_are_the_components_of_the_changed_rows():
+    """Rows 0 and 15 (opposite corners of the 4 x 4 grid) changed: two patches of one node
+    each without growing, each corner and its two neighbours grown by one step; equal
+    chains have none; a small change below ``tol`` is none."""
+    A = PROB.to_matrix(PROB.random_feasible(0))
+    B = A.copy()
+    for u in (0, 15):
+        nb = np.flatnonzero(PROB.adjacency[u])
+        B[u, nb] = B[u, nb][::-1]  # the row's weights reversed over its neighbours
+    assert np.abs(A[[0, 15]] - B[[0, 15]]).sum() > 0.1
+    got = difference_patches(PROB, A, B, grow=0)
+    assert sorted(map(list, got)) == [[0], [15]]
+    grown = difference_patches(PROB, A, B, grow=1)
+    assert sorted(map(list, grown)) == [[0, 1, 4], [11, 14, 15]]
+    assert difference_patches(PROB, A, A) == []
+    C = A.copy()
+    C[5, 5] += 0.01
+    C[5, 6] -= 0.01
+    assert difference_patches(PROB, A, C, tol=0.05) == []
+    with pytest.raises(InvalidOptionError):
+        difference_patches(PROB, A, B[:3], grow=0)
+
+
+def test_a_transplant_is_feasible_and_keeps_the_chain_off_the_patch():
+    A, B = _minimum(0).P, _minimum(1).P
+    S = difference_patches(PROB, A, B)[0]
+    x = transplant(PROB, A, B, S)
+    ver = PROB.verify(PROB.to_matrix(x))
+    assert ver.feasible
+    assert np.allclose(PROB.to_matrix(transplant(PROB, A, A, S)), A, atol=1e-10)
+
+
+def test_relink_keeps_a_lower_minimum_only_and_records_every_transplant():
+    """From the higher of two 4 x 4 minima, relinking with the lower one ends no higher
+    than the lower (its patches moved in, one by one, each solved); from the lower one it
+    never ends higher than it started; one record per patch."""
+    r0, r1 = _minimum(0), _minimum(1)  # 17.900 and 17.366
+    hi, lo = (r0, r1) if r0.objective > r1.objective else (r1, r0)
+    assert hi.objective > lo.objective * (1 + 1e-6)
+
+    def local(x, limit, **cut):
+        return design_pursuer(PROB, method="sqp", qp_solver="daqp", x0=x)
+
+    n_patches = len(difference_patches(PROB, hi.P, lo.P))
+    up = relink(PROB, local, hi, [lo])
+    rec = up.extras["relink"]
+    assert rec["tried"] == n_patches == len(rec["history"]) >= 1
+    assert up.objective <= hi.objective
+    assert up.verification.feasible
+    assert np.isclose(PROB.verify(up.P).objective, up.objective)
+    bests = [h["best"] for h in rec["history"]]
+    assert bests == sorted(bests, reverse=True) and bests[0] <= hi.objective
+    for h in rec["history"]:
+        if h["accepted"]:
+            assert h["best"] == h["objective"]
+    # (on 4 x 4 the two minima differ everywhere: one patch, the whole grid, so its
+    # transplant is the lower minimum itself)
+    assert rec["accepted"] == 1 and up.objective == pytest.approx(lo.objective, rel=1e-9)
+    down = relink(PROB, local, lo, [hi])
+    assert down.objective <= lo.objective
+
+
+def test_relink_stops_at_its_time_limit_and_passes_the_cutoff():
+    A, B = _minimum(0), _minimum(3)
+    seen = []
+
+    def local(x, limit, **cut):
+        seen.append(cut)
+        return design_pursuer(PROB, method="sqp", qp_solver="daqp", x0=x)
+
+    assert relink(PROB, local, A, [B], time_limit=0.0).extras["relink"]["tried"] == 0
+    relink(PROB, local, A, [B], cutoff=(1e-3, 1e-2))
+    assert seen
+    for c in seen:  # (relative to the chain relinked so far: never above A's)
+        f_max, kappa = c["cutoff"]
+        assert kappa == 1e-2 and f_max <= A.objective * (1 + 1e-3) * (1 + 1e-12)
+
+
+def test_direction_field_is_the_rowwise_argmax():
+    P = np.array([[0.2, 0.8], [0.5, 0.5]])
+    assert direction_field(P).tolist() == [1, 0]
+
+
+def test_design_pursuer_relinks_the_ends_of_its_starts():
+    res = design_pursuer(PROB, method="sqp", qp_solver="daqp", starts=3, hops=10**6,
+                         hop_alpha=0.3, time_limit=4.0, hop_relink=0.25)
+    rec = res.extras["relink"]
+    assert 0 < rec["began"] <= 4.0 and rec["seconds"] >= 0
+    assert res.verification.feasible
+    ends = [s["objective"] for s in res.extras["starts"]]
+    assert res.objective <= min(ends) + 1e-12
+    for bad in (1.0, -0.1, True, "x"):
+        with pytest.raises(InvalidOptionError, match="hop_relink"):
+            design_pursuer(PROB, method="sqp", qp_solver="daqp", starts=2, hop_relink=bad)
+    with pytest.raises(InvalidOptionError, match="starts >= 2"):
+        design_pursuer(PROB, method="sqp", qp_solver="daqp", hop_relink=0.1)
+
+
+def test_bench_relink_report_and_errors(tmp_path, capsys):
+    """The report's rows are the patches of the pair, each solved; the additivity table sums
+    their changes; ``--from-csv`` rewrites it; a chain of another graph is exit 2."""
+    from bench.relink import load_rows, relink_rows, write_report
+    from meetingtime.cli import save_chain
+
+    a, b = _minimum(0), _minimum(3)
+    save_chain(tmp_path / "a.csv", a.P)
+    save_chain(tmp_path / "b.csv", b.P)
+    rows = relink_rows("grid:4x4", "rw", str(tmp_path / "a.csv"), [str(tmp_path / "b.csv")],
+                       method="sqp", qp_solver="daqp", tol=1e-8, progress=False,
+                       save_lower=tmp_path / "chains")
+    assert len(rows) == len(difference_patches(PROB, a.P, b.P)) >= 1
+    for r in rows:
+        assert r["feasible"] and r["F_chain"] == pytest.approx(a.objective)
+        assert r["change"] == pytest.approx((r["objective"] - a.objective) / a.objective)
+        if r["saved"]:
+            P = np.loadtxt(tmp_path / "chains" / r["saved"], delimiter=",")
+            assert PROB.verify(P).objective == pytest.approx(r["objective"], rel=1e-9)
+    write_report(rows, tmp_path / "out")
+    text = (tmp_path / "out" / "relink.md").read_text()
+    assert "## Additivity" in text and "`a.csv` | `b.csv` |" in text
+    write_report(load_rows(tmp_path / "out" / "relink.csv"), tmp_path / "again")
+    assert (tmp_path / "again" / "relink.md").read_text() == text
+    big = build_problem("grid:5x5", "rw")
+    save_chain(tmp_path / "c.csv", big.to_matrix(big.random_feasible(0)))
+    code = main(["bench", "relink", "--graph", "grid:4x4", "--chain", str(tmp_path / "c.csv"),
+                 "--others", str(tmp_path / "b.csv"), "--out", str(tmp_path / "x")])
+    assert code == 2 and "not a chain of grid:4x4" in capsys.readouterr().err
