@@ -43,20 +43,16 @@ def _span(nodes, k: int | None) -> tuple[str, str]:
     return f"{r.min()}-{r.max()}", f"{c.min()}-{c.max()}"
 
 
-def relink_rows(graph: str, evader: str, chain: str, others: list[str], *,
+def relink_rows(graph: str, evader: str, chains, others: list[str], *,
                 method: str = "sqp-lbfgs", qp_solver: str = "piqp", tol: float = 1e-6,
                 save_lower: Path | None = None, progress: bool = True) -> list[dict]:
-    """One row per patch of each pair (module docstring)."""
-    from threadpoolctl import threadpool_limits
-
+    """One row per patch of each pair (module docstring): each of ``chains`` (a path or a
+    list of paths) against each of ``others`` but itself."""
     from meetingtime.cli import read_array
-    from solvers import design_pursuer
     from solvers.cli import build_problem
-    from solvers.patterns import grid_side
-    from solvers.relink import difference_patches, direction_field, transplant
 
     prob = build_problem(graph, evader)
-    k = grid_side(prob.adjacency)
+
     def feasible(path):
         P = read_array(path)  # (.csv or .npy; a clear error for a bad file)
         if P.shape != (prob.n, prob.n):
@@ -68,6 +64,22 @@ def relink_rows(graph: str, evader: str, chain: str, others: list[str], *,
                                      f"{evader}")
         return P, v
 
+    rows = []
+    for chain in [chains] if isinstance(chains, str | Path) else list(chains):
+        rows += _pair_rows(prob, graph, chain, [o for o in others if o != chain], feasible,
+                           method, qp_solver, tol, save_lower, progress)
+    return rows
+
+
+def _pair_rows(prob, graph, chain, others, feasible, method, qp_solver, tol, save_lower,
+               progress) -> list[dict]:
+    from threadpoolctl import threadpool_limits
+
+    from solvers import design_pursuer
+    from solvers.patterns import grid_side
+    from solvers.relink import difference_patches, direction_field, transplant
+
+    k = grid_side(prob.adjacency)
     P_a, ver = feasible(chain)
     f_a = ver.objective
     rows = []
@@ -87,7 +99,7 @@ def relink_rows(graph: str, evader: str, chain: str, others: list[str], *,
                 from meetingtime.cli import save_chain
 
                 Path(save_lower).mkdir(parents=True, exist_ok=True)
-                name = f"{Path(other).stem}_patch{j}.csv"
+                name = f"{Path(chain).stem}_{Path(other).stem}_patch{j}.csv"
                 save_chain(Path(save_lower) / name, res.P)
                 saved = name
             r_span, c_span = _span(S, k)
@@ -97,8 +109,9 @@ def relink_rows(graph: str, evader: str, chain: str, others: list[str], *,
                          "change": change, "status": res.status, "kkt": res.kkt_residual,
                          "feasible": ok, "seconds": seconds, "saved": saved})
             if progress:
-                print(f"{Path(other).name}: patch {j} ({S.size} nodes, rows {r_span}, cols "
-                      f"{c_span}) -> {res.objective:.10f} ({change:+.2e}) {seconds:.1f} s",
+                print(f"{Path(chain).name} <- {Path(other).name}: patch {j} ({S.size} "
+                      f"nodes, rows {r_span}, cols {c_span}) -> {res.objective:.10f} "
+                      f"({change:+.2e}) {seconds:.1f} s",
                       flush=True)
     return rows
 
@@ -148,7 +161,8 @@ def load_rows(path) -> list[dict]:
 def add_arguments(p) -> None:
     p.add_argument("--graph", default="grid:20x20")
     p.add_argument("--evader", default="rw")
-    p.add_argument("--chain", required=True, help="the chain A (CSV or .npy)")
+    p.add_argument("--chain", required=True,
+                   help="the chain A (CSV or .npy); comma-separated: each in turn")
     p.add_argument("--others", required=True,
                    help="comma-separated chains B whose patches are moved into A")
     p.add_argument("--method", default="sqp-lbfgs")
@@ -173,7 +187,8 @@ def _run(args) -> int:
     others = [s for s in args.others.split(",") if s]
     if not others:
         raise InvalidOptionError("--others: give at least one chain")
-    rows = relink_rows(args.graph, args.evader, args.chain, others, method=args.method,
+    chains = [s for s in args.chain.split(",") if s]
+    rows = relink_rows(args.graph, args.evader, chains, others, method=args.method,
                        qp_solver=args.qp_solver, tol=args.tol,
                        save_lower=args.out / "chains" if args.save_lower else None,
                        progress=not args.quiet)
