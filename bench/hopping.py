@@ -48,7 +48,7 @@ from .design import tolerance
 from .isolate import forkserver_context
 from .kinds import warm_up
 
-__all__ = ["hit_time", "patterns_of", "run_hopping", "summarise"]
+__all__ = ["hit_time", "patterns_of", "relink_of", "run_hopping", "summarise"]
 
 # (method, qp_solver, hop weight alpha (a tuple: stages), ball radius or None: the whole
 # chain mixed, intensification (alpha, patience) or None)
@@ -69,6 +69,7 @@ def _job(k: int, method: str, qp_solver: str, alpha, radius: int | None, intensi
     from solvers.cli import build_problem
 
     kw = {"qp_solver": qp_solver} if qp_solver else {}
+    relink = relink_of(method)[1]
     method, patterns = patterns_of(method)
     method, portfolio = portfolio_of(method)
     warm_up(method, **kw)
@@ -82,12 +83,18 @@ def _job(k: int, method: str, qp_solver: str, alpha, radius: int | None, intensi
                          tol=tolerance(k),
                          time_limit=budget, hops=10**6, hop_alpha=alpha, hop_radius=radius,
                          hop_intensify=intensify, hop_polish_gap=polish_gap,
-                         hop_cutoff=cutoff, workers=workers, hop_share=share, **kw)
+                         hop_cutoff=cutoff, workers=workers, hop_share=share,
+                         hop_relink=relink, **kw)
     starts = res.extras["starts"]
     # the improvements only: (seconds since the call began, best verified so far), over
-    # every start: the running minimum of their improvements in time order
+    # every start and the relinking: the running minimum of their improvements in time order
+    points = [p for s in starts for p in s["improvements"]]
+    rl = res.extras.get("relink")
+    if rl:
+        points += [(rl["began"] + h["seconds"], h["best"]) for h in rl["history"]
+                   if h["accepted"]]
     traj, low = [], math.inf
-    for t, f in sorted(p for s in starts for p in s["improvements"]):
+    for t, f in sorted(points):
         if f < low:
             traj.append((t, f))
             low = f
@@ -111,14 +118,32 @@ CSV_KEYS = ["grid", "method", "qp_solver", "alpha", "radius", "intensify", "poli
             "accepted", "cut", "adopted", "trajectory", "chain", "wall_seconds", "error"]
 
 
+def relink_of(method: str) -> tuple[str, float]:
+    """A plan's method cell as ``(the cell without its relink suffix, hop_relink)``:
+    ``"sqp-lbfgs@annuli&0.1"`` is ``("sqp-lbfgs@annuli", 0.1)`` (``design_pursuer(...,
+    hop_relink=0.1)``: the last 10 % of the budget relinks the runs' ends,
+    :mod:`solvers.relink`), a cell without ``&`` has ``0``."""
+    head, amp, text = method.partition("&")
+    if not amp:
+        return method, 0.0
+    try:
+        share = float(text)
+    except ValueError:
+        share = math.nan
+    if not 0.0 < share < 1.0:
+        raise InvalidOptionError(f"'&F' is the share 0 < F < 1 of the budget kept for "
+                                 f"relinking, e.g. sqp-lbfgs@annuli&0.1, not {method!r}")
+    return head, share
+
+
 def patterns_of(method: str) -> tuple[str, str | None]:
     """A plan's method cell as ``(method, start library)``: ``"sqp-lbfgs@annuli"`` is
     ``("sqp-lbfgs", "annuli")`` (``design_pursuer(..., patterns="annuli")``: every
     replicate starts from the library, :mod:`solvers.patterns`), ``"sqp"`` is
-    ``("sqp", None)``."""
+    ``("sqp", None)`` (a relink suffix, :func:`relink_of`, left out)."""
     from solvers.patterns import PATTERNS
 
-    method, at, name = method.partition("@")
+    method, at, name = relink_of(method)[0].partition("@")
     if at and name not in PATTERNS:
         raise InvalidOptionError(f"unknown start library {name!r} in {method + at + name!r}; "
                                  f"known: {', '.join(sorted(PATTERNS))}")
@@ -427,7 +452,10 @@ def _label(s: dict) -> str:
                                f" x {w} independent runs at once (workers={w})")
     glob = _globalisation(s["alpha"], s["radius"], s.get("intensify"), s.get("polish_gap", 0.0),
                           s.get("cutoff"))
-    return f"{name} {glob}"
+    relink = relink_of(s["method"])[1]
+    tail = (f", the last {100 * relink:g} % of the budget relinking the runs' ends "
+            f"(hop_relink={relink:g})" if relink else "")
+    return f"{name} {glob}{tail}"
 
 
 def write_report(rows: list[dict], out: Path, n_runs: int, workers: int,
@@ -577,7 +605,9 @@ def _plan(text: str) -> tuple:
     ``!2e-4/1e-3;0/1e-5``: ``((2e-4, 1e-3), (0, 1e-5))``), ``:radius`` the ball move
     (``:4|2``: mixed radii, ``hop_radius=(4, 2)``), ``method@annuli``
     every replicate from the start library ``annuli`` (``design_pursuer(...,
-    patterns="annuli")``; the replicates differ in their seeds)
+    patterns="annuli")``; the replicates differ in their seeds), ``method&F`` (after
+    any ``@library``; with ``*W``, W >= 2) the last share F of the budget relinking the
+    W runs' ends (``hop_relink=F``, :mod:`solvers.relink`)
     (``sqp/daqp:1,sqp/daqp:1|0.3,sqp/daqp:1+0.5/15,sqp/daqp:1+0.02/15/4,
     sqp/daqp:1+0.02/15/4+0.5/15,sqp/daqp:1+0.02/15/4+0.5/15~0.01,slsqp:0.02:2``)."""
     from solvers.hopping import check_options
@@ -599,6 +629,9 @@ def _plan(text: str) -> tuple:
             portfolio = portfolio_of(patterns_of(method)[0])[1]  # (InvalidOptionError
             # is a ValueError)
             workers = int(w_text) if star else 1
+            if relink_of(method)[1] and workers < 2:
+                raise ValueError("'&F' relinks the ends of W >= 2 runs at once, e.g. "
+                                 "sqp-lbfgs@annuli&0.1/piqp*2:0.02:4")
             if workers < 1:
                 raise ValueError("'*W' needs W >= 1 worker processes, e.g. sqp/daqp*2:1")
             if portfolio is not None and workers < len(portfolio):

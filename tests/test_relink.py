@@ -146,3 +146,29 @@ def test_bench_relink_report_and_errors(tmp_path, capsys):
     code = main(["bench", "relink", "--graph", "grid:4x4", "--chain", str(tmp_path / "c.csv"),
                  "--others", str(tmp_path / "b.csv"), "--out", str(tmp_path / "x")])
     assert code == 2 and "not a chain of grid:4x4" in capsys.readouterr().err
+
+
+def test_the_bench_plan_takes_a_relink_share_and_labels_it():
+    """``method&F`` in a plan entry is ``hop_relink=F`` (W >= 2 runs); the CSV's method
+    cell keeps it, the label names it, and a real short run records the relinking."""
+    import argparse
+
+    from bench.hopping import _label, _plan, patterns_of, relink_of, run_hopping
+
+    assert relink_of("sqp-lbfgs@annuli&0.1") == ("sqp-lbfgs@annuli", 0.1)
+    assert relink_of("sqp") == ("sqp", 0.0)
+    assert patterns_of("sqp-lbfgs@annuli&0.1") == ("sqp-lbfgs", "annuli")
+    for bad in ("sqp&0", "sqp&1", "sqp&x"):
+        with pytest.raises(InvalidOptionError, match="relinking"):
+            relink_of(bad)
+    plan = _plan("sqp&0.25/daqp*2:0.3")
+    assert plan[0][0] == "sqp&0.25" and plan[0][7] == 2
+    with pytest.raises(argparse.ArgumentTypeError, match="W >= 2"):
+        _plan("sqp&0.25/daqp:0.3")
+    s = {"method": "sqp&0.25", "qp_solver": "daqp", "alpha": 0.3, "radius": None,
+         "workers": 2}
+    assert _label(s).endswith("the last 25 % of the budget relinking the runs' ends "
+                              "(hop_relink=0.25)")
+    got = run_hopping((4,), n_runs=1, budget={4: 3.0}, progress=False,
+                      plan=_plan("sqp&0.25/daqp*2:0.3"))
+    assert got[0]["status"] == "ok" and got[0]["method"] == "sqp&0.25" and got[0]["feasible"]
