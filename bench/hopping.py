@@ -109,13 +109,19 @@ def _job(k: int, method: str, qp_solver: str, alpha, radius: int | None, intensi
             "accepted": sum(s["accepted"] for s in starts),
             "cut": sum(s["cut"] for s in starts),
             "adopted": sum(s.get("adopted", 0) for s in starts) if share else "",
-            "trajectory": ";".join(f"{t:.3f}:{f:.10f}" for t, f in traj), "chain": chain}
+            "merged": sum(s.get("merged", 0) for s in starts) if share == "merge" else "",
+            "trajectory": ";".join(f"{t:.3f}:{f:.10f}" for t, f in traj), "chain": chain,
+            # the relinking (hop_relink): "lower/tried" transplants, and the patch sizes
+            "relinked": f"{rl['accepted']}/{rl['tried']}" if rl else "",
+            "relink_patches": "|".join(str(h["patch"]) for h in rl["history"]) if rl else ""}
 
 
 CSV_KEYS = ["grid", "method", "qp_solver", "alpha", "radius", "intensify", "polish_gap",
             "cutoff", "workers", "share", "index", "start",
             "status", "solver_status", "feasible", "objective", "kkt", "seconds", "hops",
-            "accepted", "cut", "adopted", "trajectory", "chain", "wall_seconds", "error"]
+            "accepted", "cut", "adopted", "merged", "trajectory", "chain", "relinked",
+            "relink_patches",
+            "wall_seconds", "error"]
 
 
 def relink_of(method: str) -> tuple[str, float]:
@@ -250,9 +256,12 @@ def _workers(value) -> int:
     return 1 if value in (None, "") else int(value)
 
 
-def _share(value) -> bool:
-    """Whether a configuration's workers share their incumbent (``hop_share``): a bool, or
-    a CSV cell (``"True"``; empty or absent in older CSVs: no)."""
+def _share(value) -> bool | str:
+    """Whether a configuration's workers share their incumbent (``hop_share``): a bool or
+    ``"merge"`` (adopted chains relinked with the incumbent), or a CSV cell (``"True"``,
+    ``"merge"``; empty or absent in older CSVs: no)."""
+    if str(value) == "merge":
+        return "merge"
     return value is True or str(value) == "True"
 
 
@@ -326,7 +335,8 @@ def run_hopping(sides=tuple(BUDGET), n_runs: int = 5, budget: dict | None = None
                       time_limit=2 * budget[k] + 60, context=ctx, rows=rows,
                       checkpoint=checkpoint, csv_keys=CSV_KEYS)
         if progress:
-            print(f"{row['grid']:6s} {m:6s}{f'*{w}' if w > 1 else ''}{'/share' if sh else ''} "
+            tag = "/merge" if sh == "merge" else "/share" if sh else ""
+            print(f"{row['grid']:6s} {m:6s}{f'*{w}' if w > 1 else ''}{tag} "
                   f"a={a!s:<10} "
                   f"r={_radius_cell(rad) or None!s:4s} "
                   f"i={_intensify_cell(it) or '-':6s}{f'~{g:g}' if g else ''}"
@@ -447,8 +457,12 @@ def _label(s: dict) -> str:
     if len(variants) > 1:
         name += f" portfolio {', '.join(variants)} (run j: variant j mod {len(variants)})"
     w = _workers(s.get("workers"))
-    name += "" if w == 1 else (f" x {w} runs at once sharing their incumbent (workers={w}, "
-                               "hop_share)" if _share(s.get("share")) else
+    sh = _share(s.get("share"))
+    name += "" if w == 1 else (f" x {w} runs at once sharing their incumbent, an adopted "
+                               f"chain relinked with the run's own (workers={w}, "
+                               "hop_share='merge')" if sh == "merge" else
+                               f" x {w} runs at once sharing their incumbent (workers={w}, "
+                               "hop_share)" if sh else
                                f" x {w} independent runs at once (workers={w})")
     glob = _globalisation(s["alpha"], s["radius"], s.get("intensify"), s.get("polish_gap", 0.0),
                           s.get("cutoff"))
@@ -597,7 +611,8 @@ def _plan(text: str) -> tuple:
     ``method[/qp][*W[/share]]:alpha[+a/p[/r]...][~gap][!d/k[/polish]][:radius]``,
     comma-separated; ``*W`` runs W independent runs at once in worker processes
     (``design_pursuer(..., starts=W, workers=W)``; run the bench itself with ``--workers
-    1`` then), ``*W/share`` W runs that share their incumbent (``hop_share=True``), stage
+    1`` then), ``*W/share`` W runs that share their incumbent (``hop_share=True``;
+    ``*W/merge``: ``hop_share="merge"``, an adopted chain relinked with the run's own), stage
     weights joined by ``|``, ``+a/p`` the intensification ``(a, p)`` (``+a/p/r``: by ball
     hops of radius r; several ``+`` polishes run in turn),
     ``~gap`` its polish gap (``hop_polish_gap``), ``!d/k`` the cutoff (``hop_cutoff=(d, k)``;
@@ -620,9 +635,10 @@ def _plan(text: str) -> tuple:
                 raise ValueError
             head, star, w_text = parts[0].partition("*")
             w_text, slash, share_text = w_text.partition("/")
-            if slash and share_text != "share":
-                raise ValueError("'*W/...' takes 'share' only, e.g. sqp/daqp*2/share:1")
-            share = bool(slash)
+            if slash and share_text not in ("share", "merge"):
+                raise ValueError("'*W/...' takes 'share' or 'merge' only, e.g. "
+                                 "sqp/daqp*2/share:1")
+            share = ("merge" if share_text == "merge" else True) if slash else False
             if share and int(w_text) < 2:
                 raise ValueError("'*W/share' needs W >= 2 runs to share, e.g. sqp/daqp*2/share:1")
             method, _, qp = head.partition("/")

@@ -10,6 +10,9 @@
   Problem 1 verbatim, over all ``n²`` entries of ``P_p``.
 - :func:`basin_hopping` — monotonic basin hopping around any of those methods
   (``design_pursuer(..., hops=K, hop_alpha=α, time_limit=T)``).
+- :func:`relink` — the best of several local minima combined patch by patch
+  (:mod:`solvers.relink`; ``design_pursuer(..., starts=W, hop_relink=f)`` for the ends
+  of W runs).
 - :func:`build_problem` — an instance from a graph spec and an evader name (the paper's
   convention ``pi_p = pi_e``).
 - :func:`fast_evader` — the paper's fast evader (minimum Kemeny constant over all chains).
@@ -23,6 +26,7 @@ from .cli import build_problem
 from .evaders import fast_evader
 from .hopping import basin_hopping
 from .qp import available_backends
+from .relink import relink
 from .result import DesignResult
 
 __all__ = [
@@ -35,5 +39,6 @@ __all__ = [
     "build_problem",
     "design_pursuer",
     "fast_evader",
+    "relink",
     "starting_points",
 ]

@@ -126,7 +126,7 @@ def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str 
                    hop_radius: int | tuple[int, ...] | None = None,
                    hop_intensify: tuple | None = None,
                    hop_polish_gap: float = 0.0, hop_cutoff: tuple[float, float] | None = None,
-                   hop_share: bool = False, workers: int = 1, portfolio=None,
+                   hop_share: bool | str = False, workers: int = 1, portfolio=None,
                    patterns: str | None = None, hop_relink: float = 0.0,
                    **options) -> DesignResult:
     """Design the pursuer minimising the mean meeting time (Problem 1).
@@ -246,7 +246,10 @@ def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str 
         from the shared chain is ``extras["starts"][i]["adopted"]``.  Measured in the README's
         ten-minute 20 x 20 search with the polishes cut: lower in 2 of 5 replicates, median
         481.103 against 481.007 (``bench/results/hopping_share_20x20/hopping.md``): no gain;
-        off by default.
+        off by default.  ``"merge"``: a worker adopting the shared chain first solves from
+        it, then relinks its own incumbent's patches into that minimum
+        (:func:`solvers.relink.relink`), so that the states it found elsewhere are kept
+        (``extras["starts"][i]["merged"]``: the transplants that lowered it).
 
     patterns : str, optional
         A library of structured starts (:func:`solvers.patterns.pattern_starts`;
@@ -296,8 +299,9 @@ def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str 
         raise UnknownMethodError("IPOPT needs casadi (pip install casadi)")
     if isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) or workers < 1:
         raise InvalidOptionError(f"workers must be an integer >= 1, not {workers!r}")
-    if not isinstance(hop_share, bool | np.bool_):
-        raise InvalidOptionError(f"hop_share must be True or False, not {hop_share!r}")
+    if not (isinstance(hop_share, bool | np.bool_) or hop_share == "merge"):
+        raise InvalidOptionError(f"hop_share must be True, False or 'merge', not "
+                                 f"{hop_share!r}")
     relink_share = _check_relink(hop_relink, starts)
     t0 = time.perf_counter()
     pts = []
@@ -349,7 +353,7 @@ def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str 
         raise InvalidOptionError("hop_share shares the incumbent between the hopping runs of "
                                  "worker processes: give workers > 1, starts > 1 and hops > 0 "
                                  "(or hop_intensify)")
-    hopping["share"] = bool(hop_share)
+    hopping["share"] = "merge" if hop_share == "merge" else bool(hop_share)
     if library and (hops > 0 or hop_intensify is not None):
         # dealt out in turn: start i of s takes the library's chains i, s + i, 2 s + i, ...
         hopping["library"] = [library[i::len(pts)] for i in range(len(pts))]
@@ -424,6 +428,7 @@ def _solve_start(problem, mod, i: int, label: str, x, kw: dict, left: float | No
                                    radius=hopping["radius"], intensify=hopping["intensify"],
                                    polish_gap=hopping["polish_gap"], cutoff=hopping["cutoff"],
                                    share=hopping.get("store"),
+                                   share_merge=hopping.get("share") == "merge",
                                    library=hopping["library"][i] if "library" in hopping
                                    else ())
         hist = res.extras["hopping"]["history"]
@@ -441,7 +446,8 @@ def _solve_start(problem, mod, i: int, label: str, x, kw: dict, left: float | No
                "feasible": res.verification.feasible, "improvements": improvements,
                **({"options": entry} if portfolio is not None else {}),
                **({"library": library} if library else {}),
-               **({k: res.extras["hopping"][k] for k in ("hops", "accepted", "cut", "adopted")
+               **({k: res.extras["hopping"][k] for k in ("hops", "accepted", "cut", "adopted",
+                                                         "merged")
                    if k in res.extras["hopping"]} if "hopping" in res.extras else {})}
     return res, summary
 

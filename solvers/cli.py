@@ -314,10 +314,12 @@ def register(subparsers) -> None:
                    help="run the starts (each with its own hopping) in this many processes "
                         "at once, e.g. --starts 2 --workers 2 --hops 1000000 --time-limit "
                         "240: two independent hopping runs on two cores")
-    p.add_argument("--hop-share", action="store_true",
+    p.add_argument("--hop-share", nargs="?", const=True, default=False, choices=["merge"],
                    help="with --workers > 1: the workers' hopping runs share their best "
                         "minimum (a worker above it solves from it at its next hop): one "
-                        "cooperative search, not reproducible from --seed")
+                        "cooperative search, not reproducible from --seed; '--hop-share "
+                        "merge': the worker then also relinks its own incumbent's patches "
+                        "into that minimum (solvers.relink)")
     p.add_argument("--hop-relink", type=float, default=0.0, metavar="SHARE",
                    help="with --starts > 1: keep this share of --time-limit (0 <= SHARE < "
                         "1) for the end, when the best start's chain is relinked with the "

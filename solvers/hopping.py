@@ -130,6 +130,12 @@ four replicates end lower than with ``(0, 1e-3)`` (median 477.365 against 477.38
 on down the floor to 477.358775, 7.8e-6 above the best known
 (``bench/results/annuli_20x20/mixtiers/``).
 
+*Relinking* (:mod:`solvers.relink`, ``design_pursuer(..., hop_relink=f)``): the chains of
+the floor of the deepest 20 x 20 funnel share one direction field and differ in a few
+patches, over which the objective is additive (``bench/results/floor_20x20/relink/``); the
+last share ``f`` of a call's budget moves the patches of the other runs' ends into the best
+one, each solved from there.
+
 *Stages* (``alpha = (α_1, ..., α_L)``, :func:`staged_basin_hopping`) run basin hopping
 with ``α_1``, then with ``α_2`` from the best minimum found, and so on, the budget split
 evenly over the stages.  ``(1, 0.3)`` is restarts, then hopping near the best restart: on
@@ -520,7 +526,7 @@ def basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops: int,
                   intensify: tuple | None = None, polish_gap: float = 0.0,
                   cutoff: tuple[float, float] | None = None,
                   share: SharedIncumbent | None = None,
-                  library=()) -> DesignResult:
+                  library=(), share_merge: bool = False) -> DesignResult:
     """Monotonic basin hopping from ``x0`` with the local method ``local``.
 
     Parameters
@@ -575,6 +581,12 @@ def basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops: int,
         it, and a local solve after the first starts from its chain instead of the
         perturbation when its objective is below the incumbent's (record ``adopted``;
         the polishes share it too).
+    share_merge : bool
+        With ``share``: after the solve from the shared chain, move the patches where the
+        incumbent differs from that minimum into it, each solved from there
+        (:func:`solvers.relink.relink`, cut like the outer hops), before offering it back
+        (record ``merged``: the transplants that lowered it; their solves are not counted
+        in ``nfev``).
     library : sequence of (str, ndarray), optional
         Labelled feasible edge vectors (a start library, :mod:`solvers.patterns`): the
         first outer hops solve from these in turn instead of a perturbation (record
@@ -629,6 +641,14 @@ def basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops: int,
             from_library = None
         res = local(np.asarray(x, float), left(), **cut)
         ok = verified(res)
+        merged = None
+        if ok and share_merge and shared is not None and best and verified(best[0]):
+            from .relink import relink
+
+            res = relink(problem, local, res, [best[0]], time_limit=left(),
+                         cutoff=check_cutoff(outer_cut) if outer_cut else None)
+            merged = res.extras["relink"]["accepted"]
+            ok = verified(res)
         if ok and share is not None:
             share.offer(res.objective, problem.from_matrix(res.P))
         first[:] = first or [res]
@@ -636,6 +656,7 @@ def basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops: int,
                         "accepted": None, "seconds": time.perf_counter() - t0,
                         "nfev": res.nfev, "ngev": res.ngev,
                         **({"adopted": True} if shared is not None else {}),
+                        **({"merged": merged} if merged is not None else {}),
                         **({"library": from_library} if from_library is not None else {})})
         if polishes and ok and (time_limit is None or left() > 0) and (
                 lower(res.objective, None, f_inc, None) or near(res.objective, f_inc)):
@@ -734,6 +755,7 @@ def basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops: int,
         "cut": sum(h["status"] == "cutoff" for h in history),
         **({"adopted": sum(bool(h.get("adopted")) for h in history)}
            if share is not None else {}),
+        **({"merged": sum(h.get("merged") or 0 for h in history)} if share_merge else {}),
         "message": " ".join(out.message), "seconds": time.perf_counter() - t0,
         "nfev": sum(h["nfev"] for h in history), "ngev": sum(h["ngev"] for h in history),
         "history": history,
@@ -747,7 +769,7 @@ def staged_basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops
                          radius: int | None = None, intensify=None,
                          polish_gap: float = 0.0, cutoff=None,
                          share: SharedIncumbent | None = None,
-                         library=()) -> DesignResult:
+                         library=(), share_merge: bool = False) -> DesignResult:
     """:func:`basin_hopping` in stages, one per weight of ``alpha = (α_1, ..., α_L)``.
 
     Stage ``s`` hops with ``α_s`` from the best minimum of the stages before it, with an
@@ -773,7 +795,8 @@ def staged_basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops
         return basin_hopping(problem, local, x0, hops=hops, alpha=alphas[0],
                              patience=patience, seed=seed, time_limit=time_limit,
                              radius=radius, intensify=intensify, polish_gap=polish_gap,
-                             cutoff=cutoff, share=share, library=library)
+                             cutoff=cutoff, share=share, library=library,
+                             share_merge=share_merge)
     t0 = time.perf_counter()
     base = tuple(np.atleast_1d(seed).tolist())
     best, history, x = None, [], np.asarray(x0, float)
@@ -787,7 +810,8 @@ def staged_basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops
         res = basin_hopping(problem, local, x, hops=n_hops, alpha=a, patience=patience,
                             seed=(*base, s), time_limit=left, radius=radius,
                             intensify=intensify, polish_gap=polish_gap, cutoff=cutoff,
-                            share=share, library=library if s == 0 else ())
+                            share=share, library=library if s == 0 else (),
+                            share_merge=share_merge)
         f_before = best.objective if best is not None else np.inf
         n_done += res.extras["hopping"]["hops"]
         n_accepted += res.extras["hopping"]["accepted"]

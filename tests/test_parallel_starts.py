@@ -393,7 +393,7 @@ def test_hop_share_in_workers_design_pursuer_and_the_cli(capsys):
         kw = {"starts": 2, "workers": 2, "hops": 2, **bad}
         with pytest.raises(mt.InvalidOptionError, match="hop_share shares the incumbent"):
             design_pursuer(PROB4, method="sqp", qp_solver="daqp", hop_share=True, **kw)
-    with pytest.raises(mt.InvalidOptionError, match="hop_share must be True or False"):
+    with pytest.raises(mt.InvalidOptionError, match="hop_share must be True, False or 'merge'"):
         design_pursuer(PROB4, method="sqp", qp_solver="daqp", starts=2, workers=2, hops=2,
                        hop_share="yes")
     assert main(["design", "--graph", "grid:3x3", "--method", "sqp", "--qp-solver", "daqp",

@@ -172,3 +172,52 @@ def test_the_bench_plan_takes_a_relink_share_and_labels_it():
     got = run_hopping((4,), n_runs=1, budget={4: 3.0}, progress=False,
                       plan=_plan("sqp&0.25/daqp*2:0.3"))
     assert got[0]["status"] == "ok" and got[0]["method"] == "sqp&0.25" and got[0]["feasible"]
+    lower, tried = map(int, got[0]["relinked"].split("/"))
+    assert 0 <= lower <= tried
+    sizes = [int(v) for v in got[0]["relink_patches"].split("|") if v]
+    assert len(sizes) == tried and all(1 <= v <= 16 for v in sizes)
+
+
+def test_a_merged_adoption_relinks_the_incumbent_into_the_shared_minimum():
+    """``share_merge``: the hop that adopts the store's lower minimum (17.366) records
+    ``merged`` (the transplants from the run's own incumbent, 17.900, that lowered it),
+    the result is no higher than the store's, and what the store holds is the result."""
+    import threading
+
+    from solvers.hopping import SharedIncumbent, basin_hopping
+
+    lo = _minimum(1)
+    share = SharedIncumbent({}, threading.Lock())
+    assert share.offer(lo.objective, PROB.from_matrix(lo.P))
+
+    def local(x, limit, **cut):
+        return design_pursuer(PROB, method="sqp", qp_solver="daqp", x0=x)
+
+    res = basin_hopping(PROB, local, PROB.random_feasible(0), hops=1, alpha=0.5, seed=0,
+                        share=share, share_merge=True)
+    hist = res.extras["hopping"]["history"]
+    assert hist[0]["objective"] == pytest.approx(17.900367, rel=1e-6)
+    assert hist[1].get("adopted") and isinstance(hist[1]["merged"], int)
+    assert res.extras["hopping"]["merged"] == hist[1]["merged"]
+    assert res.objective <= lo.objective * (1 + 1e-12)
+    assert share.objective() == pytest.approx(res.objective, rel=1e-12)
+    plain = basin_hopping(PROB, local, PROB.random_feasible(0), hops=1, alpha=0.5, seed=0,
+                          share=SharedIncumbent({}, threading.Lock()))
+    assert "merged" not in plain.extras["hopping"]
+
+
+def test_hop_share_merge_in_the_api_cli_and_plan():
+    from bench.hopping import _label, _plan, _share
+
+    res = design_pursuer(PROB, method="sqp", qp_solver="daqp", starts=2, workers=2, hops=4,
+                         hop_alpha=0.5, hop_share="merge", seed=1)
+    assert res.verification.feasible
+    assert all(isinstance(s["merged"], int) for s in res.extras["starts"])
+    assert main(["design", "--graph", "grid:3x3", "--method", "sqp", "--qp-solver", "daqp",
+                 "--starts", "2", "--workers", "2", "--hops", "2", "--hop-share",
+                 "merge"]) == 0
+    assert _plan("sqp/daqp*2/merge:0.5")[0][8] == "merge"
+    assert _share("merge") == "merge" and _share("True") is True and _share("") is False
+    s = {"method": "sqp", "qp_solver": "daqp", "alpha": 0.5, "radius": None, "workers": 2,
+         "share": "merge"}
+    assert "an adopted chain relinked with the run's own" in _label(s)
