@@ -274,7 +274,10 @@ def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str 
         hop cutoff, if any, cuts these solves too).  The starts get ``(1 - f)`` of the
         budget; without a ``time_limit`` the relinking has none.  Record
         ``extras["relink"]`` (with ``began``, seconds after the call began).  ``0``
-        (default): none.
+        (default): none.  Measured in the README's ten-minute 20 x 20 search with
+        ``f = 0.1`` (``bench/results/annuli_20x20/relink/hopping.md``, 2 replicates): no
+        gain — the two runs' ends rarely share a direction field, and the reserve costs
+        the last hops.
 
     Returns
     -------
