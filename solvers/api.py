@@ -250,9 +250,9 @@ def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str 
         it, then relinks its own incumbent's patches into that minimum
         (:func:`solvers.relink.relink`), so that the states it found elsewhere are kept
         (``extras["starts"][i]["merged"]``: the transplants that lowered it).  Measured in
-        the README's ten-minute 20 x 20 search (``bench/results/annuli_20x20/merge/``, 4
+        the README's ten-minute 20 x 20 search (``bench/results/annuli_20x20/merge/``, 6
         replicates): every call ends in the deepest funnel and one reaches the best known
-        (ERT 2345.7 s); median 477.3627 against 477.3645 without sharing.
+        (ERT 3547.5 s); median 477.3578 against 477.3621 without sharing.
 
     patterns : str, optional
         A library of structured starts (:func:`solvers.patterns.pattern_starts`;
