@@ -134,7 +134,11 @@ on down the floor to 477.358775, 7.8e-6 above the best known
 the floor of the deepest 20 x 20 funnel share one direction field and differ in a few
 patches, over which the objective is additive (``bench/results/floor_20x20/relink/``); the
 last share ``f`` of a call's budget moves the patches of the other runs' ends into the best
-one, each solved from there.
+one, each solved from there (ten-minute 20 x 20 calls: no gain, the ends rarely share a
+field, ``bench/results/annuli_20x20/relink/``).  With sharing, ``share_merge``
+(``hop_share="merge"``) relinks a run's own incumbent into every shared minimum it adopts:
+in six ten-minute 20 x 20 calls every one ends in the deepest funnel and one reaches the
+best known minimum (``bench/results/annuli_20x20/merge/``).
 
 *Stages* (``alpha = (α_1, ..., α_L)``, :func:`staged_basin_hopping`) run basin hopping
 with ``α_1``, then with ``α_2`` from the best minimum found, and so on, the budget split
@@ -183,6 +187,7 @@ import scipy.optimize as so
 
 from meetingtime import InvalidOptionError, PursuerProblem
 
+from .relink import relink
 from .result import DesignResult, restore_feasibility
 
 __all__ = ["IMPROVE_RTOL", "BallPerturbation", "ChainPerturbation", "LibraryMoves",
@@ -643,8 +648,6 @@ def basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops: int,
         ok = verified(res)
         merged = None
         if ok and share_merge and shared is not None and best and verified(best[0]):
-            from .relink import relink
-
             res = relink(problem, local, res, [best[0]], time_limit=left(),
                          cutoff=check_cutoff(outer_cut) if outer_cut else None)
             merged = res.extras["relink"]["accepted"]
