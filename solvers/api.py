@@ -506,7 +506,7 @@ def _better(res: DesignResult, best: DesignResult | None, best_ok: bool) -> tupl
 
 
 def _run_starts(problem, mod, pts, kw, time_limit, t0, hopping,
-                portfolio=None) -> DesignResult:
+                portfolio=None) -> tuple[DesignResult, list[DesignResult]]:
     best, best_ok, summaries, results = None, False, [], []
     for i, (label, x) in enumerate(pts):
         left = None if time_limit is None else time_limit - (time.perf_counter() - t0)
@@ -555,7 +555,7 @@ def _context():
 
 
 def _run_parallel(problem, mod, pts, kw, time_limit, hopping, workers: int,
-                  blas_threads, portfolio=None) -> DesignResult:
+                  blas_threads, portfolio=None) -> tuple[DesignResult, list[DesignResult]]:
     """The starts in ``workers`` processes (:func:`design_pursuer`, ``workers``):
     ``(the best verified result, every result)``."""
     wall0 = time.time()
@@ -574,7 +574,7 @@ def _run_parallel(problem, mod, pts, kw, time_limit, hopping, workers: int,
 
 
 def _pool_starts(mod, pts, kw, hopping, workers, blas_threads, portfolio, spec, deadline,
-                 wall0) -> DesignResult:
+                 wall0) -> tuple[DesignResult, list[DesignResult]]:
     """The starts of :func:`_run_parallel` in a process pool: ``(the best verified result,
     every result)``."""
     with ProcessPoolExecutor(max_workers=min(workers, len(pts)), mp_context=_context(),

@@ -8,7 +8,7 @@ and they differ from one another in a few *patches* only — groups of adjacent 
 rows differ (the small sideways weights of a lane) while every other row agrees to
 rounding.  The objective is close to additive over the patches: moving each patch of one
 minimum into another changes ``F`` by about its share of their difference
-(``bench/results/floor_20x20/relink.md``).  So the best of two minima is not their best
+(``bench/results/floor_20x20/relink/relink.md``).  So the best of two minima is not their best
 combination: each patch may be better in the worse one.
 
 :func:`relink` takes the better chain ``A`` and, for each patch ``S`` where another chain
