@@ -227,7 +227,8 @@ def _cutoff(value) -> tuple | None:
     """A configuration's cutoff (``hop_cutoff``): ``None`` (or an empty CSV cell: older
     CSVs have none), or ``(δ, κ)`` (``(δ, κ, "polish")``: the polishes' solves only) from
     a tuple or a cell ``"0.01/0.001"`` (``"0/0.001/polish"``; tiers
-    ``"1e-4/1e-3;1e-5/1e-5"``; or the tuple written out, ``"(0.01, 0.001)"``,
+    ``"1e-4/1e-3;1e-5/1e-5"``; a trend tier ``"0/inf/5"``; or the tuple written out,
+    ``"(0.01, 0.001)"``,
     ``"((0.0001, 0.001), (1e-05, 1e-05))"``, as the CSVs hold it)."""
     from solvers.hopping import check_cutoff, parse_cutoff
 
@@ -237,8 +238,8 @@ def _cutoff(value) -> tuple | None:
         text = value.strip()
         if not text.startswith("("):
             return parse_cutoff(text, "/")
-        try:
-            return check_cutoff(ast.literal_eval(text))
+        try:  # (a trend tier's kappa may be inf, which is no literal: 1e999 reads as inf)
+            return check_cutoff(ast.literal_eval(text.replace("inf", "1e999")))
         except (ValueError, SyntaxError, TypeError):
             raise InvalidOptionError(f"not a cutoff: {value!r}") from None
     return check_cutoff(value)
@@ -413,6 +414,16 @@ def summarise(rows: list[dict], best: dict | None = None) -> tuple[dict, list[di
     return fstar, out
 
 
+def _tier_text(tier: tuple) -> str:
+    """A cutoff tier in words (``_globalisation``)."""
+    d, kappa, *trend = tier
+    at = "" if kappa == math.inf else f"at KKT <= {kappa:g} "
+    if trend:
+        return (f"{at}where F less {trend[0]:g} x its largest decrease in the last 3 "
+                f"iterations stays above (1 + {d:g}) x")
+    return f"{at}above (1 + {d:g}) x"
+
+
 def _globalisation(alpha, radius: int | None = None, intensify=None,
                    polish_gap: float = 0.0, cutoff=None) -> str:
     alpha = _alpha(alpha)
@@ -421,7 +432,7 @@ def _globalisation(alpha, radius: int | None = None, intensify=None,
 
         tiers, scope = cutoff_tiers(_cutoff(cutoff))
         which = "the polishes' solves" if scope == "polish" else "solves"
-        at = ", ".join(f"at KKT <= {kappa:g} above (1 + {d:g}) x" for d, kappa in tiers)
+        at = ", ".join(_tier_text(t) for t in tiers)
         return (f"{_globalisation(alpha, radius, intensify, polish_gap)}, {which} cut {at} "
                 f"the incumbent")
     if intensify is not None:

@@ -219,25 +219,55 @@ class _Subspace:
         return res
 
 
-def check_cutoff(cutoff) -> tuple[tuple[float, float], ...]:
-    """``cutoff`` of :func:`solve` as a tuple of tiers ``(F_max, κ)``; ``()`` (never) for
-    ``None``.  ``cutoff`` is one pair ``(F_max, κ)`` or a sequence of pairs.  Raise
-    :class:`meetingtime.InvalidOptionError` unless every ``F_max`` is a number (``inf``
-    allowed) and every ``κ`` a finite number ``> 0``."""
+TREND_WINDOW = 3  # a trend tier's decrease: the largest of the last this many iterations
+TREND_START = 4   # ... and only after this many iterations
+
+
+def check_cutoff(cutoff) -> tuple[tuple[float, ...], ...]:
+    """``cutoff`` of :func:`solve` as a tuple of tiers; ``()`` (never) for ``None``.
+
+    A tier is ``(F_max, κ)`` or a *trend tier* ``(F_max, κ, c)``; ``cutoff`` is one tier
+    or a sequence of them.  Raise :class:`meetingtime.InvalidOptionError` unless every
+    ``F_max`` is a number (``inf`` allowed), every ``κ > 0`` (finite unless ``c > 0``) and
+    every ``c >= 0`` finite; a trend tier with ``c = 0`` is written as the pair."""
     if cutoff is None:
         return ()
     try:
-        pairs = [cutoff] if np.ndim(cutoff) == 1 else list(cutoff)
-        tiers = tuple((float(f_max), float(kappa)) for f_max, kappa in pairs)
-        ok = bool(tiers) and all(not np.isnan(f) and np.isfinite(k) and k > 0
-                                 for f, k in tiers)
+        tiers = [cutoff] if all(np.ndim(v) == 0 for v in cutoff) else list(cutoff)
+        tiers = tuple(tuple(float(v) for v in t) for t in tiers)
+        ok = bool(tiers) and all(len(t) in (2, 3) and (len(t) == 2 or t[2] >= 0)
+                                 for t in tiers)
+        tiers = tuple(t if len(t) == 2 or t[2] > 0 else t[:2] for t in tiers) if ok else ()
+        ok = ok and all(not np.isnan(t[0]) and t[1] > 0
+                        and (np.isfinite(t[1]) or len(t) == 3)
+                        and (len(t) == 2 or np.isfinite(t[2])) for t in tiers)
     except (TypeError, ValueError):
         ok = False
     if not ok:
-        raise InvalidOptionError(f"cutoff must be (F_max, kappa), or a sequence of such "
-                                 f"pairs, with a number F_max and a finite kappa > 0, "
+        raise InvalidOptionError(f"cutoff must be (F_max, kappa) or (F_max, kappa, c), or a "
+                                 f"sequence of such tiers, with a number F_max, kappa > 0 "
+                                 f"(finite unless c > 0) and a finite c >= 0, "
                                  f"not {cutoff!r}")
     return tiers
+
+
+def _cut(tiers, f: float, kkt: float, trail: list[float]) -> bool:
+    """Whether a tier of :func:`check_cutoff` stops the iterate ``f`` with KKT residual
+    ``kkt``; ``trail``: the objective at the start of every iteration so far (this one's
+    last).  A trend tier ``(F_max, κ, c)`` extrapolates: ``f - c Δ > F_max`` with ``Δ`` the
+    largest decrease of the last :data:`TREND_WINDOW` iterations (after
+    :data:`TREND_START`), i.e. even a decrease that goes on at least as fast as the
+    geometric ``Δ, qΔ, q²Δ, ...`` with ``q = c / (1 + c)`` stays above ``F_max``."""
+    for t in tiers:
+        f_max, kappa = t[0], t[1]
+        if len(t) == 3:
+            if len(trail) <= TREND_START:
+                continue
+            recent = np.diff(trail[-TREND_WINDOW - 1:])
+            f = f - t[2] * max(0.0, float(-recent.min()))
+        if kkt <= kappa and f > f_max:
+            return True
+    return False
 
 
 def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
@@ -341,7 +371,13 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
         within 5.4e-5 of the minimum it reaches (median; 1.9 % at worst, 0.82 % for the
         starts that end within 1 % of the best known).  A run whose minimum cannot beat
         ``F_max`` is cut before that end game.  Basin hopping sets it from the incumbent
-        (``solvers.hopping``, ``cutoff``).
+        (``solvers.hopping``, ``cutoff``).  A *trend tier* ``(F_max, κ, c)`` (``κ = inf``
+        allowed) stops at the first iterate after the fourth whose objective less ``c``
+        times the largest decrease of the last three iterations is above ``F_max``
+        (:func:`_cut`): it extrapolates the decrease instead of trusting the residual.
+        The residual is a poor guide at 20 x 20: of ball hops from floor chains, solved
+        to the end with the exact residual recorded (an ad hoc check), improvements of
+        up to 1.2e-5 were still 1e-4 above their minimum at residual ``<= 1e-3``.
     hessian_time_limit : float, optional
         Seconds one exact Hessian may take (with ``time_limit``, the time left at most);
         where its ``m`` solves would take longer (estimated from the first few,
@@ -466,6 +502,7 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
     bound_mult = None
     it, t_iter, last_iter = 0, timer.elapsed(), 0.0
     zeros = np.zeros(A.shape[0])
+    trail: list[float] = []  # the objective at the start of every iteration (trend tiers)
     for it in range(1, max_iter + 1):
         now = timer.elapsed()
         if it > 1:
@@ -483,7 +520,8 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
         if kkt <= tol:
             status = "converged"
             break
-        if any(kkt <= kappa and f > f_max for f_max, kappa in tiers):
+        trail.append(f)
+        if tiers and _cut(tiers, f, kkt, trail):
             status = "cutoff"  # (its minimum is, most likely, above f_max)
             break
         if time_limit is not None and timer.elapsed() + last_iter > time_limit:

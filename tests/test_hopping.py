@@ -639,6 +639,86 @@ def test_sqp_cutoff_tiers_cut_at_the_first_iterate_any_tier_cuts():
         sqp.solve(prob, x0, qp_solver="daqp", cutoff=((below, 1e-2), (below, 0.0)))
 
 
+def test_a_trend_tier_extrapolates_the_last_decreases_by_hand():
+    """``(F_max, κ, c)`` cuts where ``f - c Δ > F_max`` (and the residual is ``<= κ``),
+    ``Δ`` the largest decrease of the last three iterations, and only after four."""
+    from solvers.sqp import _cut
+
+    halving = [16.0, 8.0, 4.0, 2.0, 1.0]  # Δ = 4: f - 1 Δ = -3
+    assert _cut(((-4.0, np.inf, 1.0),), 1.0, 1.0, halving)
+    assert not _cut(((-2.0, np.inf, 1.0),), 1.0, 1.0, halving)
+    assert _cut(((-0.5, np.inf, 0.25),), 1.0, 1.0, halving)  # 1 - 0.25 * 4 = 0
+    assert not _cut(((-4.0, 1e-3, 1.0),), 1.0, 1.0, halving)  # residual 1 > κ
+    assert not _cut(((-4.0, np.inf, 1.0),), 2.0, 1.0, halving[:4])  # three iterations only
+    assert _cut(((0.5, 2.0),), 1.0, 1.0, halving[:2])  # a plain tier: f > F_max, kkt <= κ
+    stalled = [16.0, 8.0, 4.0, 4.0, 4.0]  # two rejected steps: Δ is still 4
+    assert not _cut(((3.0, np.inf, 1.0),), 4.0, 1.0, stalled)
+    assert _cut(((3.0, np.inf, 1.0),), 4.0, 1.0, [*stalled, 4.0])  # no decrease left
+
+
+def test_sqp_trend_tier_cuts_where_the_uncut_runs_trajectory_says():
+    """The iteration a trend tier stops SQP at is the one the uncut run's objectives give
+    by the rule of :func:`solvers.sqp._cut`, computed here independently; ``F_max = -inf``
+    cuts right after the fourth iteration and ``F_max = inf`` never."""
+    from solvers.result import restore_feasibility
+
+    prob = problem("grid:5x5")
+    x0 = prob.random_feasible(3)
+    seen: list[float] = []
+    full = sqp.solve(prob, x0, qp_solver="daqp", tol=1e-8,
+                     callback=lambda x, f: seen.append(f))
+    trail = [prob.objective(restore_feasibility(prob, x0)), *seen]
+    c, F_max = 2.0, full.objective * (1 - 1e-3)  # below the minimum: cut in its end game
+    expect = next(it for it in range(5, len(trail) + 1)
+                  if trail[it - 1] - c * max(trail[k - 1] - trail[k]
+                                             for k in range(it - 3, it)) > F_max)
+    cut = sqp.solve(prob, x0, qp_solver="daqp", tol=1e-8, cutoff=(F_max, np.inf, c))
+    assert cut.status == "cutoff" and not cut.success
+    assert cut.iterations == expect < full.iterations
+    assert cut.claimed_objective == pytest.approx(trail[expect - 1], rel=1e-12)
+    early = sqp.solve(prob, x0, qp_solver="daqp", tol=1e-8, cutoff=(-np.inf, np.inf, c))
+    assert (early.status, early.iterations) == ("cutoff", 5)
+    never = sqp.solve(prob, x0, qp_solver="daqp", tol=1e-8, cutoff=(np.inf, np.inf, c))
+    assert never.status == "converged" and never.iterations == full.iterations
+    for bad in ((F_max, np.inf, -1.0), (F_max, np.inf, 0.0), (F_max, 1e-3, np.nan)):
+        with pytest.raises(mt.InvalidOptionError, match="cutoff"):
+            sqp.solve(prob, x0, qp_solver="daqp", cutoff=bad)
+
+
+def test_hop_trend_tiers_are_read_written_and_passed_to_the_solves(tmp_path):
+    """A hop cutoff with a trend tier ``(δ, κ, c)``: normalised (``c = 0`` is the pair),
+    written ``"0/inf/5"`` and read back (also from the CSV, where ``κ = inf`` is no Python
+    literal), and every solve after the first gets ``((1 + δ) F_inc, κ, c)``."""
+    from bench.hopping import load_rows, write_report
+    from solvers.hopping import check_cutoff, format_cutoff, parse_cutoff
+
+    tiers = check_cutoff(((1e-4, 1e-3), (0, np.inf, 5)))
+    assert tiers == ((1e-4, 1e-3), (0.0, np.inf, 5.0))
+    assert check_cutoff((0, 1e-3, 0)) == (0.0, 1e-3)
+    assert format_cutoff(tiers, "/") == "0.0001/0.001;0/inf/5"
+    assert parse_cutoff("0.0001/0.001;0/inf/5", "/") == tiers
+    assert parse_cutoff("0,inf,5,polish") == (0.0, np.inf, 5.0, "polish")
+    for bad in ((0, np.inf), (0, 1e-3, -1), (0, np.inf, 0), (0, 1e-3, np.inf)):
+        with pytest.raises(mt.InvalidOptionError, match="cutoff"):
+            check_cutoff(bad)
+    row = {"grid": "g", "method": "sqp", "qp_solver": "daqp", "alpha": 1.0, "index": 0,
+           "status": "ok", "feasible": True, "objective": 10.0, "seconds": 10.0, "hops": 3,
+           "radius": None, "intensify": None, "trajectory": "2.0:10.0", "cut": 2}
+    write_report([{**row, "cutoff": tiers}, {**row, "index": 1, "cutoff": "0/inf/5"}],
+                 tmp_path, n_runs=2, workers=1)
+    got = [r["cutoff"] for r in load_rows(tmp_path / "hopping.csv")]
+    assert got == [tiers, (0.0, np.inf, 5.0)]
+    prob = PROB4
+    local, given = _scripted_local(prob, [(10.0, "converged"), (9.0, "converged"),
+                                          (12.0, "cutoff")])
+    basin_hopping(prob, local, prob.random_feasible(1), hops=2, alpha=1.0, seed=0,
+                  cutoff=tiers)
+    assert given[0] is None
+    for g, f_inc in zip(given[1:], (10.0, 9.0), strict=True):
+        assert g[0] == pytest.approx((f_inc * (1 + 1e-4), 1e-3))
+        assert g[1] == pytest.approx((f_inc, np.inf, 5.0))
+
+
 def test_hop_cutoff_tiers_are_normalised_written_and_read_back():
     """A tiered hop cutoff normalises (one tier is ``(δ, κ)``), is written with ``;``
     between its tiers and parsed back to the same value; a malformed one raises."""
