@@ -33,6 +33,7 @@ F_inc (new best minima: ``chains/{k}x{k}_hop{s}.csv`` in ``--out``, named in the
 from __future__ import annotations
 
 import argparse
+import math
 import statistics
 import time
 from concurrent.futures import ThreadPoolExecutor
@@ -60,6 +61,8 @@ DELTAS = (0.005, 0.01, 0.02)
 KAPPAS_HOPS = (1e-2, 1e-3, 1e-4, 1e-5)  # (the levels and margins with --from-chain)
 DELTAS_HOPS = (1e-5, 1e-4, 1e-3)
 NEAR = 0.01  # "near-best" starts: ending within 1 % of F_inc
+RULES = ((1e-4, 1e-3), (1e-5, 1e-5)), (0.0, math.inf, 5.0)  # --rules (with --from-chain)
+IMPROVED = 1e-6  # an improvement ends below F_inc by more than this (relative)
 CSV_KEYS = ["grid", "part", "index", "status", "objective", "kkt", "feasible", "seconds",
             "iterations", "trajectory", "chain", "wall_seconds", "error"]
 
@@ -241,11 +244,14 @@ def run_cutoff(sides=(6, 8, 10), n_starts: int = 40, workers: int = 1,
 
 
 def _header(n_starts: int, hops: dict | None) -> str:
+    from solvers.hopping import format_radius
+
     if hops is None:
         return ("SQP (daqp) to KKT tolerance 1e-8 (1e-6 from 20 x 20 up) from "
                 f"`problem.random_feasible(s)`, s < {n_starts}")
+    radius = format_radius(hops["radius"])
     return (f"{hops['method']} ({hops['qp_solver']}) to KKT tolerance 1e-8 (1e-6 from 20 x 20 "
-            f"up), one BLAS thread, from the ball hops (radius {hops['radius']}, α = "
+            f"up), one BLAS thread, from the ball hops (radius {radius}, α = "
             f"{hops['alpha']:g}) of `{hops['chain']}` with the draws of `default_rng(s)`, "
             f"s < {n_starts} (F_inc: the chain's objective, {hops['objective']:.10f}, or "
             "the lowest minimum below it)")
@@ -284,6 +290,8 @@ def write_report(rows: list[dict], out: Path, n_starts: int, workers: int,
                  f"{s['mean_seconds']:.2f} | {s['kappa']:g} | {100 * s['share']:.0f} % | "
                  f"{s['gap_median']:.1e} | {s['gap_worst']:.1e} | {s['gap_near']:.1e} | "
                  f"{cells} |")
+    if hops and hops.get("rules"):
+        L += _rules_table(rows, hops)
     lower = [r for r in rows if r.get("chain")]
     if lower:
         L += ["", "Hops that end lower than the chain they hop from (their end chains, "
@@ -292,6 +300,31 @@ def write_report(rows: list[dict], out: Path, n_starts: int, workers: int,
         L += [f"| {r['grid']} | {r['index']} | {r['objective']:.10f} | {r['kkt']:.1e} | "
               f"`chains/{r['chain']}` |" for r in lower]
     (out / "cutoff.md").write_text("\n".join(L) + "\n")
+
+
+def _rules_table(rows: list[dict], hops: dict) -> list[str]:
+    from solvers.hopping import format_cutoff
+
+    L = []
+    for grid in dict.fromkeys(r["grid"] for r in rows):
+        ok = [r for r in rows if r["grid"] == grid and r["status"] == "ok" and r["feasible"]]
+        if not ok:
+            continue
+        f_inc = hops["objective"]
+        L += ["", f"Hop cutoffs replayed on these {len(ok)} solves ({grid}, F_inc = the "
+              f"chain's {f_inc:.10f}; `solvers.sqp.cutoff_stops` on the recorded iterates, "
+              "`bench.cutoff.replay`): an *improvement* ends below F_inc by more than "
+              f"{IMPROVED:g} (relative); `lost` lists the ends of the improvements a rule "
+              "cuts (relative to F_inc), `saved` the share of all the solves' time after "
+              "their cut.", "",
+              "| hop cutoff | solves cut | improvements kept | lost | saved |",
+              "|---|---:|---:|---|---:|"]
+        for s in replay_rules(ok, f_inc, hops["rules"]):
+            lost = ", ".join(f"{(f - f_inc) / f_inc:.1e}" for f in s["lost"]) or "none"
+            L.append(f"| `{format_cutoff(s['rule'], '/')}` | {s['cut']} | "
+                     f"{s['kept']} of {s['improvements']} | {lost} | "
+                     f"{100 * s['saved']:.0f} % |")
+    return L
 
 
 def load_rows(path) -> list[dict]:
@@ -303,7 +336,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--from-chain", type=Path, default=None,
                    help="starts: ball hops from this chain (P_p of a k x k grid, .csv or .npy) "
                         "instead of random chains; the grid is the chain's")
-    p.add_argument("--hop-radius", type=int, default=4, help="with --from-chain")
+    p.add_argument("--hop-radius", type=_radius_arg, default=4,
+                   help="with --from-chain: a radius, or mixed radii '4|2' (each hop draws one)")
+    p.add_argument("--rules", type=_rules_arg, default=RULES,
+                   help="with --from-chain: hop cutoffs to replay on the recorded solves, "
+                        "space-separated, each as in a bench hopping plan (tiers 'd/k;d/k', "
+                        "trend tiers 'd/k/c', e.g. '1e-4/1e-3;1e-5/1e-5 0/inf/5')")
     p.add_argument("--hop-alpha", type=float, default=0.02, help="with --from-chain")
     p.add_argument("--method", choices=("sqp", "sqp-lbfgs"), default="sqp-lbfgs",
                    help="with --from-chain (random starts: sqp)")
@@ -312,6 +350,71 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--save-lower", action="store_true",
                    help="with --from-chain: write the end chains of the hops that end lower "
                         "than the chain (chains/ in --out)")
+
+
+def _radius_arg(text: str):
+    """``--hop-radius``: ``4`` or mixed radii ``4|2`` (:func:`solvers.hopping.check_radius`)."""
+    from solvers.hopping import check_radius
+
+    try:
+        radii = [int(v) for v in text.split("|")]
+        return check_radius(radii[0] if len(radii) == 1 else tuple(radii))
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(f"--hop-radius: a radius >= 0 or radii '4|2', not "
+                                         f"{text!r} ({exc})") from None
+
+
+def _rules_arg(text: str) -> tuple:
+    """``--rules``: hop cutoffs in the plan's form, separated by spaces."""
+    from solvers.hopping import parse_cutoff
+
+    try:
+        rules = tuple(parse_cutoff(t, "/") for t in text.split())
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(f"--rules: {exc}") from None
+    if not rules or any(isinstance(r[-1], str) for r in rules):
+        raise argparse.ArgumentTypeError("--rules: give hop cutoffs such as '0/1e-3' or "
+                                         "'1e-4/1e-3;0/inf/5' (no 'polish' scope)")
+    return rules
+
+
+def replay(row: dict, f_inc: float, rule) -> float | None:
+    """Seconds at which the hop cutoff ``rule`` (:func:`solvers.hopping.check_cutoff`)
+    with incumbent ``f_inc`` would have stopped the row's solve, or None: the SQP's own
+    test (:func:`solvers.sqp.cutoff_stops`) applied to the recorded iterates as the solve
+    met them — at the start of step ``j`` the objective and residual of the iterate
+    after step ``j - 1`` (the start's are not recorded: its residual is far above any
+    ``κ`` of a hop, and no trend tier acts before the fifth step)."""
+    from solvers.hopping import cutoff_thresholds, cutoff_tiers
+    from solvers.sqp import check_cutoff as sqp_tiers
+    from solvers.sqp import cutoff_stops
+
+    tiers = sqp_tiers(cutoff_thresholds(cutoff_tiers(rule)[0], f_inc))
+    traj = trajectory(row)
+    trail = [math.nan]  # (the start's objective: never inside a trend tier's window)
+    for t, f, r in traj[:-1]:  # (the last iterate ends the solve: nothing left to cut)
+        trail.append(f)
+        if cutoff_stops(tiers, f, r, trail):
+            return t
+    return None
+
+
+def replay_rules(rows: list[dict], f_inc: float, rules, improve: float = IMPROVED
+                 ) -> list[dict]:
+    """Per hop cutoff in ``rules``: the solves it cuts, the *improvements* (solves ending
+    below ``f_inc`` by more than ``improve``, relative) it keeps and the ends of those it
+    cuts, and the share of the solves' time it saves."""
+    total = sum(r["seconds"] for r in rows)
+    better = [r for r in rows if r["objective"] < f_inc * (1 - improve)]
+    out = []
+    for rule in rules:
+        cuts = [(r, replay(r, f_inc, rule)) for r in rows]
+        lost = [r["objective"] for r, c in cuts if c is not None and r in better]
+        out.append({"rule": rule, "cut": sum(c is not None for _, c in cuts),
+                    "improvements": len(better), "kept": len(better) - len(lost),
+                    "lost": sorted(lost),
+                    "saved": sum(r["seconds"] - c for r, c in cuts if c is not None) / total})
+    return out
 
 
 def _hops(args) -> dict | None:
@@ -342,6 +445,7 @@ def _hops(args) -> dict | None:
                                  f"of the {k} x {k} grid vs the RW evader")
     args.sides = (k,)
     return {"chain": str(args.from_chain), "radius": args.hop_radius,
+            "rules": getattr(args, "rules", RULES),
             "alpha": args.hop_alpha, "method": args.method, "qp_solver": args.qp_solver,
             "objective": float(res.objective),
             "save": str(args.out / "chains") if save_lower else None}

@@ -190,11 +190,27 @@ from meetingtime import InvalidOptionError, PursuerProblem
 from .relink import relink
 from .result import DesignResult, restore_feasibility
 
-__all__ = ["IMPROVE_RTOL", "BallPerturbation", "ChainPerturbation", "LibraryMoves",
-           "SharedIncumbent",
-           "alphas_of", "basin_hopping", "check_cutoff", "check_intensify", "check_options",
-           "check_radius", "cutoff_tiers", "format_cutoff", "format_radius", "parse_cutoff",
-           "parse_intensify", "polishes_of", "staged_basin_hopping"]
+__all__ = [
+    "IMPROVE_RTOL",
+    "BallPerturbation",
+    "ChainPerturbation",
+    "LibraryMoves",
+    "SharedIncumbent",
+    "alphas_of",
+    "basin_hopping",
+    "check_cutoff",
+    "check_intensify",
+    "check_options",
+    "check_radius",
+    "cutoff_thresholds",
+    "cutoff_tiers",
+    "format_cutoff",
+    "format_radius",
+    "parse_cutoff",
+    "parse_intensify",
+    "polishes_of",
+    "staged_basin_hopping",
+]
 
 IMPROVE_RTOL = 1e-9  # a hop's minimum replaces the incumbent only if lower by this (relative)
 CUTOFF_SCOPES = ("all", "polish")  # which local solves a cutoff cuts (``check_cutoff``)
@@ -500,7 +516,7 @@ def parse_cutoff(text: str, sep: str = ",") -> tuple:
     return check_cutoff((*tiers, *scope))
 
 
-def _thresholds(tiers, f_inc: float) -> tuple:
+def cutoff_thresholds(tiers, f_inc: float) -> tuple:
     """The SQP cutoff (:func:`solvers.sqp.solve`) of hop-cutoff ``tiers`` with the
     incumbent ``f_inc``: ``(F_max, κ)`` with ``F_max = (1 + δ) f_inc`` (``(F_max, κ, c)``
     for a trend tier), one per tier (a tuple of them for several)."""
@@ -648,7 +664,7 @@ def basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops: int,
         from_library = step.current if history else None
         # (a library chain is a restart, not a hop near the incumbent: never cut)
         cut = {} if outer_cut is None or not np.isfinite(f_inc) or from_library is not None \
-            else {"cutoff": _thresholds(outer_cut, f_inc)}
+            else {"cutoff": cutoff_thresholds(outer_cut, f_inc)}
         shared = adoptable(f_inc)
         if shared is not None:  # (a lower minimum than the incumbent: never cut)
             x, cut = shared, {}

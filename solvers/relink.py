@@ -125,7 +125,7 @@ def relink(problem: PursuerProblem, local, best: DesignResult, others, *,
         size, ``objective``, ``status``, ``accepted``, ``best``, ``seconds`` since the
         start).
     """
-    from .hopping import _thresholds, check_cutoff, cutoff_tiers
+    from .hopping import check_cutoff, cutoff_thresholds, cutoff_tiers
 
     tiers = cutoff_tiers(check_cutoff(cutoff))[0]
     t0 = time.perf_counter()
@@ -141,7 +141,7 @@ def relink(problem: PursuerProblem, local, best: DesignResult, others, *,
             if left() is not None and left() <= 0:
                 break
             x0 = transplant(problem, best.P, P_b, S)
-            cut = {"cutoff": _thresholds(tiers, best.objective)} if tiers else {}
+            cut = {"cutoff": cutoff_thresholds(tiers, best.objective)} if tiers else {}
             res = local(x0, left(), **cut)
             ok = _verified(res) and res.objective < best.objective * (1 - RELINK_RTOL)
             if ok:

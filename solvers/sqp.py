@@ -251,7 +251,7 @@ def check_cutoff(cutoff) -> tuple[tuple[float, ...], ...]:
     return tiers
 
 
-def _cut(tiers, f: float, kkt: float, trail: list[float]) -> bool:
+def cutoff_stops(tiers, f: float, kkt: float, trail: list[float]) -> bool:
     """Whether a tier of :func:`check_cutoff` stops the iterate ``f`` with KKT residual
     ``kkt``; ``trail``: the objective at the start of every iteration so far (this one's
     last).  A trend tier ``(F_max, κ, c)`` extrapolates: ``f - c Δ > F_max`` with ``Δ`` the
@@ -259,13 +259,13 @@ def _cut(tiers, f: float, kkt: float, trail: list[float]) -> bool:
     :data:`TREND_START`), i.e. even a decrease that goes on at least as fast as the
     geometric ``Δ, qΔ, q²Δ, ...`` with ``q = c / (1 + c)`` stays above ``F_max``."""
     for t in tiers:
-        f_max, kappa = t[0], t[1]
+        f_max, kappa, ahead = t[0], t[1], f  # ahead: f, less the decrease a trend expects
         if len(t) == 3:
             if len(trail) <= TREND_START:
                 continue
             recent = np.diff(trail[-TREND_WINDOW - 1:])
-            f = f - t[2] * max(0.0, float(-recent.min()))
-        if kkt <= kappa and f > f_max:
+            ahead = f - t[2] * max(0.0, float(-recent.min()))
+        if kkt <= kappa and ahead > f_max:
             return True
     return False
 
@@ -374,7 +374,7 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
         (``solvers.hopping``, ``cutoff``).  A *trend tier* ``(F_max, κ, c)`` (``κ = inf``
         allowed) stops at the first iterate after the fourth whose objective less ``c``
         times the largest decrease of the last three iterations is above ``F_max``
-        (:func:`_cut`): it extrapolates the decrease instead of trusting the residual.
+        (:func:`cutoff_stops`): it extrapolates the decrease instead of trusting the residual.
         The residual is a poor guide at 20 x 20: of ball hops from floor chains, solved
         to the end with the exact residual recorded (an ad hoc check), improvements of
         up to 1.2e-5 were still 1e-4 above their minimum at residual ``<= 1e-3``.
@@ -521,7 +521,7 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
             status = "converged"
             break
         trail.append(f)
-        if tiers and _cut(tiers, f, kkt, trail):
+        if tiers and cutoff_stops(tiers, f, kkt, trail):
             status = "cutoff"  # (its minimum is, most likely, above f_max)
             break
         if time_limit is not None and timer.elapsed() + last_iter > time_limit:

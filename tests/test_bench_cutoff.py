@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import itertools
 
+import numpy as np
 import pytest
 
 from bench import cutoff as bc
@@ -151,3 +152,57 @@ def test_save_lower_keeps_the_chains_of_the_hops_that_end_below_the_chain(tmp_pa
     with pytest.raises(mt.InvalidOptionError, match="from-chain"):
         bc._hops(bc.argparse.Namespace(from_chain=None, save_lower=True))
     assert main(["bench", "cutoff", "--save-lower", "--out", str(tmp_path)]) == 2
+
+
+def test_replayed_hop_cutoffs_by_hand():
+    """``replay``: the SQP's own cut test on the recorded iterates (the last one ends the
+    solve); ``replay_rules``: solves cut, improvements kept and lost, time saved."""
+    from solvers.hopping import check_cutoff
+
+    slow = row(2, 9.0, 6.0, [(1, 20, 1), (2, 16, 1), (3, 14, 1), (4, 13, 1), (5, 12.5, 1),
+                             (6, 9.0, 1e-9)])
+    assert bc.replay(ROWS[1], 10.5, check_cutoff((0, 1e-2))) == 1.0  # 11.33 at r = 1e-2
+    assert bc.replay(ROWS[0], 10.5, check_cutoff((0, 1e-2))) is None  # 10.04 < 10.5
+    assert bc.replay(ROWS[0], 10.5, check_cutoff((0, 1e-1))) == 0.5  # 12 at r = 5e-2
+    # trend: at 5 s the last three decreases were 2, 1, 0.5: 12.5 - 1 x 2 > 10, 12.5 - 2 x 2 not
+    assert bc.replay(slow, 10.0, check_cutoff((0, np.inf, 1))) == 5.0
+    assert bc.replay(slow, 10.0, check_cutoff((0, np.inf, 2))) is None
+    assert bc.replay(ROWS[1], 10.0, check_cutoff((0, np.inf, 1))) is None  # (4 iterates)
+    rules = (check_cutoff((0, 1e-2)), check_cutoff((0, 1e-1)))
+    a, b = bc.replay_rules([ROWS[0], ROWS[1]], 10.5, rules)
+    assert (a["cut"], a["improvements"], a["kept"], a["lost"]) == (1, 1, 1, [])
+    assert a["saved"] == pytest.approx(3 / 6)
+    assert (b["cut"], b["kept"], b["lost"]) == (2, 0, [10.0])
+    assert b["saved"] == pytest.approx((1.5 + 3) / 6)
+
+
+@pytest.mark.parametrize("rule", [(0.0, 1e-2), (0.0, np.inf, 2.0)])
+def test_replay_cuts_where_the_sqp_itself_cuts(rule):
+    """The oracle is the solver: SQP run again from the same start with the rule's
+    cutoff stops at the iterate (the same objective) where ``replay`` says."""
+    from solvers import sqp
+    from solvers.cli import build_problem
+    from solvers.hopping import check_cutoff, cutoff_thresholds, cutoff_tiers
+
+    rule = check_cutoff(rule)
+    rec = bc._job(5, 0, 1, 1)["starts"][0]  # (random start 0, SQP with daqp, 1e-8)
+    r = {**rec, "grid": "5x5", "status": "ok"}
+    f_inc = r["objective"] * (1 - 1e-3)  # below its minimum: cut somewhere
+    t = bc.replay(r, f_inc, rule)
+    assert t is not None
+    f_cut = next(f for s, f, _ in bc.trajectory(r) if s == t)
+    prob = build_problem("grid:5x5", "rw")
+    cut = sqp.solve(prob, prob.random_feasible(0), qp_solver="daqp", tol=1e-8,
+                    cutoff=cutoff_thresholds(cutoff_tiers(rule)[0], f_inc))
+    assert cut.status == "cutoff"
+    assert cut.claimed_objective == pytest.approx(f_cut, rel=1e-12)
+
+
+def test_the_rules_and_mixed_radii_arguments(tmp_path):
+    assert bc._rules_arg("1e-4/1e-3;1e-5/1e-5 0/inf/5") == (
+        ((1e-4, 1e-3), (1e-5, 1e-5)), (0.0, np.inf, 5.0))
+    assert bc._radius_arg("4|2") == (4, 2) and bc._radius_arg("3") == 3
+    for bad in (["--rules", "0/1e-3/polish"], ["--rules", "x"], ["--hop-radius", "a|2"]):
+        with pytest.raises(SystemExit) as exc:
+            main(["bench", "cutoff", *bad, "--out", str(tmp_path)])
+        assert exc.value.code == 2

@@ -642,23 +642,26 @@ def test_sqp_cutoff_tiers_cut_at_the_first_iterate_any_tier_cuts():
 def test_a_trend_tier_extrapolates_the_last_decreases_by_hand():
     """``(F_max, κ, c)`` cuts where ``f - c Δ > F_max`` (and the residual is ``<= κ``),
     ``Δ`` the largest decrease of the last three iterations, and only after four."""
-    from solvers.sqp import _cut
+    from solvers.sqp import cutoff_stops
 
     halving = [16.0, 8.0, 4.0, 2.0, 1.0]  # Δ = 4: f - 1 Δ = -3
-    assert _cut(((-4.0, np.inf, 1.0),), 1.0, 1.0, halving)
-    assert not _cut(((-2.0, np.inf, 1.0),), 1.0, 1.0, halving)
-    assert _cut(((-0.5, np.inf, 0.25),), 1.0, 1.0, halving)  # 1 - 0.25 * 4 = 0
-    assert not _cut(((-4.0, 1e-3, 1.0),), 1.0, 1.0, halving)  # residual 1 > κ
-    assert not _cut(((-4.0, np.inf, 1.0),), 2.0, 1.0, halving[:4])  # three iterations only
-    assert _cut(((0.5, 2.0),), 1.0, 1.0, halving[:2])  # a plain tier: f > F_max, kkt <= κ
+    assert cutoff_stops(((-4.0, np.inf, 1.0),), 1.0, 1.0, halving)
+    assert not cutoff_stops(((-2.0, np.inf, 1.0),), 1.0, 1.0, halving)
+    assert cutoff_stops(((-0.5, np.inf, 0.25),), 1.0, 1.0, halving)  # 1 - 0.25 * 4 = 0
+    assert not cutoff_stops(((-4.0, 1e-3, 1.0),), 1.0, 1.0, halving)  # residual 1 > κ
+    assert not cutoff_stops(((-4.0, np.inf, 1.0),), 2.0, 1.0, halving[:4])  # three iterations only
+    assert cutoff_stops(((0.5, 2.0),), 1.0, 1.0, halving[:2])  # a plain tier: f > F_max, kkt <= κ
+    # tiers are tested each on the iterate itself: a trend tier's extrapolation does not
+    # carry over to the next tier (f = 1 > 0.5 cuts by the plain tier after it)
+    assert cutoff_stops(((-2.0, np.inf, 1.0), (0.5, 2.0)), 1.0, 1.0, halving)
     stalled = [16.0, 8.0, 4.0, 4.0, 4.0]  # two rejected steps: Δ is still 4
-    assert not _cut(((3.0, np.inf, 1.0),), 4.0, 1.0, stalled)
-    assert _cut(((3.0, np.inf, 1.0),), 4.0, 1.0, [*stalled, 4.0])  # no decrease left
+    assert not cutoff_stops(((3.0, np.inf, 1.0),), 4.0, 1.0, stalled)
+    assert cutoff_stops(((3.0, np.inf, 1.0),), 4.0, 1.0, [*stalled, 4.0])  # no decrease left
 
 
 def test_sqp_trend_tier_cuts_where_the_uncut_runs_trajectory_says():
     """The iteration a trend tier stops SQP at is the one the uncut run's objectives give
-    by the rule of :func:`solvers.sqp._cut`, computed here independently; ``F_max = -inf``
+    by the rule of :func:`solvers.sqp.cutoff_stops`, computed here independently; ``F_max = -inf``
     cuts right after the fourth iteration and ``F_max = inf`` never."""
     from solvers.result import restore_feasibility
 
