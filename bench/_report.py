@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import os
 import platform
+import shlex
 import subprocess
 import sys
 from pathlib import Path
@@ -16,10 +17,11 @@ __all__ = ["add_report_arguments", "best_known_values", "budgets_by_side", "comm
 
 def invocation(name: str) -> str | None:
     """The command line of ``meetingtime bench NAME ...`` for a report's header (None when
-    called otherwise, e.g. from a test)."""
+    called otherwise, e.g. from a test), shell-quoted so that it can be pasted back
+    (``--plan 'a|b'``)."""
     if sys.argv[1:3] != ["bench", name]:
         return None
-    return f"meetingtime bench {name} " + " ".join(sys.argv[3:])
+    return f"meetingtime bench {name} " + shlex.join(sys.argv[3:])
 
 
 def missing_csv(name: str, *paths) -> bool:

@@ -28,6 +28,15 @@ that ends below F_inc by ``ε`` is cut by ``(δ, κ)`` when its gap at ``κ`` ex
 such solves.  ``--save-lower`` keeps the end chains of the hops that end lower than
 F_inc (new best minima: ``chains/{k}x{k}_hop{s}.csv`` in ``--out``, named in the row's
 ``chain``), so that a new best known can be checked (``meetingtime evaluate``) and reused.
+
+``--rules`` (with ``--from-chain``) names whole hop cutoffs, in a hopping plan's text
+(tiers ``1e-4/1e-3;1e-5/1e-5``, trend tiers ``0/inf/5``): each is replayed on the recorded
+iterates of every solve by the solver's own stopping test (:func:`replay`,
+:func:`solvers.sqp.cutoff_stops`), with F_inc the chain's objective.  The report's last
+table gives, per rule, the solves it cuts, the improvements (ends below F_inc by more
+than :data:`IMPROVED`) it keeps, the ends of those it loses and the time it saves: the
+same hops judged by every rule, which a run of the hopping (whose hops depend on its
+earlier cuts) cannot give.
 """
 
 from __future__ import annotations

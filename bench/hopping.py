@@ -48,7 +48,7 @@ from .design import tolerance
 from .isolate import forkserver_context
 from .kinds import warm_up
 
-__all__ = ["hit_time", "patterns_of", "relink_of", "run_hopping", "summarise"]
+__all__ = ["check_from_chain", "hit_time", "patterns_of", "relink_of", "run_hopping", "summarise"]
 
 # (method, qp_solver, hop weight alpha (a tuple: stages), ball radius or None: the whole
 # chain mixed, intensification (alpha, patience) or None)
@@ -64,7 +64,8 @@ RTOL, RTOL_MID, RTOL_LOOSE = 1e-6, 1e-3, 1e-2  # targets: F* within these (relat
 def _job(k: int, method: str, qp_solver: str, alpha, radius: int | None, intensify,
          n_runs: int, index: int, budget: float, polish_gap: float = 0.0,
          cutoff: tuple[float, float] | None = None, workers: int = 1,
-         save: str | None = None, share: bool = False) -> dict:
+         save: str | None = None, share: bool = False, chain: str | None = None) -> dict:
+    from meetingtime.cli import read_array
     from solvers import design_pursuer, starting_points
     from solvers.cli import build_problem
 
@@ -74,9 +75,13 @@ def _job(k: int, method: str, qp_solver: str, alpha, radius: int | None, intensi
     method, portfolio = portfolio_of(method)
     warm_up(method, **kw)
     prob = build_problem(f"grid:{k}x{k}", "rw")
-    # with a start library every replicate starts from it (replicates differ in their hop
-    # seeds); else replicate r from the r-th start of ``starting_points``
-    label, x0 = ("", None) if patterns else starting_points(prob, n_runs, seed=0)[index]
+    # with a start library (or ``chain``, --from-chain) every replicate starts from it
+    # (replicates differ in their hop seeds); else replicate r from the r-th start of
+    # ``starting_points``
+    if chain is not None:
+        label, x0 = f"chain:{Path(chain).name}", read_array(chain)
+    else:
+        label, x0 = ("", None) if patterns else starting_points(prob, n_runs, seed=0)[index]
     # workers > 1: that many independent runs at once, the first this replicate's serial run
     res = design_pursuer(prob, method=method, x0=x0, starts=workers, seed=index,
                          portfolio=portfolio, patterns=patterns,
@@ -307,11 +312,15 @@ def _key(r: dict) -> tuple:
 def run_hopping(sides=tuple(BUDGET), n_runs: int = 5, budget: dict | None = None,
                 workers: int = 1, progress: bool = True, checkpoint: Path | None = None,
                 plan=PLAN, done: list[dict] | None = None,
-                save_chains: Path | None = None) -> list[dict]:
+                save_chains: Path | None = None, from_chain: str | None = None
+                ) -> list[dict]:
     """One row per (grid, configuration, replicate); ``workers`` runs at a time.  Every row
     of ``done`` (an earlier run's, same starts and seeds) is kept, and not rerun.  With
     ``save_chains`` (a folder) each run's best verified chain is written there as CSV,
-    ``{grid}_{configuration hash}_{replicate}.csv``, named in the row's ``chain``."""
+    ``{grid}_{configuration hash}_{replicate}.csv``, named in the row's ``chain``.  With
+    ``from_chain`` (a chain's file, :func:`check_from_chain`) every run starts from that
+    chain (``design_pursuer(..., x0=P)``; with W workers the others from the first
+    ``starting_points``), replicate r with hop seed r."""
     budget = {**BUDGET, **(budget or {})}
     ctx = forkserver_context()
     jobs = [(k, *_conf(c), i) for k in sides for c in plan for i in range(n_runs)]
@@ -328,6 +337,7 @@ def run_hopping(sides=tuple(BUDGET), n_runs: int = 5, budget: dict | None = None
             tag = hashlib.sha1(repr(job[1:-1] if sh else job[1:-2]).encode()).hexdigest()[:8]
             save = str(Path(save_chains) / f"{k}x{k}_{tag}_{i}.csv")
         row = run_row(_job, k, m, q, a, rad, it, n_runs, i, budget[k], g, cut, w, save, sh,
+                      from_chain,
                       key={"grid": f"{k}x{k}", "method": m, "qp_solver": q, "alpha": a,
                            "radius": _radius_cell(rad),
                            "intensify": _intensify_cell(it), "polish_gap": g or "",
@@ -502,7 +512,11 @@ def write_report(rows: list[dict], out: Path, n_runs: int, workers: int,
          "replicate from the start library instead, `design_pursuer(..., patterns="
          "'annuli')`, `solvers.patterns`: run j of W starts from the library's chain j, the "
          "other chains are dealt out in turn as the runs' first restarts, never cut; the "
-         "replicates differ in their hop seeds r only). `hopping α` is "
+         "replicates differ in their hop seeds r only"
+         + ("; `--from-chain`: every replicate from the chain its rows' `start` names, "
+            "`design_pursuer(..., x0=P)`, the same for every configuration"
+            if any(str(r.get("start", "")).startswith("chain:") for r in rows) else "")
+         + "). `hopping α` is "
          "`design_pursuer(..., hops=10**6, "
          "hop_alpha=α, time_limit=budget)` (monotonic basin hopping, "
          "`solvers.hopping`); `restarts` is the same with α = 1 (each hop a new random "
@@ -713,7 +727,34 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="hopping.csv of an earlier run: its rows are kept, not rerun")
     p.add_argument("--save-chains", action="store_true",
                    help="write each run's best verified chain to OUT/chains/ (CSV)")
+    p.add_argument("--from-chain", type=Path, default=None,
+                   help="every run starts from this chain (P_p of the grid, .csv or .npy; "
+                        "one --sides, no '@patterns' in the plan): e.g. a walk on the floor "
+                        "of a funnel")
     add_report_arguments(p, "hopping")
+
+
+def check_from_chain(path, sides, plan) -> str:
+    """``--from-chain``: the path of a feasible pursuer of the one grid of ``sides`` vs the
+    RW evader; raise :class:`meetingtime.InvalidOptionError` otherwise, or if a plan's
+    method starts from a library (``@patterns``: it would ignore the chain)."""
+    from meetingtime.cli import read_array
+    from solvers.cli import build_problem
+
+    if len(sides) != 1:
+        raise InvalidOptionError(f"--from-chain: one grid side (--sides K), not {sides}")
+    k = sides[0]
+    P = read_array(path)  # (.csv or .npy; a clear error for a bad file)
+    if P.shape != (k * k, k * k):
+        raise InvalidOptionError(f"--from-chain: {path} is not a chain of the {k} x {k} "
+                                 f"grid (shape {P.shape})")
+    if not build_problem(f"grid:{k}x{k}", "rw").verify(P).feasible:
+        raise InvalidOptionError(f"--from-chain: {path} is not a feasible pursuer of the "
+                                 f"{k} x {k} grid vs the RW evader")
+    if any(patterns_of(c[0])[1] for c in plan):
+        raise InvalidOptionError("--from-chain: every run starts from the chain; a plan "
+                                 "method with '@patterns' would start from its library")
+    return str(path)
 
 
 def _run(args) -> int:
@@ -729,11 +770,14 @@ def _run(args) -> int:
             print(f"meetingtime bench hopping: error: no budget for side(s) {missing}; "
                   "give --budget", file=sys.stderr)
             return 2
+        chain = None if args.from_chain is None else \
+            check_from_chain(args.from_chain, sides, args.plan)
         args.out.mkdir(parents=True, exist_ok=True)
         rows = run_hopping(sides, args.runs, args.budget, args.workers, not args.quiet,
                            checkpoint=args.out / "hopping.partial.csv", plan=args.plan,
                            done=load_rows(args.merge) if args.merge else None,
-                           save_chains=args.out / "chains" if args.save_chains else None)
+                           save_chains=args.out / "chains" if args.save_chains else None,
+                           from_chain=chain)
     write_report(rows, args.out, args.runs, args.workers, command=cmd, best=args.best)
     print(f"report: {args.out / 'hopping.md'}")
     return 0

@@ -113,6 +113,15 @@ time.  In ten-minute 20 x 20 searches from the annuli library it shows no gain
 runs to their end the hops that return to the incumbent's own minimum, made 107 hops in its
 one replicate against 139.  Off by default.
 
+*Trend tiers* (``(δ, inf, c)``, plan text ``0/inf/10``; :func:`solvers.sqp.cutoff_stops`)
+judge the decrease instead of the residual: a solve is cut once its objective, less ``c``
+times its largest decrease over the last three iterations, is above ``F_inc (1 + δ)``.
+At the floor the residual a tier reads jumps by two orders between iterates while the
+objective is still 1e-5 above its end; replayed on the same 112 floor hops solved to their
+end (``bench/results/cutoff_trend_20x20/rules.md``, ``meetingtime bench cutoff --rules``),
+``((1e-4, 1e-3), (1e-5, 1e-5))`` keeps 6 of their 8 improvements, ``(0, inf, 10)`` all 8,
+for less time saved (17–44 % of the solves' time against 34–51 %).
+
 *The floor* (``bench/results/floor_20x20/``, 24 ball hops solved to their end from each
 chain): from the best known 20 x 20 chain of the time one hop of radius 4 ended 3.0e-6
 lower (477.356454; twenty minutes of hops from it then 477.355047, the best known), a solve

@@ -375,9 +375,10 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
         allowed) stops at the first iterate after the fourth whose objective less ``c``
         times the largest decrease of the last three iterations is above ``F_max``
         (:func:`cutoff_stops`): it extrapolates the decrease instead of trusting the residual.
-        The residual is a poor guide at 20 x 20: of ball hops from floor chains, solved
-        to the end with the exact residual recorded (an ad hoc check), improvements of
-        up to 1.2e-5 were still 1e-4 above their minimum at residual ``<= 1e-3``.
+        The residual is a poor guide at 20 x 20: replayed on 112 ball hops at the floor
+        solved to their end (``bench/results/cutoff_trend_20x20/rules.md``), the
+        tiers ``((1e-4, 1e-3), (1e-5, 1e-5))`` of the incumbent cut 2 of 8 improvements,
+        ``(0, inf, 10)`` none.
     hessian_time_limit : float, optional
         Seconds one exact Hessian may take (with ``time_limit``, the time left at most);
         where its ``m`` solves would take longer (estimated from the first few,

@@ -433,3 +433,20 @@ def test_every_committed_report_is_indexed_and_every_indexed_one_exists():
         folder = rel.split("/")[0] + "/"
         assert rel in named or (folder != rel + "/" and any(
             n.startswith(folder) for n in named)), f"{rel} is not in bench/results/README.md"
+
+
+def test_report_header_command_pastes_back(monkeypatch):
+    """The command a report names is shell-quoted: split again, it gives the same argv
+    (a plan with '|' or ';' would otherwise be a pipeline)."""
+    import shlex
+
+    from bench._report import invocation
+
+    argv = ["meetingtime", "bench", "hopping", "--plan", "a*2:0.02!1e-4/1e-3;0/inf/5:4|2",
+            "--budget", "20=600"]
+    monkeypatch.setattr(sys, "argv", argv)
+    line = invocation("hopping")
+    assert shlex.split(line) == ["meetingtime", *argv[1:]]
+    assert "'a*2:0.02!1e-4/1e-3;0/inf/5:4|2'" in line
+    monkeypatch.setattr(sys, "argv", ["pytest"])
+    assert invocation("hopping") is None

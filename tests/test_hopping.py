@@ -967,6 +967,46 @@ def test_bench_hopping_saves_each_runs_best_chain_and_it_verifies(tmp_path):
         assert check.objective == pytest.approx(row["objective"], rel=1e-9)
 
 
+def test_bench_hopping_from_a_chain_starts_every_run_there(tmp_path):
+    """``run_hopping(from_chain=PATH)``: every replicate starts from the chain (its first
+    solve ends at once at the chain's minimum, so no run ends above it), the rows name it
+    in ``start``, and the report says so; ``check_from_chain`` rejects a chain of another
+    grid, an infeasible one, two grid sides and a plan that starts from a library."""
+    from bench.hopping import _plan, check_from_chain, run_hopping, write_report
+    from meetingtime.cli import save_chain
+    from solvers import design_pursuer
+    from solvers.cli import build_problem
+
+    prob = build_problem("grid:4x4", "rw")
+    start = design_pursuer(prob, method="sqp", qp_solver="daqp", seed=3)
+    path = tmp_path / "start.csv"
+    save_chain(str(path), start.P)
+    plan = _plan("sqp/daqp:0.3")
+    assert check_from_chain(path, (4,), plan) == str(path)
+    got = run_hopping((4,), n_runs=2, budget={4: 2.0}, progress=False, plan=plan,
+                      from_chain=check_from_chain(path, (4,), plan))
+    assert [r["start"] for r in got] == ["chain:start.csv"] * 2
+    for row in got:
+        assert row["status"] == "ok" and row["feasible"]
+        assert row["objective"] <= start.objective * (1 + 1e-9)
+        # the first improvement recorded is the chain's own minimum (a hop only lowers it)
+        first = float(row["trajectory"].split(";")[0].split(":")[1])
+        assert first == pytest.approx(start.objective, rel=1e-7)
+    write_report(got, tmp_path / "r", n_runs=2, workers=1)
+    assert "`--from-chain`: every replicate from the chain" in \
+        (tmp_path / "r" / "hopping.md").read_text()
+    other = tmp_path / "other.csv"
+    save_chain(str(other), np.eye(9))
+    bad = tmp_path / "bad.csv"
+    save_chain(str(bad), start.P * 2)
+    for args, words in [((other, (4,), plan), "not a chain of the 4 x 4"),
+                        ((bad, (4,), plan), "not a feasible pursuer"),
+                        ((path, (4, 6), plan), "one grid side"),
+                        ((path, (4,), _plan("sqp-lbfgs@annuli/piqp:0.02")), "@patterns")]:
+        with pytest.raises(mt.InvalidOptionError, match=words):
+            check_from_chain(*args)
+
+
 def test_load_rows_rejects_a_row_that_does_not_fit_its_header(tmp_path):
     """Two hopping.csv files of different columns concatenated: a clear error naming the
     line, not a float-conversion traceback; a cell that does not parse likewise."""
