@@ -53,8 +53,8 @@ def _gap(text: str) -> float:
 
 
 def _cutoff(text: str) -> tuple:
-    """``--hop-cutoff``: ``DELTA,KAPPA`` or ``DELTA,KAPPA,polish``, tiers joined by ``;``
-    (:func:`solvers.hopping.parse_cutoff`)."""
+    """``--hop-cutoff``: ``DELTA,KAPPA`` or ``DELTA,KAPPA,polish``, tiers joined by ``;``,
+    trend tiers ``DELTA,KAPPA,C`` (:func:`solvers.hopping.parse_cutoff`)."""
     from .hopping import parse_cutoff
 
     try:
@@ -63,7 +63,8 @@ def _cutoff(text: str) -> tuple:
         raise argparse.ArgumentTypeError(f"the hop cutoff is DELTA,KAPPA with DELTA >= 0 and "
                                          f"KAPPA > 0, e.g. 0.01,1e-3, or DELTA,KAPPA,polish "
                                          f"to cut the polishes' solves only, tiers joined by ';' "
-                                         f"(2e-4,1e-3;0,1e-5), not {text!r}"
+                                         f"(2e-4,1e-3;0,1e-5), a tier may be a trend tier "
+                                         f"DELTA,KAPPA,C (0,inf,10), not {text!r}"
                                          ) from None
 
 
@@ -309,7 +310,10 @@ def register(subparsers) -> None:
                         "20x20 minimum, bench/results/best_known_20x20/); "
                         "DELTA,KAPPA,polish: the solves of --hop-intensify's polishes only; "
                         "tiers joined by ';', e.g. '2e-4,1e-3;0,1e-5': cut at the first "
-                        "iterate that any tier cuts")
+                        "iterate that any tier cuts; a trend tier DELTA,KAPPA,C, e.g. "
+                        "0,inf,10: cut once the objective less C x its largest decrease of "
+                        "the last 3 iterations is above (1 + DELTA) x the best so far "
+                        "(floor walks at 20x20: bench/results/floor_20x20/walk/)")
     p.add_argument("--workers", type=_workers, default=1,
                    help="run the starts (each with its own hopping) in this many processes "
                         "at once, e.g. --starts 2 --workers 2 --hops 1000000 --time-limit "

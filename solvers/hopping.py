@@ -120,7 +120,11 @@ At the floor the residual a tier reads jumps by two orders between iterates whil
 objective is still 1e-5 above its end; replayed on the same 112 floor hops solved to their
 end (``bench/results/cutoff_trend_20x20/rules.md``, ``meetingtime bench cutoff --rules``),
 ``((1e-4, 1e-3), (1e-5, 1e-5))`` keeps 6 of their 8 improvements, ``(0, inf, 10)`` all 8,
-for less time saved (17–44 % of the solves' time against 34–51 %).
+for less time saved (17–44 % of the solves' time against 34–51 %).  In five-minute walks
+on the floor from a ten-minute end (``bench/results/floor_20x20/walk/``, 4 replicates, same
+seeds) the trend tiers end at or below the tiers in every replicate: medians 477.357531
+(``(0, inf, 10)``) and 477.359273 (``(0, inf, 5)``) against 477.365835.  Their effect on the
+ten-minute search from the library is not measured yet.
 
 *The floor* (``bench/results/floor_20x20/``, 24 ball hops solved to their end from each
 chain): from the best known 20 x 20 chain of the time one hop of radius 4 ended 3.0e-6
