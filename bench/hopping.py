@@ -322,6 +322,17 @@ def run_hopping(sides=tuple(BUDGET), n_runs: int = 5, budget: dict | None = None
     chain (``design_pursuer(..., x0=P)``; with W workers the others from the first
     ``starting_points``), replicate r with hop seed r."""
     budget = {**BUDGET, **(budget or {})}
+    start = None if from_chain is None else f"chain:{Path(from_chain).name}"
+
+    def foreign(r: dict) -> bool:  # a kept row from another chain, or from none
+        s = str(r.get("start", ""))
+        return s != start if start is not None else s.startswith("chain:")
+
+    other = [r for r in done or [] if foreign(r)]
+    if other:  # (rows of another start would be kept as if they were this run's)
+        raise InvalidOptionError(
+            f"--merge: a row starts from {other[0].get('start')!r}, this run from "
+            f"{start or 'the starts of starting_points or a library'}")
     ctx = forkserver_context()
     jobs = [(k, *_conf(c), i) for k in sides for c in plan for i in range(n_runs)]
     kept = {_key(r): r for r in done or []}

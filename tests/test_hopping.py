@@ -992,6 +992,15 @@ def test_bench_hopping_from_a_chain_starts_every_run_there(tmp_path):
         # the first improvement recorded is the chain's own minimum (a hop only lowers it)
         first = float(row["trajectory"].split(";")[0].split(":")[1])
         assert first == pytest.approx(start.objective, rel=1e-7)
+    # --merge keeps rows of the same start only: not a chain's rows in a run without it
+    with pytest.raises(mt.InvalidOptionError, match=r"a row starts from 'chain:start\.csv'"):
+        run_hopping((4,), n_runs=2, budget={4: 2.0}, progress=False, plan=plan, done=got)
+    with pytest.raises(mt.InvalidOptionError, match=r"this run from chain:other\.csv"):
+        run_hopping((4,), n_runs=2, budget={4: 2.0}, progress=False, plan=plan, done=got,
+                    from_chain=str(tmp_path / "other.csv"))
+    again = run_hopping((4,), n_runs=2, budget={4: 2.0}, progress=False, plan=plan,
+                        done=got, from_chain=str(path))
+    assert [r["objective"] for r in again] == [r["objective"] for r in got]  # none rerun
     write_report(got, tmp_path / "r", n_runs=2, workers=1)
     assert "`--from-chain`: every replicate from the chain" in \
         (tmp_path / "r" / "hopping.md").read_text()
