@@ -366,10 +366,9 @@ def _radius_arg(text: str):
     from solvers.hopping import check_radius
 
     try:
-        radii = [int(v) for v in text.split("|")]
-        return check_radius(radii[0] if len(radii) == 1 else tuple(radii))
+        return check_radius([int(v) for v in text.split("|")])  # (one: that radius)
     except ValueError as exc:
-        raise argparse.ArgumentTypeError(f"--hop-radius: a radius >= 0 or radii '4|2', not "
+        raise argparse.ArgumentTypeError(f"a radius >= 0 or radii '4|2', not "
                                          f"{text!r} ({exc})") from None
 
 
@@ -380,9 +379,9 @@ def _rules_arg(text: str) -> tuple:
     try:
         rules = tuple(parse_cutoff(t, "/") for t in text.split())
     except ValueError as exc:
-        raise argparse.ArgumentTypeError(f"--rules: {exc}") from None
+        raise argparse.ArgumentTypeError(str(exc)) from None
     if not rules or any(isinstance(r[-1], str) for r in rules):
-        raise argparse.ArgumentTypeError("--rules: give hop cutoffs such as '0/1e-3' or "
+        raise argparse.ArgumentTypeError("give hop cutoffs such as '0/1e-3' or "
                                          "'1e-4/1e-3;0/inf/5' (no 'polish' scope)")
     return rules
 

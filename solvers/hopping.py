@@ -202,6 +202,7 @@ from meetingtime import InvalidOptionError, PursuerProblem
 
 from .relink import relink
 from .result import DesignResult, restore_feasibility
+from .sqp import normal_tier
 
 __all__ = [
     "IMPROVE_RTOL",
@@ -470,13 +471,9 @@ def check_cutoff(cutoff) -> tuple | None:
         if values and isinstance(values[-1], str):
             values, scope = values[:-1], values[-1]
         pairs = values if values and all(np.ndim(v) == 1 for v in values) else (values,)
-        tiers = tuple(tuple(float(v) for v in t) for t in pairs)
+        tiers = tuple(normal_tier(t) for t in pairs)  # (κ and c checked as the SQP does)
         ok = bool(tiers) and scope in CUTOFF_SCOPES and all(
-            len(t) in (2, 3) and (len(t) == 2 or t[2] >= 0) for t in tiers)
-        tiers = tuple(t if len(t) == 2 or t[2] > 0 else t[:2] for t in tiers) if ok else ()
-        ok = ok and all(np.isfinite(t[0]) and t[0] >= 0 and t[1] > 0
-                        and (np.isfinite(t[1]) or len(t) == 3)
-                        and (len(t) == 2 or np.isfinite(t[2])) for t in tiers)
+            t is not None and np.isfinite(t[0]) and t[0] >= 0 for t in tiers)
     except (TypeError, ValueError):
         ok = False
     if not ok:

@@ -223,6 +223,19 @@ TREND_WINDOW = 3  # a trend tier's decrease: the largest of the last this many i
 TREND_START = 4   # ... and only after this many iterations
 
 
+def normal_tier(tier) -> tuple[float, ...] | None:
+    """A cutoff tier ``(x, κ)`` or ``(x, κ, c)`` as floats, a trend tier with ``c = 0``
+    written as the pair; None unless ``κ > 0`` (finite unless ``c > 0``) and ``c >= 0`` is
+    finite.  The first field (``F_max`` here, ``δ`` in ``solvers.hopping``) is the
+    caller's to check."""
+    t = tuple(float(v) for v in tier)
+    if len(t) == 3 and t[2] == 0:
+        t = t[:2]
+    if len(t) == 2:
+        return t if np.isfinite(t[1]) and t[1] > 0 else None
+    return t if len(t) == 3 and t[1] > 0 and np.isfinite(t[2]) and t[2] > 0 else None
+
+
 def check_cutoff(cutoff) -> tuple[tuple[float, ...], ...]:
     """``cutoff`` of :func:`solve` as a tuple of tiers; ``()`` (never) for ``None``.
 
@@ -234,13 +247,8 @@ def check_cutoff(cutoff) -> tuple[tuple[float, ...], ...]:
         return ()
     try:
         tiers = [cutoff] if all(np.ndim(v) == 0 for v in cutoff) else list(cutoff)
-        tiers = tuple(tuple(float(v) for v in t) for t in tiers)
-        ok = bool(tiers) and all(len(t) in (2, 3) and (len(t) == 2 or t[2] >= 0)
-                                 for t in tiers)
-        tiers = tuple(t if len(t) == 2 or t[2] > 0 else t[:2] for t in tiers) if ok else ()
-        ok = ok and all(not np.isnan(t[0]) and t[1] > 0
-                        and (np.isfinite(t[1]) or len(t) == 3)
-                        and (len(t) == 2 or np.isfinite(t[2])) for t in tiers)
+        tiers = tuple(normal_tier(t) for t in tiers)
+        ok = bool(tiers) and all(t is not None and not np.isnan(t[0]) for t in tiers)
     except (TypeError, ValueError):
         ok = False
     if not ok:
