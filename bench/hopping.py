@@ -64,7 +64,8 @@ RTOL, RTOL_MID, RTOL_LOOSE = 1e-6, 1e-3, 1e-2  # targets: F* within these (relat
 def _job(k: int, method: str, qp_solver: str, alpha, radius: int | None, intensify,
          n_runs: int, index: int, budget: float, polish_gap: float = 0.0,
          cutoff: tuple[float, float] | None = None, workers: int = 1,
-         save: str | None = None, share: bool = False, chain: str | None = None) -> dict:
+         save: str | None = None, share: bool = False, chain: str | None = None,
+         focus: float = 0.0) -> dict:
     from meetingtime.cli import read_array
     from solvers import design_pursuer, starting_points
     from solvers.cli import build_problem
@@ -89,7 +90,7 @@ def _job(k: int, method: str, qp_solver: str, alpha, radius: int | None, intensi
                          time_limit=budget, hops=10**6, hop_alpha=alpha, hop_radius=radius,
                          hop_intensify=intensify, hop_polish_gap=polish_gap,
                          hop_cutoff=cutoff, workers=workers, hop_share=share,
-                         hop_relink=relink, **kw)
+                         hop_relink=relink, hop_focus=focus, **kw)
     starts = res.extras["starts"]
     # the improvements only: (seconds since the call began, best verified so far), over
     # every start and the relinking: the running minimum of their improvements in time order
@@ -118,14 +119,17 @@ def _job(k: int, method: str, qp_solver: str, alpha, radius: int | None, intensi
             "trajectory": ";".join(f"{t:.3f}:{f:.10f}" for t, f in traj), "chain": chain,
             # the relinking (hop_relink): "lower/tried" transplants, and the patch sizes
             "relinked": f"{rl['accepted']}/{rl['tried']}" if rl else "",
-            "relink_patches": "|".join(str(h["patch"]) for h in rl["history"]) if rl else ""}
+            "relink_patches": "|".join(str(h["patch"]) for h in rl["history"]) if rl else "",
+            # focused centres (hop_focus): "improved/focused" hops of all the runs
+            "focused": (f"{sum(s.get('focused_accepted', 0) for s in starts)}/"
+                        f"{sum(s.get('focused', 0) for s in starts)}") if focus else ""}
 
 
 CSV_KEYS = ["grid", "method", "qp_solver", "alpha", "radius", "intensify", "polish_gap",
-            "cutoff", "workers", "share", "index", "start",
+            "cutoff", "workers", "share", "focus", "index", "start",
             "status", "solver_status", "feasible", "objective", "kkt", "seconds", "hops",
             "accepted", "cut", "adopted", "merged", "trajectory", "chain", "relinked",
-            "relink_patches",
+            "relink_patches", "focused",
             "wall_seconds", "error"]
 
 
@@ -192,6 +196,14 @@ def _radius(value) -> int | tuple[int, ...] | None:
         value = [int(v) for v in value.strip().strip("()").replace("|", ",").split(",")
                  if v.strip()]
     return check_radius(value)
+
+
+def _focus(value) -> float:
+    """A configuration's focus (``hop_focus``): 0 for ``None`` or an empty CSV cell (older
+    CSVs have none)."""
+    from solvers.hopping import check_focus
+
+    return 0.0 if value in (None, "") else check_focus(value, radius=0)
 
 
 def _radius_cell(value) -> str:
@@ -273,12 +285,12 @@ def _share(value) -> bool | str:
 
 def _conf(c: tuple) -> tuple:
     """A plan entry ``(method, qp, alpha, radius, intensify[, polish_gap[, cutoff[,
-    workers[, share]]]])`` normalised, with its polish gap (0 when left out), cutoff
-    (``None``), workers (1) and share (``False``)."""
+    workers[, share[, focus]]]]])`` normalised, with its polish gap (0 when left out),
+    cutoff (``None``), workers (1), share (``False``) and focus (0)."""
     m, q, a, rad, it, *rest = c
-    rest += [None] * (4 - len(rest))
+    rest += [None] * (5 - len(rest))
     return (m, q, _alpha(a), _radius(rad), _intensify(it), _gap(rest[0]), _cutoff(rest[1]),
-            _workers(rest[2]), _share(rest[3]))
+            _workers(rest[2]), _share(rest[3]), _focus(rest[4]))
 
 
 def _intensify_cell(value) -> str:
@@ -306,7 +318,7 @@ def _key(r: dict) -> tuple:
     return (int(str(r["grid"]).split("x")[0]), r["method"], r["qp_solver"], _alpha(r["alpha"]),
             _radius(r.get("radius")), _intensify(r.get("intensify")),
             _gap(r.get("polish_gap")), _cutoff(r.get("cutoff")), _workers(r.get("workers")),
-            _share(r.get("share")), int(r["index"]))
+            _share(r.get("share")), _focus(r.get("focus")), int(r["index"]))
 
 
 def run_hopping(sides=tuple(BUDGET), n_runs: int = 5, budget: dict | None = None,
@@ -342,25 +354,27 @@ def run_hopping(sides=tuple(BUDGET), n_runs: int = 5, budget: dict | None = None
         Path(save_chains).mkdir(parents=True, exist_ok=True)
 
     def one(job):
-        k, m, q, a, rad, it, g, cut, w, sh, i = job
+        k, m, q, a, rad, it, g, cut, w, sh, fo, i = job
         save = None
-        if save_chains is not None:  # (the tag of an unshared one as before sharing existed)
-            tag = hashlib.sha1(repr(job[1:-1] if sh else job[1:-2]).encode()).hexdigest()[:8]
+        if save_chains is not None:  # (the tag of an unshared or unfocused one as before
+            # sharing or focus existed)
+            conf = job[1:-1] if fo else job[1:-2] if sh else job[1:-3]
+            tag = hashlib.sha1(repr(conf).encode()).hexdigest()[:8]
             save = str(Path(save_chains) / f"{k}x{k}_{tag}_{i}.csv")
         row = run_row(_job, k, m, q, a, rad, it, n_runs, i, budget[k], g, cut, w, save, sh,
-                      from_chain,
+                      from_chain, fo,
                       key={"grid": f"{k}x{k}", "method": m, "qp_solver": q, "alpha": a,
                            "radius": _radius_cell(rad),
                            "intensify": _intensify_cell(it), "polish_gap": g or "",
                            "cutoff": _cutoff_cell(cut), "workers": w,
-                           "share": sh or "", "index": i},
+                           "share": sh or "", "focus": fo or "", "index": i},
                       time_limit=2 * budget[k] + 60, context=ctx, rows=rows,
                       checkpoint=checkpoint, csv_keys=CSV_KEYS)
         if progress:
             tag = "/merge" if sh == "merge" else "/share" if sh else ""
             print(f"{row['grid']:6s} {m:6s}{f'*{w}' if w > 1 else ''}{tag} "
                   f"a={a!s:<10} "
-                  f"r={_radius_cell(rad) or None!s:4s} "
+                  f"r={_radius_cell(rad) or None!s:4s}{f'^{fo:g}' if fo else ''} "
                   f"i={_intensify_cell(it) or '-':6s}{f'~{g:g}' if g else ''}"
                   f"{'!' + _cutoff_cell(cut) if cut else ''} {i:3d} "
                   f"{row['status']:7s} "
@@ -411,7 +425,8 @@ def summarise(rows: list[dict], best: dict | None = None) -> tuple[dict, list[di
     def config(r):
         return (r["grid"], r["method"], r["qp_solver"], r["alpha"], _radius(r.get("radius")),
                 _intensify(r.get("intensify")), _gap(r.get("polish_gap")),
-                _cutoff(r.get("cutoff")), _workers(r.get("workers")), _share(r.get("share")))
+                _cutoff(r.get("cutoff")), _workers(r.get("workers")), _share(r.get("share")),
+                _focus(r.get("focus")))
 
     for key in dict.fromkeys(config(r) for r in rows):
         rs = [r for r in rows if config(r) == key]
@@ -423,7 +438,8 @@ def summarise(rows: list[dict], best: dict | None = None) -> tuple[dict, list[di
                       if r["status"] == "ok" and r.get("feasible"))
         out.append({"grid": key[0], "method": key[1], "qp_solver": key[2], "alpha": key[3],
                     "radius": key[4], "intensify": key[5], "polish_gap": key[6],
-                    "cutoff": key[7], "workers": key[8], "share": key[9],
+                    "cutoff": key[7], "workers": key[8], "share": key[9], "focus": key[10],
+                    "focused": _focused(rs),
                     "mean_cut": statistics.fmean(int(r.get("cut") or 0) for r in rs),
                     "runs": len(rs), "hits": hits, "ert_seconds": ert, "hits_mid": hits_m,
                     "ert_mid_seconds": ert_m, "hits_loose": hits_l, "ert_loose_seconds": ert_l,
@@ -446,8 +462,12 @@ def _tier_text(tier: tuple) -> str:
 
 
 def _globalisation(alpha, radius: int | None = None, intensify=None,
-                   polish_gap: float = 0.0, cutoff=None) -> str:
+                   polish_gap: float = 0.0, cutoff=None, focus: float = 0.0) -> str:
     alpha = _alpha(alpha)
+    if focus:
+        return (f"{_globalisation(alpha, radius, intensify, polish_gap, cutoff)}, each "
+                f"hop centred with probability {focus:g} on a node the last improvement "
+                f"changed (hop_focus={focus:g})")
     if cutoff is not None:
         from solvers.hopping import cutoff_tiers
 
@@ -475,8 +495,23 @@ def _globalisation(alpha, radius: int | None = None, intensify=None,
 
 def _cut_note(s: dict) -> str:
     """`` (c cut)``: the mean number of solves cut per run, for a configuration with a
-    cutoff."""
-    return f" ({s['mean_cut']:.1f} cut)" if s.get("cutoff") else ""
+    cutoff; ``, a of f focused improved``: the focused hops of all its runs (``hop_focus``)
+    and those that improved."""
+    cut = f"{s['mean_cut']:.1f} cut" if s.get("cutoff") else ""
+    fo = s.get("focused")
+    foc = f"{fo[0]} of {fo[1]} focused improved" if fo else ""
+    text = ", ".join(t for t in (cut, foc) if t)
+    return f" ({text})" if text else ""
+
+
+def _focused(rows: list[dict]) -> tuple[int, int] | None:
+    """``(improved, focused)``: the focused hops of ``rows`` (their ``focused`` cells,
+    ``"a/f"``) and those that improved; ``None`` when no row has one."""
+    cells = [str(r.get("focused") or "") for r in rows]
+    pairs = [tuple(int(v) for v in c.split("/")) for c in cells if c]
+    if not pairs:
+        return None
+    return sum(a for a, _ in pairs), sum(f for _, f in pairs)
 
 
 def _label(s: dict) -> str:
@@ -497,7 +532,7 @@ def _label(s: dict) -> str:
                                "hop_share)" if sh else
                                f" x {w} independent runs at once (workers={w})")
     glob = _globalisation(s["alpha"], s["radius"], s.get("intensify"), s.get("polish_gap", 0.0),
-                          s.get("cutoff"))
+                          s.get("cutoff"), _focus(s.get("focus")))
     relink = relink_of(s["method"])[1]
     tail = (f", the last {100 * relink:g} % of the budget relinking the runs' ends "
             f"(hop_relink={relink:g})" if relink else "")
@@ -574,7 +609,7 @@ def write_report(rows: list[dict], out: Path, n_runs: int, workers: int,
     for grid in dict.fromkeys(s["grid"] for s in summ):
         def glob_of(s):
             return (s["alpha"], s["radius"], s["intensify"], s["polish_gap"], s["cutoff"],
-                    _share(s.get("share")), _workers(s.get("workers")))
+                    _focus(s.get("focus")), _share(s.get("share")), _workers(s.get("workers")))
 
         for glob in dict.fromkeys(glob_of(s) for s in summ if s["grid"] == grid):
             same = [s for s in summ if s["grid"] == grid and glob_of(s) == glob]
@@ -601,7 +636,8 @@ def write_report(rows: list[dict], out: Path, n_runs: int, workers: int,
                 per = (ours["mean_hops"] + 1) / (s["mean_hops"] + 1)
                 w = f" ({glob[-1]} workers)" if glob[-1] > 1 else ""
                 w += ", sharing" if glob[-2] else ""
-                L.append(f"- {grid}, {_globalisation(*glob[:-2])}{w}: " + "; ".join(parts)
+                L.append(f"- {grid}, {_globalisation(*glob[:5], focus=glob[5])}{w}: "
+                         + "; ".join(parts)
                          + f"; local solves per run {ours['mean_hops'] + 1:.1f} vs "
                          f"{s['mean_hops'] + 1:.1f} ({per:.1f}x)")
     (out / "hopping.md").write_text("\n".join(L) + "\n")
@@ -639,12 +675,13 @@ def _parse_row(r: dict) -> dict:
     r["cutoff"] = _cutoff(r.get("cutoff"))  # (absent in older CSVs: none)
     r["workers"] = _workers(r.get("workers"))  # (absent in older CSVs: 1)
     r["share"] = _share(r.get("share"))  # (absent in older CSVs: no)
+    r["focus"] = _focus(r.get("focus"))  # (absent in older CSVs: 0)
     return r
 
 
 def _plan(text: str) -> tuple:
     """``--plan``: configurations
-    ``method[/qp][*W[/share]]:alpha[+a/p[/r]...][~gap][!d/k[/polish]][:radius]``,
+    ``method[/qp][*W[/share]]:alpha[+a/p[/r]...][~gap][!d/k[/polish]][:radius[^focus]]``,
     comma-separated; ``*W`` runs W independent runs at once in worker processes
     (``design_pursuer(..., starts=W, workers=W)``; run the bench itself with ``--workers
     1`` then), ``*W/share`` W runs that share their incumbent (``hop_share=True``;
@@ -654,7 +691,8 @@ def _plan(text: str) -> tuple:
     ``~gap`` its polish gap (``hop_polish_gap``), ``!d/k`` the cutoff (``hop_cutoff=(d, k)``;
     ``!d/k/polish``: ``(d, k, "polish")``, the polishes' solves only; tiers joined by ``;``,
     ``!2e-4/1e-3;0/1e-5``: ``((2e-4, 1e-3), (0, 1e-5))``), ``:radius`` the ball move
-    (``:4|2``: mixed radii, ``hop_radius=(4, 2)``), ``method@annuli``
+    (``:4|2``: mixed radii, ``hop_radius=(4, 2)``; ``:4|2^0.5``: centres focused on the
+    last improvement's patch with probability 0.5, ``hop_focus=0.5``), ``method@annuli``
     every replicate from the start library ``annuli`` (``design_pursuer(...,
     patterns="annuli")``; the replicates differ in their seeds), ``method&F`` (after
     any ``@library``; with ``*W``, W >= 2) the last share F of the budget relinking the
@@ -702,8 +740,13 @@ def _plan(text: str) -> tuple:
             if tilde and intensify is None:
                 raise ValueError("'~gap' needs an intensification, e.g. 1+0.5/15~0.01")
             gap = float(gap_text) if tilde else 0.0
-            radius = _radius(parts[2]) if len(parts) == 3 else None
-            check_options(1, alpha, None, radius, intensify, gap, cutoff)
+            rad_text, caret, focus_text = (parts[2] if len(parts) == 3 else "").partition("^")
+            radius = _radius(rad_text) if len(parts) == 3 else None
+            if caret and radius is None:
+                raise ValueError("'^q' focuses the centres of ball hops: give a radius "
+                                 "first, e.g. sqp/daqp:0.02:4^0.5")
+            focus = _focus(focus_text) if caret else 0.0
+            check_options(1, alpha, None, radius, intensify, gap, cutoff, focus)
         except ValueError as exc:
             raise argparse.ArgumentTypeError(
                 f"a configuration looks like 'sqp/daqp:1', 'sqp/daqp:1|0.3', "
@@ -711,11 +754,12 @@ def _plan(text: str) -> tuple:
                 f"'sqp/daqp:1+0.02/15/4+0.5/15', 'sqp/daqp:1+0.5/15~0.01', "
                 f"'sqp/daqp:1!0.01/1e-3', 'sqp/daqp:1+0.5/15!0/1e-3/polish', "
                 f"'sqp/daqp*2:1', 'sqp/daqp*2/share:1+0.5/15' or "
-                f"'slsqp:0.02:2' "
-                f"(method[/qp][*W[/share]]:alpha[+a/p[/r]...][~gap][!d/k[/polish]][:radius]), "
+                f"'slsqp:0.02:2' or 'sqp/daqp:0.02:4|2^0.5' "
+                f"(method[/qp][*W[/share]]:alpha[+a/p[/r]...][~gap][!d/k[/polish]]"
+                f"[:radius[^focus]]), "
                 f"not {item!r}"
                 + (f" ({exc})" if str(exc) else "")) from None
-        out.append((method, qp, alpha, radius, intensify, gap, cutoff, workers, share))
+        out.append((method, qp, alpha, radius, intensify, gap, cutoff, workers, share, focus))
     if not out:
         raise argparse.ArgumentTypeError("--plan: give at least one configuration")
     return tuple(out)
@@ -731,7 +775,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--plan", type=_plan, default=PLAN,
                    help="configurations to run (default: all), e.g. "
                         "'sqp/daqp:1,sqp/daqp:1|0.3,sqp/daqp:1+0.5/15,slsqp:0.02:2' "
-                        "(method[/qp][*W[/share]]:alpha[+a/p...][~gap][!d/k[/polish]][:radius]; "
+                        "(method[/qp][*W[/share]]:alpha[+a/p...][~gap][!d/k[/polish]]"
+                        "[:radius[^focus]]; "
                         "*W: W independent runs at once in worker processes; *W/share: "
                         "sharing their incumbent)")
     p.add_argument("--merge", default=None,

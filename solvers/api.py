@@ -30,6 +30,7 @@ from . import ipopt_casadi, mirror, scipy_methods, sqp
 from .hopping import (
     SharedIncumbent,
     check_cutoff,
+    check_focus,
     check_intensify,
     check_options,
     check_radius,
@@ -128,7 +129,7 @@ def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str 
                    hop_polish_gap: float = 0.0, hop_cutoff: tuple[float, float] | None = None,
                    hop_share: bool | str = False, workers: int = 1, portfolio=None,
                    patterns: str | None = None, hop_relink: float = 0.0,
-                   **options) -> DesignResult:
+                   hop_focus: float = 0.0, **options) -> DesignResult:
     """Design the pursuer minimising the mean meeting time (Problem 1).
 
     Parameters
@@ -201,6 +202,12 @@ def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str 
         mixes ``hop_alpha`` (small, e.g. 0.02) of a random chain in elsewhere
         (:class:`solvers.hopping.BallPerturbation`); ``(r_1, r_2, ...)``: each hop draws
         its radius from these, uniformly (mixed radii, e.g. ``(4, 2)``).
+    hop_focus : float
+        With ``hop_radius``: the probability that a ball hop's centre is drawn from the
+        nodes the start's last improvement changed instead of all nodes (focused centres,
+        :class:`solvers.hopping.BallPerturbation`; ``extras["starts"][i]["focused"]`` and
+        ``["focused_accepted"]`` count such hops and those that improved).  ``0``:
+        uniform centres.
     hop_intensify : (float, int), (float, int, int) or a sequence of these, optional
         ``(α_i, p)``: every new best minimum of the hopping is first searched around by
         an inner hopping with weight ``α_i`` until ``p`` hops in a row fail to improve it;
@@ -294,13 +301,16 @@ def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str 
         raise UnknownMethodError(f"unknown method {method!r}; available: {available_methods()}")
     mod, fixed = METHODS[method]
     check_options(hops, hop_alpha, hop_patience, hop_radius, hop_intensify, hop_polish_gap,
-                  hop_cutoff)
+                  hop_cutoff, hop_focus)
     if hop_cutoff is not None and mod is not sqp:
         raise InvalidOptionError(f"hop_cutoff needs a method that stops at a cutoff "
                                  f"(sqp, sqp-lbfgs), not {method!r}")
     if hop_cutoff is not None and hops == 0 and hop_intensify is None:
         raise InvalidOptionError("hop_cutoff applies to the local solves of basin hopping: "
                                  "give hops > 0 or hop_intensify (or the SQP's own cutoff)")
+    if hop_focus and hops == 0 and hop_intensify is None:
+        raise InvalidOptionError("hop_focus draws the centres of basin hopping's ball hops: "
+                                 "give hops > 0 (or hop_intensify)")
     if mod is ipopt_casadi and not ipopt_casadi.available():
         raise UnknownMethodError("IPOPT needs casadi (pip install casadi)")
     if isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) or workers < 1:
@@ -353,7 +363,8 @@ def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str 
                                  "reach the caller: give workers=1 with a callback")
     hopping = {"hops": hops, "alpha": hop_alpha, "patience": hop_patience, "seed": seed,
                "radius": check_radius(hop_radius), "intensify": check_intensify(hop_intensify),
-               "polish_gap": float(hop_polish_gap), "cutoff": check_cutoff(hop_cutoff)}
+               "polish_gap": float(hop_polish_gap), "cutoff": check_cutoff(hop_cutoff),
+               "focus": check_focus(hop_focus, hop_radius)}
     parallel = workers > 1 and len(pts) > 1
     if hop_share and not (parallel and (hops > 0 or hop_intensify is not None)):
         raise InvalidOptionError("hop_share shares the incumbent between the hopping runs of "
@@ -435,6 +446,7 @@ def _solve_start(problem, mod, i: int, label: str, x, kw: dict, left: float | No
                                    polish_gap=hopping["polish_gap"], cutoff=hopping["cutoff"],
                                    share=hopping.get("store"),
                                    share_merge=hopping.get("share") == "merge",
+                                   focus=hopping.get("focus", 0.0),
                                    library=hopping["library"][i] if "library" in hopping
                                    else ())
         hist = res.extras["hopping"]["history"]
@@ -453,7 +465,8 @@ def _solve_start(problem, mod, i: int, label: str, x, kw: dict, left: float | No
                **({"options": entry} if portfolio is not None else {}),
                **({"library": library} if library else {}),
                **({k: res.extras["hopping"][k] for k in ("hops", "accepted", "cut", "adopted",
-                                                         "merged")
+                                                         "merged", "focused",
+                                                         "focused_accepted")
                    if k in res.extras["hopping"]} if "hopping" in res.extras else {})}
     return res, summary
 

@@ -224,7 +224,7 @@ def _cmd(args) -> int:
                          hop_polish_gap=args.hop_polish_gap, hop_cutoff=args.hop_cutoff,
                          hop_share=args.hop_share, workers=args.workers,
                          portfolio=args.portfolio, patterns=args.patterns,
-                         hop_relink=args.hop_relink, **extra)
+                         hop_relink=args.hop_relink, hop_focus=args.hop_focus, **extra)
     if args.save:
         save_chain(args.save, res.P)
     if args.json:
@@ -293,6 +293,10 @@ def register(subparsers) -> None:
                    help="ball move: redraw the flows within this graph distance of a "
                         "random node, --hop-alpha (e.g. 0.02) of a random chain elsewhere; "
                         "several, e.g. 4,2: each hop draws its radius from them (mixed)")
+    p.add_argument("--hop-focus", type=float, default=0.0,
+                   help="with --hop-radius: probability that a ball hop is centred on a "
+                        "node the last improvement changed (focused centres), e.g. 0.5; "
+                        "0: uniform centres")
     p.add_argument("--hop-intensify", type=_intensify, default=None,
                    help="ALPHA,PATIENCE[,RADIUS]: search around every new best minimum by "
                         "hops of weight ALPHA (ball hops of RADIUS) until PATIENCE in a row "

@@ -213,6 +213,7 @@ __all__ = [
     "alphas_of",
     "basin_hopping",
     "check_cutoff",
+    "check_focus",
     "check_intensify",
     "check_options",
     "check_radius",
@@ -228,6 +229,7 @@ __all__ = [
 
 IMPROVE_RTOL = 1e-9  # a hop's minimum replaces the incumbent only if lower by this (relative)
 CUTOFF_SCOPES = ("all", "polish")  # which local solves a cutoff cuts (``check_cutoff``)
+FOCUS_ROW_CHANGE = 0.1  # a row changed by an improvement (1-norm; ``BallPerturbation``)
 
 
 class ChainPerturbation:
@@ -250,24 +252,55 @@ class BallPerturbation:
     module docstring); ``α`` of the random flows elsewhere.  ``radius`` is one radius, or
     a tuple of radii of which each hop draws one, uniformly (*mixed radii*: the large ball
     moves between funnels, the small one walks a funnel's floor; the draw comes first, so
-    one radius makes the draws of a single-radius move)."""
+    one radius makes the draws of a single-radius move).
+
+    ``focus = q`` (*focused centres*): once :meth:`focus_on` has named the nodes the last
+    improvement changed, a hop's centre is drawn from them with probability ``q``, from
+    all nodes otherwise (the coin is drawn after the radius, and only while there are such
+    nodes: ``q = 0``, or no improvement yet, makes the draws of the unfocused move).
+    ``last`` is the last hop's ``(centre, radius, focused)``.
+    """
 
     def __init__(self, problem: PursuerProblem, alpha: float, radius,
-                 rng: np.random.Generator):
+                 rng: np.random.Generator, focus: float = 0.0):
         from scipy.sparse.csgraph import shortest_path
 
         self.problem, self.alpha, self.rng = problem, float(alpha), rng
         self.radius = check_radius(radius)
         if self.radius is None:
             raise InvalidOptionError("the ball move needs a radius >= 0")
+        self.focus = check_focus(focus, self.radius)
+        self.patch = np.zeros(0, dtype=int)  # the nodes of the last improvement's change
+        self.last: tuple[int, int, bool] | None = None
         # hop distances on the graph (self-loops do not shorten any path)
         self.distance = shortest_path(problem.adjacency.astype(float), unweighted=True)
+
+    def focus_on(self, x_old: np.ndarray, x_new: np.ndarray) -> None:
+        """Focus the centres on the nodes whose rows differ between the chains ``x_old``
+        and ``x_new`` (edge vectors) by more than ``FOCUS_ROW_CHANGE`` in the 1-norm:
+        the patch an improvement changed (``bench/results/floor_20x20/relink/``: floor
+        minima differ in patches of 20–90 nodes).  A change below that everywhere (the
+        same minimum converged further) keeps the patch before it."""
+        p = self.problem
+        change = np.abs(p.to_matrix(x_new) - p.to_matrix(x_old)).sum(axis=1)
+        patch = np.flatnonzero(change > FOCUS_ROW_CHANGE)
+        if patch.size:
+            self.patch = patch
+
+    def centre(self, r: int) -> int:
+        """A hop's centre (``r`` its radius, drawn before); sets :attr:`last`."""
+        focused = bool(self.focus > 0 and self.patch.size
+                       and self.rng.random() < self.focus)
+        c = int(self.patch[self.rng.integers(self.patch.size)]) if focused \
+            else int(self.rng.integers(self.problem.n))
+        self.last = (c, int(r), focused)
+        return c
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
         p, pi = self.problem, self.problem.pi_p
         r = self.radius if not isinstance(self.radius, tuple) else \
             self.radius[int(self.rng.integers(len(self.radius)))]
-        ball = self.distance[int(self.rng.integers(p.n))] <= r
+        ball = self.distance[self.centre(r)] <= r
         F = pi[:, None] * p.to_matrix(x)
         F_rand = pi[:, None] * p.to_matrix(
             p.random_feasible(int(self.rng.integers(2**31 - 1))))
@@ -377,6 +410,23 @@ def check_radius(radius) -> int | tuple[int, ...] | None:
                                  f"sequence of such integers (mixed radii), not {radius!r}")
     radii = tuple(int(r) for r in radii)
     return radii[0] if len(radii) == 1 else radii
+
+
+def check_focus(focus, radius=0) -> float:
+    """The focus of ball hops (:class:`BallPerturbation`) as a float in ``[0, 1]``; raise
+    :class:`meetingtime.InvalidOptionError` otherwise, or for ``focus > 0`` without a
+    ball (``radius=None``)."""
+    try:
+        q = float(focus)
+        ok = not isinstance(focus, bool) and 0.0 <= q <= 1.0
+    except (TypeError, ValueError):
+        ok = False
+    if not ok:
+        raise InvalidOptionError(f"hop focus is a probability, 0 <= q <= 1, not {focus!r}")
+    if q > 0 and check_radius(radius) is None:
+        raise InvalidOptionError("hop focus draws the centres of ball hops: it needs a hop "
+                                 "radius")
+    return q
 
 
 def format_radius(radius, sep: str = "|") -> str:
@@ -536,9 +586,10 @@ def cutoff_thresholds(tiers, f_inc: float) -> tuple:
 
 def check_options(hops: int, alpha, patience: int | None,
                   radius: int | None = None, intensify=None, polish_gap: float = 0.0,
-                  cutoff=None) -> None:
+                  cutoff=None, focus: float = 0.0) -> None:
     """Raise :class:`meetingtime.InvalidOptionError` for hopping options out of range."""
     check_intensify(intensify)
+    check_focus(focus, radius)
     cutoff = check_cutoff(cutoff)
     if cutoff_tiers(cutoff)[1] == "polish" and not polishes_of(intensify):
         raise InvalidOptionError("hop cutoff (delta, kappa, 'polish') cuts the polishes' "
@@ -567,7 +618,7 @@ def basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops: int,
                   intensify: tuple | None = None, polish_gap: float = 0.0,
                   cutoff: tuple[float, float] | None = None,
                   share: SharedIncumbent | None = None,
-                  library=(), share_merge: bool = False) -> DesignResult:
+                  library=(), share_merge: bool = False, focus: float = 0.0) -> DesignResult:
     """Monotonic basin hopping from ``x0`` with the local method ``local``.
 
     Parameters
@@ -585,6 +636,13 @@ def basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops: int,
         ``r >= 0``: the ball move (:class:`BallPerturbation`), flows redrawn within graph
         distance ``r`` of a random node; ``(r_1, r_2, ...)``: each hop's radius drawn
         from these, uniformly (mixed radii).
+    focus : float
+        With a ball (``radius``): the probability ``q`` that a hop's centre is drawn from
+        the nodes the last improvement changed (rows changed by more than
+        ``FOCUS_ROW_CHANGE`` in the 1-norm between the incumbent and the minimum that
+        replaced it), not from all nodes (:class:`BallPerturbation`); records carry
+        ``centre``, ``radius`` and ``focused``.  ``0``: uniform centres (the default).
+        A ball polish (``intensify`` with a radius) focuses its own hops alike.
     patience : int, optional
         Stop after this many hops in a row without a new best (SciPy's ``niter_success``).
     seed : int or sequence of int
@@ -646,8 +704,9 @@ def basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops: int,
         ``accepted``, ``best``, ``seconds`` since the start; ``inner`` true for an
         intensification's solve, ``adopted`` true for a solve from the shared chain).
     """
-    check_options(hops, alpha, patience, radius, intensify, polish_gap, cutoff)
-    cutoff, radius = check_cutoff(cutoff), check_radius(radius)
+    check_options(hops, alpha, patience, radius, intensify, polish_gap, cutoff, focus)
+    cutoff, radius, focus = check_cutoff(cutoff), check_radius(radius), \
+        check_focus(focus, radius)
     polishes = polishes_of(intensify)
     # the outer hops' cutoff, and the polishes' (a polish cuts every solve after its first)
     tiers, scope = cutoff_tiers(cutoff)
@@ -672,6 +731,9 @@ def basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops: int,
     def minimizer(fun, x, *args, **kwargs):
         f_inc = best[0].objective if best else np.inf
         from_library = step.current if history else None
+        # the ball's centre of this hop (a perturbation: not the first solve, no library)
+        ball = step.move.last if isinstance(step.move, BallPerturbation) and history \
+            and from_library is None else None
         # (a library chain is a restart, not a hop near the incumbent: never cut)
         cut = {} if outer_cut is None or not np.isfinite(f_inc) or from_library is not None \
             else {"cutoff": cutoff_thresholds(outer_cut, f_inc)}
@@ -679,7 +741,7 @@ def basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops: int,
         if shared is not None:  # (a lower minimum than the incumbent: never cut)
             x, cut = shared, {}
             step.put_back()  # (a library chain not solved yet stays for the next hop)
-            from_library = None
+            from_library = ball = None
         res = local(np.asarray(x, float), left(), **cut)
         ok = verified(res)
         merged = None
@@ -696,6 +758,8 @@ def basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops: int,
                         "nfev": res.nfev, "ngev": res.ngev,
                         **({"adopted": True} if shared is not None else {}),
                         **({"merged": merged} if merged is not None else {}),
+                        **(dict(zip(("centre", "radius", "focused"), ball, strict=True))
+                           if ball is not None else {}),
                         **({"library": from_library} if from_library is not None else {})})
         if polishes and ok and (time_limit is None or left() > 0) and (
                 lower(res.objective, None, f_inc, None) or near(res.objective, f_inc)):
@@ -743,7 +807,8 @@ def basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops: int,
             inner = basin_hopping(problem, inner_local, problem.from_matrix(res.P),
                                   hops=10**9, alpha=a, patience=p, radius=r,
                                   seed=int(inner_seeds.integers(2**63 - 1)),
-                                  time_limit=left(), cutoff=inner_cut, share=share)
+                                  time_limit=left(), cutoff=inner_cut, share=share,
+                                  focus=focus if r is not None else 0.0)
             for h in inner.extras["hopping"]["history"][1:]:  # ([0]: ``res``, not solved)
                 new = bool(h["accepted"]) and lower(h["best"], None, glob, None)
                 glob = min(glob, h["best"]) if new else glob
@@ -768,6 +833,9 @@ def basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops: int,
 
     def callback(x, f, accept):
         if accept and np.isfinite(f):
+            if best and focus > 0:  # (the patch this improvement changed)
+                step.move.focus_on(problem.from_matrix(best[0].P),
+                                   problem.from_matrix(last[0].P))
             best[:] = last
         h = history[-1]
         if not h.get("inner"):  # (an intensification's records are complete)
@@ -776,7 +844,7 @@ def basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops: int,
         return time_limit is not None and time.perf_counter() - t0 >= time_limit
 
     step = LibraryMoves(library, ChainPerturbation(problem, alpha, rng) if radius is None
-                        else BallPerturbation(problem, alpha, radius, rng))
+                        else BallPerturbation(problem, alpha, radius, rng, focus))
     out = so.basinhopping(
         lambda x: np.inf, x0, niter=hops, T=0.0,
         minimizer_kwargs={"method": minimizer}, accept_test=lower,
@@ -795,6 +863,9 @@ def basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops: int,
         **({"adopted": sum(bool(h.get("adopted")) for h in history)}
            if share is not None else {}),
         **({"merged": sum(h.get("merged") or 0 for h in history)} if share_merge else {}),
+        **({"focused": sum(bool(h.get("focused")) for h in history),
+            "focused_accepted": sum(bool(h.get("focused") and h["accepted"])
+                                    for h in history)} if focus > 0 else {}),
         "message": " ".join(out.message), "seconds": time.perf_counter() - t0,
         "nfev": sum(h["nfev"] for h in history), "ngev": sum(h["ngev"] for h in history),
         "history": history,
@@ -808,15 +879,16 @@ def staged_basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops
                          radius: int | None = None, intensify=None,
                          polish_gap: float = 0.0, cutoff=None,
                          share: SharedIncumbent | None = None,
-                         library=(), share_merge: bool = False) -> DesignResult:
+                         library=(), share_merge: bool = False,
+                         focus: float = 0.0) -> DesignResult:
     """:func:`basin_hopping` in stages, one per weight of ``alpha = (α_1, ..., α_L)``.
 
     Stage ``s`` hops with ``α_s`` from the best minimum of the stages before it, with an
     even share of what is left of the budget (``time_limit / (L - s + 1)`` of the
     remaining seconds, ``hops // L`` hops, the last stage the rest) and the seed
     ``(*seed, s)``.  A single weight is plain :func:`basin_hopping` with ``seed``.
-    ``intensify``, ``polish_gap``, ``cutoff`` and ``share`` apply in every stage, the
-    ``library`` in the first.
+    ``intensify``, ``polish_gap``, ``cutoff``, ``share`` and ``focus`` apply in every
+    stage, the ``library`` in the first.
 
     Returns
     -------
@@ -829,13 +901,13 @@ def staged_basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops
         ``best`` over the whole run).
     """
     alphas = alphas_of(alpha)
-    check_options(hops, alphas, patience, radius, intensify, polish_gap, cutoff)
+    check_options(hops, alphas, patience, radius, intensify, polish_gap, cutoff, focus)
     if len(alphas) == 1:
         return basin_hopping(problem, local, x0, hops=hops, alpha=alphas[0],
                              patience=patience, seed=seed, time_limit=time_limit,
                              radius=radius, intensify=intensify, polish_gap=polish_gap,
                              cutoff=cutoff, share=share, library=library,
-                             share_merge=share_merge)
+                             share_merge=share_merge, focus=focus)
     t0 = time.perf_counter()
     base = tuple(np.atleast_1d(seed).tolist())
     best, history, x = None, [], np.asarray(x0, float)
@@ -850,7 +922,7 @@ def staged_basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops
                             seed=(*base, s), time_limit=left, radius=radius,
                             intensify=intensify, polish_gap=polish_gap, cutoff=cutoff,
                             share=share, library=library if s == 0 else (),
-                            share_merge=share_merge)
+                            share_merge=share_merge, focus=focus)
         f_before = best.objective if best is not None else np.inf
         n_done += res.extras["hopping"]["hops"]
         n_accepted += res.extras["hopping"]["accepted"]
@@ -866,6 +938,9 @@ def staged_basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops
         "cut": sum(h["status"] == "cutoff" for h in history),
         **({"adopted": sum(bool(h.get("adopted")) for h in history)}
            if share is not None else {}),
+        **({"focused": sum(bool(h.get("focused")) for h in history),
+            "focused_accepted": sum(bool(h.get("focused") and h["accepted"])
+                                    for h in history)} if focus > 0 else {}),
         "message": res.extras["hopping"]["message"], "seconds": time.perf_counter() - t0,
         "nfev": sum(h["nfev"] for h in history), "ngev": sum(h["ngev"] for h in history),
         "history": history,

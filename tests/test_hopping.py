@@ -375,7 +375,7 @@ def test_polishes_in_turn_through_design_pursuer_the_cli_and_the_bench(capsys, t
     # the bench: plan syntax, label, CSV cell and round trip
     plan = _plan("sqp/daqp:1+0.02/15/4+0.5/15")
     assert plan == (("sqp", "daqp", 1.0, None, ((0.02, 15, 4), (0.5, 15, None)), 0.0, None,
-                     1, False),)
+                     1, False, 0.0),)
     row = {"grid": "g", "method": "sqp", "qp_solver": "daqp", "alpha": 1.0, "index": 0,
            "status": "ok", "feasible": True, "objective": 10.0, "seconds": 10.0, "hops": 3,
            "radius": None, "intensify": plan[0][4], "trajectory": "2.0:10.0"}
@@ -565,11 +565,11 @@ def test_staged_configuration_in_the_report_and_its_csv(tmp_path):
         (1.0, None), ((1.0, 0.3), None), (1.0, (0.5, 15, None)), (1.0, (0.02, 15, 4))]
     assert _plan("sqp/daqp:1,sqp/daqp:1|0.3,sqp/daqp:1+0.5/15,sqp/daqp:1+0.02/15/4,"
                  "slsqp:0.02:2") == (
-        ("sqp", "daqp", 1.0, None, None, 0.0, None, 1, False),
-        ("sqp", "daqp", (1.0, 0.3), None, None, 0.0, None, 1, False),
-        ("sqp", "daqp", 1.0, None, (0.5, 15, None), 0.0, None, 1, False),
-        ("sqp", "daqp", 1.0, None, (0.02, 15, 4), 0.0, None, 1, False),
-        ("slsqp", "", 0.02, 2, None, 0.0, None, 1, False))
+        ("sqp", "daqp", 1.0, None, None, 0.0, None, 1, False, 0.0),
+        ("sqp", "daqp", (1.0, 0.3), None, None, 0.0, None, 1, False, 0.0),
+        ("sqp", "daqp", 1.0, None, (0.5, 15, None), 0.0, None, 1, False, 0.0),
+        ("sqp", "daqp", 1.0, None, (0.02, 15, 4), 0.0, None, 1, False, 0.0),
+        ("slsqp", "", 0.02, 2, None, 0.0, None, 1, False, 0.0))
 
 
 @pytest.mark.parametrize("text", ["sqp", "sqp/daqp:0", "sqp/daqp:1|1.5", "sqp:x",
@@ -894,7 +894,8 @@ def test_a_cutoff_in_the_bench_plan_label_and_csv(tmp_path):
 
     plan = _plan("sqp/daqp:1+0.5/15!0.01/1e-3,sqp/daqp:1!0.02/3e-3")
     assert [c[6] for c in plan] == [(0.01, 1e-3), (0.02, 3e-3)]
-    assert _plan("sqp/daqp:1+0.5/15~0.01!0.01/1e-3")[0][5:] == (0.01, (0.01, 1e-3), 1, False)
+    assert _plan("sqp/daqp:1+0.5/15~0.01!0.01/1e-3")[0][5:] == (0.01, (0.01, 1e-3), 1, False,
+                                                              0.0)
     assert _plan("sqp/daqp:1+0.5/15!0/1e-3/polish")[0][6] == (0.0, 1e-3, "polish")
     with pytest.raises(argparse.ArgumentTypeError, match="needs an intensification"):
         _plan("sqp/daqp:1!0/1e-3/polish")
