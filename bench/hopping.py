@@ -120,16 +120,24 @@ def _job(k: int, method: str, qp_solver: str, alpha, radius: int | None, intensi
             # the relinking (hop_relink): "lower/tried" transplants, and the patch sizes
             "relinked": f"{rl['accepted']}/{rl['tried']}" if rl else "",
             "relink_patches": "|".join(str(h["patch"]) for h in rl["history"]) if rl else "",
-            # focused centres (hop_focus): "improved/focused" hops of all the runs
-            "focused": (f"{sum(s.get('focused_accepted', 0) for s in starts)}/"
-                        f"{sum(s.get('focused', 0) for s in starts)}") if focus else ""}
+            # ball hops (hop_radius): "improved/hops" of all the runs, those centred
+            # anywhere and those focused on the last improvement's patch (hop_focus)
+            "centred": _improved_of(starts, "centred") if radius is not None else "",
+            "focused": _improved_of(starts, "focused") if focus else ""}
+
+
+def _improved_of(starts: list[dict], key: str) -> str:
+    """``"a/n"``: the ``key`` hops (``"centred"``, ``"focused"``) of all the starts of a
+    call and those that improved on their incumbent."""
+    return (f"{sum(s.get(f'{key}_accepted', 0) for s in starts)}/"
+            f"{sum(s.get(key, 0) for s in starts)}")
 
 
 CSV_KEYS = ["grid", "method", "qp_solver", "alpha", "radius", "intensify", "polish_gap",
             "cutoff", "workers", "share", "focus", "index", "start",
             "status", "solver_status", "feasible", "objective", "kkt", "seconds", "hops",
             "accepted", "cut", "adopted", "merged", "trajectory", "chain", "relinked",
-            "relink_patches", "focused",
+            "relink_patches", "centred", "focused",
             "wall_seconds", "error"]
 
 
@@ -439,7 +447,8 @@ def summarise(rows: list[dict], best: dict | None = None) -> tuple[dict, list[di
         out.append({"grid": key[0], "method": key[1], "qp_solver": key[2], "alpha": key[3],
                     "radius": key[4], "intensify": key[5], "polish_gap": key[6],
                     "cutoff": key[7], "workers": key[8], "share": key[9], "focus": key[10],
-                    "focused": _focused(rs),
+                    "focused": _improved(rs, "focused"),
+                    "centred": _improved(rs, "centred"),
                     "mean_cut": statistics.fmean(int(r.get("cut") or 0) for r in rs),
                     "runs": len(rs), "hits": hits, "ert_seconds": ert, "hits_mid": hits_m,
                     "ert_mid_seconds": ert_m, "hits_loose": hits_l, "ert_loose_seconds": ert_l,
@@ -496,18 +505,23 @@ def _globalisation(alpha, radius: int | None = None, intensify=None,
 def _cut_note(s: dict) -> str:
     """`` (c cut)``: the mean number of solves cut per run, for a configuration with a
     cutoff; ``, a of f focused improved``: the focused hops of all its runs (``hop_focus``)
-    and those that improved."""
+    and those that improved, and of the others (centred anywhere)."""
     cut = f"{s['mean_cut']:.1f} cut" if s.get("cutoff") else ""
-    fo = s.get("focused")
+    fo, ce = s.get("focused"), s.get("centred")
     foc = f"{fo[0]} of {fo[1]} focused improved" if fo else ""
+    if ce and fo:
+        foc += f", {ce[0] - fo[0]} of {ce[1] - fo[1]} others"
+    elif ce:
+        foc = f"{ce[0]} of {ce[1]} ball hops improved"
     text = ", ".join(t for t in (cut, foc) if t)
     return f" ({text})" if text else ""
 
 
-def _focused(rows: list[dict]) -> tuple[int, int] | None:
-    """``(improved, focused)``: the focused hops of ``rows`` (their ``focused`` cells,
-    ``"a/f"``) and those that improved; ``None`` when no row has one."""
-    cells = [str(r.get("focused") or "") for r in rows]
+def _improved(rows: list[dict], key: str) -> tuple[int, int] | None:
+    """``(improved, hops)``: the ``key`` hops of ``rows`` (their ``centred`` or
+    ``focused`` cells, ``"a/n"``) and those that improved; ``None`` when no row has
+    one (older CSVs)."""
+    cells = [str(r.get(key) or "") for r in rows]
     pairs = [tuple(int(v) for v in c.split("/")) for c in cells if c]
     if not pairs:
         return None

@@ -465,7 +465,8 @@ def _solve_start(problem, mod, i: int, label: str, x, kw: dict, left: float | No
                **({"options": entry} if portfolio is not None else {}),
                **({"library": library} if library else {}),
                **({k: res.extras["hopping"][k] for k in ("hops", "accepted", "cut", "adopted",
-                                                         "merged", "focused",
+                                                         "merged", "centred",
+                                                         "centred_accepted", "focused",
                                                          "focused_accepted")
                    if k in res.extras["hopping"]} if "hopping" in res.extras else {})}
     return res, summary

@@ -79,6 +79,17 @@ def _radius(text: str):
                                          f"comma-separated (4,2), not {text!r}") from None
 
 
+def _focus(text: str) -> float:
+    """``--hop-focus``: a probability ``0 <= q <= 1``."""
+    from .hopping import check_focus
+
+    try:
+        return check_focus(float(text))
+    except ValueError:  # (InvalidOptionError is one)
+        raise argparse.ArgumentTypeError(f"the hop focus is a probability, 0 <= q <= 1, "
+                                         f"not {text!r}") from None
+
+
 def _alphas(text: str):
     """``--hop-alpha``: one weight, or comma-separated stage weights."""
     try:
@@ -293,7 +304,7 @@ def register(subparsers) -> None:
                    help="ball move: redraw the flows within this graph distance of a "
                         "random node, --hop-alpha (e.g. 0.02) of a random chain elsewhere; "
                         "several, e.g. 4,2: each hop draws its radius from them (mixed)")
-    p.add_argument("--hop-focus", type=float, default=0.0,
+    p.add_argument("--hop-focus", type=_focus, default=0.0,
                    help="with --hop-radius: probability that a ball hop is centred on a "
                         "node the last improvement changed (focused centres), e.g. 0.5; "
                         "0: uniform centres")

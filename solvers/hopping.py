@@ -211,6 +211,7 @@ __all__ = [
     "LibraryMoves",
     "SharedIncumbent",
     "alphas_of",
+    "ball_counts",
     "basin_hopping",
     "check_cutoff",
     "check_focus",
@@ -612,6 +613,24 @@ def check_options(hops: int, alpha, patience: int | None,
         raise InvalidOptionError(f"hop patience must be >= 1 (or None), not {patience}")
 
 
+def ball_counts(history: list[dict], radius, focus: float = 0.0) -> dict:
+    """The ball hops of a hopping ``history`` (records with a ``centre``) and those
+    accepted: ``{"centred": n, "centred_accepted": a}`` with a radius, and with
+    ``focus > 0`` also ``"focused"`` and ``"focused_accepted"`` (the hops centred on the
+    last improvement's patch); ``{}`` without a radius."""
+    if radius is None:
+        return {}
+    out = {}
+    for key, test in (("centred", lambda h: "centre" in h),
+                      ("focused", lambda h: bool(h.get("focused")))):
+        if key == "focused" and not focus > 0:
+            continue
+        hops = [h for h in history if test(h)]
+        out[key] = len(hops)
+        out[f"{key}_accepted"] = sum(bool(h["accepted"]) for h in hops)
+    return out
+
+
 def basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops: int,
                   alpha: float = 0.8, patience: int | None = None, seed=0,
                   time_limit: float | None = None, radius: int | None = None,
@@ -863,9 +882,7 @@ def basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops: int,
         **({"adopted": sum(bool(h.get("adopted")) for h in history)}
            if share is not None else {}),
         **({"merged": sum(h.get("merged") or 0 for h in history)} if share_merge else {}),
-        **({"focused": sum(bool(h.get("focused")) for h in history),
-            "focused_accepted": sum(bool(h.get("focused") and h["accepted"])
-                                    for h in history)} if focus > 0 else {}),
+        **ball_counts(history, radius, focus),
         "message": " ".join(out.message), "seconds": time.perf_counter() - t0,
         "nfev": sum(h["nfev"] for h in history), "ngev": sum(h["ngev"] for h in history),
         "history": history,
@@ -938,9 +955,7 @@ def staged_basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops
         "cut": sum(h["status"] == "cutoff" for h in history),
         **({"adopted": sum(bool(h.get("adopted")) for h in history)}
            if share is not None else {}),
-        **({"focused": sum(bool(h.get("focused")) for h in history),
-            "focused_accepted": sum(bool(h.get("focused") and h["accepted"])
-                                    for h in history)} if focus > 0 else {}),
+        **ball_counts(history, radius, focus),
         "message": res.extras["hopping"]["message"], "seconds": time.perf_counter() - t0,
         "nfev": sum(h["nfev"] for h in history), "ngev": sum(h["ngev"] for h in history),
         "history": history,

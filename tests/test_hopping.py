@@ -1108,3 +1108,149 @@ def test_mixed_radii_through_design_pursuer_the_cli_and_the_bench_plan(capsys, t
     write_report([row], tmp_path, n_runs=1, workers=1)
     assert "ball hopping r=4|2 α=0.02" in (tmp_path / "hopping.md").read_text()
     assert load_rows(tmp_path / "hopping.csv")[0]["radius"] == (4, 2)
+
+
+def test_focused_centres_draw_from_the_last_improvements_patch():
+    """``BallPerturbation(..., focus=q)``: no patch yet, or ``q = 0``, makes the draws of
+    the unfocused move; :meth:`focus_on` names the rows changed by more than 0.1 (1-norm),
+    and keeps the patch before it when no row changed that much; with ``q = 1`` every
+    centre is then a patch node, with ``q = 0.5`` some are and some are not."""
+    from solvers.hopping import FOCUS_ROW_CHANGE
+
+    prob = problem("ring:24")
+    x = prob.random_feasible(3)
+    plain = BallPerturbation(prob, 0.02, (2, 1), np.random.default_rng(4))
+    focused = BallPerturbation(prob, 0.02, (2, 1), np.random.default_rng(4), focus=1.0)
+    unfocused = BallPerturbation(prob, 0.02, (2, 1), np.random.default_rng(4), focus=0.0)
+    for _ in range(3):  # (no improvement yet: the same draws)
+        a = plain(x.copy())
+        assert np.array_equal(a, focused(x.copy()))
+        assert focused.last == plain.last and focused.last[2] is False
+    # a change of the rows 5-7 (and a tiny one elsewhere): the patch is 5-7
+    P = prob.to_matrix(x)
+    Q, R = P.copy(), prob.to_matrix(prob.random_feasible(9))
+    Q[5:8] = R[5:8]
+    Q[12] = (1 - 1e-3) * P[12] + 1e-3 * R[12]  # (changed by < 0.1: not in the patch)
+    change = np.abs(Q - P).sum(1)
+    want = np.flatnonzero(change > FOCUS_ROW_CHANGE)
+    assert set(want) <= {5, 6, 7} and len(want) >= 2
+    for move in (focused, unfocused):
+        move.focus_on(prob.from_matrix(P), prob.from_matrix(Q))
+    assert np.array_equal(focused.patch, want)
+    centres = set()
+    for _ in range(20):
+        focused(x.copy())
+        c, r, is_focused = focused.last
+        assert is_focused and c in set(want) and r in (2, 1)
+        centres.add(c)
+    assert len(centres) > 1  # (drawn among the patch's nodes)
+    # q = 0: the unfocused draws even with a patch
+    plain = BallPerturbation(prob, 0.02, (2, 1), np.random.default_rng(4))
+    for _ in range(3):
+        assert np.array_equal(plain(x.copy()), unfocused(x.copy()))
+    # a change below the threshold everywhere keeps the patch
+    focused.focus_on(prob.from_matrix(P), prob.from_matrix(0.999 * P + 0.001 * Q))
+    assert np.array_equal(focused.patch, want)
+    # q = 0.5: both kinds of centre over 40 hops
+    half = BallPerturbation(prob, 0.02, 2, np.random.default_rng(1), focus=0.5)
+    half.focus_on(prob.from_matrix(P), prob.from_matrix(Q))
+    kinds = [half(x.copy()) is not None and half.last[2] for _ in range(40)]
+    assert 0 < sum(kinds) < 40
+
+
+def test_focused_hopping_centres_each_focused_hop_on_the_last_improvement():
+    """``basin_hopping(..., focus=1)`` on the 4 x 4 grid: before the first improvement
+    after the first solve every centre is uniform; after it every hop is focused and its
+    centre is a node whose row the last improvement changed by more than 0.1 (recomputed
+    here from the local minima in order, independently of the move's state); the counts
+    in ``extras`` agree with the records."""
+    from solvers.hopping import FOCUS_ROW_CHANGE
+
+    prob = PROB4
+    mins = []
+
+    def local(x, limit):
+        res = sqp.solve(prob, x, qp_solver="daqp", tol=1e-8, time_limit=limit)
+        mins.append(res.P.copy())
+        return res
+
+    res = basin_hopping(prob, local, prob.random_feasible(0), hops=15, alpha=0.02,
+                        radius=1, focus=1.0, seed=0)
+    hist = res.extras["hopping"]["history"]
+    assert len(hist) == len(mins) and "centre" not in hist[0]
+    patch, inc, improved = None, 0, 0
+    for k, h in enumerate(hist[1:], start=1):
+        assert h["radius"] == 1 and 0 <= h["centre"] < prob.n
+        if patch is None:
+            assert h["focused"] is False
+        else:
+            assert h["focused"] is True and h["centre"] in patch
+        if h["accepted"]:
+            improved += 1
+            changed = np.flatnonzero(np.abs(mins[k] - mins[inc]).sum(1) > FOCUS_ROW_CHANGE)
+            patch = set(changed) if changed.size else patch
+            inc = k
+    assert improved >= 1 and patch is not None  # (the test reaches a focused hop)
+    hop = res.extras["hopping"]
+    assert hop["centred"] == len(hist) - 1
+    assert hop["centred_accepted"] == sum(bool(h["accepted"]) for h in hist[1:])
+    assert hop["focused"] == sum(bool(h.get("focused")) for h in hist)
+    assert hop["focused_accepted"] == sum(bool(h.get("focused") and h["accepted"])
+                                          for h in hist)
+
+
+def test_hop_focus_options_are_checked_and_reach_the_cli_and_the_bench(capsys, tmp_path):
+    """``hop_focus`` is a probability and needs a ball and hops (InvalidOptionError);
+    the CLI's ``--hop-focus`` and the bench plan's ``:4|2^0.5`` reach ``design_pursuer``;
+    the report labels it and counts the focused hops; the CSV cell reads back."""
+    import json
+
+    from bench.hopping import _plan, load_rows, summarise, write_report
+    from solvers.hopping import check_focus
+
+    assert check_focus(0.5, 2) == 0.5 and check_focus(0, None) == 0.0
+    for bad in (-0.1, 1.5, True, "x", None):
+        with pytest.raises(mt.InvalidOptionError, match="probability"):
+            check_focus(bad, 2)
+    prob = problem("grid:3x3")
+    with pytest.raises(mt.InvalidOptionError, match="radius"):
+        design_pursuer(prob, method="sqp", qp_solver="daqp", hops=2, hop_focus=0.5)
+    with pytest.raises(mt.InvalidOptionError, match="hops"):
+        design_pursuer(prob, method="sqp", qp_solver="daqp", hop_radius=1, hop_focus=0.5)
+    res = design_pursuer(prob, method="sqp", qp_solver="daqp", hops=4, hop_alpha=0.05,
+                         hop_radius=1, hop_focus=1.0, seed=3)
+    start = res.extras["starts"][0]
+    assert start["focused"] == res.extras["hopping"]["focused"]
+    assert 0 <= start["focused_accepted"] <= start["focused"] <= start["centred"] == 4
+    assert start["focused_accepted"] <= start["centred_accepted"]
+    assert main(["design", "--graph", "grid:3x3", "--qp-solver", "daqp", "--hops", "2",
+                 "--hop-alpha", "0.05", "--hop-radius", "1", "--hop-focus", "1",
+                 "--json"]) == 0
+    assert "focused" in json.loads(capsys.readouterr().out)["hopping"]
+    for bad in ("2", "-1", "x"):
+        with pytest.raises(SystemExit):
+            main(["design", "--graph", "grid:3x3", "--hops", "2", "--hop-focus", bad,
+                  "--hop-radius", "1"])
+        assert "--hop-focus" in capsys.readouterr().err
+    assert main(["design", "--graph", "grid:3x3", "--hops", "2", "--hop-focus", "0.5"]) == 2
+    assert "radius" in capsys.readouterr().err
+    conf = _plan("sqp/daqp:0.02:4|2^0.5")[0]
+    assert conf[3] == (4, 2) and conf[9] == 0.5
+    assert _plan("sqp/daqp:0.02:4")[0][9] == 0.0
+    for bad in ("sqp/daqp:0.02:4^2", "sqp/daqp:0.02:^0.5", "sqp/daqp:0.02:4^x"):
+        with pytest.raises(argparse.ArgumentTypeError):
+            _plan(bad)
+    row = {"grid": "4x4", "method": "sqp", "qp_solver": "daqp", "alpha": 0.02,
+           "radius": "4|2", "focus": 0.5, "index": 0, "status": "ok", "feasible": True,
+           "objective": 10.0, "kkt": 1e-9, "seconds": 1.0, "hops": 3, "accepted": 1,
+           "centred": "2/6", "focused": "1/2", "trajectory": "0.5:10.0",
+           "wall_seconds": 1.5}
+    write_report([row, {**row, "index": 1, "centred": "0/5", "focused": "0/3"}], tmp_path,
+                 n_runs=2, workers=1)
+    text = (tmp_path / "hopping.md").read_text()
+    assert "hop_focus=0.5" in text and "1 of 5 focused improved, 1 of 6 others" in text
+    back = load_rows(tmp_path / "hopping.csv")
+    assert back[0]["focus"] == 0.5 and back[0]["radius"] == (4, 2)
+    # an unfocused row of the same grid is another configuration
+    _, summ = summarise([*back, {**back[0], "focus": 0.0, "focused": ""}])
+    assert sorted(s["focus"] for s in summ) == [0.0, 0.5]
