@@ -95,7 +95,7 @@ def _job(k: int, method: str, qp_solver: str, alpha, radius: int | None, intensi
     # the improvements only: (seconds since the call began, best verified so far), over
     # every start and the relinking: the running minimum of their improvements in time order
     points = [p for s in starts for p in s["improvements"]]
-    rl = res.extras.get("relink")
+    rl = res.extras.get("relink") if relink else None  # (the ends' relinking only)
     if rl:
         points += [(rl["began"] + h["seconds"], h["best"]) for h in rl["history"]
                    if h["accepted"]]

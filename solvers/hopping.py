@@ -704,7 +704,7 @@ def basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops: int,
         incumbent differs from that minimum into it, each solved from there
         (:func:`solvers.relink.relink`, cut like the outer hops), before offering it back
         (record ``merged``: the transplants that lowered it; their solves are not counted
-        in ``nfev``).
+        in ``nfev``; the merged result's ``extras["merge"]`` is the relinking's record).
     library : sequence of (str, ndarray), optional
         Labelled feasible edge vectors (a start library, :mod:`solvers.patterns`): the
         first outer hops solve from these in turn instead of a perturbation (record
@@ -767,7 +767,10 @@ def basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops: int,
         if ok and share_merge and shared is not None and best and verified(best[0]):
             res = relink(problem, local, res, [best[0]], time_limit=left(),
                          cutoff=check_cutoff(outer_cut) if outer_cut else None)
-            merged = res.extras["relink"]["accepted"]
+            # (under "merge": "relink" is the ends' relinking of design_pursuer's
+            # hop_relink, which a hop's result may not pose as)
+            res.extras["merge"] = res.extras.pop("relink")
+            merged = res.extras["merge"]["accepted"]
             ok = verified(res)
         if ok and share is not None:
             share.offer(res.objective, problem.from_matrix(res.P))

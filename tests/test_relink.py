@@ -199,6 +199,10 @@ def test_a_merged_adoption_relinks_the_incumbent_into_the_shared_minimum():
     assert hist[0]["objective"] == pytest.approx(17.900367, rel=1e-6)
     assert hist[1].get("adopted") and isinstance(hist[1]["merged"], int)
     assert res.extras["hopping"]["merged"] == hist[1]["merged"]
+    # the merge's record is not the ends' relinking (extras["relink"], hop_relink, with
+    # "began"): a merged best once crashed the bench's row
+    assert "relink" not in res.extras
+    assert res.extras["merge"]["accepted"] == hist[1]["merged"]
     assert res.objective <= lo.objective * (1 + 1e-12)
     assert share.objective() == pytest.approx(res.objective, rel=1e-12)
     plain = basin_hopping(PROB, local, PROB.random_feasible(0), hops=1, alpha=0.5, seed=0,
