@@ -449,6 +449,7 @@ def summarise(rows: list[dict], best: dict | None = None) -> tuple[dict, list[di
                     "cutoff": key[7], "workers": key[8], "share": key[9], "focus": key[10],
                     "focused": _improved(rs, "focused"),
                     "centred": _improved(rs, "centred"),
+                    "others": _others(rs),
                     "mean_cut": statistics.fmean(int(r.get("cut") or 0) for r in rs),
                     "runs": len(rs), "hits": hits, "ert_seconds": ert, "hits_mid": hits_m,
                     "ert_mid_seconds": ert_m, "hits_loose": hits_l, "ert_loose_seconds": ert_l,
@@ -507,14 +508,22 @@ def _cut_note(s: dict) -> str:
     cutoff; ``, a of f focused improved``: the focused hops of all its runs (``hop_focus``)
     and those that improved, and of the others (centred anywhere)."""
     cut = f"{s['mean_cut']:.1f} cut" if s.get("cutoff") else ""
-    fo, ce = s.get("focused"), s.get("centred")
+    fo, ce, ot = s.get("focused"), s.get("centred"), s.get("others")
     foc = f"{fo[0]} of {fo[1]} focused improved" if fo else ""
-    if ce and fo:
-        foc += f", {ce[0] - fo[0]} of {ce[1] - fo[1]} others"
-    elif ce:
+    if fo and ot:
+        foc += f", {ot[0]} of {ot[1]} others"
+    elif ce and not fo:
         foc = f"{ce[0]} of {ce[1]} ball hops improved"
     text = ", ".join(t for t in (cut, foc) if t)
     return f" ({text})" if text else ""
+
+
+def _others(rows: list[dict]) -> tuple[int, int] | None:
+    """``(improved, hops)``: the ball hops not focused (``centred`` less ``focused``) of
+    the rows that have both cells (older rows have no ``centred``); ``None`` if none."""
+    both = [r for r in rows if r.get("centred") and r.get("focused")]
+    ce, fo = _improved(both, "centred"), _improved(both, "focused")
+    return None if ce is None or fo is None else (ce[0] - fo[0], ce[1] - fo[1])
 
 
 def _improved(rows: list[dict], key: str) -> tuple[int, int] | None:

@@ -126,6 +126,16 @@ seeds) the trend tiers end at or below the tiers in every replicate: medians 477
 (``(0, inf, 10)``) and 477.359273 (``(0, inf, 5)``) against 477.365835.  Their effect on the
 ten-minute search from the library is not measured yet.
 
+*Focused centres* (``focus = q``, :class:`BallPerturbation`): with probability ``q`` a
+ball hop is centred on a node whose row the last improvement changed (by more than
+``FOCUS_ROW_CHANGE`` in the 1-norm), otherwise on any node; the idea of "don't look bits"
+in local search (Bentley 1992), which look again where the last move changed things.  In
+five-minute floor walks (``bench/results/floor_20x20/focus/``, 8 replicates each, side by
+side, the trend cutoff ``(0, inf, 10)``) focused hops are accepted more often (13 % against
+8 %, many the same state converged further), but the ends do not gain: each configuration
+is lower in 4 of the 8 pairs, medians 477.358946 (``q = 0.5``) against 477.358234; the one
+call of 16 that reaches the best known (477.355060) is focused.  Off by default.
+
 *The floor* (``bench/results/floor_20x20/``, 24 ball hops solved to their end from each
 chain): from the best known 20 x 20 chain of the time one hop of radius 4 ended 3.0e-6
 lower (477.356454; twenty minutes of hops from it then 477.355047, the best known), a solve

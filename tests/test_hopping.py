@@ -1245,10 +1245,12 @@ def test_hop_focus_options_are_checked_and_reach_the_cli_and_the_bench(capsys, t
            "objective": 10.0, "kkt": 1e-9, "seconds": 1.0, "hops": 3, "accepted": 1,
            "centred": "2/6", "focused": "1/2", "trajectory": "0.5:10.0",
            "wall_seconds": 1.5}
-    write_report([row, {**row, "index": 1, "centred": "0/5", "focused": "0/3"}], tmp_path,
-                 n_runs=2, workers=1)
+    write_report([row, {**row, "index": 1, "centred": "0/5", "focused": "0/3"},
+                  {**row, "index": 2, "centred": "", "focused": "2/4"}], tmp_path,
+                 n_runs=3, workers=1)
     text = (tmp_path / "hopping.md").read_text()
-    assert "hop_focus=0.5" in text and "1 of 5 focused improved, 1 of 6 others" in text
+    # (the others: of the rows with both cells only)
+    assert "hop_focus=0.5" in text and "3 of 9 focused improved, 1 of 6 others" in text
     back = load_rows(tmp_path / "hopping.csv")
     assert back[0]["focus"] == 0.5 and back[0]["radius"] == (4, 2)
     # an unfocused row of the same grid is another configuration
