@@ -123,8 +123,11 @@ end (``bench/results/cutoff_trend_20x20/rules.md``, ``meetingtime bench cutoff -
 for less time saved (17–44 % of the solves' time against 34–51 %).  In five-minute walks
 on the floor from a ten-minute end (``bench/results/floor_20x20/walk/``, 4 replicates, same
 seeds) the trend tiers end at or below the tiers in every replicate: medians 477.357531
-(``(0, inf, 10)``) and 477.359273 (``(0, inf, 5)``) against 477.365835.  Their effect on the
-ten-minute search from the library is not measured yet.
+(``(0, inf, 10)``) and 477.359273 (``(0, inf, 5)``) against 477.365835.  In ten-minute
+searches from the library (``bench/results/annuli_20x20/trend/``, 3 replicates each, one slow
+day) the tiers end lower in 2 of 3 (median 477.391082 against 478.712974 for
+``(0, inf, 10)``): there the funnel is chosen before the floor, and three replicates do not
+separate them.
 
 *Focused centres* (``focus = q``, :class:`BallPerturbation`): with probability ``q`` a
 ball hop is centred on a node whose row the last improvement changed (by more than
