@@ -211,7 +211,7 @@ def _focus(value) -> float:
     CSVs have none)."""
     from solvers.hopping import check_focus
 
-    return 0.0 if value in (None, "") else check_focus(value, radius=0)
+    return 0.0 if value in (None, "") else check_focus(value)
 
 
 def _radius_cell(value) -> str:

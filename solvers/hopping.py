@@ -429,7 +429,7 @@ def check_radius(radius) -> int | tuple[int, ...] | None:
 def check_focus(focus, radius=0) -> float:
     """The focus of ball hops (:class:`BallPerturbation`) as a float in ``[0, 1]``; raise
     :class:`meetingtime.InvalidOptionError` otherwise, or for ``focus > 0`` without a
-    ball (``radius=None``)."""
+    ball (``radius=None``; the default checks the probability alone)."""
     try:
         q = float(focus)
         ok = not isinstance(focus, bool) and 0.0 <= q <= 1.0
@@ -631,16 +631,14 @@ def ball_counts(history: list[dict], radius, focus: float = 0.0) -> dict:
     accepted: ``{"centred": n, "centred_accepted": a}`` with a radius, and with
     ``focus > 0`` also ``"focused"`` and ``"focused_accepted"`` (the hops centred on the
     last improvement's patch); ``{}`` without a radius."""
+    def count(key: str, hops: list[dict]) -> dict:
+        return {key: len(hops), f"{key}_accepted": sum(bool(h["accepted"]) for h in hops)}
+
     if radius is None:
         return {}
-    out = {}
-    for key, test in (("centred", lambda h: "centre" in h),
-                      ("focused", lambda h: bool(h.get("focused")))):
-        if key == "focused" and not focus > 0:
-            continue
-        hops = [h for h in history if test(h)]
-        out[key] = len(hops)
-        out[f"{key}_accepted"] = sum(bool(h["accepted"]) for h in hops)
+    out = count("centred", [h for h in history if "centre" in h])
+    if focus > 0:
+        out |= count("focused", [h for h in history if h.get("focused")])
     return out
 
 
