@@ -127,7 +127,11 @@ seeds) the trend tiers end at or below the tiers in every replicate: medians 477
 searches from the library (``bench/results/annuli_20x20/trend/``, 3 replicates each, one slow
 day) the tiers end lower in 2 of 3 (median 477.391082 against 478.712974 for
 ``(0, inf, 10)``): there the funnel is chosen before the floor, and three replicates do not
-separate them.
+separate them.  A residual tier before the trend tier, ``((2e-4, 1e-3), (0, inf, 10))``,
+keeps all 8 floor improvements and saves more than ``(0, inf, 10)`` alone in each of five
+replayed samples (26–54 % against 17–50 %; ``1e-4/1e-3`` in front loses the tiers' two); in
+five ten-minute searches from the library (``bench/results/annuli_20x20/combined/``) one
+ended at 477.3519866384, a new best known in another funnel, the others at 477.358–479.902.
 
 *Focused centres* (``focus = q``, :class:`BallPerturbation`): with probability ``q`` a
 ball hop is centred on a node whose row the last improvement changed (by more than
@@ -141,7 +145,8 @@ call of 16 that reaches the best known (477.355060) is focused.  Off by default.
 
 *The floor* (``bench/results/floor_20x20/``, 24 ball hops solved to their end from each
 chain): from the best known 20 x 20 chain of the time one hop of radius 4 ended 3.0e-6
-lower (477.356454; twenty minutes of hops from it then 477.355047, the best known), a solve
+lower (477.356454; twenty minutes of hops from it then 477.355047, the best known until
+a ten-minute search found 477.351987 in another funnel), a solve
 ``(0, 1e-3)`` would have cut; from the end
 of a ten-minute search (477.367776) 6 of 24 hops of radius 2 end lower (by up to 2.1e-5)
 against 1 of 24 of radius 4, each solve 37 % cheaper — the small ball walks the floor.
