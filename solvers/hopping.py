@@ -131,7 +131,10 @@ separate them.  A residual tier before the trend tier, ``((2e-4, 1e-3), (0, inf,
 keeps all 8 floor improvements and saves more than ``(0, inf, 10)`` alone in each of five
 replayed samples (26–54 % against 17–50 %; ``1e-4/1e-3`` in front loses the tiers' two); in
 five ten-minute searches from the library (``bench/results/annuli_20x20/combined/``) one
-ended at 477.3519866384, a new best known in another funnel, the others at 477.358–479.902.
+ended at 477.3519866384, a new best known in another funnel, the others at 477.358–479.902;
+on a faster day (``bench/results/annuli_20x20/fast/``, about 200 hops per call against 60–87)
+the same hop seed went through the same minima and on to 477.3506000768, the best known, and
+the other eight seeds ended in the older funnel, 9.3e-6 to 2.8e-5 above it.
 
 *Focused centres* (``focus = q``, :class:`BallPerturbation`): with probability ``q`` a
 ball hop is centred on a node whose row the last improvement changed (by more than
@@ -146,7 +149,7 @@ call of 16 that reaches the best known (477.355060) is focused.  Off by default.
 *The floor* (``bench/results/floor_20x20/``, 24 ball hops solved to their end from each
 chain): from the best known 20 x 20 chain of the time one hop of radius 4 ended 3.0e-6
 lower (477.356454; twenty minutes of hops from it then 477.355047, the best known until
-a ten-minute search found 477.351987 in another funnel), a solve
+ten-minute searches found 477.351987 and 477.350600 in another funnel), a solve
 ``(0, 1e-3)`` would have cut; from the end
 of a ten-minute search (477.367776) 6 of 24 hops of radius 2 end lower (by up to 2.1e-5)
 against 1 of 24 of radius 4, each solve 37 % cheaper — the small ball walks the floor.

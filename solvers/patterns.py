@@ -28,8 +28,9 @@ Measured on the 20 x 20 grid against the RW evader: one ``sqp-lbfgs`` solve from
 (ten-minute searches 480.43–483.75; 34 minutes of ball hops 479.803817), and ball hops from
 that minimum reached 477.357874, and hops from there 477.356454 and 477.355047
 (``bench/results/best_known_20x20/best_known.md``); a ten-minute search from the library then
-found 477.351987 in another funnel, the best known (``bench/results/annuli_20x20/combined/``);
-the ten-minute searches from the
+found 477.351987 in another funnel (``bench/results/annuli_20x20/combined/``), and the same
+search with the same hop seed on a faster day 477.350600 in it, the best known
+(``bench/results/annuli_20x20/fast/``); the ten-minute searches from the
 library are in ``bench/results/annuli_20x20/``.  One solve from each chain, each in its own
 process (``bench/results/annuli_20x20/basins.md``): at 20 x 20 the ten minima are
 480.16–483.99 (from random starts 485.57–502.96, ``bench/results/basins_lbfgs_20x20/``); at
