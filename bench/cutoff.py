@@ -29,6 +29,14 @@ such solves.  ``--save-lower`` keeps the end chains of the hops that end lower t
 F_inc (new best minima: ``chains/{k}x{k}_hop{s}.csv`` in ``--out``, named in the row's
 ``chain``), so that a new best known can be checked (``meetingtime evaluate``) and reused.
 
+``--hop-centres 'r,c;r,c'`` (with ``--from-chain``) centres hop ``s`` on the ``s``-th of these
+grid nodes (row ``r``, column ``c``, in turn) instead of a random node: the hops aimed at a
+region, e.g. the patch where a deeper minimum differs.  ``--fields CHAIN ...`` compares
+every hop's end with these chains by their direction fields
+(:func:`solvers.relink.direction_field`, each node's most likely successor): the row's
+``fields`` counts, per chain, the nodes whose successor differs (0: the hop ended in that
+chain's lanes, its funnel), and the report counts the hops that end in each.
+
 ``--rules`` (with ``--from-chain``) names whole hop cutoffs, in a hopping plan's text
 (tiers ``1e-4/1e-3;1e-5/1e-5``, trend tiers ``0/inf/5``): each is replayed on the recorded
 iterates of every solve by the solver's own stopping test (:func:`replay`,
@@ -73,7 +81,7 @@ NEAR = 0.01  # "near-best" starts: ending within 1 % of F_inc
 RULES = ((1e-4, 1e-3), (1e-5, 1e-5)), (0.0, math.inf, 5.0)  # --rules (with --from-chain)
 IMPROVED = 1e-6  # an improvement ends below F_inc by more than this (relative)
 CSV_KEYS = ["grid", "part", "index", "status", "objective", "kkt", "feasible", "seconds",
-            "iterations", "trajectory", "chain", "wall_seconds", "error"]
+            "iterations", "trajectory", "chain", "centre", "fields", "wall_seconds", "error"]
 
 
 def local_limit(k: int) -> float:
@@ -106,7 +114,8 @@ def _recorded_solve(prob, x0, k: int, method: str = "sqp", qp_solver: str = "daq
 
 def _starts(prob, n_starts: int, hops: dict | None):
     """Start ``s`` for ``s < n_starts``: ``problem.random_feasible(s)``, or with ``hops``
-    the ball hop from its chain with the draws of ``default_rng(s)``."""
+    the ball hop from its chain with the draws of ``default_rng(s)`` (centred on the
+    ``s``-th of ``hops["centres"]`` in turn, if any)."""
     if hops is None:
         return prob.random_feasible
     import numpy as np
@@ -116,8 +125,13 @@ def _starts(prob, n_starts: int, hops: dict | None):
 
     x = prob.from_matrix(read_array(hops["chain"]))
 
+    centres = hops.get("centres") or ()
+
     def start(s: int):
-        move = BallPerturbation(prob, hops["alpha"], hops["radius"], np.random.default_rng(s))
+        move = BallPerturbation(prob, hops["alpha"], hops["radius"], np.random.default_rng(s),
+                                focus=1.0 if centres else 0.0)
+        if centres:  # (focused centres with a one-node patch: always that node)
+            move.patch = np.array([centres[s % len(centres)]])
         return move(x)
 
     return start
@@ -130,6 +144,8 @@ def _job(k: int, part: int, parts: int, n_starts: int, hops: dict | None = None)
     warm_up(method, qp_solver=qp)
     prob = build_problem(f"grid:{k}x{k}", "rw")
     start = _starts(prob, n_starts, hops)
+    fields = _fields(hops)
+    centres = (hops or {}).get("centres") or ()
     out = []
     for s in range(part, n_starts, parts):
         res, rec, seconds = _recorded_solve(prob, start(s), k, method, qp,
@@ -142,8 +158,39 @@ def _job(k: int, part: int, parts: int, n_starts: int, hops: dict | None = None)
         ok = bool(res.verification.feasible and res.success)
         out.append({"index": s, "objective": res.objective, "kkt": res.kkt_residual,
                     "feasible": ok, "seconds": seconds, "iterations": res.iterations,
-                    "trajectory": traj, "chain": _save_lower(hops, k, s, res, ok)})
+                    "trajectory": traj, "chain": _save_lower(hops, k, s, res, ok),
+                    "centre": _node_text(centres[s % len(centres)], k) if centres else "",
+                    "fields": _field_text(res.P, fields)})
     return {"starts": out}
+
+
+def _fields(hops: dict | None) -> list[tuple[str, object]]:
+    """``(name, direction field)`` of each chain of ``hops["fields"]`` (``--fields``)."""
+    from meetingtime.cli import read_array
+    from solvers.relink import direction_field
+
+    return [(Path(f).name, direction_field(read_array(f)))
+            for f in (hops or {}).get("fields") or ()]
+
+
+def _field_text(P, fields) -> str:
+    """``name:d;name:d``: per compared chain, the nodes where ``P``'s most likely successor
+    differs from its (``""`` without ``--fields``)."""
+    from solvers.relink import direction_field
+
+    d = direction_field(P)
+    return ";".join(f"{name}:{int((d != f).sum())}" for name, f in fields)
+
+
+def field_counts(row: dict) -> dict[str, int]:
+    """The row's ``fields`` back as ``{name: nodes whose successor differs}``."""
+    text = row.get("fields") or ""
+    return {n: int(v) for n, v in (p.rsplit(":", 1) for p in text.split(";"))} if text \
+        else {}
+
+
+def _node_text(node: int, k: int) -> str:
+    return f"{node // k},{node % k}"
 
 
 def _save_lower(hops: dict | None, k: int, s: int, res, ok: bool) -> str:
@@ -259,11 +306,16 @@ def _header(n_starts: int, hops: dict | None) -> str:
         return ("SQP (daqp) to KKT tolerance 1e-8 (1e-6 from 20 x 20 up) from "
                 f"`problem.random_feasible(s)`, s < {n_starts}")
     radius = format_radius(hops["radius"])
+    aimed = ""
+    if hops.get("centres"):
+        k = math.isqrt(hops["n"])
+        aimed = (f", hop s centred on the s-th of the nodes (row, col) "
+                 f"{'; '.join(_node_text(c, k) for c in hops['centres'])} in turn")
     return (f"{hops['method']} ({hops['qp_solver']}) to KKT tolerance 1e-8 (1e-6 from 20 x 20 "
             f"up), one BLAS thread, from the ball hops (radius {radius}, α = "
-            f"{hops['alpha']:g}) of `{hops['chain']}` with the draws of `default_rng(s)`, "
-            f"s < {n_starts} (F_inc: the chain's objective, {hops['objective']:.10f}, or "
-            "the lowest minimum below it)")
+            f"{hops['alpha']:g}) of `{hops['chain']}` with the draws of `default_rng(s)`"
+            f"{aimed}, s < {n_starts} (F_inc: the chain's objective, "
+            f"{hops['objective']:.10f}, or the lowest minimum below it)")
 
 
 def write_report(rows: list[dict], out: Path, n_starts: int, workers: int,
@@ -301,6 +353,8 @@ def write_report(rows: list[dict], out: Path, n_starts: int, workers: int,
                  f"{cells} |")
     if hops and hops.get("rules"):
         L += _rules_table(rows, hops)
+    if hops and hops.get("fields"):
+        L += _fields_table(rows, hops)
     lower = [r for r in rows if r.get("chain")]
     if lower:
         L += ["", "Hops that end lower than the chain they hop from (their end chains, "
@@ -309,6 +363,32 @@ def write_report(rows: list[dict], out: Path, n_starts: int, workers: int,
         L += [f"| {r['grid']} | {r['index']} | {r['objective']:.10f} | {r['kkt']:.1e} | "
               f"`chains/{r['chain']}` |" for r in lower]
     (out / "cutoff.md").write_text("\n".join(L) + "\n")
+
+
+def _fields_table(rows: list[dict], hops: dict) -> list[str]:
+    """Per ``--fields`` chain: the hops that end in its direction field, and the fewest
+    nodes where an end's differs (``hops`` with ``centres``: per centre as well)."""
+    ok = [r for r in rows if r["status"] == "ok" and r["feasible"]]
+    names = [Path(f).name for f in hops["fields"]]
+    groups = [("all", ok)]
+    if hops.get("centres"):
+        groups += [(f"centre {c}", [r for r in ok if r.get("centre") == c])
+                   for c in dict.fromkeys(r.get("centre") for r in ok)]
+    L = ["", "The hops' ends against the chains of `--fields` by direction field "
+         "(`solvers.relink.direction_field`, each node's most likely successor): `in` = "
+         "hops that end with the chain's field (no node differs), `fewest` = the fewest "
+         "nodes whose successor differs, `ends` = objective range of the hops.", "",
+         "| hops | " + " | ".join(f"in `{n}` | fewest" for n in names) + " | ends |",
+         "|---|" + "---:|---:|" * len(names) + "---|"]
+    for label, group in groups:
+        if not group:
+            continue
+        counts = [field_counts(r) for r in group]
+        cells = " | ".join(f"{sum(c[n] == 0 for c in counts)} of {len(group)} | "
+                           f"{min(c[n] for c in counts)}" for n in names)
+        f = [r["objective"] for r in group]
+        L.append(f"| {label} | {cells} | {min(f):.6f} – {max(f):.6f} |")
+    return L
 
 
 def _rules_table(rows: list[dict], hops: dict) -> list[str]:
@@ -356,6 +436,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="with --from-chain (random starts: sqp)")
     p.add_argument("--qp-solver", default="piqp", help="with --from-chain (random starts: "
                                                        "daqp)")
+    p.add_argument("--hop-centres", type=_centres_arg, default=None,
+                   help="with --from-chain: hop s is centred on the s-th of these grid nodes "
+                        "'row,col;row,col' in turn (default: a random node)")
+    p.add_argument("--fields", type=Path, nargs="+", default=None,
+                   help="with --from-chain: chains to compare each hop's end with by their "
+                        "direction fields (the nodes whose most likely successor differs)")
     p.add_argument("--save-lower", action="store_true",
                    help="with --from-chain: write the end chains of the hops that end lower "
                         "than the chain (chains/ in --out)")
@@ -370,6 +456,18 @@ def _radius_arg(text: str):
     except ValueError as exc:
         raise argparse.ArgumentTypeError(f"a radius >= 0 or radii '4|2', not "
                                          f"{text!r} ({exc})") from None
+
+
+def _centres_arg(text: str) -> tuple[tuple[int, int], ...]:
+    """``--hop-centres``: grid nodes ``row,col`` separated by ``;``."""
+    try:
+        nodes = tuple(tuple(int(v) for v in t.split(",")) for t in text.split(";"))
+    except ValueError:
+        nodes = ()
+    if not nodes or any(len(n) != 2 or min(n) < 0 for n in nodes):
+        raise argparse.ArgumentTypeError(f"grid nodes 'row,col;row,col' (from 0), not "
+                                         f"{text!r}")
+    return nodes
 
 
 def _rules_arg(text: str) -> tuple:
@@ -429,10 +527,13 @@ def _hops(args) -> dict | None:
     """The ball hops of ``--from-chain`` (None without it); its grid replaces ``--sides``."""
     save_lower = getattr(args, "save_lower", False)  # (absent: an older Namespace)
     if args.from_chain is None:
-        if save_lower:
-            from meetingtime import InvalidOptionError
-            raise InvalidOptionError("--save-lower keeps the hops' chains: it needs "
-                                     "--from-chain")
+        for given, name in ((save_lower, "--save-lower"),
+                            (getattr(args, "hop_centres", None), "--hop-centres"),
+                            (getattr(args, "fields", None), "--fields")):
+            if given:
+                from meetingtime import InvalidOptionError
+                raise InvalidOptionError(f"{name} is about the hops from a chain: it needs "
+                                         "--from-chain")
         return None
     import numpy as np
 
@@ -452,7 +553,16 @@ def _hops(args) -> dict | None:
         raise InvalidOptionError(f"--from-chain: {args.from_chain} is not a feasible pursuer "
                                  f"of the {k} x {k} grid vs the RW evader")
     args.sides = (k,)
+    centres = getattr(args, "hop_centres", None) or ()
+    if any(max(rc) >= k for rc in centres):
+        raise InvalidOptionError(f"--hop-centres: the nodes of the {k} x {k} grid are "
+                                 f"row,col with 0 <= row, col < {k}, not {centres}")
+    fields = [str(f) for f in getattr(args, "fields", None) or ()]
+    for f in fields:
+        if read_array(f).shape != P.shape:
+            raise InvalidOptionError(f"--fields: {f} is not a chain of the {k} x {k} grid")
     return {"chain": str(args.from_chain), "radius": args.hop_radius,
+            "centres": tuple(r * k + c for r, c in centres), "fields": fields, "n": k * k,
             "rules": getattr(args, "rules", RULES),
             "alpha": args.hop_alpha, "method": args.method, "qp_solver": args.qp_solver,
             "objective": float(res.objective),

@@ -206,3 +206,57 @@ def test_the_rules_and_mixed_radii_arguments(tmp_path):
         with pytest.raises(SystemExit) as exc:
             main(["bench", "cutoff", *bad, "--out", str(tmp_path)])
         assert exc.value.code == 2
+
+
+def test_aimed_hops_and_their_ends_compared_by_direction_field(tmp_path):
+    """``--hop-centres``: hop ``s`` redraws the flows around the ``s``-th node in turn (the
+    rows far from it keep the chain's to the small mixing weight, the rows at it do not);
+    ``--fields``: each row counts the nodes where the end's most likely successor differs
+    from each chain's (rechecked here from the saved end chains), and the report counts
+    the hops that end in each field, per centre; the nodes must lie on the chain's grid."""
+    import numpy as np
+
+    import meetingtime as mt
+    from solvers.cli import build_problem
+
+    prob = build_problem("grid:4x4", "rw")
+    P0 = prob.to_matrix(prob.random_feasible(5))
+    chain, other = tmp_path / "start.csv", tmp_path / "other.csv"
+    np.savetxt(chain, P0, delimiter=",")
+    np.savetxt(other, prob.to_matrix(prob.random_feasible(6)), delimiter=",")
+    args = bc.argparse.Namespace(from_chain=chain, hop_alpha=0.02, hop_radius=1,
+                                 method="sqp-lbfgs", qp_solver="piqp", out=tmp_path,
+                                 save_lower=True, hop_centres=((0, 0), (3, 3)),
+                                 fields=[chain, other])
+    hops = bc._hops(args)
+    assert hops["centres"] == (0, 15)
+    start = bc._starts(prob, 4, hops)
+    dist = np.abs(np.subtract.outer(np.arange(16) // 4, np.arange(16) // 4)) + \
+        np.abs(np.subtract.outer(np.arange(16) % 4, np.arange(16) % 4))
+    for s, c in ((0, 0), (1, 15), (2, 0)):
+        change = np.abs(prob.to_matrix(start(s)) - P0).sum(axis=1)
+        assert change[dist[c] <= 1].max() > 0.2 > change[dist[c] >= 4].max()
+    rows = bc.run_cutoff(sides=(4,), n_starts=4, workers=1, progress=False, hops=hops)
+    assert [r["centre"] for r in rows] == ["0,0", "3,3", "0,0", "3,3"]
+    for r in rows:
+        assert r["chain"]  # (random start: every hop ends lower)
+        end = np.loadtxt(tmp_path / "chains" / r["chain"], delimiter=",")
+        want = {f.name: int((end.argmax(1) != np.loadtxt(f, delimiter=",").argmax(1)).sum())
+                for f in (chain, other)}
+        assert bc.field_counts(r) == want
+    bc.write_report(rows, tmp_path, n_starts=4, workers=1, hops=hops)
+    text = (tmp_path / "cutoff.md").read_text()
+    assert "centred on the s-th of the nodes (row, col) 0,0; 3,3 in turn" in text
+    cells = [f"{sum(bc.field_counts(r)[n] == 0 for r in rows)} of 4 | "
+             f"{min(bc.field_counts(r)[n] for r in rows)}" for n in ("start.csv", "other.csv")]
+    assert f"| all | {cells[0]} | {cells[1]} | " in text
+    assert text.count("| centre ") == 2
+    for bad in ({"hop_centres": ((0, 4),)}, {"fields": [tmp_path / "none.csv"]}):
+        with pytest.raises(mt.InvalidOptionError):
+            bc._hops(bc.argparse.Namespace(**{**vars(args), **bad}))
+    with pytest.raises(mt.InvalidOptionError, match="from-chain"):
+        bc._hops(bc.argparse.Namespace(from_chain=None, hop_centres=((0, 0),)))
+    for bad in (["--hop-centres", "1"], ["--hop-centres", "a,b"], ["--hop-centres", "-1,0"]):
+        with pytest.raises(SystemExit) as exc:
+            main(["bench", "cutoff", *bad, "--out", str(tmp_path)])
+        assert exc.value.code == 2
