@@ -258,8 +258,10 @@ def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str 
         (:func:`solvers.relink.relink`), so that the states it found elsewhere are kept
         (``extras["starts"][i]["merged"]``: the transplants that lowered it).  Measured in
         the README's ten-minute 20 x 20 search (``bench/results/annuli_20x20/merge/``, 6
-        replicates): every call ends in the deepest funnel and one reaches the best known
-        (ERT 3547.5 s); median 477.3578 against 477.3621 without sharing.
+        replicates): every call ends in the deepest funnel then known and one reaches the
+        best known of the time (ERT 3547.5 s); median 477.3578 against 477.3621 without
+        sharing.  On a faster day (``bench/results/annuli_20x20/fast/``, 9 replicates) one
+        call in nine found a deeper funnel, the best known now, and eight ended in that one.
 
     patterns : str, optional
         A library of structured starts (:func:`solvers.patterns.pattern_starts`;

@@ -171,8 +171,9 @@ last share ``f`` of a call's budget moves the patches of the other runs' ends in
 one, each solved from there (ten-minute 20 x 20 calls: no gain, the ends rarely share a
 field, ``bench/results/annuli_20x20/relink/``).  With sharing, ``share_merge``
 (``hop_share="merge"``) relinks a run's own incumbent into every shared minimum it adopts:
-in six ten-minute 20 x 20 calls every one ends in the deepest funnel and one reaches the
-best known minimum (``bench/results/annuli_20x20/merge/``).
+in six ten-minute 20 x 20 calls every one ends in the deepest funnel then known and one
+reaches the best known minimum of the time (``bench/results/annuli_20x20/merge/``; a deeper
+funnel was found later, ``bench/results/annuli_20x20/combined/`` and ``fast/``).
 
 *Stages* (``alpha = (α_1, ..., α_L)``, :func:`staged_basin_hopping`) run basin hopping
 with ``α_1``, then with ``α_2`` from the best minimum found, and so on, the budget split
