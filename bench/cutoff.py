@@ -164,13 +164,25 @@ def _job(k: int, part: int, parts: int, n_starts: int, hops: dict | None = None)
     return {"starts": out}
 
 
+def field_names(paths) -> list[str]:
+    """Labels of the ``--fields`` chains: each file's name, with as many of its folders in
+    front as make the labels distinct (two runs' ``chains/20x20_..._0.csv``)."""
+    parts = [Path(p).parts for p in paths]
+    for k in range(1, max((len(q) for q in parts), default=1) + 1):
+        names = ["/".join(q[-k:]) for q in parts]
+        if len(set(names)) == len(names):
+            return names
+    return [str(p) for p in paths]  # (the same path twice)
+
+
 def _fields(hops: dict | None) -> list[tuple[str, object]]:
-    """``(name, direction field)`` of each chain of ``hops["fields"]`` (``--fields``)."""
+    """``(label, direction field)`` of each chain of ``hops["fields"]`` (``--fields``)."""
     from meetingtime.cli import read_array
     from solvers.relink import direction_field
 
-    return [(Path(f).name, direction_field(read_array(f)))
-            for f in (hops or {}).get("fields") or ()]
+    paths = (hops or {}).get("fields") or ()
+    return [(name, direction_field(read_array(f)))
+            for name, f in zip(field_names(paths), paths, strict=True)]
 
 
 def _field_text(P, fields) -> str:
@@ -369,7 +381,7 @@ def _fields_table(rows: list[dict], hops: dict) -> list[str]:
     """Per ``--fields`` chain: the hops that end in its direction field, and the fewest
     nodes where an end's differs (``hops`` with ``centres``: per centre as well)."""
     ok = [r for r in rows if r["status"] == "ok" and r["feasible"]]
-    names = [Path(f).name for f in hops["fields"]]
+    names = field_names(hops["fields"])
     groups = [("all", ok)]
     if hops.get("centres"):
         groups += [(f"centre {c}", [r for r in ok if r.get("centre") == c])

@@ -251,6 +251,9 @@ def test_aimed_hops_and_their_ends_compared_by_direction_field(tmp_path):
              f"{min(bc.field_counts(r)[n] for r in rows)}" for n in ("start.csv", "other.csv")]
     assert f"| all | {cells[0]} | {cells[1]} | " in text
     assert text.count("| centre ") == 2
+    # two chains of the same file name in different folders keep distinct labels
+    assert bc.field_names(["r/a/chains/x.csv", "r/b/chains/x.csv", "y.csv"]) == [
+        "a/chains/x.csv", "b/chains/x.csv", "y.csv"]
     for bad in ({"hop_centres": ((0, 4),)}, {"fields": [tmp_path / "none.csv"]}):
         with pytest.raises(mt.InvalidOptionError):
             bc._hops(bc.argparse.Namespace(**{**vars(args), **bad}))
