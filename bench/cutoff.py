@@ -382,6 +382,11 @@ def _fields_table(rows: list[dict], hops: dict) -> list[str]:
     nodes where an end's differs (``hops`` with ``centres``: per centre as well)."""
     ok = [r for r in rows if r["status"] == "ok" and r["feasible"]]
     names = field_names(hops["fields"])
+    missing = sorted({n for r in ok for n in names if n not in field_counts(r)})
+    if missing:  # (--from-csv with other --fields than the run's)
+        from meetingtime import InvalidOptionError
+        raise InvalidOptionError(f"--fields: the rows do not compare their ends with "
+                                 f"{', '.join(missing)} (give the run's --fields)")
     groups = [("all", ok)]
     if hops.get("centres"):
         groups += [(f"centre {c}", [r for r in ok if r.get("centre") == c])

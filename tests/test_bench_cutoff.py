@@ -251,6 +251,9 @@ def test_aimed_hops_and_their_ends_compared_by_direction_field(tmp_path):
              f"{min(bc.field_counts(r)[n] for r in rows)}" for n in ("start.csv", "other.csv")]
     assert f"| all | {cells[0]} | {cells[1]} | " in text
     assert text.count("| centre ") == 2
+    with pytest.raises(mt.InvalidOptionError, match="give the run's --fields"):
+        bc.write_report(rows, tmp_path, n_starts=4, workers=1,
+                        hops={**hops, "fields": [str(tmp_path / "third.csv")]})
     # two chains of the same file name in different folders keep distinct labels
     assert bc.field_names(["r/a/chains/x.csv", "r/b/chains/x.csv", "y.csv"]) == [
         "a/chains/x.csv", "b/chains/x.csv", "y.csv"]
