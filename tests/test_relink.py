@@ -225,3 +225,50 @@ def test_hop_share_merge_in_the_api_cli_and_plan():
     s = {"method": "sqp", "qp_solver": "daqp", "alpha": 0.5, "radius": None, "workers": 2,
          "share": "merge"}
     assert "an adopted chain relinked with the run's own" in _label(s)
+
+
+def test_bench_relink_moves_given_regions_compares_fields_and_bounds_each_solve(tmp_path,
+                                                                              capsys):
+    """``--regions``: one row per ball or rectangle of the other chain, its nodes counted by
+    graph distance and by rows and columns; the ends compared by direction field
+    (recomputed from a saved end); ``--time-limit`` reaches the solve; no additivity table
+    (regions may overlap); bad regions are clear errors."""
+    from bench.relink import load_rows, parse_regions, relink_rows, write_report
+    from meetingtime.cli import save_chain
+
+    a, b = _minimum(0), _minimum(3)
+    for name, res in (("a.csv", a), ("b.csv", b)):
+        save_chain(tmp_path / name, res.P)
+    regions = parse_regions("1,1:1;0-1,1-3;3,0:2")
+    assert regions == (("ball", 1, 1, 1), ("rect", 0, 1, 1, 3), ("ball", 3, 0, 2))
+    rows = relink_rows("grid:4x4", "rw", str(tmp_path / "a.csv"), [str(tmp_path / "b.csv")],
+                       method="sqp", qp_solver="daqp", tol=1e-8, progress=False,
+                       regions=regions, fields=[str(tmp_path / "a.csv"),
+                                                str(tmp_path / "b.csv")],
+                       save_lower=tmp_path / "chains")
+    # a ball of radius 1: the node and its 4 neighbours; radius 2 from a corner: 6 nodes
+    assert [(r["region"], r["size"], r["rows"], r["cols"]) for r in rows] == [
+        ("1,1:1", 5, "0-2", "0-2"), ("0-1,1-3", 6, "0-1", "1-3"), ("3,0:2", 6, "1-3", "0-2")]
+    da, db = direction_field(a.P), direction_field(b.P)
+    assert any(r["saved"] for r in rows)  # (a lower end to recompute the fields from)
+    for r in rows:
+        assert r["feasible"] and set(r["fields"].split(";")[0].split(":")[:1]) == {"a.csv"}
+        if r["saved"]:
+            P = np.loadtxt(tmp_path / "chains" / r["saved"], delimiter=",")
+            d = direction_field(P)
+            assert r["fields"] == f"a.csv:{int((d != da).sum())};b.csv:{int((d != db).sum())}"
+    write_report(rows, tmp_path / "out")
+    text = (tmp_path / "out" / "relink.md").read_text()
+    assert "(`1,1:1`)" in text and "## Additivity" not in text and "`a.csv` " in text
+    write_report(load_rows(tmp_path / "out" / "relink.csv"), tmp_path / "again")
+    assert (tmp_path / "again" / "relink.md").read_text() == text
+    slow = relink_rows("grid:4x4", "rw", str(tmp_path / "a.csv"), [str(tmp_path / "b.csv")],
+                       method="sqp", qp_solver="daqp", tol=1e-12, progress=False,
+                       regions=regions[:1], time_limit=1e-9)
+    assert slow[0]["status"] == "time_limit"
+    for bad, message in (("1,1", "neither"), ("2-1,0-3", "empty range"),
+                         ("4,0:1", "off the 4 x 4 grid"), (";", "at least one")):
+        code = main(["bench", "relink", "--graph", "grid:4x4", "--chain",
+                     str(tmp_path / "a.csv"), "--others", str(tmp_path / "b.csv"),
+                     "--regions", bad, "--out", str(tmp_path / "x")])
+        assert code == 2 and message in capsys.readouterr().err
