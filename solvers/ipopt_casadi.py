@@ -150,6 +150,7 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, variant: str = "ipopt",
     import casadi as ca
 
     timer = Timer()
+    problem.reset_warm_starts()  # (a solve depends on its start, not on earlier ones)
     c0 = EvalCounters(**vars(problem.counters))
     matrix = variant == "ipopt-casadi-matrix"
     if matrix:

@@ -41,6 +41,7 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, tol: float = 1e-8,
           time_limit: float | None = None, max_iter: int = 5000, start: str = "",
           **_) -> DesignResult:
     timer = Timer()
+    problem.reset_warm_starts()  # (a solve depends on its start, not on earlier ones)
     c0 = EvalCounters(**vars(problem.counters))
     pi = problem.pi_p
 

@@ -413,6 +413,7 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
         problem, :mod:`meetingtime.symmetry`).
     """
     timer = Timer()
+    problem.reset_warm_starts()  # (a solve depends on its start, not on earlier ones)
     if hessian not in ("hybrid", "bfgs", "exact", "lbfgs"):
         raise InvalidOptionError(f"unknown hessian {hessian!r}; use 'hybrid', 'bfgs', "
                                  "'exact' or 'lbfgs'")

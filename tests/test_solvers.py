@@ -972,3 +972,26 @@ def test_cli_design_save_with_another_suffix_fails_before_the_solve(capsys, tmp_
                  "--save", str(tmp_path / "P.txt")]) == 2
     assert "must end in .npy or .csv" in capsys.readouterr().err
     assert not list(tmp_path.iterdir())
+
+
+@pytest.mark.parametrize("method", ["sqp", "sqp-lbfgs"])
+def test_a_local_solve_does_not_depend_on_earlier_evaluations_of_the_problem(method):
+    """The evaluations' warm starts (last meeting times, adjoint, capacitance LU) change
+    an evaluation within its tolerance only, but a solve's path amplifies that: each local
+    method forgets them first (``PursuerProblem.reset_warm_starts``), so the same start
+    gives the same chain bit for bit, whatever the problem evaluated before.  Without the
+    reset the two sqp-lbfgs chains here differed by 2e-12 (and the mirror method's, which
+    resets alike, too; 70 s at this size, so not run here)."""
+    from solvers import design_pursuer
+    from solvers.cli import build_problem
+
+    prob = build_problem("grid:8x8", "rw")
+    x = prob.random_feasible(1)
+    kw = {"qp_solver": "piqp"}
+    first = design_pursuer(prob, method=method, x0=x, tol=1e-8, **kw)
+    for s in range(3):  # other chains evaluated in between, and another solve
+        prob.value_and_gradient(prob.random_feasible(10 + s))
+    design_pursuer(prob, method=method, x0=prob.random_feasible(7), tol=1e-8, **kw)
+    again = design_pursuer(prob, method=method, x0=x, tol=1e-8, **kw)
+    assert first.iterations == again.iterations
+    assert np.array_equal(first.P, again.P) and first.objective == again.objective
