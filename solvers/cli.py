@@ -192,14 +192,25 @@ def _start(prob: PursuerProblem, spec: str) -> np.ndarray:
     matrix on the graph (:func:`meetingtime.cli.load_model`), then balanced to the
     stationary distribution ``π_p`` on its support (Sinkhorn scaling of its flows,
     :func:`solvers.result.restore_feasibility`): a saved design comes back as it was.
-    Raise :class:`meetingtime.InvalidChainError` if no chain on its support has
-    ``π_p`` stationary."""
+    ``annuli:w1-w2-...`` is that chain of the grid's annuli start library
+    (:func:`solvers.patterns.annuli_start`, feasible already).  Raise
+    :class:`meetingtime.InvalidChainError` if no chain on its support has ``π_p``
+    stationary."""
     from meetingtime.errors import InvalidChainError, InvalidOptionError, MeetingTimeError
 
     from .result import restore_feasibility
 
     if Path(spec).suffix in CHAIN_SUFFIXES and not Path(spec).is_file():
         raise InvalidOptionError(f"--x0: no such file {spec!r}")
+    if spec.startswith("annuli:"):  # one chain of the annuli start library (a grid)
+        from .patterns import annuli_start
+
+        try:
+            parts = tuple(int(w) for w in spec.split(":", 1)[1].split("-"))
+        except ValueError:
+            raise InvalidOptionError(f"--x0 {spec!r}: the annuli start is "
+                                     "'annuli:w1-w2-...', band widths in rings") from None
+        return prob.to_matrix(annuli_start(prob, parts))
     P0 = load_model(spec, prob.adjacency)
     try:
         x = restore_feasibility(prob, prob.from_matrix(P0), iters=100_000)
@@ -289,7 +300,8 @@ def register(subparsers) -> None:
     p.add_argument("--time-limit", type=float, default=None)
     p.add_argument("--x0", default=None,
                    help="first start: a chain from a .npy/.csv file (e.g. one --save wrote, "
-                        "to continue a search) or a chain model's name (rw, ...); made "
+                        "to continue a search), a chain model's name (rw, ...) or one "
+                        "chain of the annuli start library of a grid (annuli:4-4-2); made "
                         "feasible for pi_p first (Sinkhorn scaling) if it is not")
     p.add_argument("--hops", type=int, default=0,
                    help="basin-hopping steps after each start (solvers.hopping); with "

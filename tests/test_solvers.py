@@ -995,3 +995,29 @@ def test_a_local_solve_does_not_depend_on_earlier_evaluations_of_the_problem(met
     again = design_pursuer(prob, method=method, x0=x, tol=1e-8, **kw)
     assert first.iterations == again.iterations
     assert np.array_equal(first.P, again.P) and first.objective == again.objective
+
+
+def test_cli_design_x0_takes_one_chain_of_the_annuli_library(capsys, tmp_path):
+    """``--x0 annuli:2-1``: the library's chain of that composition is the start — a
+    solve from it equals ``design_pursuer`` from ``annuli_start`` bit for bit; a
+    composition that does not fill the rings, a malformed one and a graph that is not a
+    square grid are clear errors."""
+    from solvers.cli import build_problem
+    from solvers.patterns import annuli_start
+
+    saved = tmp_path / "P.npy"
+    assert main(["design", "--graph", "grid:6x6", "--evader", "rw", "--method", "sqp",
+                 "--qp-solver", "daqp", "--x0", "annuli:2-1", "--save", str(saved),
+                 "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    prob = build_problem("grid:6x6", "rw")
+    ref = design_pursuer(prob, method="sqp", qp_solver="daqp",
+                         x0=annuli_start(prob, (2, 1)))
+    assert out["start"] == "x0" and out["objective"] == ref.objective
+    assert np.array_equal(np.load(saved), ref.P)
+    for spec, message in (("annuli:2-2", "summing to the 3 rings"),
+                          ("annuli:2-x", "band widths in rings")):
+        assert main(["design", "--graph", "grid:6x6", "--x0", spec]) == 2
+        assert message in capsys.readouterr().err
+    assert main(["design", "--graph", "ring:6", "--x0", "annuli:3"]) == 2
+    assert "square k x k grid" in capsys.readouterr().err
