@@ -277,6 +277,8 @@ def _run(args) -> int:
         write_report(load_rows(args.from_csv), args.out)
         print(f"report: {args.out / 'relink.md'}")
         return 0
+    if args.time_limit is not None and not args.time_limit > 0:
+        raise InvalidOptionError(f"--time-limit: seconds per solve, > 0, not {args.time_limit}")
     others = [s for s in args.others.split(",") if s]
     if not others:
         raise InvalidOptionError("--others: give at least one chain")
