@@ -315,6 +315,10 @@ def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str 
                                  "give hops > 0 (or hop_intensify)")
     if mod is ipopt_casadi and not ipopt_casadi.available():
         raise UnknownMethodError("IPOPT needs casadi (pip install casadi)")
+    if time_limit is not None and (isinstance(time_limit, bool) or not isinstance(
+            time_limit, int | float | np.integer | np.floating) or not time_limit > 0):
+        raise InvalidOptionError(f"time_limit is wall-clock seconds > 0 (or None), not "
+                                 f"{time_limit!r}")
     if isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) or workers < 1:
         raise InvalidOptionError(f"workers must be an integer >= 1, not {workers!r}")
     if not (isinstance(hop_share, bool | np.bool_) or hop_share == "merge"):

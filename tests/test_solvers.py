@@ -1021,3 +1021,17 @@ def test_cli_design_x0_takes_one_chain_of_the_annuli_library(capsys, tmp_path):
         assert message in capsys.readouterr().err
     assert main(["design", "--graph", "ring:6", "--x0", "annuli:3"]) == 2
     assert "square k x k grid" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("limit", [0, -1.0, float("nan"), "60", True])
+def test_design_pursuer_rejects_a_time_limit_that_is_not_positive_seconds(limit, capsys):
+    """A time limit of 0 s, negative, NaN, a string or a bool is a clear error (before,
+    ``--time-limit -1`` returned the start with status ``time_limit``)."""
+    from solvers.cli import build_problem
+
+    prob = build_problem("grid:3x3", "rw")
+    with pytest.raises(mt.InvalidOptionError, match="time_limit is wall-clock seconds"):
+        design_pursuer(prob, method="sqp", qp_solver="daqp", time_limit=limit)
+    if isinstance(limit, float):
+        assert main(["design", "--graph", "grid:3x3", "--time-limit", str(limit)]) == 2
+        assert "time_limit" in capsys.readouterr().err
