@@ -173,11 +173,11 @@ class PursuerProblem:
         (GMRES's initial guesses) and the last exact Hessian's capacitance LU (a
         preconditioner).  They change an evaluation only within its tolerance
         (``eval_rtol``), but an optimizer's path amplifies such differences: on the 20 x 20
-        floor, one transplant's solve ended at three different minima (477.35486813,
-        477.35487111, 477.35486184) after three different earlier solves on the same
-        problem.  Every local method of ``solvers`` calls this first, so that a solve is a
-        function of its start and options alone; what depends on the problem only (the
-        evader's basis and kernel, the finiteness structure) is kept."""
+        floor, one transplant's solve ended at three different minima after three different
+        earlier solves on the same problem.  Every local method of ``solvers`` calls this
+        first, so that a solve is a function of its start and options alone; what depends on
+        the problem only (the evader's basis and kernel, the finiteness structure) is
+        kept."""
         self._cache = None
         self._lam0 = None
         self._cap_pre = None

@@ -980,8 +980,8 @@ def test_a_local_solve_does_not_depend_on_earlier_evaluations_of_the_problem(met
     an evaluation within its tolerance only, but a solve's path amplifies that: each local
     method forgets them first (``PursuerProblem.reset_warm_starts``), so the same start
     gives the same chain bit for bit, whatever the problem evaluated before.  Without the
-    reset the two sqp-lbfgs chains here differed by 2e-12 (and the mirror method's, which
-    resets alike, too; 70 s at this size, so not run here)."""
+    reset both cases fail here (and the mirror method's, which resets alike; 70 s at this
+    size, so not run here)."""
     from solvers import design_pursuer
     from solvers.cli import build_problem
 
