@@ -11,8 +11,8 @@ import sys
 from pathlib import Path
 
 __all__ = ["add_report_arguments", "best_known_values", "budgets_by_side", "commit",
-           "invocation", "machine", "missing_csv", "positive_int", "read_start_rows",
-           "run_sweep", "start_rows", "start_sweep_arguments", "write_csv"]
+           "invocation", "machine", "missing_csv", "positive_int", "positive_seconds",
+           "read_start_rows", "run_sweep", "start_rows", "start_sweep_arguments", "write_csv"]
 
 
 def invocation(name: str) -> str | None:
@@ -88,6 +88,20 @@ def positive_int(text: str) -> int:
         value = 0
     if value < 1:
         raise argparse.ArgumentTypeError(f"expected a positive integer, not {text!r}")
+    return value
+
+
+def positive_seconds(text: str) -> float:
+    """An argparse ``type`` for ``--time-limit``: a finite number of seconds > 0."""
+    import argparse
+    import math
+
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not (value > 0 and math.isfinite(value)):
+        raise argparse.ArgumentTypeError(f"expected seconds > 0, not {text!r}")
     return value
 
 

@@ -45,6 +45,7 @@ from ._report import (
     machine,
     missing_csv,
     positive_int,
+    positive_seconds,
     run_row,
     write_csv,
 )
@@ -271,7 +272,7 @@ def write_report(rows: list[dict], out: Path, time_limit: float, n_starts: int,
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", type=Path, default=Path("bench/results"))
     p.add_argument("--starts", type=positive_int, default=20)
-    p.add_argument("--time-limit", type=float, default=120.0)
+    p.add_argument("--time-limit", type=positive_seconds, default=120.0)
     p.add_argument("--sides", type=grid_sides, default=SIDES)
     p.add_argument("--methods", default=None, help="comma-separated subset of the plan")
     p.add_argument("--merge", default=None,

@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ._report import positive_seconds
 from .environment import machine_info
 from .isolate import forkserver_context, run_isolated
 from .kinds import build_problem
@@ -106,7 +107,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--results", type=Path, default=Path("bench/results"))
     p.add_argument("--methods", default=",".join(DEFAULT_METHODS))
     p.add_argument("--instances", default=None)
-    p.add_argument("--time-limit", type=float, default=600.0, help="seconds per bound run")
+    p.add_argument("--time-limit", type=positive_seconds, default=600.0,
+                   help="seconds per bound run")
     p.add_argument("--rerun", action="store_true")
     p.add_argument("-q", "--quiet", action="store_true")
 

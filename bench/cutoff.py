@@ -71,7 +71,8 @@ from .design import tolerance
 from .isolate import forkserver_context
 from .kinds import warm_up
 
-__all__ = ["cut_point", "run_cutoff", "summarise", "trajectory"]
+__all__ = ["chain_fields", "cut_point", "field_counts", "field_names", "field_text", "hop_centre",
+           "run_cutoff", "summarise", "trajectory"]
 
 KAPPAS = (1e-2, 3e-3, 1e-3)
 DELTAS = (0.005, 0.01, 0.02)
@@ -112,6 +113,11 @@ def _recorded_solve(prob, x0, k: int, method: str = "sqp", qp_solver: str = "daq
     return res, rec, time.perf_counter() - t0
 
 
+def hop_centre(centres, s: int) -> int:
+    """The node hop ``s`` is centred on with ``--hop-centres``: the ``s``-th in turn."""
+    return centres[s % len(centres)]
+
+
 def _starts(prob, n_starts: int, hops: dict | None):
     """Start ``s`` for ``s < n_starts``: ``problem.random_feasible(s)``, or with ``hops``
     the ball hop from its chain with the draws of ``default_rng(s)`` (centred on the
@@ -131,7 +137,7 @@ def _starts(prob, n_starts: int, hops: dict | None):
         move = BallPerturbation(prob, hops["alpha"], hops["radius"], np.random.default_rng(s),
                                 focus=1.0 if centres else 0.0)
         if centres:  # (focused centres with a one-node patch: always that node)
-            move.patch = np.array([centres[s % len(centres)]])
+            move.patch = np.array([hop_centre(centres, s)])
         return move(x)
 
     return start
@@ -144,7 +150,7 @@ def _job(k: int, part: int, parts: int, n_starts: int, hops: dict | None = None)
     warm_up(method, qp_solver=qp)
     prob = build_problem(f"grid:{k}x{k}", "rw")
     start = _starts(prob, n_starts, hops)
-    fields = _fields(hops)
+    fields = chain_fields(hops)
     centres = (hops or {}).get("centres") or ()
     out = []
     for s in range(part, n_starts, parts):
@@ -159,8 +165,8 @@ def _job(k: int, part: int, parts: int, n_starts: int, hops: dict | None = None)
         out.append({"index": s, "objective": res.objective, "kkt": res.kkt_residual,
                     "feasible": ok, "seconds": seconds, "iterations": res.iterations,
                     "trajectory": traj, "chain": _save_lower(hops, k, s, res, ok),
-                    "centre": _node_text(centres[s % len(centres)], k) if centres else "",
-                    "fields": _field_text(res.P, fields)})
+                    "centre": _node_text(hop_centre(centres, s), k) if centres else "",
+                    "fields": field_text(res.P, fields)})
     return {"starts": out}
 
 
@@ -175,7 +181,7 @@ def field_names(paths) -> list[str]:
     return [str(p) for p in paths]  # (the same path twice)
 
 
-def _fields(hops: dict | None) -> list[tuple[str, object]]:
+def chain_fields(hops: dict | None) -> list[tuple[str, object]]:
     """``(label, direction field)`` of each chain of ``hops["fields"]`` (``--fields``)."""
     from meetingtime.cli import read_array
     from solvers.relink import direction_field
@@ -185,7 +191,7 @@ def _fields(hops: dict | None) -> list[tuple[str, object]]:
             for name, f in zip(field_names(paths), paths, strict=True)]
 
 
-def _field_text(P, fields) -> str:
+def field_text(P, fields) -> str:
     """``name:d;name:d``: per compared chain, the nodes where ``P``'s most likely successor
     differs from its (``""`` without ``--fields``)."""
     from solvers.relink import direction_field

@@ -24,6 +24,7 @@ from ._report import (
     invocation,
     machine,
     positive_int,
+    positive_seconds,
     write_csv,
 )
 from .isolate import run_isolated
@@ -229,7 +230,7 @@ def _speedups(by: dict, rows: list[dict], starts: int, peers, time_limit: float,
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", type=Path, default=Path("bench/results"))
-    p.add_argument("--time-limit", type=float, default=600.0)
+    p.add_argument("--time-limit", type=positive_seconds, default=600.0)
     p.add_argument("--sides", type=grid_sides, default=SIDES)
     p.add_argument("--methods", default=None, help="comma-separated subset of the plan")
     p.add_argument("--merge", default=None,

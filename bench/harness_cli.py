@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from ._report import positive_seconds
 from .settings import PRESETS
 
 DEFAULT_RESULTS = Path("bench/results")
@@ -22,7 +23,7 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--settings", default="default",
                    help=f"comma-separated presets or 'all' ({', '.join(PRESETS)})")
     p.add_argument("--seeds", default="0", help="comma-separated seeds of the common start")
-    p.add_argument("--time-limit", type=float, default=60.0, help="seconds per run")
+    p.add_argument("--time-limit", type=positive_seconds, default=60.0, help="seconds per run")
     p.add_argument("--executor", choices=("local", "dask"), default="local")
     p.add_argument("--jobs", type=int, default=1, help="local executor: runs at a time")
     p.add_argument("--scheduler", default=None, help="dask: scheduler address")

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import scipy.sparse as sp
 
-from ._report import commit, machine, write_csv
+from ._report import commit, machine, positive_seconds, write_csv
 from .isolate import run_isolated
 
 __all__ = ["CASES", "Case", "run_case", "run_linsolve"]
@@ -203,7 +203,7 @@ def main(argv=None) -> int:
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", type=Path, default=Path("bench/results"))
-    p.add_argument("--time-limit", type=float, default=300.0)
+    p.add_argument("--time-limit", type=positive_seconds, default=300.0)
     p.add_argument("--methods", default="dense,sparse,krylov,auto")
     p.add_argument("--max-n", type=int, default=None, help="skip cases above this n")
     p.add_argument("-q", "--quiet", action="store_true")

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ._report import commit, invocation, machine, write_csv
+from ._report import commit, invocation, machine, positive_seconds, write_csv
 from .isolate import run_isolated
 
 __all__ = ["run_qp_replay"]
@@ -185,7 +185,7 @@ def write_report(rows, out: Path, time_limit: float, max_qps: int | None = None,
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", type=Path, default=Path("bench/results"))
-    p.add_argument("--time-limit", type=float, default=600.0)
+    p.add_argument("--time-limit", type=positive_seconds, default=600.0)
     p.add_argument("--instances", default=",".join(INSTANCES))
     p.add_argument("--max-qps", type=int, default=None,
                    help="replay only the first K QPs of each run (large instances)")

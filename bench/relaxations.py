@@ -16,7 +16,7 @@ import argparse
 from datetime import UTC, datetime
 from pathlib import Path
 
-from ._report import commit, machine, write_csv
+from ._report import commit, machine, positive_seconds, write_csv
 from .isolate import run_isolated
 
 __all__ = ["run_relaxations"]
@@ -171,7 +171,7 @@ def write_report(ent, kem, pur, out: Path, time_limit: float) -> None:
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", type=Path, default=Path("bench/results"))
-    p.add_argument("--time-limit", type=float, default=300.0)
+    p.add_argument("--time-limit", type=positive_seconds, default=300.0)
     p.add_argument("--quick", action="store_true", help="small sizes only")
     p.add_argument("-q", "--quiet", action="store_true")
 

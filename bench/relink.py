@@ -35,8 +35,8 @@ import numpy as np
 
 from meetingtime import InvalidOptionError
 
-from ._report import commit, invocation, machine, write_csv
-from .cutoff import _field_text, _fields, field_counts
+from ._report import commit, invocation, machine, positive_seconds, write_csv
+from .cutoff import chain_fields, field_counts, field_text
 
 __all__ = ["relink_rows", "write_report"]
 
@@ -134,7 +134,7 @@ def relink_rows(graph: str, evader: str, chains, others: list[str], *,
         raise InvalidOptionError(f"--regions are grid nodes: {graph} is not a k x k grid")
     nodes = [(region_text(g), region_nodes(prob.adjacency, k, g)) for g in regions or ()]
 
-    compare = _fields({"fields": [str(f) for f in fields]}) if fields else []
+    compare = chain_fields({"fields": [str(f) for f in fields]}) if fields else []
     for name, f in compare:
         if f.shape != (prob.n,):
             raise InvalidOptionError(f"--fields: {name} is not a chain of {graph}")
@@ -142,19 +142,17 @@ def relink_rows(graph: str, evader: str, chains, others: list[str], *,
     for chain in [chains] if isinstance(chains, str | Path) else list(chains):
         rows += _pair_rows(prob, chain, [o for o in others if o != chain], feasible,
                            method, qp_solver, tol, save_lower, progress, nodes, time_limit,
-                           compare)
+                           compare, k)
     return rows
 
 
 def _pair_rows(prob, chain, others, feasible, method, qp_solver, tol, save_lower,
-               progress, regions, time_limit, compare) -> list[dict]:
+               progress, regions, time_limit, compare, k) -> list[dict]:
     from threadpoolctl import threadpool_limits
 
     from solvers import design_pursuer
-    from solvers.patterns import grid_side
     from solvers.relink import difference_patches, direction_field, transplant
 
-    k = grid_side(prob.adjacency)
     P_a, ver = feasible(chain)
     f_a = ver.objective
     rows = []
@@ -185,7 +183,7 @@ def _pair_rows(prob, chain, others, feasible, method, qp_solver, tol, save_lower
                          "size": int(S.size), "rows": r_span, "cols": c_span,
                          "objective": res.objective, "change": change, "status": res.status,
                          "kkt": res.kkt_residual, "feasible": ok, "seconds": seconds,
-                         "saved": saved, "fields": _field_text(res.P, compare)})
+                         "saved": saved, "fields": field_text(res.P, compare)})
             if progress:
                 print(f"{Path(chain).name} <- {Path(other).name}: "
                       f"{'region ' + region if region else 'patch'} {j} ({S.size} "
@@ -259,7 +257,7 @@ def add_arguments(p) -> None:
                    help="grids: move these regions of each other chain instead of the "
                         "patches: 'row,col:radius' (a ball) or 'r0-r1,c0-c1' (a rectangle), "
                         "';'-separated")
-    p.add_argument("--time-limit", type=float, default=None,
+    p.add_argument("--time-limit", type=positive_seconds, default=None,
                    help="seconds per transplant's solve (default: none)")
     p.add_argument("--fields", nargs="+", default=(),
                    help="chains to compare each solve's end with by direction field")
@@ -277,8 +275,6 @@ def _run(args) -> int:
         write_report(load_rows(args.from_csv), args.out)
         print(f"report: {args.out / 'relink.md'}")
         return 0
-    if args.time_limit is not None and not args.time_limit > 0:
-        raise InvalidOptionError(f"--time-limit: seconds per solve, > 0, not {args.time_limit}")
     others = [s for s in args.others.split(",") if s]
     if not others:
         raise InvalidOptionError("--others: give at least one chain")

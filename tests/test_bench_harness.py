@@ -335,6 +335,26 @@ def test_bench_options_reject_bad_values_with_a_usage_error(argv, capsys):
                                   "budgets look like"))
 
 
+@pytest.mark.parametrize("command", ["run", "bounds", "linsolve", "relaxations", "design",
+                                     "basins", "qp", "relink"])
+@pytest.mark.parametrize("seconds", ["0", "-1", "nan", "inf", "ten"])
+def test_every_bench_time_limit_takes_positive_seconds_only(command, seconds, capsys):
+    """``--time-limit`` of each bench command is finite seconds > 0: a usage error before
+    anything runs (``-1`` used to reach the solves, which returned their start)."""
+    from meetingtime.cli import main
+
+    with pytest.raises(SystemExit) as exc:
+        main(["bench", command, "--time-limit", seconds])
+    assert exc.value.code == 2
+    assert f"expected seconds > 0, not {seconds!r}" in capsys.readouterr().err
+
+
+def test_positive_seconds_returns_the_number():
+    from bench._report import positive_seconds
+
+    assert positive_seconds("2.5") == 2.5 and positive_seconds("1e-9") == 1e-9
+
+
 def test_best_known_values_parses_several_grids():
     from bench._report import best_known_values
 

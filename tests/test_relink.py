@@ -267,8 +267,7 @@ def test_bench_relink_moves_given_regions_compares_fields_and_bounds_each_solve(
                        regions=regions[:1], time_limit=1e-9)
     assert slow[0]["status"] == "time_limit"
     for bad, message in (("1,1", "neither"), ("2-1,0-3", "empty range"),
-                         ("4,0:1", "off the 4 x 4 grid"), (";", "at least one"),
-                         ("1,1:1 --time-limit -1", "> 0, not -1.0")):
+                         ("4,0:1", "off the 4 x 4 grid"), (";", "at least one")):
         code = main(["bench", "relink", "--graph", "grid:4x4", "--chain",
                      str(tmp_path / "a.csv"), "--others", str(tmp_path / "b.csv"),
                      "--regions", *bad.split(" "), "--out", str(tmp_path / "x")])
