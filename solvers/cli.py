@@ -193,13 +193,23 @@ def _start(prob: PursuerProblem, spec: str) -> np.ndarray:
     stationary distribution ``π_p`` on its support (Sinkhorn scaling of its flows,
     :func:`solvers.result.restore_feasibility`): a saved design comes back as it was.
     ``annuli:w1-w2-...`` is that chain of the grid's annuli start library
-    (:func:`solvers.patterns.annuli_start`, feasible already).  Raise
+    (:func:`solvers.patterns.annuli_start`, feasible already), ``field:CHAIN`` the start
+    built from the direction field of the chain in the file ``CHAIN``
+    (:func:`solvers.patterns.field_start`).  Raise
     :class:`meetingtime.InvalidChainError` if no chain on its support has ``π_p``
     stationary."""
     from meetingtime.errors import InvalidChainError, InvalidOptionError, MeetingTimeError
 
     from .result import restore_feasibility
 
+    if spec.startswith("field:"):  # the direction field of a chain's file
+        from .patterns import field_start
+
+        path = spec.split(":", 1)[1]
+        if not Path(path).is_file():
+            raise InvalidOptionError(f"--x0 {spec!r}: no such file {path!r} (field:CHAIN, "
+                                     "a .npy/.csv chain of the graph)")
+        return prob.to_matrix(field_start(prob, read_array(path)))
     if Path(spec).suffix in CHAIN_SUFFIXES and not Path(spec).is_file():
         raise InvalidOptionError(f"--x0: no such file {spec!r}")
     if spec.startswith("annuli:"):  # one chain of the annuli start library (a grid)
@@ -301,7 +311,8 @@ def register(subparsers) -> None:
     p.add_argument("--x0", default=None,
                    help="first start: a chain from a .npy/.csv file (e.g. one --save wrote, "
                         "to continue a search), a chain model's name (rw, ...) or one "
-                        "chain of the annuli start library of a grid (annuli:4-4-2); made "
+                        "chain of the annuli start library of a grid (annuli:4-4-2), or "
+                        "field:CHAIN, the start from that chain's direction field; made "
                         "feasible for pi_p first (Sinkhorn scaling) if it is not")
     p.add_argument("--hops", type=int, default=0,
                    help="basin-hopping steps after each start (solvers.hopping); with "

@@ -48,8 +48,8 @@ from meetingtime import InvalidOptionError, PursuerProblem, graphs
 
 from .result import restore_feasibility
 
-__all__ = ["PATTERNS", "annuli_compositions", "annuli_start", "annuli_starts", "grid_side",
-           "pattern_starts"]
+__all__ = ["PATTERNS", "annuli_compositions", "annuli_start", "annuli_starts", "field_start",
+           "grid_side", "pattern_starts"]
 
 DEFAULT_WIDTHS = (3, 4, 5)
 
@@ -121,6 +121,46 @@ def annuli_start(problem: PursuerProblem, parts, weight: float = 0.85) -> np.nda
                 dc, dr = _ring_step(c, r, k)
             P[i, (r + dr) * k + (c + dc)] += weight
     return restore_feasibility(problem, problem.from_matrix(P), iters=100_000)
+
+
+def field_start(problem: PursuerProblem, P, weight: float = 0.85) -> np.ndarray:
+    r"""The start built from the direction field of the chain ``P``, as an edge vector.
+
+    Every node ``u`` sends the weight ``ω`` to its most likely successor under ``P``,
+    ``σ(u) = argmax_v P[u, v]`` (:func:`solvers.relink.direction_field`), and ``1 - ω``
+    uniformly to its neighbours and itself; the flows are then balanced to ``π_p`` as in
+    :func:`annuli_start`.  So the start keeps only which way each node mostly moves and
+    forgets every probability of ``P``: the annuli start with the field of a given chain
+    instead of the rings'.  Any graph: ``P`` must be a chain of ``problem``'s graph.
+
+    Measured on the 20 x 20 grid against the RW evader
+    (``bench/results/best_known_20x20/field/``): one local solve from the field start of a
+    local minimum ends in that minimum's funnel (same direction field), higher in it.
+
+    Parameters
+    ----------
+    P : (n, n) array
+        A stochastic matrix on ``problem``'s edges (row sums 1, zero off the edges).
+    weight : float
+        ``ω``, ``0 < ω < 1``.
+    """
+    from meetingtime.errors import InvalidChainError
+
+    P = np.asarray(P, float)
+    n = problem.adjacency.shape[0]
+    if P.shape != (n, n):
+        raise InvalidChainError(f"the field's chain is {P.shape}, not {n} x {n} like the graph")
+    if not 0.0 < float(weight) < 1.0:
+        raise InvalidOptionError(f"weight must lie in (0, 1), not {weight!r}")
+    A = np.asarray(problem.adjacency, bool)
+    if not (np.all(np.isfinite(P)) and np.all(P >= -1e-12) and np.all(np.abs(P[~A]) <= 1e-12)
+            and np.allclose(P.sum(axis=1), 1.0, atol=1e-8)):
+        raise InvalidChainError("the field's chain must be a stochastic matrix on the graph's "
+                                "edges (nonnegative, row sums 1, zero off the edges)")
+    sigma = P.argmax(axis=1)
+    Q = np.where(A, (1.0 - weight) / A.sum(axis=1, keepdims=True), 0.0)
+    Q[np.arange(n), sigma] += weight
+    return restore_feasibility(problem, problem.from_matrix(Q), iters=100_000)
 
 
 def annuli_compositions(k: int, widths=DEFAULT_WIDTHS) -> list[tuple[int, ...]]:

@@ -9,12 +9,13 @@ import numpy as np
 import pytest
 from test_parallel_starts import _recording_local  # (tests/ is on the path)
 
-from meetingtime import InvalidOptionError, graphs
+from meetingtime import InvalidChainError, InvalidOptionError, graphs
 from solvers.cli import build_problem
 from solvers.patterns import (
     annuli_compositions,
     annuli_start,
     annuli_starts,
+    field_start,
     grid_side,
     pattern_starts,
 )
@@ -113,6 +114,53 @@ def test_annuli_start_errors_and_grid_detection():
     assert grid_side(graphs.grid(5, 5)) == 5 and grid_side(graphs.grid(3, 4)) is None
     assert grid_side(graphs.ring(9)) is None and grid_side(graphs.complete(4)) is None
     assert issubclass(InvalidOptionError, ValueError)
+
+
+def test_a_field_start_on_a_tour_of_the_ring_is_the_closed_form_chain():
+    """On the ring of n nodes (self-loops, so every node has 3 neighbours and the RW's
+    ``π`` is uniform) a chain whose field is the tour ``u -> u + 1`` gives a doubly
+    stochastic start before balancing: ``ω + (1 - ω)/3`` forward, ``(1 - ω)/3`` back and
+    on the self-loop, which balancing must leave as it is."""
+    n, w = 7, 0.7
+    prob = build_problem(f"ring:{n}", "rw")
+    tour = np.roll(np.eye(n), 1, axis=1)  # P[u, u + 1] = 1
+    P = 0.6 * tour + 0.4 * prob.to_matrix(prob.random_feasible(0))
+    assert np.array_equal(P.argmax(axis=1), (np.arange(n) + 1) % n)
+    expected = np.where(graphs.ring(n), (1 - w) / 3, 0.0) + w * tour
+    assert np.allclose(prob.to_matrix(field_start(prob, P, w)), expected, atol=1e-12)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_a_field_start_depends_on_the_field_only_and_is_feasible(seed):
+    """Two chains with the same most likely successor at every node give the same start,
+    bit for bit; the start is a feasible pursuer (``problem.verify``) with every edge
+    positive; and its own field is the chain's at nodes where ``ω`` dominates."""
+    prob = build_problem("grid:5x5", "rw")
+    P = prob.to_matrix(prob.random_feasible(seed))
+    sigma = P.argmax(axis=1)
+    one_hot = np.zeros_like(P)
+    one_hot[np.arange(prob.n), sigma] = 1.0
+    Q = 0.5 * one_hot + 0.5 * np.where(prob.adjacency, 1.0, 0.0) / prob.adjacency.sum(1)[:, None]
+    assert np.array_equal(Q.argmax(axis=1), sigma)
+    x, y = field_start(prob, P), field_start(prob, Q)
+    assert np.array_equal(x, y)
+    v = prob.verify(prob.to_matrix(x))
+    assert v.feasible and np.all(x > 0)
+    assert np.mean(prob.to_matrix(x).argmax(axis=1) == sigma) > 0.9
+
+
+def test_field_start_rejects_a_matrix_that_is_not_a_chain_of_the_graph():
+    prob = build_problem("grid:3x3", "rw")
+    P = prob.to_matrix(prob.random_feasible(0))
+    with pytest.raises(InvalidChainError, match="not 9 x 9"):
+        field_start(prob, P[:4, :4])
+    off = P.copy()
+    off[0, 8] = 0.1  # (node 0 and node 8 are not neighbours)
+    off[0] /= off[0].sum()
+    with pytest.raises(InvalidChainError, match="zero off the edges"):
+        field_start(prob, off)
+    with pytest.raises(InvalidOptionError, match="weight must lie in"):
+        field_start(prob, P, 1.0)
 
 
 def test_library_moves_take_the_library_first_then_the_move_and_put_back():

@@ -1023,6 +1023,27 @@ def test_cli_design_x0_takes_one_chain_of_the_annuli_library(capsys, tmp_path):
     assert "square k x k grid" in capsys.readouterr().err
 
 
+def test_cli_design_x0_takes_the_field_of_a_chain_file(capsys, tmp_path):
+    """``--x0 field:CHAIN``: the start from that chain's direction field — a solve from it
+    equals ``design_pursuer`` from ``field_start`` bit for bit; a missing file is a clear
+    error that names it."""
+    from solvers.cli import build_problem
+    from solvers.patterns import field_start
+
+    prob = build_problem("grid:4x4", "rw")
+    P = prob.to_matrix(prob.random_feasible(3))
+    chain = tmp_path / "chain.csv"
+    np.savetxt(chain, P, delimiter=",")
+    assert main(["design", "--graph", "grid:4x4", "--evader", "rw", "--method", "sqp",
+                 "--qp-solver", "daqp", "--x0", f"field:{chain}", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    ref = design_pursuer(prob, method="sqp", qp_solver="daqp",
+                         x0=field_start(prob, np.loadtxt(chain, delimiter=",")))
+    assert out["start"] == "x0" and out["objective"] == ref.objective
+    assert main(["design", "--graph", "grid:4x4", "--x0", f"field:{tmp_path}/no.csv"]) == 2
+    assert "no such file" in capsys.readouterr().err
+
+
 @pytest.mark.parametrize("limit", [0, -1.0, float("nan"), "60", True])
 def test_design_pursuer_rejects_a_time_limit_that_is_not_positive_seconds(limit, capsys):
     """A time limit of 0 s, negative, NaN, a string or a bool is a clear error (before,
