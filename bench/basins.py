@@ -57,7 +57,8 @@ __all__ = ["ert", "run_basins", "summarise"]
 
 # (method, qp_solver, largest grid side it is run at; SLSQP takes 717 s per start at 20 x 20)
 PLAN = (("sqp", "daqp", 20), ("sqp-no-backoff", "daqp", 20), ("sqp-lbfgs", "piqp", 20),
-        ("slsqp", "", 10), ("ipopt", "", 8), ("sqp-lbfgs@annuli", "piqp", 30))
+        ("slsqp", "", 10), ("ipopt", "", 8), ("sqp-lbfgs@annuli", "piqp", 30),
+        ("sqp-lbfgs@folded", "piqp", 30))
 # ``method@name``: from the chains of the start library ``name`` (solvers.patterns) instead
 # of ``solvers.starting_points``, as many runs as the library has chains (at most --starts)
 # ablations: a plan name -> (design_pursuer method, its options)

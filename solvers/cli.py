@@ -193,7 +193,9 @@ def _start(prob: PursuerProblem, spec: str) -> np.ndarray:
     stationary distribution ``π_p`` on its support (Sinkhorn scaling of its flows,
     :func:`solvers.result.restore_feasibility`): a saved design comes back as it was.
     ``annuli:w1-w2-...`` is that chain of the grid's annuli start library
-    (:func:`solvers.patterns.annuli_start`, feasible already), ``field:CHAIN`` the start
+    (:func:`solvers.patterns.annuli_start`, feasible already), ``folded:w-w-m`` and
+    ``folded-tongues:w-w-m`` those of the folded library
+    (:func:`solvers.patterns.folded_start`), ``field:CHAIN`` the start
     built from the direction field of the chain in the file ``CHAIN``
     (:func:`solvers.patterns.field_start`).  Raise
     :class:`meetingtime.InvalidChainError` if no chain on its support has ``π_p``
@@ -212,15 +214,18 @@ def _start(prob: PursuerProblem, spec: str) -> np.ndarray:
         return prob.to_matrix(field_start(prob, read_array(path)))
     if Path(spec).suffix in CHAIN_SUFFIXES and not Path(spec).is_file():
         raise InvalidOptionError(f"--x0: no such file {spec!r}")
-    if spec.startswith("annuli:"):  # one chain of the annuli start library (a grid)
-        from .patterns import annuli_start
+    kind, colon, text = spec.partition(":")
+    if colon and kind in ("annuli", "folded", "folded-tongues"):  # one chain of a library
+        from .patterns import annuli_start, folded_start
 
         try:
-            parts = tuple(int(w) for w in spec.split(":", 1)[1].split("-"))
+            parts = tuple(int(w) for w in text.split("-"))
         except ValueError:
-            raise InvalidOptionError(f"--x0 {spec!r}: the annuli start is "
-                                     "'annuli:w1-w2-...', band widths in rings") from None
-        return prob.to_matrix(annuli_start(prob, parts))
+            raise InvalidOptionError(f"--x0 {spec!r}: the {kind} start is "
+                                     f"'{kind}:w1-w2-...', band widths in rings") from None
+        x = annuli_start(prob, parts) if kind == "annuli" else \
+            folded_start(prob, parts, tongues=kind == "folded-tongues")
+        return prob.to_matrix(x)
     P0 = load_model(spec, prob.adjacency)
     try:
         x = restore_feasibility(prob, prob.from_matrix(P0), iters=100_000)
@@ -311,7 +316,8 @@ def register(subparsers) -> None:
     p.add_argument("--x0", default=None,
                    help="first start: a chain from a .npy/.csv file (e.g. one --save wrote, "
                         "to continue a search), a chain model's name (rw, ...) or one "
-                        "chain of the annuli start library of a grid (annuli:4-4-2), or "
+                        "chain of the annuli or folded start library of a grid "
+                        "(annuli:4-4-2, folded:4-4-2, folded-tongues:4-4-2), or "
                         "field:CHAIN, the start from that chain's direction field; made "
                         "feasible for pi_p first (Sinkhorn scaling) if it is not")
     p.add_argument("--hops", type=int, default=0,

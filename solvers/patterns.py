@@ -1,4 +1,4 @@
-r"""Structured starts for the square grid: alternating annuli of circulation.
+r"""Structured starts for the square grid: alternating annuli of circulation, and folded.
 
 The good minima of Problem 1 on the grids are circulations: most nodes send most of their
 mass one way, along lanes a few nodes wide, and neighbouring lanes flow in opposite
@@ -36,6 +36,19 @@ process (``bench/results/annuli_20x20/basins.md``): at 20 x 20 the ten minima ar
 480.16–483.99 (from random starts 485.57–502.96, ``bench/results/basins_lbfgs_20x20/``); at
 10 x 10 the split ``(3, 2)`` reaches the best known 116.002846 in 1.2 s; at 8 x 8 the two
 chains end at 74.22 and 73.92, above the best known 72.976.
+
+*Folded annuli* (:func:`folded_starts`, ``patterns="folded"``, even ``k``).  The direction
+field of the best 20 x 20 minima (each node's most likely successor,
+:func:`solvers.relink.direction_field`) is a cover of the grid by a few long cycles, not by
+concentric rings: the two outer bands of four rings form one ribbon of four lanes folded back
+on itself on the right side, so that ring ``i`` and ring ``7 - i`` are one cycle, and the
+inner band of two rings is filled by two nested tongues of rings 6 and 7 dipping down from
+the top.  :func:`folded_successors` builds that field for bands ``(w, w, m)`` on any even
+grid, the fold with or without the tongues; the chain is built from it as the annuli start
+is (``ω`` on the successor).  The geometry was read off the best known chain, so at
+20 x 20 the start ``folded-tongues:4-4-2`` has its field at every node (a test); the other
+grids are out of sample.  :func:`field_start` builds the same kind of start from any chain's
+field.
 """
 
 from __future__ import annotations
@@ -48,8 +61,9 @@ from meetingtime import InvalidOptionError, PursuerProblem, graphs
 
 from .result import restore_feasibility
 
-__all__ = ["PATTERNS", "annuli_compositions", "annuli_start", "annuli_starts", "field_start",
-           "grid_side", "pattern_starts"]
+__all__ = ["PATTERNS", "annuli_compositions", "annuli_start", "annuli_starts",
+           "annuli_successors", "field_start", "folded_compositions", "folded_start",
+           "folded_starts", "folded_successors", "grid_side", "pattern_starts"]
 
 DEFAULT_WIDTHS = (3, 4, 5)
 
@@ -90,6 +104,47 @@ def _ring_step(r: int, c: int, k: int) -> tuple[int, int]:
     return -1, 0
 
 
+def _check_weight(weight: float) -> None:
+    if not 0.0 < float(weight) < 1.0:
+        raise InvalidOptionError(f"weight must lie in (0, 1), not {weight!r}")
+
+
+def _successor_start(problem: PursuerProblem, sigma: np.ndarray, weight: float) -> np.ndarray:
+    """``ω`` on each node's successor ``sigma[u]`` (an edge or the self-loop), ``1 - ω``
+    uniformly on its neighbours and itself, the flows balanced to ``π_p``: an edge vector."""
+    A = np.asarray(problem.adjacency, bool)
+    n = A.shape[0]
+    Q = np.where(A, (1.0 - weight) / A.sum(axis=1, keepdims=True), 0.0)
+    Q[np.arange(n), sigma] += weight
+    return restore_feasibility(problem, problem.from_matrix(Q), iters=100_000)
+
+
+def _check_parts(parts, k: int) -> tuple[int, ...]:
+    rings = (k + 1) // 2
+    parts = tuple(int(w) for w in parts)
+    if any(w < 1 for w in parts) or sum(parts) != rings:
+        raise InvalidOptionError(f"parts must be positive band widths summing to the "
+                                 f"{rings} rings of the {k} x {k} grid, not {parts!r}")
+    return parts
+
+
+def annuli_successors(k: int, parts) -> np.ndarray:
+    """``σ[r k + c]``, the successor of ``(r, c)`` along its ring in the annuli start of
+    the bands ``parts``: counter-clockwise in the even bands, clockwise in the odd ones,
+    itself for the centre of an odd grid."""
+    parts = _check_parts(parts, k)
+    band = np.repeat(np.arange(len(parts)), parts)
+    sigma = np.empty(k * k, dtype=int)
+    for r in range(k):
+        for c in range(k):
+            if band[min(r, c, k - 1 - r, k - 1 - c)] % 2 == 0:
+                dr, dc = _ring_step(r, c, k)
+            else:  # clockwise: the counter-clockwise step of the mirror image (c, r)
+                dc, dr = _ring_step(c, r, k)
+            sigma[r * k + c] = (r + dr) * k + (c + dc)
+    return sigma
+
+
 def annuli_start(problem: PursuerProblem, parts, weight: float = 0.85) -> np.ndarray:
     """The annuli start (module docstring) as an edge vector of ``problem``.
 
@@ -101,26 +156,9 @@ def annuli_start(problem: PursuerProblem, parts, weight: float = 0.85) -> np.nda
         ``ω``, the weight on the successor along the ring, ``0 < ω < 1``.
     """
     k = _annuli_side(problem)
-    rings = (k + 1) // 2
-    parts = tuple(int(w) for w in parts)
-    if any(w < 1 for w in parts) or sum(parts) != rings:
-        raise InvalidOptionError(f"parts must be positive band widths summing to the "
-                                 f"{rings} rings of the {k} x {k} grid, not {parts!r}")
-    if not 0.0 < float(weight) < 1.0:
-        raise InvalidOptionError(f"weight must lie in (0, 1), not {weight!r}")
-    band = np.repeat(np.arange(len(parts)), parts)
-    P = np.zeros((k * k, k * k))
-    for r in range(k):
-        for c in range(k):
-            i = r * k + c
-            nb = np.flatnonzero(problem.adjacency[i])
-            P[i, nb] = (1.0 - weight) / nb.size
-            if band[min(r, c, k - 1 - r, k - 1 - c)] % 2 == 0:
-                dr, dc = _ring_step(r, c, k)
-            else:  # clockwise: the counter-clockwise step of the mirror image (c, r)
-                dc, dr = _ring_step(c, r, k)
-            P[i, (r + dr) * k + (c + dc)] += weight
-    return restore_feasibility(problem, problem.from_matrix(P), iters=100_000)
+    sigma = annuli_successors(k, parts)
+    _check_weight(weight)
+    return _successor_start(problem, sigma, weight)
 
 
 def field_start(problem: PursuerProblem, P, weight: float = 0.85) -> np.ndarray:
@@ -150,17 +188,101 @@ def field_start(problem: PursuerProblem, P, weight: float = 0.85) -> np.ndarray:
     n = problem.adjacency.shape[0]
     if P.shape != (n, n):
         raise InvalidChainError(f"the field's chain is {P.shape}, not {n} x {n} like the graph")
-    if not 0.0 < float(weight) < 1.0:
-        raise InvalidOptionError(f"weight must lie in (0, 1), not {weight!r}")
+    _check_weight(weight)
     A = np.asarray(problem.adjacency, bool)
     if not (np.all(np.isfinite(P)) and np.all(P >= -1e-12) and np.all(np.abs(P[~A]) <= 1e-12)
             and np.allclose(P.sum(axis=1), 1.0, atol=1e-8)):
         raise InvalidChainError("the field's chain must be a stochastic matrix on the graph's "
                                 "edges (nonnegative, row sums 1, zero off the edges)")
-    sigma = P.argmax(axis=1)
-    Q = np.where(A, (1.0 - weight) / A.sum(axis=1, keepdims=True), 0.0)
-    Q[np.arange(n), sigma] += weight
-    return restore_feasibility(problem, problem.from_matrix(Q), iters=100_000)
+    return _successor_start(problem, P.argmax(axis=1), weight)
+
+
+def folded_successors(k: int, parts, tongues: bool = False) -> np.ndarray:
+    r"""The successors of the folded annuli start (module docstring) on the ``k x k`` grid.
+
+    ``parts = (w, w)`` or ``(w, w, m)``: the annuli successors of those bands
+    (:func:`annuli_successors`), then the *fold*: for ``i = 0, ..., w - 1`` the ring ``i``
+    of the outer band and the ring ``j = 2w - 1 - i`` of the second are joined on the
+    right side by two bridges, row ``j`` running right from the column ``k - 1 - j`` of
+    ring ``j`` to the column ``k - 1 - i`` of ring ``i`` (and there up, along ring ``i``),
+    and row ``2w + i`` running left from column ``k - 1 - i`` to column ``k - j``, next to
+    ring ``j``'s (which runs down).  Each pair of rings becomes one cycle, the two bands
+    one ribbon of ``w`` lanes folded back on itself.  With ``tongues`` (even ``k``,
+    ``1 <= m <= w``) the ``m`` rings of the inner band are filled by nested tongues of the
+    second band's innermost rings: for ``t = 0, ..., m - 1`` ring ``2w - 1 - t`` leaves its
+    top row down the column ``2w + t``, runs right along the row ``k - 1 - 2w - t`` and
+    back up the column ``k - 1 - 2w - t``.  Every node then has one predecessor: the
+    successors are a permutation, a cover of the grid by cycles.
+    """
+    parts = _check_parts(parts, k)
+    if k % 2 or len(parts) not in (2, 3) or parts[0] != parts[1]:
+        raise InvalidOptionError(f"the folded starts are for an even grid side and bands "
+                                 f"(w, w) or (w, w, m), not k = {k}, parts {parts!r}")
+    w, m = parts[0], (parts[2] if len(parts) == 3 else 0)
+    if tongues and not 1 <= m <= w:
+        raise InvalidOptionError(f"tongues fill an inner band of 1 to w = {w} rings, not "
+                                 f"{m}")
+    sigma = annuli_successors(k, parts)
+
+    def go(r: int, c: int, r2: int, c2: int) -> None:
+        sigma[r * k + c] = r2 * k + c2
+
+    for i in range(w):
+        j, outer = 2 * w - 1 - i, k - 1 - i
+        for c in range(k - 1 - j, outer):  # the upper bridge, right along row j
+            go(j, c, j, c + 1)
+        go(j, outer, j - 1, outer)
+        low = 2 * w + i
+        for c in range(k - j, outer + 1):  # the lower bridge, left along row 2w + i
+            go(low, c, low, c - 1)
+    if tongues:
+        for t in range(m):
+            ring, left, right = 2 * w - 1 - t, 2 * w + t, k - 1 - 2 * w - t
+            for r in range(ring, right):
+                go(r, left, r + 1, left)
+            for c in range(left, right):
+                go(right, c, right, c + 1)
+            for r in range(right, ring, -1):
+                go(r, right, r - 1, right)
+            go(ring, right, ring, right + 1)
+    return sigma
+
+
+def folded_start(problem: PursuerProblem, parts, tongues: bool = False,
+                 weight: float = 0.85) -> np.ndarray:
+    """The folded annuli start of :func:`folded_successors` as an edge vector, built as
+    :func:`annuli_start` builds its chain."""
+    k = _annuli_side(problem)
+    sigma = folded_successors(k, parts, tongues)
+    _check_weight(weight)
+    return _successor_start(problem, sigma, weight)
+
+
+def folded_compositions(k: int) -> list[tuple[int, ...]]:
+    """The bands of the folded starts on the ``k x k`` grid (even ``k``): ``(w, w, m)``
+    with ``m = k/2 - 2w`` rings left for the inner band, ``0 <= m <= w`` (``(w, w)`` for
+    ``m = 0``), the widest ``w`` first; none for odd ``k``."""
+    rings = (k + 1) // 2
+    if k % 2:
+        return []
+    return [(w, w, rings - 2 * w) if rings > 2 * w else (w, w)
+            for w in range(rings // 2, 0, -1) if rings - 2 * w <= w]
+
+
+def folded_starts(problem: PursuerProblem, weight: float = 0.85) -> list[tuple[str, np.ndarray]]:
+    """``(label, x0)`` for every composition of :func:`folded_compositions`: the fold
+    alone (``"folded:w-w-m"``) and, where the inner band allows them, with tongues
+    (``"folded-tongues:w-w-m"``).  :class:`InvalidOptionError` for an odd grid side."""
+    k = _annuli_side(problem)
+    if k % 2:
+        raise InvalidOptionError(f"the folded starts are for an even grid side, not {k}")
+    out = []
+    for parts in folded_compositions(k):
+        text = "-".join(map(str, parts))
+        out.append((f"folded:{text}", folded_start(problem, parts, False, weight)))
+        if len(parts) == 3 and parts[2] <= parts[0]:
+            out.append((f"folded-tongues:{text}", folded_start(problem, parts, True, weight)))
+    return out
 
 
 def annuli_compositions(k: int, widths=DEFAULT_WIDTHS) -> list[tuple[int, ...]]:
@@ -195,7 +317,7 @@ def annuli_starts(problem: PursuerProblem, widths=DEFAULT_WIDTHS,
             for parts in annuli_compositions(k, widths)]
 
 
-PATTERNS = {"annuli": annuli_starts}
+PATTERNS = {"annuli": annuli_starts, "folded": folded_starts}
 
 
 def pattern_starts(problem: PursuerProblem, name: str) -> list[tuple[str, np.ndarray]]:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import itertools
+import re
 import threading
 
 import numpy as np
@@ -16,6 +17,10 @@ from solvers.patterns import (
     annuli_start,
     annuli_starts,
     field_start,
+    folded_compositions,
+    folded_start,
+    folded_starts,
+    folded_successors,
     grid_side,
     pattern_starts,
 )
@@ -161,6 +166,72 @@ def test_field_start_rejects_a_matrix_that_is_not_a_chain_of_the_graph():
         field_start(prob, off)
     with pytest.raises(InvalidOptionError, match="weight must lie in"):
         field_start(prob, P, 1.0)
+
+
+def _cycle_lengths(sigma: np.ndarray) -> list[int]:
+    seen, out = np.zeros(sigma.size, bool), []
+    for u in range(sigma.size):
+        length, x = 0, u
+        while not seen[x]:
+            seen[x], x, length = True, sigma[x], length + 1
+        if length:
+            out.append(length)
+    return sorted(out)
+
+
+@pytest.mark.parametrize("k", range(4, 26, 2))
+def test_the_folded_successors_cover_the_grid_by_one_cycle_per_lane(k):
+    """Each successor is a grid neighbour (never the node itself), every node has one
+    predecessor, and the cycles are the ``w`` folded lanes plus the ``m`` inner rings, or
+    the ``w`` lanes alone once the tongues have taken the inner rings in."""
+    A = graphs.grid(k, k)
+    np.fill_diagonal(A, False)
+    assert folded_compositions(k)
+    for parts in folded_compositions(k):
+        w, m = parts[0], (parts[2] if len(parts) == 3 else 0)
+        for tongues in (False, True) if 1 <= m <= w else (False,):
+            sigma = folded_successors(k, parts, tongues)
+            assert np.all(A[np.arange(k * k), sigma]), (parts, tongues)
+            assert np.array_equal(np.sort(sigma), np.arange(k * k))
+            assert len(_cycle_lengths(sigma)) == w + (0 if tongues else m)
+
+
+def test_the_folded_start_with_tongues_has_the_field_of_the_best_known_20x20_chain():
+    """The best known 20 x 20 minimum (found by the ten-minute searches of
+    ``bench/results/annuli_20x20/fast/``) has the direction field of the folded start
+    ``(4, 4, 2)`` with tongues at every node: four cycles of 84, 92, 108 and 116 nodes."""
+    from pathlib import Path
+
+    from solvers.relink import direction_field
+
+    path = Path(__file__).parents[1] / "bench/results/best_known_20x20/combined_1223_20x20_rw.csv"
+    field = direction_field(np.loadtxt(path, delimiter=","))
+    sigma = folded_successors(20, (4, 4, 2), tongues=True)
+    assert np.array_equal(field, sigma)
+    assert _cycle_lengths(sigma) == [84, 92, 108, 116]
+    assert not np.array_equal(folded_successors(20, (4, 4, 2)), sigma)
+
+
+def test_the_folded_library_and_its_errors():
+    prob = build_problem("grid:20x20", "rw")
+    library = folded_starts(prob)
+    assert [label for label, _ in library] == ["folded:5-5", "folded:4-4-2",
+                                               "folded-tongues:4-4-2"]
+    for _, x in library:
+        v = prob.verify(prob.to_matrix(x))
+        assert v.feasible and np.all(x > 0)
+    assert folded_compositions(9) == [] and folded_compositions(12) == [(3, 3), (2, 2, 2)]
+    for k, parts, tongues, message in ((9, (2, 2, 1), False, "even grid side"),
+                                       (20, (4, 3, 3), False, "(w, w) or (w, w, m)"),
+                                       (20, (3, 3, 3, 1), False, "(w, w) or (w, w, m)"),
+                                       (20, (5, 5), True, "1 to w = 5 rings"),
+                                       (20, (4, 4, 3), False, "summing to the 10 rings")):
+        with pytest.raises(InvalidOptionError, match=re.escape(message)):
+            folded_successors(k, parts, tongues)
+    with pytest.raises(InvalidOptionError, match="even grid side"):
+        folded_starts(build_problem("grid:9x9", "rw"))
+    with pytest.raises(InvalidOptionError, match="square k x k grid"):
+        folded_start(build_problem("ring:8", "rw"), (1, 1))
 
 
 def test_library_moves_take_the_library_first_then_the_move_and_put_back():

@@ -1023,6 +1023,27 @@ def test_cli_design_x0_takes_one_chain_of_the_annuli_library(capsys, tmp_path):
     assert "square k x k grid" in capsys.readouterr().err
 
 
+def test_cli_design_x0_takes_one_chain_of_the_folded_library(capsys):
+    """``--x0 folded-tongues:2-2-1``: a solve from it equals ``design_pursuer`` from
+    ``folded_start`` bit for bit, and ``--patterns folded`` takes the library."""
+    from solvers.cli import build_problem
+    from solvers.patterns import folded_start
+
+    prob = build_problem("grid:10x10", "rw")
+    assert main(["design", "--graph", "grid:10x10", "--evader", "rw", "--method", "sqp",
+                 "--qp-solver", "daqp", "--x0", "folded-tongues:2-2-1", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    ref = design_pursuer(prob, method="sqp", qp_solver="daqp",
+                         x0=folded_start(prob, (2, 2, 1), tongues=True))
+    assert out["objective"] == ref.objective
+    assert main(["design", "--graph", "grid:8x8", "--method", "sqp", "--qp-solver", "daqp",
+                 "--patterns", "folded", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["start"] == "folded:2-2"
+    assert main(["design", "--graph", "grid:8x8", "--x0", "folded:3-1"]) == 2
+    assert "(w, w) or (w, w, m)" in capsys.readouterr().err
+
+
 def test_cli_design_x0_takes_the_field_of_a_chain_file(capsys, tmp_path):
     """``--x0 field:CHAIN``: the start from that chain's direction field — a solve from it
     equals ``design_pursuer`` from ``field_start`` bit for bit; a missing file is a clear
