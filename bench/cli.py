@@ -9,6 +9,7 @@ from . import (
     bounds,
     cutoff,
     design,
+    fields,
     harness_cli,
     hessian,
     hopping,
@@ -40,6 +41,7 @@ COMMANDS = {
     "multilevel": (multilevel, "coarse-to-fine starts on grids against random starts"),
     "cutoff": (cutoff, "the end game of a local SQP solve and the hopping's cutoff rule"),
     "relink": (relink, "the patches where local minima differ, each moved into the best"),
+    "fields": (fields, "direction fields of chains as cycles; against a start library"),
     "workers": (workers, "design_pursuer(workers=2) against one run and two side by side"),
 }
 

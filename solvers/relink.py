@@ -38,7 +38,7 @@ from meetingtime import InvalidOptionError, PursuerProblem
 
 from .result import DesignResult, restore_feasibility
 
-__all__ = ["difference_patches", "direction_field", "relink", "transplant"]
+__all__ = ["difference_patches", "direction_field", "field_cycles", "relink", "transplant"]
 
 #: a transplant's minimum replaces the chain only if lower by this (relative)
 RELINK_RTOL = 1e-9
@@ -47,6 +47,35 @@ RELINK_RTOL = 1e-9
 def direction_field(P: np.ndarray) -> np.ndarray:
     """Each node's most likely successor, ``argmax_v P[u, v]`` (the lowest ``v`` on a tie)."""
     return np.asarray(P, float).argmax(axis=1)
+
+
+def field_cycles(P: np.ndarray) -> dict:
+    """The direction field of ``P`` (:func:`direction_field`) as a map of the nodes into
+    themselves: its cycles and what hangs off them.
+
+    Returns
+    -------
+    dict
+        ``cycles``: the lengths of its cycles, ascending (a node whose most likely
+        successor is itself is a cycle of length 1); ``off``: the nodes on no cycle (trees
+        leading into one); ``sources``: the nodes that are no node's most likely successor.
+        ``off == 0`` exactly when the field is a permutation, a cover of the nodes by cycles.
+    """
+    sigma = direction_field(P)
+    n = sigma.size
+    state = np.zeros(n, dtype=int)  # 0 new, 1 on the current path, 2 done
+    cycles = []
+    for u in range(n):
+        path, x = [], u
+        while state[x] == 0:
+            state[x] = 1
+            path.append(x)
+            x = int(sigma[x])
+        if state[x] == 1:  # the path closed on itself: a new cycle
+            cycles.append(len(path) - path.index(x))
+        state[path] = 2
+    return {"cycles": sorted(cycles), "off": n - sum(cycles),
+            "sources": int(n - np.unique(sigma).size)}
 
 
 def difference_patches(problem: PursuerProblem, P_a: np.ndarray, P_b: np.ndarray,

@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from meetingtime import InvalidOptionError
 from meetingtime.cli import main
@@ -272,3 +274,55 @@ def test_bench_relink_moves_given_regions_compares_fields_and_bounds_each_solve(
                      str(tmp_path / "a.csv"), "--others", str(tmp_path / "b.csv"),
                      "--regions", *bad.split(" "), "--out", str(tmp_path / "x")])
         assert code == 2 and message in capsys.readouterr().err
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.integers(0, 11), min_size=1, max_size=12).flatmap(
+    lambda f: st.just([min(v, len(f) - 1) for v in f])))
+def test_field_cycles_reads_the_map_of_most_likely_successors(f):
+    """For any map ``f`` of the nodes into themselves, a chain whose most likely successor
+    is ``f(u)`` has the cycles networkx finds in the graph ``u -> f(u)``; the other nodes are
+    off the cycles, and the sources are the nodes outside the image of ``f``."""
+    import networkx as nx
+
+    from solvers.relink import field_cycles
+
+    n = len(f)
+    P = np.full((n, n), 0.2 / n)
+    P[np.arange(n), f] += 0.8
+    G = nx.DiGraph([(u, v) for u, v in enumerate(f)])
+    lengths = sorted(len(c) for c in nx.simple_cycles(G))
+    got = field_cycles(P)
+    assert got["cycles"] == lengths
+    assert got["off"] == n - sum(lengths)
+    assert got["sources"] == n - len(set(f))
+
+
+def test_bench_fields_reports_cycles_and_the_nodes_differing_from_a_library(tmp_path, capsys):
+    """``bench fields``: the folded start on the 8 x 8 grid is a permutation of two
+    cycles (a test of ``solvers.patterns`` says so independently), differs from
+    itself nowhere and from the first chain where their fields differ; a chain of the
+    wrong size is a clear error."""
+    from bench.fields import field_rows
+    from solvers.patterns import annuli_start, folded_start
+
+    prob = build_problem("grid:8x8", "rw")
+    a, b = tmp_path / "folded.csv", tmp_path / "annuli.csv"
+    np.savetxt(a, prob.to_matrix(folded_start(prob, (2, 2))), delimiter=",")
+    np.savetxt(b, prob.to_matrix(annuli_start(prob, (3, 1))), delimiter=",")
+    assert main(["bench", "fields", "--graph", "grid:8x8", "--chains", f"{a},{b}",
+                 "--patterns", "folded", "--out", str(tmp_path / "out")]) == 0
+    rows = field_rows("grid:8x8", "rw", [str(a), str(b)], "folded")
+    d = int((direction_field(np.loadtxt(a, delimiter=",")) !=
+             direction_field(np.loadtxt(b, delimiter=","))).sum())
+    assert rows[0]["cycles"] == "28 36" and rows[0]["off"] == 0 and rows[0]["differs"] == 0
+    assert rows[0]["library"] == "folded:2-2:0" and rows[1]["differs"] == d > 0
+    assert rows[1]["library"] == f"folded:2-2:{d}"
+    assert rows[0]["objective"] == pytest.approx(prob.objective(prob.from_matrix(
+        np.loadtxt(a, delimiter=","))), rel=1e-12)
+    text = (tmp_path / "out" / "fields.md").read_text()
+    assert "| 28 36 | 0 | 0 | 0 | 0 |" in text and "differs from `folded:2-2`" in text
+    np.savetxt(tmp_path / "small.csv", np.eye(4), delimiter=",")
+    assert main(["bench", "fields", "--graph", "grid:8x8", "--chains",
+                 str(tmp_path / "small.csv"), "--out", str(tmp_path / "x")]) == 2
+    assert "not a chain of grid:8x8" in capsys.readouterr().err
