@@ -7,15 +7,17 @@ its direction field (each node's most likely successor,
 (:func:`solvers.relink.field_cycles`): the lengths of its cycles, the nodes on no cycle
 (trees that lead into one) and the nodes that are no node's successor.  A field with no
 node off its cycles is a permutation: the chain mostly runs around a cover of the graph by
-cycles.  ``differs`` counts the nodes whose successor differs from the first chain's, and
-with ``--patterns NAME`` the report adds, per chain, the nodes whose successor differs from
-that of each chain of the start library ``NAME`` (:mod:`solvers.patterns`).
+cycles.  ``differs`` counts the nodes whose successor differs from the first chain's
+(``pairwise``: from each chain's, in order), and with ``--patterns NAME`` the report adds,
+per chain, the nodes whose successor differs from that of each chain of the start library
+``NAME`` (:mod:`solvers.patterns`).
 Nothing is solved: the command reads and evaluates only.
 """
 
 from __future__ import annotations
 
 import argparse
+import re
 from datetime import UTC, datetime
 from pathlib import Path
 
@@ -25,7 +27,8 @@ from ._report import commit, invocation, machine, write_csv
 
 __all__ = ["field_rows", "write_report"]
 
-KEYS = ["chain", "objective", "feasible", "cycles", "off", "sources", "differs", "library"]
+KEYS = ["chain", "objective", "feasible", "cycles", "off", "sources", "differs", "pairwise",
+        "library"]
 
 
 def field_rows(graph: str, evader: str, chains: list[str],
@@ -41,7 +44,7 @@ def field_rows(graph: str, evader: str, chains: list[str],
     prob = build_problem(graph, evader)
     library = [(label, direction_field(prob.to_matrix(x)))
                for label, x in pattern_starts(prob, patterns)] if patterns else []
-    rows, first = [], None
+    rows, fields = [], []
     for path in chains:
         P = read_array(path)  # (a clear error for a missing or malformed file)
         if P.shape != (prob.n, prob.n):
@@ -49,13 +52,15 @@ def field_rows(graph: str, evader: str, chains: list[str],
                                      f"but {P.shape}")
         v = prob.verify(P)
         field = direction_field(P)
-        first = field if first is None else first
+        fields.append(field)
         c = field_cycles(P)
         rows.append({"chain": str(path), "objective": v.objective, "feasible": v.feasible,
                      "cycles": " ".join(map(str, c["cycles"])), "off": c["off"],
-                     "sources": c["sources"], "differs": int((field != first).sum()),
+                     "sources": c["sources"], "differs": int((field != fields[0]).sum()),
                      "library": ";".join(f"{label}:{int((field != f).sum())}"
                                          for label, f in library)})
+    for r, f in zip(rows, fields, strict=True):
+        r["pairwise"] = " ".join(str(int((f != g).sum())) for g in fields)
     return rows
 
 
@@ -69,7 +74,8 @@ def write_report(rows: list[dict], out: Path, header: str = "") -> None:
     L = ["# Direction fields as cycles", ""]
     if header:
         L += [header, ""]
-    L += [__doc__.split("\n\n", 1)[1].strip().replace("``", "`"), "",
+    L += [re.sub(r":(func|mod):", "", __doc__.split("\n\n", 1)[1].strip().replace("``", "`")),
+          "",
           "| chain | F | feasible | cycles (lengths) | nodes off the cycles | sources | "
           "differs from the first | " + " | ".join(f"differs from `{la}`" for la in labels)
           + " |",
@@ -79,6 +85,12 @@ def write_report(rows: list[dict], out: Path, header: str = "") -> None:
         L.append(f"| `{r['chain']}` | {float(r['objective']):.10f} | {r['feasible']} | "
                  f"{r['cycles']} | {r['off']} | {r['sources']} | {r['differs']} | "
                  + " | ".join(lib) + (" |" if lib else ""))
+    if len(rows) > 1:
+        L += ["", "Nodes whose successor differs, pairwise (chains numbered in the order "
+              "above):", "", "| | " + " | ".join(f"#{i + 1}" for i in range(len(rows))) + " |",
+              "|---|" + "---:|" * len(rows)]
+        L += [f"| #{i + 1} `{Path(r['chain']).name}` | " + " | ".join(r["pairwise"].split())
+              + " |" for i, r in enumerate(rows)]
     (out / "fields.md").write_text("\n".join(L).replace("|  |", "|") + "\n")
 
 

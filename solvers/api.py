@@ -266,6 +266,7 @@ def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str 
     patterns : str, optional
         A library of structured starts (:func:`solvers.patterns.pattern_starts`;
         ``"annuli"``: the alternating annuli of circulation on the square grid,
+        ``"folded"``: two bands of them folded into one ribbon, on even grids,
         :mod:`solvers.patterns`).  The starts after ``x0`` are the library's first
         chains (then :func:`starting_points` if ``starts`` asks for more); with hopping,
         the library's other chains are dealt out in turn to the starts (start ``i`` of
@@ -276,7 +277,10 @@ def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str 
         evader one local solve from the annuli start ``4-4-2`` ended lower than every
         random-start search before it, and the best known value comes from it
         (``bench/results/best_known_20x20/best_known.md``); at 8 x 8 its minima are above
-        the best known (``bench/results/annuli_20x20/basins.md``).  Off by default.
+        the best known (``bench/results/annuli_20x20/basins.md``).  The folded library's
+        ``folded-tongues:4-4-2`` has the best known 20 x 20 minimum's direction field, and
+        its minima are lower than the annuli library's on every even grid from 8 x 8 to
+        20 x 20 but 10 x 10 (``bench/results/folded_basins/basins.md``).  Off by default.
 
     hop_relink : float
         With ``starts > 1``: the share ``0 <= f < 1`` of ``time_limit`` kept for the end,

@@ -373,6 +373,10 @@ def test_bench_basins_runs_the_library_one_chain_per_process(tmp_path):
     ("annuli_20x20/combined/chains/20x20_a245c2ee_3.csv", 477.3519866384),
     ("best_known_20x20/combined_1223_20x20_rw.csv", 477.3506000768),
     ("annuli_20x20/fast/chains/20x20_a245c2ee_3.csv", 477.3506000768),
+    ("best_known_20x20/field/walk/chains/20x20_bffee210_0.csv", 477.3505996897),
+    ("best_known_20x20/field/walk/chains/20x20_bffee210_1.csv", 477.3505998894),
+    ("annuli_20x20/folded/chains/20x20_60f2ece6_4.csv", 477.3506007767),
+    ("best_known_20x20/field/deepest_field_20x20_rw.csv", 477.3666080498),
     ("annuli_20x20/mixtiers/chains/20x20_87835835_5.csv", 477.3563850558),
     ("floor_20x20/stalled_20x20_rw.csv", 477.3677764398)])
 def test_the_committed_annuli_chains_are_feasible_with_the_objectives_quoted(name, quoted):

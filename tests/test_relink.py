@@ -318,6 +318,7 @@ def test_bench_fields_reports_cycles_and_the_nodes_differing_from_a_library(tmp_
     assert rows[0]["cycles"] == "28 36" and rows[0]["off"] == 0 and rows[0]["differs"] == 0
     assert rows[0]["library"] == "folded:2-2:0" and rows[1]["differs"] == d > 0
     assert rows[1]["library"] == f"folded:2-2:{d}"
+    assert rows[0]["pairwise"] == f"0 {d}" and rows[1]["pairwise"] == f"{d} 0"
     assert rows[0]["objective"] == pytest.approx(prob.objective(prob.from_matrix(
         np.loadtxt(a, delimiter=","))), rel=1e-12)
     text = (tmp_path / "out" / "fields.md").read_text()
