@@ -177,8 +177,8 @@ def field_start(problem: PursuerProblem, P, weight: float = 0.85) -> np.ndarray:
     instead of the rings'.  Any graph: ``P`` must be a chain of ``problem``'s graph.
 
     Measured on the 20 x 20 grid against the RW evader
-    (``bench/results/best_known_20x20/field/``): one local solve from the field start of a
-    local minimum ends in that minimum's funnel (same direction field), higher in it.
+    (``bench/results/best_known_20x20/field/``): one local solve from the field start of
+    each of four local minima ends with that minimum's direction field at all but 0–2 nodes.
 
     Parameters
     ----------
@@ -187,6 +187,7 @@ def field_start(problem: PursuerProblem, P, weight: float = 0.85) -> np.ndarray:
     weight : float
         ``ω``, ``0 < ω < 1``.
     """
+    from meetingtime.chains import validate_chain
     from meetingtime.errors import InvalidChainError
 
     P = np.asarray(P, float)
@@ -194,11 +195,7 @@ def field_start(problem: PursuerProblem, P, weight: float = 0.85) -> np.ndarray:
     if P.shape != (n, n):
         raise InvalidChainError(f"the field's chain is {P.shape}, not {n} x {n} like the graph")
     _check_weight(weight)
-    A = np.asarray(problem.adjacency, bool)
-    if not (np.all(np.isfinite(P)) and np.all(P >= -1e-12) and np.all(np.abs(P[~A]) <= 1e-12)
-            and np.allclose(P.sum(axis=1), 1.0, atol=1e-8)):
-        raise InvalidChainError("the field's chain must be a stochastic matrix on the graph's "
-                                "edges (nonnegative, row sums 1, zero off the edges)")
+    validate_chain(P, problem.adjacency, name="the field's chain")
     return _successor_start(problem, P.argmax(axis=1), weight)
 
 

@@ -162,7 +162,7 @@ def test_field_start_rejects_a_matrix_that_is_not_a_chain_of_the_graph():
     off = P.copy()
     off[0, 8] = 0.1  # (node 0 and node 8 are not neighbours)
     off[0] /= off[0].sum()
-    with pytest.raises(InvalidChainError, match="zero off the edges"):
+    with pytest.raises(InvalidChainError, match="is not an edge of the graph"):
         field_start(prob, off)
     with pytest.raises(InvalidOptionError, match="weight must lie in"):
         field_start(prob, P, 1.0)
