@@ -52,7 +52,7 @@ grids are out of sample.  One solve from each chain of both libraries
 annuli one at 8, 12, 14, 16, 18 and 20 (at 8 x 8 72.976366, 5.4e-6 above the best known;
 at 20 x 20 477.366608, in the best known's funnel, against 480.156198) and above it at
 10 x 10 (116.664864 against 116.002846).  Ten-minute searches from the folded library are
-in the deepest 20 x 20 funnel from their 35th second (``bench/results/annuli_20x20/folded/``).
+in the deepest 20 x 20 funnel within 36 s (``bench/results/annuli_20x20/folded/``).
 :func:`field_start` builds the same kind of start from any chain's field.
 """
 
