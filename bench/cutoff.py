@@ -18,16 +18,17 @@ minimum of the sample (the late phase of a run, when restarts seldom beat the in
 as the share of all the starts' time after their cut.
 
 With ``--from-chain CHAIN`` the starts are ball hops from that chain instead (the moves of
-:class:`solvers.hopping.BallPerturbation`, ``--hop-radius``, ``--hop-alpha``, the draws of
-``default_rng(s)``), solved by ``--method`` with ``--qp-solver`` on one BLAS thread (as in
-a worker of the hopping): the end game of the solves of basin hopping near a deep minimum,
-where the improvements left are small, at the finer residual levels ``KAPPAS_HOPS`` and
-margins ``DELTAS_HOPS`` (F_inc the chain's objective, or ``--best`` if lower).  A solve
-that ends below F_inc by ``ε`` is cut by ``(δ, κ)`` when its gap at ``κ`` exceeds about
-``δ + ε``: the gaps say which tiers of a cutoff (``hop_cutoff=((δ_1, κ_1), ...)``) keep
-such solves.  ``--save-lower`` keeps the end chains of the hops that end lower than
-F_inc (new best minima: ``chains/{k}x{k}_hop{s}.csv`` in ``--out``, named in the row's
-``chain``), so that a new best known can be checked (``meetingtime evaluate``) and reused.
+:class:`solvers.hopping.BallPerturbation`, ``--hop-radius``, ``--hop-alpha``,
+``--hop-inner``, the draws of ``default_rng(s)``), solved by ``--method`` with
+``--qp-solver`` on one BLAS thread (as in a worker of the hopping): the end game of the
+solves of basin hopping near a deep minimum, where the improvements left are small, at the
+finer residual levels ``KAPPAS_HOPS`` and margins ``DELTAS_HOPS`` (F_inc the chain's
+objective, or ``--best`` if lower).  A solve that ends below F_inc by ``ε`` is cut by
+``(δ, κ)`` when its gap at ``κ`` exceeds about ``δ + ε``: the gaps say which tiers of a
+cutoff (``hop_cutoff=((δ_1, κ_1), ...)``) keep such solves.  ``--save-lower`` keeps the
+end chains of the hops that end lower than F_inc (new best minima:
+``chains/{k}x{k}_hop{s}.csv`` in ``--out``, named in the row's ``chain``), so that a new
+best known can be checked (``meetingtime evaluate``) and reused.
 
 ``--hop-centres 'r,c;r,c'`` (with ``--from-chain``) centres hop ``s`` on the ``s``-th of these
 grid nodes (row ``r``, column ``c``, in turn) instead of a random node: the hops aimed at a
@@ -135,7 +136,7 @@ def _starts(prob, n_starts: int, hops: dict | None):
 
     def start(s: int):
         move = BallPerturbation(prob, hops["alpha"], hops["radius"], np.random.default_rng(s),
-                                focus=1.0 if centres else 0.0)
+                                focus=1.0 if centres else 0.0, inner=hops.get("inner", 1.0))
         if centres:  # (focused centres with a one-node patch: always that node)
             move.patch = np.array([hop_centre(centres, s)])
         return move(x)
@@ -329,9 +330,11 @@ def _header(n_starts: int, hops: dict | None) -> str:
         k = math.isqrt(hops["n"])
         aimed = (f", hop s centred on the s-th of the nodes (row, col) "
                  f"{'; '.join(_node_text(c, k) for c in hops['centres'])} in turn")
+    inner = hops.get("inner", 1.0)
+    inner = "" if inner == 1.0 else f", the flows within the ball redrawn with weight β = {inner:g}"
     return (f"{hops['method']} ({hops['qp_solver']}) to KKT tolerance 1e-8 (1e-6 from 20 x 20 "
             f"up), one BLAS thread, from the ball hops (radius {radius}, α = "
-            f"{hops['alpha']:g}) of `{hops['chain']}` with the draws of `default_rng(s)`"
+            f"{hops['alpha']:g}{inner}) of `{hops['chain']}` with the draws of `default_rng(s)`"
             f"{aimed}, s < {n_starts} (F_inc: the chain's objective, "
             f"{hops['objective']:.10f}, or the lowest minimum below it)")
 
@@ -455,6 +458,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "space-separated, each as in a bench hopping plan (tiers 'd/k;d/k', "
                         "trend tiers 'd/k/c', e.g. '1e-4/1e-3;1e-5/1e-5 0/inf/5')")
     p.add_argument("--hop-alpha", type=float, default=0.02, help="with --from-chain")
+    p.add_argument("--hop-inner", type=float, default=1.0,
+                   help="with --from-chain: the weight 0 < beta <= 1 of the random flows "
+                        "within the ball (1: redrawn; less: a partial redraw)")
     p.add_argument("--method", choices=("sqp", "sqp-lbfgs"), default="sqp-lbfgs",
                    help="with --from-chain (random starts: sqp)")
     p.add_argument("--qp-solver", default="piqp", help="with --from-chain (random starts: "
@@ -563,8 +569,9 @@ def _hops(args) -> dict | None:
     from meetingtime import InvalidOptionError
     from meetingtime.cli import read_array
     from solvers.cli import build_problem
-    from solvers.hopping import check_options
+    from solvers.hopping import check_inner, check_options
 
+    inner = check_inner(getattr(args, "hop_inner", 1.0))
     P = read_array(args.from_chain)  # (.csv or .npy; a clear error for a bad file)
     k = round(float(np.sqrt(P.shape[0])))
     if P.ndim != 2 or P.shape != (k * k, k * k):
@@ -587,7 +594,8 @@ def _hops(args) -> dict | None:
     return {"chain": str(args.from_chain), "radius": args.hop_radius,
             "centres": tuple(r * k + c for r, c in centres), "fields": fields, "n": k * k,
             "rules": getattr(args, "rules", RULES),
-            "alpha": args.hop_alpha, "method": args.method, "qp_solver": args.qp_solver,
+            "alpha": args.hop_alpha, "inner": inner, "method": args.method,
+            "qp_solver": args.qp_solver,
             "objective": float(res.objective),
             "save": str(args.out / "chains") if save_lower else None}
 

@@ -237,6 +237,7 @@ __all__ = [
     "basin_hopping",
     "check_cutoff",
     "check_focus",
+    "check_inner",
     "check_intensify",
     "check_options",
     "check_radius",
@@ -282,10 +283,16 @@ class BallPerturbation:
     all nodes otherwise (the coin is drawn after the radius, and only while there are such
     nodes: ``q = 0``, or no improvement yet, makes the draws of the unfocused move).
     ``last`` is the last hop's ``(centre, radius, focused)``.
+
+    ``inner = β`` (*partial redraw*): the flows within the ball become
+    ``(1 - β) F + β F_rand`` instead of ``F_rand``; ``β = 1`` (the default) is the full
+    redraw, with the same draws.  A full redraw of a ball in a lane field mostly leaves the
+    funnel; a partial one keeps the lanes and moves their small sideways weights
+    (``bench/results/annuli_20x20/folded/escape/``).
     """
 
     def __init__(self, problem: PursuerProblem, alpha: float, radius,
-                 rng: np.random.Generator, focus: float = 0.0):
+                 rng: np.random.Generator, focus: float = 0.0, inner: float = 1.0):
         from scipy.sparse.csgraph import shortest_path
 
         self.problem, self.alpha, self.rng = problem, float(alpha), rng
@@ -293,6 +300,7 @@ class BallPerturbation:
         if self.radius is None:
             raise InvalidOptionError("the ball move needs a radius >= 0")
         self.focus = check_focus(focus, self.radius)
+        self.inner = check_inner(inner)
         self.patch = np.zeros(0, dtype=int)  # the nodes of the last improvement's change
         self.last: tuple[int, int, bool] | None = None
         # hop distances on the graph (self-loops do not shorten any path)
@@ -328,7 +336,9 @@ class BallPerturbation:
         F_rand = pi[:, None] * p.to_matrix(
             p.random_feasible(int(self.rng.integers(2**31 - 1))))
         near = (ball[:, None] | ball[None, :]) & p.adjacency
-        W = np.where(near, F_rand, (1 - self.alpha) * F + self.alpha * F_rand)
+        b = self.inner
+        W = np.where(near, F_rand if b == 1.0 else (1 - b) * F + b * F_rand,
+                     (1 - self.alpha) * F + self.alpha * F_rand)
         # balanced to convergence (W is far from balanced near the ball)
         return restore_feasibility(p, p.from_matrix(W / pi[:, None]), iters=100_000)
 
@@ -450,6 +460,20 @@ def check_focus(focus, radius=0) -> float:
         raise InvalidOptionError("hop focus draws the centres of ball hops: it needs a hop "
                                  "radius")
     return q
+
+
+def check_inner(inner) -> float:
+    """The weight ``β`` of the random flows within a ball (:class:`BallPerturbation`) as a
+    float in ``(0, 1]``; raise :class:`meetingtime.InvalidOptionError` otherwise."""
+    try:
+        b = float(inner)
+        ok = not isinstance(inner, bool) and 0.0 < b <= 1.0
+    except (TypeError, ValueError):
+        ok = False
+    if not ok:
+        raise InvalidOptionError(f"the inner weight of a ball hop is 0 < beta <= 1, "
+                                 f"not {inner!r}")
+    return b
 
 
 def format_radius(radius, sep: str = "|") -> str:

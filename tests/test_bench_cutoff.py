@@ -117,6 +117,32 @@ def test_hops_from_a_chain_start_near_it_and_report_the_finer_levels(tmp_path):
                      "--out", str(tmp_path)]) == 2
 
 
+def test_hop_inner_makes_the_starts_partial_ball_redraws(tmp_path):
+    import meetingtime as mt
+    from solvers.cli import build_problem
+    from solvers.hopping import BallPerturbation
+
+    prob = build_problem("grid:4x4", "rw")
+    x = prob.random_feasible(2)
+    chain = tmp_path / "chain.csv"
+    np.savetxt(chain, prob.to_matrix(x), delimiter=",")
+    args = bc.argparse.Namespace(from_chain=chain, hop_alpha=0.02, hop_radius=1,
+                                 hop_inner=0.3, method="sqp-lbfgs", qp_solver="piqp",
+                                 out=tmp_path)
+    hops = bc._hops(args)
+    assert hops["inner"] == 0.3
+    x = prob.from_matrix(np.loadtxt(chain, delimiter=","))
+    want = BallPerturbation(prob, 0.02, 1, np.random.default_rng(1), inner=0.3)(x)
+    full = BallPerturbation(prob, 0.02, 1, np.random.default_rng(1))(x)
+    got = bc._starts(prob, 2, hops)(1)
+    assert np.array_equal(got, want) and not np.allclose(got, full)
+    assert "redrawn with weight β = 0.3" in bc._header(2, hops)
+    assert "redrawn" not in bc._header(2, {**hops, "inner": 1.0})
+    for bad in (0.0, 2.0):
+        with pytest.raises(mt.InvalidOptionError, match="inner weight"):
+            bc._hops(bc.argparse.Namespace(**{**vars(args), "hop_inner": bad}))
+
+
 def test_save_lower_keeps_the_chains_of_the_hops_that_end_below_the_chain(tmp_path):
     """``--save-lower``: every hop that ends lower than the chain it hops from has its end
     chain written and named in its row and the report, and the file is that minimum (the

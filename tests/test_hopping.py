@@ -82,6 +82,26 @@ def test_ball_move_changes_the_chain_near_its_centre_only():
     assert change[~near].max() < 0.5 * change[near].max()
 
 
+def test_partial_ball_redraw_mixes_the_chain_with_the_full_redraw():
+    # beta = 1 is the full redraw with the same draws; beta < 1 keeps (1 - beta) of each
+    # flow in the ball, so the rows there move by about beta of the full redraw's change
+    prob = problem("ring:24")
+    x = prob.random_feasible(3)
+    full = BallPerturbation(prob, 1e-6, 1, np.random.default_rng(5))(x.copy())
+    same = BallPerturbation(prob, 1e-6, 1, np.random.default_rng(5), inner=1.0)(x.copy())
+    assert np.array_equal(full, same)
+    move = BallPerturbation(prob, 1e-6, 1, np.random.default_rng(5), inner=0.25)
+    part = move(x.copy())
+    P, P0, Pf = (prob.to_matrix(v) for v in (part, x, full))
+    assert np.abs(P.sum(1) - 1).max() < 1e-12 and np.abs(prob.pi_p @ P - prob.pi_p).max() < 1e-12
+    ball = move.distance[move.last[0]] <= 1
+    change, change_full = np.abs(P - P0).sum(1)[ball], np.abs(Pf - P0).sum(1)[ball]
+    assert 0 < change.sum() < 0.5 * change_full.sum()
+    for bad in (0, -0.1, 1.5, float("nan"), True, "x"):
+        with pytest.raises(mt.InvalidOptionError, match="inner weight"):
+            BallPerturbation(prob, 0.02, 1, np.random.default_rng(0), inner=bad)
+
+
 def test_alpha_one_is_random_restarts_with_the_same_seeds():
     prob = problem("grid:4x4")
     runs = []
