@@ -31,9 +31,11 @@ from .hopping import (
     SharedIncumbent,
     check_cutoff,
     check_focus,
+    check_inner,
     check_intensify,
     check_options,
     check_radius,
+    polishes_of,
     staged_basin_hopping,
 )
 from .patterns import pattern_starts
@@ -129,7 +131,8 @@ def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str 
                    hop_polish_gap: float = 0.0, hop_cutoff: tuple[float, float] | None = None,
                    hop_share: bool | str = False, workers: int = 1, portfolio=None,
                    patterns: str | None = None, hop_relink: float = 0.0,
-                   hop_focus: float = 0.0, **options) -> DesignResult:
+                   hop_focus: float = 0.0, hop_inner: float = 1.0,
+                   **options) -> DesignResult:
     """Design the pursuer minimising the mean meeting time (Problem 1).
 
     Parameters
@@ -208,6 +211,10 @@ def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str 
         :class:`solvers.hopping.BallPerturbation`; ``extras["starts"][i]["focused"]`` and
         ``["focused_accepted"]`` count such hops and those that improved).  ``0``:
         uniform centres.
+    hop_inner : float
+        With ``hop_radius``: the weight ``0 < β <= 1`` of the random flows within a ball
+        hop's ball, ``(1 - β) F + β F_rand`` (partial redraws,
+        :class:`solvers.hopping.BallPerturbation`); ``1``: the ball redrawn (the default).
     hop_intensify : (float, int), (float, int, int) or a sequence of these, optional
         ``(α_i, p)``: every new best minimum of the hopping is first searched around by
         an inner hopping with weight ``α_i`` until ``p`` hops in a row fail to improve it;
@@ -314,6 +321,10 @@ def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str 
     if hop_cutoff is not None and hops == 0 and hop_intensify is None:
         raise InvalidOptionError("hop_cutoff applies to the local solves of basin hopping: "
                                  "give hops > 0 or hop_intensify (or the SQP's own cutoff)")
+    if check_inner(hop_inner) != 1.0 and hop_radius is None and not any(
+            q[2] is not None for q in polishes_of(hop_intensify)):
+        raise InvalidOptionError("hop_inner is the weight of the redraw within a ball hop's "
+                                 "ball: give hop_radius (or a ball polish)")
     if hop_focus and hops == 0 and hop_intensify is None:
         raise InvalidOptionError("hop_focus draws the centres of basin hopping's ball hops: "
                                  "give hops > 0 (or hop_intensify)")
@@ -374,7 +385,7 @@ def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str 
     hopping = {"hops": hops, "alpha": hop_alpha, "patience": hop_patience, "seed": seed,
                "radius": check_radius(hop_radius), "intensify": check_intensify(hop_intensify),
                "polish_gap": float(hop_polish_gap), "cutoff": check_cutoff(hop_cutoff),
-               "focus": check_focus(hop_focus, hop_radius)}
+               "focus": check_focus(hop_focus, hop_radius), "inner": check_inner(hop_inner)}
     parallel = workers > 1 and len(pts) > 1
     if hop_share and not (parallel and (hops > 0 or hop_intensify is not None)):
         raise InvalidOptionError("hop_share shares the incumbent between the hopping runs of "
@@ -457,6 +468,7 @@ def _solve_start(problem, mod, i: int, label: str, x, kw: dict, left: float | No
                                    share=hopping.get("store"),
                                    share_merge=hopping.get("share") == "merge",
                                    focus=hopping.get("focus", 0.0),
+                                   inner=hopping.get("inner", 1.0),
                                    library=hopping["library"][i] if "library" in hopping
                                    else ())
         hist = res.extras["hopping"]["history"]

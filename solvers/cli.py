@@ -90,6 +90,17 @@ def _focus(text: str) -> float:
                                          f"not {text!r}") from None
 
 
+def _inner(text: str) -> float:
+    """``--hop-inner``: a weight ``0 < β <= 1``."""
+    from .hopping import check_inner
+
+    try:
+        return check_inner(float(text))
+    except ValueError:  # (InvalidOptionError is one)
+        raise argparse.ArgumentTypeError(f"the inner weight of a ball hop is 0 < beta <= 1, "
+                                         f"not {text!r}") from None
+
+
 def _alphas(text: str):
     """``--hop-alpha``: one weight, or comma-separated stage weights."""
     try:
@@ -261,7 +272,8 @@ def _cmd(args) -> int:
                          hop_polish_gap=args.hop_polish_gap, hop_cutoff=args.hop_cutoff,
                          hop_share=args.hop_share, workers=args.workers,
                          portfolio=args.portfolio, patterns=args.patterns,
-                         hop_relink=args.hop_relink, hop_focus=args.hop_focus, **extra)
+                         hop_relink=args.hop_relink, hop_focus=args.hop_focus,
+                         hop_inner=args.hop_inner, **extra)
     if args.save:
         save_chain(args.save, res.P)
     if args.json:
@@ -337,6 +349,9 @@ def register(subparsers) -> None:
                    help="with --hop-radius: probability that a ball hop is centred on a "
                         "node the last improvement changed (focused centres), e.g. 0.5; "
                         "0: uniform centres")
+    p.add_argument("--hop-inner", type=_inner, default=1.0,
+                   help="with --hop-radius: the weight 0 < beta <= 1 of the random flows "
+                        "within a ball hop's ball (partial redraws, e.g. 0.6); 1: redrawn")
     p.add_argument("--hop-intensify", type=_intensify, default=None,
                    help="ALPHA,PATIENCE[,RADIUS]: search around every new best minimum by "
                         "hops of weight ALPHA (ball hops of RADIUS) until PATIENCE in a row "

@@ -681,7 +681,8 @@ def basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops: int,
                   intensify: tuple | None = None, polish_gap: float = 0.0,
                   cutoff: tuple[float, float] | None = None,
                   share: SharedIncumbent | None = None,
-                  library=(), share_merge: bool = False, focus: float = 0.0) -> DesignResult:
+                  library=(), share_merge: bool = False, focus: float = 0.0,
+                  inner: float = 1.0) -> DesignResult:
     """Monotonic basin hopping from ``x0`` with the local method ``local``.
 
     Parameters
@@ -706,6 +707,10 @@ def basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops: int,
         replaced it), not from all nodes (:class:`BallPerturbation`); records carry
         ``centre``, ``radius`` and ``focused``.  ``0``: uniform centres (the default).
         A ball polish (``intensify`` with a radius) focuses its own hops alike.
+    inner : float
+        With a ball (``radius``): the weight ``0 < β <= 1`` of the random flows within
+        the ball (:class:`BallPerturbation`; ``1``, the default, redraws them).  A ball
+        polish's hops use it too.
     patience : int, optional
         Stop after this many hops in a row without a new best (SciPy's ``niter_success``).
     seed : int or sequence of int
@@ -770,6 +775,11 @@ def basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops: int,
     check_options(hops, alpha, patience, radius, intensify, polish_gap, cutoff, focus)
     cutoff, radius, focus = check_cutoff(cutoff), check_radius(radius), \
         check_focus(focus, radius)
+    beta = check_inner(inner)  # (``inner`` below: a polish's result)
+    if beta != 1.0 and radius is None and not any(q[2] is not None
+                                                   for q in polishes_of(intensify)):
+        raise InvalidOptionError("inner is the weight of the redraw within a ball: it "
+                                 "needs a hop radius (or a ball polish)")
     polishes = polishes_of(intensify)
     # the outer hops' cutoff, and the polishes' (a polish cuts every solve after its first)
     tiers, scope = cutoff_tiers(cutoff)
@@ -874,7 +884,8 @@ def basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops: int,
                                   hops=10**9, alpha=a, patience=p, radius=r,
                                   seed=int(inner_seeds.integers(2**63 - 1)),
                                   time_limit=left(), cutoff=inner_cut, share=share,
-                                  focus=focus if r is not None else 0.0)
+                                  focus=focus if r is not None else 0.0,
+                                  inner=beta if r is not None else 1.0)
             for h in inner.extras["hopping"]["history"][1:]:  # ([0]: ``res``, not solved)
                 new = bool(h["accepted"]) and lower(h["best"], None, glob, None)
                 glob = min(glob, h["best"]) if new else glob
@@ -910,7 +921,7 @@ def basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops: int,
         return time_limit is not None and time.perf_counter() - t0 >= time_limit
 
     step = LibraryMoves(library, ChainPerturbation(problem, alpha, rng) if radius is None
-                        else BallPerturbation(problem, alpha, radius, rng, focus))
+                        else BallPerturbation(problem, alpha, radius, rng, focus, beta))
     out = so.basinhopping(
         lambda x: np.inf, x0, niter=hops, T=0.0,
         minimizer_kwargs={"method": minimizer}, accept_test=lower,
@@ -944,14 +955,14 @@ def staged_basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops
                          polish_gap: float = 0.0, cutoff=None,
                          share: SharedIncumbent | None = None,
                          library=(), share_merge: bool = False,
-                         focus: float = 0.0) -> DesignResult:
+                         focus: float = 0.0, inner: float = 1.0) -> DesignResult:
     """:func:`basin_hopping` in stages, one per weight of ``alpha = (α_1, ..., α_L)``.
 
     Stage ``s`` hops with ``α_s`` from the best minimum of the stages before it, with an
     even share of what is left of the budget (``time_limit / (L - s + 1)`` of the
     remaining seconds, ``hops // L`` hops, the last stage the rest) and the seed
     ``(*seed, s)``.  A single weight is plain :func:`basin_hopping` with ``seed``.
-    ``intensify``, ``polish_gap``, ``cutoff``, ``share`` and ``focus`` apply in every
+    ``intensify``, ``polish_gap``, ``cutoff``, ``share``, ``focus`` and ``inner`` apply in every
     stage, the ``library`` in the first.
 
     Returns
@@ -971,7 +982,7 @@ def staged_basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops
                              patience=patience, seed=seed, time_limit=time_limit,
                              radius=radius, intensify=intensify, polish_gap=polish_gap,
                              cutoff=cutoff, share=share, library=library,
-                             share_merge=share_merge, focus=focus)
+                             share_merge=share_merge, focus=focus, inner=inner)
     t0 = time.perf_counter()
     base = tuple(np.atleast_1d(seed).tolist())
     best, history, x = None, [], np.asarray(x0, float)
@@ -986,7 +997,7 @@ def staged_basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops
                             seed=(*base, s), time_limit=left, radius=radius,
                             intensify=intensify, polish_gap=polish_gap, cutoff=cutoff,
                             share=share, library=library if s == 0 else (),
-                            share_merge=share_merge, focus=focus)
+                            share_merge=share_merge, focus=focus, inner=inner)
         f_before = best.objective if best is not None else np.inf
         n_done += res.extras["hopping"]["hops"]
         n_accepted += res.extras["hopping"]["accepted"]

@@ -283,6 +283,58 @@ def test_intensification_by_ball_hops_moves_like_the_ball_perturbation():
     assert not np.allclose(calls[1], whole, atol=1e-6)
 
 
+def test_hopping_with_an_inner_weight_makes_partial_ball_redraws():
+    """``inner=β``: the outer hops and a ball polish's are the moves of
+    ``BallPerturbation(..., inner=β)`` with their seeds; without a ball it is an error."""
+    prob = PROB4
+    base = sqp.solve(prob, prob.random_feasible(0), qp_solver="daqp", tol=1e-8)
+    for intensify, k in ((None, 1), ((0.02, 1, 1), 1)):
+        script = iter([10.0, 11.0, 12.0, 13.0])
+        calls = []
+
+        def local(x, limit, calls=calls, script=script):
+            calls.append(x.copy())
+            return dataclasses.replace(base, objective=next(script))
+
+        basin_hopping(prob, local, prob.random_feasible(1), hops=1, alpha=0.02, seed=4,
+                      radius=1, inner=0.4, intensify=intensify)
+        seed = 4 if intensify is None else int(np.random.default_rng(
+            np.random.SeedSequence(4).spawn(2)[1]).integers(2**63 - 1))
+        want = BallPerturbation(prob, 0.02, 1, np.random.default_rng(seed), inner=0.4)(
+            prob.from_matrix(base.P))
+        full = BallPerturbation(prob, 0.02, 1, np.random.default_rng(seed))(
+            prob.from_matrix(base.P))
+        assert np.allclose(calls[k], want, atol=1e-12)
+        assert not np.allclose(calls[k], full, atol=1e-6)
+    with pytest.raises(mt.InvalidOptionError, match="needs a hop radius"):
+        basin_hopping(prob, lambda x, limit: base, prob.random_feasible(1), hops=1,
+                      alpha=0.02, inner=0.4)
+    with pytest.raises(mt.InvalidOptionError, match="hop_inner"):
+        design_pursuer(prob, method="sqp", qp_solver="daqp", hops=1, hop_inner=0.4)
+    with pytest.raises(mt.InvalidOptionError, match="inner weight"):
+        design_pursuer(prob, method="sqp", qp_solver="daqp", hops=1, hop_radius=1,
+                       hop_inner=0.0)
+    res = design_pursuer(prob, method="sqp", qp_solver="daqp", hops=2, hop_radius=1,
+                         hop_alpha=0.02, hop_inner=0.5, seed=1)
+    assert res.verification.feasible and res.extras["hopping"]["hops"] == 2
+
+
+def test_cli_hop_inner_reaches_design_pursuer(capsys):
+    import json
+
+    assert main(["design", "--graph", "grid:3x3", "--qp-solver", "daqp", "--hops", "2",
+                 "--hop-alpha", "0.05", "--hop-radius", "1", "--hop-inner", "0.5",
+                 "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["hopping"]["hops"] == 2
+    for bad in ("0", "1.5", "x"):
+        with pytest.raises(SystemExit):
+            main(["design", "--graph", "grid:3x3", "--hops", "2", "--hop-inner", bad,
+                  "--hop-radius", "1"])
+        assert "--hop-inner" in capsys.readouterr().err
+    assert main(["design", "--graph", "grid:3x3", "--hops", "2", "--hop-inner", "0.5"]) == 2
+    assert "radius" in capsys.readouterr().err
+
+
 def test_polishes_in_turn_return_to_the_first_after_an_improvement():
     """``intensify=((0.02, 1, 1), (0.3, 1))``: the ball polish fails (11), the whole-chain
     polish improves (9, then fails with 9.5), so the ball polish runs again (12) and then
