@@ -71,6 +71,7 @@ def _job(k: int, method: str, qp_solver: str, alpha, radius: int | None, intensi
     from solvers.cli import build_problem
 
     kw = {"qp_solver": qp_solver} if qp_solver else {}
+    inner = inner_of(method)[1]
     relink = relink_of(method)[1]
     method, patterns = patterns_of(method)
     method, portfolio = portfolio_of(method)
@@ -90,7 +91,7 @@ def _job(k: int, method: str, qp_solver: str, alpha, radius: int | None, intensi
                          time_limit=budget, hops=10**6, hop_alpha=alpha, hop_radius=radius,
                          hop_intensify=intensify, hop_polish_gap=polish_gap,
                          hop_cutoff=cutoff, workers=workers, hop_share=share,
-                         hop_relink=relink, hop_focus=focus, **kw)
+                         hop_relink=relink, hop_focus=focus, hop_inner=inner, **kw)
     starts = res.extras["starts"]
     # the improvements only: (seconds since the call began, best verified so far), over
     # every start and the relinking: the running minimum of their improvements in time order
@@ -141,11 +142,31 @@ CSV_KEYS = ["grid", "method", "qp_solver", "alpha", "radius", "intensify", "poli
             "wall_seconds", "error"]
 
 
+def inner_of(method: str) -> tuple[str, float]:
+    """A plan's method cell as ``(the cell without its inner-weight suffix, hop_inner)``:
+    ``"sqp-lbfgs@folded%0.8"`` is ``("sqp-lbfgs@folded", 0.8)`` (``design_pursuer(...,
+    hop_inner=0.8)``: ball hops redraw the flows within their ball with weight 0.8,
+    :class:`solvers.hopping.BallPerturbation`), a cell without ``%`` has ``1``.  The
+    suffix comes last (after any ``&F``)."""
+    from solvers.hopping import check_inner
+
+    head, pct, text = method.partition("%")
+    if not pct:
+        return method, 1.0
+    try:
+        return head, check_inner(float(text))
+    except ValueError:  # (InvalidOptionError is one)
+        raise InvalidOptionError(f"'%b' is the inner weight 0 < b <= 1 of the ball hops, "
+                                 f"e.g. sqp-lbfgs@folded%0.8, not {method!r}") from None
+
+
 def relink_of(method: str) -> tuple[str, float]:
     """A plan's method cell as ``(the cell without its relink suffix, hop_relink)``:
     ``"sqp-lbfgs@annuli&0.1"`` is ``("sqp-lbfgs@annuli", 0.1)`` (``design_pursuer(...,
     hop_relink=0.1)``: the last 10 % of the budget relinks the runs' ends,
-    :mod:`solvers.relink`), a cell without ``&`` has ``0``."""
+    :mod:`solvers.relink`), a cell without ``&`` has ``0`` (an inner-weight suffix,
+    :func:`inner_of`, left out)."""
+    method = inner_of(method)[0]
     head, amp, text = method.partition("&")
     if not amp:
         return method, 0.0
@@ -559,6 +580,9 @@ def _label(s: dict) -> str:
     relink = relink_of(s["method"])[1]
     tail = (f", the last {100 * relink:g} % of the budget relinking the runs' ends "
             f"(hop_relink={relink:g})" if relink else "")
+    inner = inner_of(s["method"])[1]
+    tail += (f", the flows within the ball redrawn with weight β = {inner:g} "
+             f"(hop_inner={inner:g})" if inner != 1.0 else "")
     return f"{name} {glob}{tail}"
 
 
@@ -719,7 +743,8 @@ def _plan(text: str) -> tuple:
     every replicate from the start library ``annuli`` (``design_pursuer(...,
     patterns="annuli")``; the replicates differ in their seeds), ``method&F`` (after
     any ``@library``; with ``*W``, W >= 2) the last share F of the budget relinking the
-    W runs' ends (``hop_relink=F``, :mod:`solvers.relink`)
+    W runs' ends (``hop_relink=F``, :mod:`solvers.relink`), ``method%b`` (last, with a
+    radius) ball hops that redraw their ball with weight b (``hop_inner=b``)
     (``sqp/daqp:1,sqp/daqp:1|0.3,sqp/daqp:1+0.5/15,sqp/daqp:1+0.02/15/4,
     sqp/daqp:1+0.02/15/4+0.5/15,sqp/daqp:1+0.02/15/4+0.5/15~0.01,slsqp:0.02:2``)."""
     from solvers.hopping import check_options
@@ -769,6 +794,9 @@ def _plan(text: str) -> tuple:
                 raise ValueError("'^q' focuses the centres of ball hops: give a radius "
                                  "first, e.g. sqp/daqp:0.02:4^0.5")
             focus = _focus(focus_text) if caret else 0.0
+            if inner_of(method)[1] != 1.0 and radius is None:
+                raise ValueError("'%b' weighs the redraw within a ball hop's ball: give a "
+                                 "radius, e.g. sqp-lbfgs%0.8/piqp:0.02:6|4")
             check_options(1, alpha, None, radius, intensify, gap, cutoff, focus)
         except ValueError as exc:
             raise argparse.ArgumentTypeError(

@@ -1328,3 +1328,38 @@ def test_hop_focus_options_are_checked_and_reach_the_cli_and_the_bench(capsys, t
     # an unfocused row of the same grid is another configuration
     _, summ = summarise([*back, {**back[0], "focus": 0.0, "focused": ""}])
     assert sorted(s["focus"] for s in summ) == [0.0, 0.5]
+
+
+def test_an_inner_weight_in_the_bench_plan_reaches_design_pursuer(monkeypatch):
+    """``method%b``: the plan's ball hops redraw their ball with weight b (``hop_inner``),
+    named in the label; a bad weight, or one without a radius, is a usage error."""
+    import solvers
+    from bench.hopping import _job, _label, _plan, inner_of, patterns_of, relink_of
+
+    assert inner_of("sqp-lbfgs@folded&0.1%0.8") == ("sqp-lbfgs@folded&0.1", 0.8)
+    assert inner_of("sqp") == ("sqp", 1.0)
+    assert patterns_of("sqp-lbfgs@folded%0.8") == ("sqp-lbfgs", "folded")
+    assert relink_of("sqp-lbfgs@folded&0.1%0.8") == ("sqp-lbfgs@folded", 0.1)
+    (cfg,) = _plan("sqp-lbfgs@folded%0.8/piqp*2/merge:0.02:6|4")
+    assert cfg[0] == "sqp-lbfgs@folded%0.8" and cfg[1] == "piqp" and cfg[3] == (6, 4)
+    for bad in ("sqp%0.8/daqp:0.02", "sqp%0/daqp:0.02:4", "sqp%x/daqp:0.02:4",
+                "sqp%1.5/daqp:0.02:4"):
+        with pytest.raises(argparse.ArgumentTypeError):
+            _plan(bad)
+    label = _label({"method": "sqp-lbfgs@folded%0.8", "qp_solver": "piqp", "workers": 1,
+                    "share": False, "alpha": 0.02, "radius": (6, 4), "intensify": None,
+                    "polish_gap": 0.0, "cutoff": None})
+    assert label.startswith("sqp-lbfgs (piqp) from the folded starts")
+    assert "redrawn with weight β = 0.8 (hop_inner=0.8)" in label
+    assert "hop_inner" not in _label({"method": "sqp", "qp_solver": "daqp", "alpha": 0.02,
+                                      "radius": 4, "intensify": None})
+    seen = {}
+    real = solvers.design_pursuer
+
+    def spy(*args, **kw):
+        seen.update(kw)
+        return real(*args, **kw)
+
+    monkeypatch.setattr(solvers, "design_pursuer", spy)
+    row = _job(3, "sqp%0.5", "daqp", 0.02, 1, None, 1, 0, 2.0)
+    assert seen["hop_inner"] == 0.5 and seen["method"] == "sqp" and row["feasible"]
