@@ -747,7 +747,7 @@ def _plan(text: str) -> tuple:
     radius) ball hops that redraw their ball with weight b (``hop_inner=b``)
     (``sqp/daqp:1,sqp/daqp:1|0.3,sqp/daqp:1+0.5/15,sqp/daqp:1+0.02/15/4,
     sqp/daqp:1+0.02/15/4+0.5/15,sqp/daqp:1+0.02/15/4+0.5/15~0.01,slsqp:0.02:2``)."""
-    from solvers.hopping import check_options
+    from solvers.hopping import check_inner, check_options
 
     out = []
     for item in (t for t in text.split(",") if t):
@@ -794,9 +794,7 @@ def _plan(text: str) -> tuple:
                 raise ValueError("'^q' focuses the centres of ball hops: give a radius "
                                  "first, e.g. sqp/daqp:0.02:4^0.5")
             focus = _focus(focus_text) if caret else 0.0
-            if inner_of(method)[1] != 1.0 and radius is None:
-                raise ValueError("'%b' weighs the redraw within a ball hop's ball: give a "
-                                 "radius, e.g. sqp-lbfgs%0.8/piqp:0.02:6|4")
+            check_inner(inner_of(method)[1], radius, intensify)  # ('%b' needs a ball)
             check_options(1, alpha, None, radius, intensify, gap, cutoff, focus)
         except ValueError as exc:
             raise argparse.ArgumentTypeError(

@@ -35,7 +35,6 @@ from .hopping import (
     check_intensify,
     check_options,
     check_radius,
-    polishes_of,
     staged_basin_hopping,
 )
 from .patterns import pattern_starts
@@ -321,10 +320,7 @@ def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str 
     if hop_cutoff is not None and hops == 0 and hop_intensify is None:
         raise InvalidOptionError("hop_cutoff applies to the local solves of basin hopping: "
                                  "give hops > 0 or hop_intensify (or the SQP's own cutoff)")
-    if check_inner(hop_inner) != 1.0 and hop_radius is None and not any(
-            q[2] is not None for q in polishes_of(hop_intensify)):
-        raise InvalidOptionError("hop_inner is the weight of the redraw within a ball hop's "
-                                 "ball: give hop_radius (or a ball polish)")
+    check_inner(hop_inner, hop_radius, hop_intensify)
     if hop_focus and hops == 0 and hop_intensify is None:
         raise InvalidOptionError("hop_focus draws the centres of basin hopping's ball hops: "
                                  "give hops > 0 (or hop_intensify)")
@@ -385,7 +381,7 @@ def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str 
     hopping = {"hops": hops, "alpha": hop_alpha, "patience": hop_patience, "seed": seed,
                "radius": check_radius(hop_radius), "intensify": check_intensify(hop_intensify),
                "polish_gap": float(hop_polish_gap), "cutoff": check_cutoff(hop_cutoff),
-               "focus": check_focus(hop_focus, hop_radius), "inner": check_inner(hop_inner)}
+               "focus": check_focus(hop_focus, hop_radius), "inner": float(hop_inner)}
     parallel = workers > 1 and len(pts) > 1
     if hop_share and not (parallel and (hops > 0 or hop_intensify is not None)):
         raise InvalidOptionError("hop_share shares the incumbent between the hopping runs of "

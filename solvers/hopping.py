@@ -462,9 +462,11 @@ def check_focus(focus, radius=0) -> float:
     return q
 
 
-def check_inner(inner) -> float:
+def check_inner(inner, radius=0, intensify=None) -> float:
     """The weight ``β`` of the random flows within a ball (:class:`BallPerturbation`) as a
-    float in ``(0, 1]``; raise :class:`meetingtime.InvalidOptionError` otherwise."""
+    float in ``(0, 1]``; raise :class:`meetingtime.InvalidOptionError` otherwise, or for
+    ``β < 1`` with neither a hop ``radius`` nor a ball polish in ``intensify`` (no ball to
+    redraw)."""
     try:
         b = float(inner)
         ok = not isinstance(inner, bool) and 0.0 < b <= 1.0
@@ -473,6 +475,10 @@ def check_inner(inner) -> float:
     if not ok:
         raise InvalidOptionError(f"the inner weight of a ball hop is 0 < beta <= 1, "
                                  f"not {inner!r}")
+    if b != 1.0 and radius is None and not any(r is not None
+                                               for _, _, r in polishes_of(intensify)):
+        raise InvalidOptionError("the inner weight of a ball hop needs a hop radius (or a "
+                                 "ball polish): there is no ball to redraw")
     return b
 
 
@@ -775,11 +781,7 @@ def basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops: int,
     check_options(hops, alpha, patience, radius, intensify, polish_gap, cutoff, focus)
     cutoff, radius, focus = check_cutoff(cutoff), check_radius(radius), \
         check_focus(focus, radius)
-    beta = check_inner(inner)  # (``inner`` below: a polish's result)
-    if beta != 1.0 and radius is None and not any(q[2] is not None
-                                                   for q in polishes_of(intensify)):
-        raise InvalidOptionError("inner is the weight of the redraw within a ball: it "
-                                 "needs a hop radius (or a ball polish)")
+    beta = check_inner(inner, radius, intensify)  # (``inner`` below: a polish's result)
     polishes = polishes_of(intensify)
     # the outer hops' cutoff, and the polishes' (a polish cuts every solve after its first)
     tiers, scope = cutoff_tiers(cutoff)

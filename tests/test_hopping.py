@@ -21,6 +21,7 @@ from solvers.hopping import (
     BallPerturbation,
     ChainPerturbation,
     basin_hopping,
+    check_inner,
     staged_basin_hopping,
 )
 from solvers.result import restore_feasibility
@@ -309,8 +310,11 @@ def test_hopping_with_an_inner_weight_makes_partial_ball_redraws():
     with pytest.raises(mt.InvalidOptionError, match="needs a hop radius"):
         basin_hopping(prob, lambda x, limit: base, prob.random_feasible(1), hops=1,
                       alpha=0.02, inner=0.4)
-    with pytest.raises(mt.InvalidOptionError, match="hop_inner"):
+    with pytest.raises(mt.InvalidOptionError, match="needs a hop radius"):
         design_pursuer(prob, method="sqp", qp_solver="daqp", hops=1, hop_inner=0.4)
+    # a ball polish is a ball to redraw: allowed without an outer radius
+    assert check_inner(0.4, None, (0.02, 2, 1)) == 0.4
+    assert check_inner(0.4, None, ((0.5, 2), (0.02, 2, 1))) == 0.4
     with pytest.raises(mt.InvalidOptionError, match="inner weight"):
         design_pursuer(prob, method="sqp", qp_solver="daqp", hops=1, hop_radius=1,
                        hop_inner=0.0)
