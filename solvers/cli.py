@@ -79,26 +79,25 @@ def _radius(text: str):
                                          f"comma-separated (4,2), not {text!r}") from None
 
 
-def _focus(text: str) -> float:
-    """``--hop-focus``: a probability ``0 <= q <= 1``."""
-    from .hopping import check_focus
+def _hopping_number(check: str, what: str):
+    """An argparse type: a float checked by ``solvers.hopping.<check>``, else the usage
+    error ``what``."""
 
-    try:
-        return check_focus(float(text))
-    except ValueError:  # (InvalidOptionError is one)
-        raise argparse.ArgumentTypeError(f"the hop focus is a probability, 0 <= q <= 1, "
-                                         f"not {text!r}") from None
+    def parse(text: str) -> float:
+        from . import hopping
+
+        try:
+            return getattr(hopping, check)(float(text))
+        except ValueError:  # (InvalidOptionError is one)
+            raise argparse.ArgumentTypeError(f"{what}, not {text!r}") from None
+
+    return parse
 
 
-def _inner(text: str) -> float:
-    """``--hop-inner``: a weight ``0 < β <= 1``."""
-    from .hopping import check_inner
-
-    try:
-        return check_inner(float(text))
-    except ValueError:  # (InvalidOptionError is one)
-        raise argparse.ArgumentTypeError(f"the inner weight of a ball hop is 0 < beta <= 1, "
-                                         f"not {text!r}") from None
+#: ``--hop-focus``: a probability ``0 <= q <= 1``
+_focus = _hopping_number("check_focus", "the hop focus is a probability, 0 <= q <= 1")
+#: ``--hop-inner``: a weight ``0 < β <= 1``
+_inner = _hopping_number("check_inner", "the inner weight of a ball hop is 0 < beta <= 1")
 
 
 def _alphas(text: str):
