@@ -936,7 +936,7 @@ def basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops: int,
     # nothing verified and converged: the first local result, as a single run would give
     res = best[0] if best else first[0]
     res.extras["hopping"] = {
-        "hops": len(history) - 1, "alpha": alpha, "radius": radius,
+        "hops": len(history) - 1, "alpha": alpha, "radius": radius, "inner": beta,
         "accepted": sum(bool(h["accepted"]) for h in history[1:]),
         "cut": sum(h["status"] == "cutoff" for h in history),
         **({"adopted": sum(bool(h.get("adopted")) for h in history)}
@@ -1011,7 +1011,8 @@ def staged_basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops
             best = res
         x = problem.from_matrix(best.P)
     best.extras["hopping"] = {
-        "hops": n_done, "alpha": list(alphas), "radius": radius, "accepted": n_accepted,
+        "hops": n_done, "alpha": list(alphas), "radius": radius, "inner": float(inner),
+        "accepted": n_accepted,
         "cut": sum(h["status"] == "cutoff" for h in history),
         **({"adopted": sum(bool(h.get("adopted")) for h in history)}
            if share is not None else {}),

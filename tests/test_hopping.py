@@ -321,6 +321,7 @@ def test_hopping_with_an_inner_weight_makes_partial_ball_redraws():
     res = design_pursuer(prob, method="sqp", qp_solver="daqp", hops=2, hop_radius=1,
                          hop_alpha=0.02, hop_inner=0.5, seed=1)
     assert res.verification.feasible and res.extras["hopping"]["hops"] == 2
+    assert res.extras["hopping"]["inner"] == 0.5  # (the result says which move it made)
 
 
 def test_cli_hop_inner_reaches_design_pursuer(capsys):
