@@ -1020,10 +1020,37 @@ def test_tiered_cutoffs_survive_the_bench_csv(tmp_path):
     got = [r["cutoff"] for r in load_rows(tmp_path / "hopping.csv")]
     assert got == [tiers, tiers, (0.0, 1e-3, "polish")]
     text = (tmp_path / "hopping.csv").read_text()
+    assert text.count(",0.0001/0.001;1e-05/1e-05,") == 2  # (the plan's form, both rows)
+    tuples = tmp_path / "tuples.csv"  # (as CSVs before the cells were normalised wrote it)
+    tuples.write_text(text.replace(",0.0001/0.001;1e-05/1e-05,",
+                                   ',"((0.0001, 0.001), (1e-05, 1e-05))",', 1))
+    assert [r["cutoff"] for r in load_rows(tuples)][:2] == [tiers, tiers]
     bad = tmp_path / "bad.csv"
-    bad.write_text(text.replace('"((0.0001, 0.001), (1e-05, 1e-05))"', '"((0.0001, 0.001)"', 1))
+    bad.write_text(text.replace(",0.0001/0.001;1e-05/1e-05,", ',"((0.0001, 0.001)",', 1))
     with pytest.raises(mt.InvalidOptionError, match=r"bad.csv: line 2: not a cutoff"):
         load_rows(bad)
+
+
+def test_a_merged_or_rereported_hopping_csv_keeps_its_cells(tmp_path):
+    """``--merge`` and ``--from-csv`` write the rows they read back as they were: a kept row
+    of a mixed radius stays ``"2|1"``, an empty polish gap or focus empty (``load_rows``
+    parses them to ``(2, 1)`` and ``0.0``, which were written out as such before), so the
+    CSV of a merged run has one form per column."""
+    from bench.hopping import _plan, load_rows, run_hopping, write_report
+
+    plan = _plan("sqp/daqp:0.02!2e-4/1e-3;0/inf/10:2|1")
+    got = run_hopping((4,), n_runs=1, budget={4: 2.0}, progress=False, plan=plan)
+    write_report(got, tmp_path / "a", n_runs=1, workers=1)
+    first = (tmp_path / "a" / "hopping.csv").read_text()
+    kept = load_rows(tmp_path / "a" / "hopping.csv")
+    again = run_hopping((4,), n_runs=1, budget={4: 2.0}, progress=False, plan=plan,
+                        done=kept)
+    assert [r["objective"] for r in again] == [r["objective"] for r in kept]  # none rerun
+    assert again[0]["radius"] == "2|1" and again[0]["polish_gap"] == ""
+    write_report(again, tmp_path / "b", n_runs=1, workers=1)
+    write_report(kept, tmp_path / "c", n_runs=1, workers=1)  # (what --from-csv does)
+    for d in "bc":
+        assert (tmp_path / d / "hopping.csv").read_text() == first
 
 
 def test_bench_hopping_saves_each_runs_best_chain_and_it_verifies(tmp_path):
