@@ -402,11 +402,10 @@ def run_hopping(sides=tuple(BUDGET), n_runs: int = 5, budget: dict | None = None
             save = str(Path(save_chains) / f"{k}x{k}_{tag}_{i}.csv")
         row = run_row(_job, k, m, q, a, rad, it, n_runs, i, budget[k], g, cut, w, save, sh,
                       from_chain, fo,
-                      key={"grid": f"{k}x{k}", "method": m, "qp_solver": q, "alpha": a,
-                           "radius": _radius_cell(rad),
-                           "intensify": _intensify_cell(it), "polish_gap": g or "",
-                           "cutoff": _cutoff_cell(cut), "workers": w,
-                           "share": sh or "", "focus": fo or "", "index": i},
+                      key=_cells({"grid": f"{k}x{k}", "method": m, "qp_solver": q,
+                                  "alpha": a, "radius": rad, "intensify": it,
+                                  "polish_gap": g, "cutoff": cut, "workers": w,
+                                  "share": sh, "focus": fo, "index": i}),
                       time_limit=2 * budget[k] + 60, context=ctx, rows=rows,
                       checkpoint=checkpoint, csv_keys=CSV_KEYS)
         if progress:
