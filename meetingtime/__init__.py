@@ -10,7 +10,7 @@ column-major; graphs carry self-loops; the Kemeny constant counts first passage 
 ``t >= 1`` with return times included (a Hamiltonian tour gives ``(n + 1)/2``).
 """
 
-from . import chains, graphs, linsolve
+from . import chains, graphs, linsolve, reduction
 from .chains import (
     ChainStructure,
     StationaryDistributions,
@@ -31,6 +31,7 @@ from .errors import (
     InvalidOptionError,
     MeetingTimeError,
     MemoryBudgetError,
+    MethodFallbackWarning,
     NonUniqueStationaryError,
     SolverError,
     UnknownMethodError,
@@ -63,6 +64,7 @@ __all__ = [
     "MeetingTimeError",
     "MeetingTimes",
     "MemoryBudgetError",
+    "MethodFallbackWarning",
     "NonUniqueStationaryError",
     "PursuerProblem",
     "SimulationResult",
@@ -86,6 +88,7 @@ __all__ = [
     "meeting_system",
     "meeting_times",
     "random_walk",
+    "reduction",
     "simulate_meeting",
     "solve_meeting_times",
     "stationary_distribution",

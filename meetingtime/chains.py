@@ -3,6 +3,19 @@ communicating classes and periods.
 
 A transition matrix ``P`` is row-stochastic: ``P >= 0`` and ``P 1 = 1`` (paper §II).
 Dense arrays and :mod:`scipy.sparse` matrices are accepted everywhere.
+
+Tolerance policy.  A chain is accepted when every row sums to one within
+``sqrt(eps)`` of its own dtype (``1.5e-8`` for float64, ``3.5e-4`` for float32: half the
+digits the dtype carries, enough for rows rounded entry by entry); larger deviations are
+an error naming the row and its sum.  An accepted chain is computed in float64, its rows
+rescaled to sum to one when they are off by more than float64 rounding, so every method
+answers for the same stochastic chain.  ``stochastic=False`` (an optimizer's iterate)
+checks signs only and leaves the rows as they are.
+
+Stationary distributions are computed by the GTH algorithm
+(:func:`meetingtime.reduction.gth_stationary`), entrywise accurate even for nearly
+decomposable chains, up to ``GTH_MAX_N`` states per class; larger classes by a (sparse) LU
+solve.
 """
 
 from __future__ import annotations
@@ -22,6 +35,7 @@ from .errors import (
     NonUniqueStationaryError,
 )
 from .graphs import as_adjacency
+from .reduction import gth_stationary
 
 __all__ = [
     "ChainStructure",
@@ -30,16 +44,25 @@ __all__ = [
     "check_distribution",
     "is_reversible",
     "random_walk",
+    "row_sum_tolerance",
     "stationary_distribution",
     "stationary_distributions",
     "time_reversal",
     "validate_chain",
 ]
 
-ROW_SUM_TOL = 1e-9
+NEGATIVE_TOL = 1e-9  # entries down to -1e-9 pass as rounding (an optimizer's iterate)
+RESCALE_TOL = 1e-13  # rows off by more than rounding are rescaled (see the module doc)
+GTH_MAX_N = 1000  # GTH is O(n^3 / 3) in numpy steps: 0.3 s at n = 800 (bench accuracy)
 
 
-def validate_chain(P, adjacency=None, *, tol: float = ROW_SUM_TOL, name: str = "P",
+def row_sum_tolerance(dtype) -> float:
+    """``sqrt(eps)`` of a floating dtype, of float64 for integers and booleans."""
+    dt = np.dtype(dtype)
+    return float(np.sqrt(np.finfo(dt if np.issubdtype(dt, np.floating) else np.float64).eps))
+
+
+def validate_chain(P, adjacency=None, *, tol: float | None = None, name: str = "P",
                    stochastic: bool = True):
     """Check that ``P`` is a transition matrix (on the graph ``adjacency``).
 
@@ -49,8 +72,10 @@ def validate_chain(P, adjacency=None, *, tol: float = ROW_SUM_TOL, name: str = "
         Candidate transition matrix.
     adjacency : array_like, optional
         If given, every positive entry of ``P`` must be an edge of this graph.
-    tol : float
-        Allowed deviation of each row sum from 1 (and of negative entries from 0).
+    tol : float, optional
+        Allowed deviation of each row sum from 1 (and of negative entries from 0);
+        default :func:`row_sum_tolerance` of ``P``'s dtype for the rows (the module's
+        policy) and ``NEGATIVE_TOL`` for the signs.
     name : str
         Name used in error messages.
     stochastic : bool
@@ -60,8 +85,9 @@ def validate_chain(P, adjacency=None, *, tol: float = ROW_SUM_TOL, name: str = "
     Returns
     -------
     numpy.ndarray or scipy.sparse.csr_array
-        ``P`` as float64 (dense stays dense, sparse becomes CSR); tiny negative
-        entries within ``tol`` are kept as they are.
+        ``P`` as float64 (dense stays dense, sparse becomes CSR), rows rescaled to sum
+        to one when ``stochastic`` and off by more than rounding; tiny negative entries
+        within ``tol`` are kept as they are.
 
     Raises
     ------
@@ -70,11 +96,13 @@ def validate_chain(P, adjacency=None, *, tol: float = ROW_SUM_TOL, name: str = "
         NaN/inf, a negative entry, a row sum off by more than ``tol``, an edge outside
         the graph.
     """
+    neg_tol = NEGATIVE_TOL if tol is None else tol
     if sp.issparse(P):
         if P.ndim != 2 or P.shape[0] != P.shape[1]:
             raise InvalidChainError(f"{name} must be square, got shape {P.shape}")
         if not np.issubdtype(P.dtype, np.number) or np.issubdtype(P.dtype, np.complexfloating):
             raise InvalidChainError(f"{name} must have real entries, got dtype {P.dtype}")
+        tol = row_sum_tolerance(P.dtype) if tol is None else tol
         M = sp.csr_array(P, dtype=np.float64)
         M.sum_duplicates()
         data, rows = M.data, np.repeat(np.arange(M.shape[0]), np.diff(M.indptr))
@@ -91,6 +119,7 @@ def validate_chain(P, adjacency=None, *, tol: float = ROW_SUM_TOL, name: str = "
             raise InvalidChainError(f"{name} must have real numeric entries, got dtype {arr.dtype}")
         if arr.ndim != 2 or arr.shape[0] != arr.shape[1]:
             raise InvalidChainError(f"{name} must be a square 2-D matrix, got shape {arr.shape}")
+        tol = row_sum_tolerance(arr.dtype) if tol is None else tol
         M = arr.astype(np.float64)
         rows, cols = np.nonzero(M)
         data = M[rows, cols]
@@ -102,7 +131,7 @@ def validate_chain(P, adjacency=None, *, tol: float = ROW_SUM_TOL, name: str = "
     if bad.any():
         k = np.flatnonzero(bad)[0]
         raise InvalidChainError(f"{name}[{rows[k]}, {cols[k]}] = {data[k]} is not finite")
-    neg = data < -tol
+    neg = data < -neg_tol
     if neg.any():
         k = np.flatnonzero(neg)[0]
         raise InvalidChainError(f"{name}[{rows[k]}, {cols[k]}] = {data[k]:.3g} is negative")
@@ -112,8 +141,10 @@ def validate_chain(P, adjacency=None, *, tol: float = ROW_SUM_TOL, name: str = "
     if off.any():
         i = np.flatnonzero(off)[0]
         raise InvalidChainError(
-            f"row {i} of {name} sums to {row_sums[i]!r}, not 1 (tolerance {tol:g})"
+            f"row {i} of {name} sums to {float(row_sums[i])!r}, not 1 (tolerance {tol:g})"
         )
+    if stochastic:
+        M = _rescaled(M, row_sums)
     if adjacency is not None:
         A = as_adjacency(adjacency, self_loops=False)
         if A.shape[0] != n:
@@ -128,6 +159,18 @@ def validate_chain(P, adjacency=None, *, tol: float = ROW_SUM_TOL, name: str = "
                 "is not an edge of the graph"
             )
     return M
+
+
+def _rescaled(M, row_sums: np.ndarray):
+    """``M`` with rows divided by their sums where those are off by more than rounding
+    (a copy; ``M`` untouched when no row is)."""
+    off = np.abs(row_sums - 1.0) > RESCALE_TOL
+    if not off.any():
+        return M
+    scale = np.where(off & (row_sums > 0), 1.0 / np.where(row_sums > 0, row_sums, 1.0), 1.0)
+    if sp.issparse(M):
+        return sp.csr_array(sp.diags_array(scale) @ M)
+    return M * scale[:, None]
 
 
 def random_walk(adjacency) -> np.ndarray:
@@ -235,10 +278,15 @@ class StationaryDistributions:
 
 
 def _class_stationary(P, members: np.ndarray) -> np.ndarray:
-    """Solve pi^T P_C = pi^T, sum pi = 1 on one closed class (one equation replaced)."""
+    """``pi^T P_C = pi^T``, ``sum pi = 1`` on one closed class: GTH up to ``GTH_MAX_N``
+    states, else an LU solve with one equation replaced by the normalisation."""
     m = len(members)
     if m == 1:
         return np.ones(1)
+    if m <= GTH_MAX_N:
+        PC = sp.csr_array(P)[members][:, members].toarray() if sp.issparse(P) \
+            else np.asarray(P)[np.ix_(members, members)]
+        return gth_stationary(PC)
     if sp.issparse(P):
         PC = sp.csr_array(P)[members][:, members]
         A = (sp.eye_array(m, format="csr") - PC.T).tolil()

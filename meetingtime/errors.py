@@ -14,6 +14,7 @@ __all__ = [
     "InvalidDistributionError",
     "MeetingTimeError",
     "MemoryBudgetError",
+    "MethodFallbackWarning",
     "NonUniqueStationaryError",
     "SolverError",
     "UnknownMethodError",
@@ -58,3 +59,8 @@ class MemoryBudgetError(MeetingTimeError):
 
 class SolverError(MeetingTimeError):
     """An iterative solve did not reach its tolerance."""
+
+
+class MethodFallbackWarning(UserWarning):
+    """An explicitly requested method could not answer and another one did; the message
+    names both (the answer is that of the method named)."""

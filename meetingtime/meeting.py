@@ -8,6 +8,7 @@ the pursuer at ``i`` and the evader at ``j``, ``X~ = offdiag(M)``,
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -19,10 +20,17 @@ from .chains import (
     stationary_distribution,
     validate_chain,
 )
-from .errors import DimensionMismatchError, InvalidChainError, SolverError, UnknownMethodError
+from .errors import (
+    DimensionMismatchError,
+    InvalidChainError,
+    MethodFallbackWarning,
+    SolverError,
+    UnknownMethodError,
+)
 from .finiteness import finite_pairs
-from .linsolve import MeetingSystem, factorize
+from .linsolve import DENSE_MAX_N, MeetingSystem, factorize
 from .linsolve.base import _sandwich
+from .reduction import reduction_hitting_times
 
 __all__ = [
     "MeetingTimes",
@@ -96,7 +104,8 @@ def meeting_system(P_p, P_e, method: str = "auto", *, stochastic: bool = True,
     return factorize(P_p, P_e, finite, method, **options)
 
 
-AUTO_SPARSE_FALLBACK_N = 150  # sparse LU on the n^2 system: ~2 s at n = 100 (bench linsolve)
+AUTO_SPARSE_FALLBACK_N = 150  # a direct fallback for a stalled Krylov solve up to this n:
+# sparse LU on the n^2 system takes ~2 s at n = 100 (bench linsolve)
 
 
 def solve_meeting_times(
@@ -115,14 +124,19 @@ def solve_meeting_times(
     try:
         X = system.solve(C, x0=x0)
     except SolverError as exc:
-        # "auto" promised an answer: where the iterative path stalls (nearly periodic
-        # pairs, e.g. a stationary pursuer against a tour) and a sparse LU is affordable,
-        # use it, and say so in the system's notes
+        # Krylov stalls on some pairs (nearly periodic or nearly decomposable ones, e.g. a
+        # stationary pursuer against a tour); where a direct solve is affordable it
+        # answers instead, and says so: in the system's notes, and by a warning when the
+        # method was asked for by name
         n = system.finite.shape[0]
-        if method != "auto" or system.method != "krylov" or n > AUTO_SPARSE_FALLBACK_N:
+        if system.method != "krylov" or n > AUTO_SPARSE_FALLBACK_N:
             raise
-        system = meeting_system(P_p, P_e, "sparse", stochastic=stochastic, finite=finite)
-        system.stats.notes.append(f"auto: krylov failed ({exc}); solved by sparse LU")
+        used = "dense" if n <= DENSE_MAX_N else "sparse"
+        system = meeting_system(P_p, P_e, used, stochastic=stochastic, finite=finite)
+        note = f"{method}: krylov failed ({exc}); solved by method={used!r}"
+        system.stats.notes.append(note)
+        if method != "auto":
+            warnings.warn(note, MethodFallbackWarning, stacklevel=3)
         X = system.solve(C)
     M = np.where(finite, X, np.inf)
     return MeetingTimes(M, finite, system)
@@ -189,6 +203,10 @@ def _identity_like(P):
     return sp.eye_array(n, format="csr") if sp.issparse(P) else np.eye(n)
 
 
+HITTING_METHODS = ("auto", "reduction", "fundamental", "meeting")
+REDUCTION_MAX_N = 1000  # state reduction: 0.95 s at n = 800, 5x the fundamental formula
+
+
 def hitting_times(P, method: str = "auto") -> np.ndarray:
     """First-passage times ``H[i, j] = E[min{t >= 1 : X_t = j} | X_0 = i]``.
 
@@ -198,22 +216,32 @@ def hitting_times(P, method: str = "auto") -> np.ndarray:
 
     Parameters
     ----------
-    method : {"auto", "fundamental", "meeting"}
-        ``"fundamental"``: ``Z = (I - P + 1 π^T)^{-1}``, ``H_ij = (Z_jj - Z_ij + δ_ij)/π_j``
-        (irreducible chains only, ``O(n^3)``); ``"meeting"``: the corollary, through
+    method : {"auto", "reduction", "fundamental", "meeting"}
+        ``"reduction"``: state reduction (:func:`meetingtime.reduction.reduction_hitting_times`),
+        entrywise accurate to rounding even for nearly decomposable chains, ``O(n^3)``,
+        irreducible chains.  ``"fundamental"``: ``Z = (I - P + 1 π^T)^{-1}``,
+        ``H_ij = (Z_jj - Z_ij + δ_ij)/π_j``, faster by a constant but it subtracts entries
+        of size ``1 / coupling`` and loses that many digits on nearly decomposable chains
+        (irreducible chains only).  ``"meeting"``: the corollary, through
         :func:`meeting_times` (any chain, ``inf`` where ``j`` is not reached a.s.).
-        ``"auto"`` uses the first for irreducible chains and the second otherwise.
+        ``"auto"``: ``"reduction"`` for irreducible chains up to ``REDUCTION_MAX_N``
+        states, ``"fundamental"`` above, ``"meeting"`` for the others (the accuracy suite,
+        ``meetingtime bench run --suite accuracy``, measures all three).
     """
     P = validate_chain(P)
-    if method not in ("auto", "fundamental", "meeting"):
-        raise UnknownMethodError(f"unknown hitting-time method {method!r}")
+    if method not in HITTING_METHODS:
+        raise UnknownMethodError(
+            f"unknown hitting-time method {method!r}; use one of {HITTING_METHODS}"
+        )
     irreducible = chain_structure(P).irreducible
-    if method == "fundamental" and not irreducible:
-        raise InvalidChainError("method='fundamental' needs an irreducible chain; use 'meeting'")
+    if method in ("reduction", "fundamental") and not irreducible:
+        raise InvalidChainError(f"method={method!r} needs an irreducible chain; use 'meeting'")
     if method == "meeting" or not irreducible:
         return meeting_times(P, _identity_like(P))
     Pd = P.toarray() if sp.issparse(P) else P
     n = Pd.shape[0]
+    if method == "reduction" or (method == "auto" and n <= REDUCTION_MAX_N):
+        return reduction_hitting_times(Pd)
     pi = stationary_distribution(Pd)
     Z = np.linalg.inv(np.eye(n) - Pd + np.outer(np.ones(n), pi))
     return (np.diag(Z)[None, :] - Z + np.eye(n)) / pi[None, :]
@@ -222,15 +250,29 @@ def hitting_times(P, method: str = "auto") -> np.ndarray:
 def kemeny_constant(P, pi=None, *, convention: str = "paper", method: str = "auto") -> float:
     """Kemeny constant ``K = π^T H π`` (the remark after the corollary of §III).
 
+    ``H`` are the hitting times of :func:`hitting_times` (``method`` is passed on) and
+    ``π`` a stationary distribution; the result is ``inf`` when ``π`` charges two
+    recurrent classes.
+
+    Identities, with their conditions (tested in ``tests/test_accuracy.py``):
+
+    * ``P`` irreducible (periodic or not): ``K = tr(Z) = 1 + Σ_{k>=2} 1/(1 - λ_k)``,
+      ``Z = (I - P + 1 π^T)^{-1}``, ``λ_k`` the eigenvalues of ``P`` other than the
+      (simple) eigenvalue 1.
+    * ``P`` with transient states: ``π`` vanishes on them, so ``K`` is the Kemeny
+      constant of the recurrent class ``C`` that ``π`` charges, ``P_CC``, and the
+      identity holds with the eigenvalues of ``P_CC`` only.  ``tr(Z)`` of the whole chain
+      (or the sum over all of ``P``'s eigenvalues) is then *not* ``K``: an absorbing state
+      reached from transient ones has ``K = 1`` while ``tr(Z) > 1``.
+
     Parameters
     ----------
     convention : {"paper", "classical"}
-        ``"paper"``: first passage at ``t >= 1`` with return times included,
-        ``K = tr(Z) = 1 + Σ_{k>=2} 1/(1 - λ_k)``; a Hamiltonian tour on ``n`` nodes gives
-        ``(n + 1)/2``.  ``"classical"``: first passage at ``t >= 0`` (``H_jj = 0``),
-        ``K - 1 = Σ_{k>=2} 1/(1 - λ_k)``.
+        ``"paper"``: first passage at ``t >= 1`` with return times included; a
+        Hamiltonian tour on ``n`` nodes gives ``(n + 1)/2``.  ``"classical"``: first
+        passage at ``t >= 0`` (``H_jj = 0``), one less.
     pi : array_like, optional
-        Stationary distribution (needed for reducible chains).
+        Stationary distribution (needed for chains with several recurrent classes).
     """
     if convention not in ("paper", "classical"):
         raise UnknownMethodError(f"unknown Kemeny convention {convention!r}")

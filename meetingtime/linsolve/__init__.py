@@ -15,6 +15,7 @@ from . import dense, krylov, sparse
 from .base import MeetingSystem, MethodSpec, SolveStats, default_memory_limit
 
 __all__ = [
+    "DENSE_MAX_N",
     "MeetingSystem",
     "MethodSpec",
     "SolveStats",
