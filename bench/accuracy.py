@@ -145,3 +145,112 @@ def referee_meeting_times(P_p: np.ndarray, P_e: np.ndarray, dps: int = 50) -> np
         out[k, k] = float(1 + mpmath.fsum(A[k, i] * B[k, j] * x[c]
                                           for (i, j), c in pos.items()))
     return out
+
+
+# --- the methods compared by the accuracy suites ------------------------------------
+
+def _lapack(P):
+    """The textbook float64 route: ``π`` from ``(I - P^T) π = 0`` with one equation
+    replaced by ``Σ π = 1`` (LAPACK LU), ``H`` by the fundamental matrix."""
+    n = P.shape[0]
+    A = np.eye(n) - P.T
+    A[-1] = 1.0
+    pi = np.linalg.solve(A, np.eye(n)[-1])
+    Z = np.linalg.inv(np.eye(n) - P + np.outer(np.ones(n), pi))
+    return pi, (np.diag(Z)[None, :] - Z + np.eye(n)) / pi[None, :]
+
+
+def _pydtmc(P):
+    from pydtmc import MarkovChain
+
+    mc = MarkovChain(P)
+    H = np.column_stack([mc.mfpt_to([mc.states[j]]) for j in range(P.shape[0])])
+    return np.asarray(mc.pi[0]), H
+
+
+def _quantecon(P):
+    import quantecon as qe
+
+    return np.asarray(qe.MarkovChain(P).stationary_distributions[0]), None
+
+
+def _deeptime(P):
+    from deeptime.markov.msm import MarkovStateModel
+
+    m = MarkovStateModel(P)
+    n = P.shape[0]
+    H = np.array([[m.mfpt([i], [j]) if i != j else 0.0 for j in range(n)] for i in range(n)])
+    return np.asarray(m.stationary_distribution), H
+
+
+def _ours(method: str):
+    def run(P):
+        import meetingtime as mt
+
+        return mt.stationary_distribution(P), mt.hitting_times(P, method=method)
+    return run
+
+
+CHAIN_METHODS = {
+    "meetingtime": _ours("auto"),
+    "meetingtime/fundamental": _ours("fundamental"),
+    "meetingtime/meeting": _ours("meeting"),
+    "lapack": _lapack,
+    "pydtmc": _pydtmc,
+    "quantecon": _quantecon,
+    "deeptime": _deeptime,
+}
+
+
+def _error(x, ref, mask=None) -> float:
+    """Largest entrywise relative error (over ``mask``)."""
+    x, ref = np.asarray(x, float), np.asarray(ref, float)
+    if mask is not None:
+        x, ref = x[mask], ref[mask]
+    return float(np.max(np.abs(x - ref) / np.abs(ref)))
+
+
+def measure(instance: dict, method: str, goal: float) -> dict:
+    """One accuracy run: the method's answer against the referee, entrywise.
+
+    A chain instance (``pursuer`` empty) compares ``π`` and the first-passage times
+    ``H[i, j]``, ``i ≠ j`` (the peers count ``H[j, j]`` as 0); a pair instance compares the
+    meeting times of ``meetingtime.meeting_times(P_p, P_e, method)``.  Each method is
+    called once, untimed, on a 3-state chain first (imports, QuantEcon's JIT).
+    """
+    import time
+    import warnings
+
+    import meetingtime as mt
+
+    P_e = make_chain(instance["graph"])
+    n = P_e.shape[0]
+    pair = bool(instance.get("pursuer"))
+    if pair:
+        P_p = make_chain(instance["pursuer"])
+        ref = {"M": referee_meeting_times(P_p, P_e)}
+        mt.meeting_times(P_p[:3, :3] / P_p[:3, :3].sum(1, keepdims=True), np.eye(3),
+                         method=method)  # untimed warm-up
+        t = time.perf_counter()
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", mt.MethodFallbackWarning)
+            res = mt.solve_meeting_times(P_p, P_e, method=method)
+        seconds = time.perf_counter() - t
+        errors = {"M": _error(res.M, ref["M"])}
+        notes = res.system.stats.notes + [str(w.message) for w in caught]
+        status = res.method
+    else:
+        ref = {"pi": referee_stationary(P_e), "H": referee_hitting_times(P_e)}
+        CHAIN_METHODS[method](make_chain("dense:3:0"))  # untimed: imports, JIT, caches
+        t = time.perf_counter()
+        pi, H = CHAIN_METHODS[method](P_e)
+        seconds = time.perf_counter() - t
+        off = ~np.eye(n, dtype=bool)
+        errors = {"pi": _error(pi, ref["pi"])}
+        if H is not None:
+            errors["H"] = _error(H, ref["H"], off)
+        notes, status = [], "ok"
+    worst = max(errors.values())
+    return {"n": n, "found": True, "feasible": bool(worst <= goal), "max_residual": worst,
+            "residuals": errors, "solve_seconds": seconds, "solver_status": status,
+            "message": "; ".join(notes)[:500]}

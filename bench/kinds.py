@@ -217,4 +217,16 @@ def run_qp(instance: dict, method: str, settings: dict, seed: int,
             "solver_status": f"{ok}/{len(qps)} within {threshold:.0e}"}
 
 
-RUNNERS = {"design": run_design, "linsolve": run_linsolve, "qp": run_qp}
+def run_accuracy(instance: dict, method: str, settings: dict, seed: int,
+                 time_limit: float) -> dict:
+    """Entrywise error of one method against the 50-digit referee
+    (:func:`bench.accuracy.measure`); a success is an error of at most ``1e-10``."""
+    from .accuracy import measure
+
+    return measure(instance, method, ACCURACY_GOAL)
+
+
+ACCURACY_GOAL = 1e-10  # the core's goal: entrywise relative error on every chain family
+
+RUNNERS = {"design": run_design, "linsolve": run_linsolve, "qp": run_qp,
+           "accuracy": run_accuracy}

@@ -61,7 +61,10 @@ def score(df, known=None):
             df[c] = pd.Series(dtype=float)
         return df
     finite = np.isfinite(df["objective"].astype(float))
-    ok = (df["status"] == "ok") & df["feasible"] & (finite | (df["kind"] == "qp"))
+    # qp and accuracy runs have no objective: their success is their own check (residuals
+    # within threshold; entrywise error within the goal)
+    no_objective = df["kind"].isin(["qp", "accuracy"])
+    ok = (df["status"] == "ok") & df["feasible"] & (finite | no_objective)
     best = {}
     for (suite, inst, kind), g in df.groupby(["suite", "instance", "kind"]):
         good = g[ok.loc[g.index]]
@@ -84,7 +87,7 @@ def score(df, known=None):
         df["gap"] = np.where(ok, (obj - df["best_known"]) / np.abs(df["best_known"]), np.nan)
     tol = np.array([s.get("gap", 1e-6) if isinstance(s, dict) else 1e-6
                     for s in df["settings_spec"]])
-    gap_ok = np.where(df["kind"] == "qp", True, np.abs(df["gap"].fillna(np.inf)) <= tol)
+    gap_ok = np.where(no_objective, True, np.abs(df["gap"].fillna(np.inf)) <= tol)
     df["success"] = ok & gap_ok
     df["correct"] = df["found"] & df["success"]
     t = df["solve_seconds"].astype(float)

@@ -128,6 +128,28 @@ def _bounds_section(bounds, df) -> list[str]:
     return L
 
 
+def _accuracy_section(df) -> list[str]:
+    """Largest entrywise relative error per instance and method, by quantity."""
+    methods = list(dict.fromkeys(df["method"]))
+    rows = []
+    for inst, g in df.groupby("instance", sort=False):
+        cells = [inst]
+        for m in methods:
+            r = g[g["method"] == m]
+            if r.empty or r.iloc[0]["status"] != "ok":
+                cells.append("" if r.empty else r.iloc[0]["status"])
+                continue
+            res = r.iloc[0]["residuals"] or {}
+            cells.append(" / ".join(f"{k} {v:.0e}" for k, v in res.items()) +
+                         (" *" if r.iloc[0]["feasible"] else ""))
+        rows.append(cells)
+    return ["## Per instance: largest entrywise relative error against the 50-digit referee",
+            "", "`pi`: stationary distribution; `H`: first-passage times `H[i, j]`, "
+            "`i != j`; `M`: meeting times. `*`: within the goal 1e-10.", "",
+            *_table(["instance", *(f"`{m}`" for m in methods)], rows,
+                    "---|" + "|".join(["---:"] * len(methods))), ""]
+
+
 def write_report(results: str | Path, suite: str, out: str | Path | None = None,
                  shift: float = DEFAULT_SHIFT) -> Path:
     """Write ``<out>/report.md`` (default ``<results>/<suite>/``), ``runs.csv``
@@ -213,8 +235,12 @@ def write_report(results: str | Path, suite: str, out: str | Path | None = None,
     L.append("")
     if len(bounds):
         L += _bounds_section(bounds, df)
-    for metric, label, spec in (("solve_seconds", "solve time (s)", ".3f"),
-                                ("gap", "relative gap to best known", ".1e")):
+    if (df["kind"] == "accuracy").any():
+        L += _accuracy_section(df[df["kind"] == "accuracy"])
+    metrics = [("solve_seconds", "solve time (s)", ".3f")]
+    if not df["kind"].isin(["accuracy"]).all():  # accuracy runs have no objective
+        metrics.append(("gap", "relative gap to best known", ".1e"))
+    for metric, label, spec in metrics:
         for st, g in df.groupby("settings", sort=False):
             L += [f"## Per instance: {label}, settings `{st}`", "",
                   "Failed runs are marked: `T` timeout, `C` crash, `E` error, `x` not "

@@ -1,7 +1,7 @@
 """Benchmark suites: instances are plain data, methods are names.
 
-A suite is a :class:`Suite`: a ``kind`` (``design``, ``linsolve`` or ``qp``: what a run
-computes, :mod:`bench.kinds`), a tuple of :class:`Instance` and the default methods. The
+A suite is a :class:`Suite`: a ``kind`` (``design``, ``linsolve``, ``qp`` or ``accuracy``:
+what a run computes, :mod:`bench.kinds`), a tuple of :class:`Instance` and the default methods. The
 built-in suites live one per module in this package; a user adds one without touching the
 harness, either as a module exposing ``SUITE`` (``--suite mypkg.mysuite``) or as a JSON/YAML
 file (``--suite path/to/suite.json``)::
@@ -26,8 +26,8 @@ from meetingtime import MeetingTimeError
 
 __all__ = ["SUITES", "Instance", "Suite", "SuiteError", "load_suite"]
 
-SUITES = ("paper", "scaling", "linsolve", "qp")
-KINDS = ("design", "linsolve", "qp")
+SUITES = ("paper", "scaling", "linsolve", "qp", "accuracy", "accuracy-meeting")
+KINDS = ("design", "linsolve", "qp", "accuracy")
 
 
 class SuiteError(MeetingTimeError):
@@ -120,7 +120,7 @@ def load_suite(spec: str) -> Suite:
 
             data = yaml.safe_load(text)
         return _from_mapping(data, spec)
-    module = f"bench.suites.{spec}" if spec in SUITES else spec
+    module = f"bench.suites.{spec.replace('-', '_')}" if spec in SUITES else spec
     try:
         mod = importlib.import_module(module)
     except ImportError as exc:
