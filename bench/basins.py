@@ -62,7 +62,6 @@ PLAN = (("sqp", "daqp", 20), ("sqp-no-backoff", "daqp", 20), ("sqp-lbfgs", "piqp
 # ``method@name``: from the chains of the start library ``name`` (solvers.patterns) instead
 # of ``solvers.starting_points``, as many runs as the library has chains (at most --starts)
 # ablations: a plan name -> (design_pursuer method, its options)
-VARIANTS = {"sqp-no-backoff": ("sqp", {"curvature_backoff": 1.0})}
 SIDES = (6, 8, 10)
 RTOL = 1e-6
 RTOL_LOOSE = 1e-2  # a second, looser target (COCO reports several): within 1 % of F*
@@ -70,11 +69,11 @@ RTOL_LOOSE = 1e-2  # a second, looser target (COCO reports several): within 1 % 
 
 def _job(k: int, method: str, qp_solver: str, n_starts: int, index: int,
          time_limit: float) -> dict:
-    from solvers import design_pursuer, starting_points
-    from solvers.cli import build_problem
-    from solvers.patterns import pattern_starts
+    from meetingtime.solvers import design_pursuer, starting_points
+    from meetingtime.solvers.patterns import pattern_starts
+    from meetingtime.solvers.problems import build_problem
 
-    from .hopping import patterns_of
+    from .hopping import VARIANTS, patterns_of
 
     method, patterns = patterns_of(method)
     method, options = VARIANTS.get(method, (method, {}))
@@ -124,8 +123,8 @@ def run_basins(sides=SIDES, n_starts: int = 20, time_limit: float = 120.0,
 def _runs(k: int, method: str, n_starts: int) -> int:
     """Runs of ``method`` on the ``k x k`` grid: ``n_starts``, at most the size of its start
     library (``method@name``)."""
-    from solvers.cli import build_problem
-    from solvers.patterns import pattern_starts
+    from meetingtime.solvers.patterns import pattern_starts
+    from meetingtime.solvers.problems import build_problem
 
     from .hopping import patterns_of
 

@@ -28,7 +28,7 @@ DEFAULT_METHODS = ("union", "hunter", "mccormick", "rlt", "rlt-obbt", "shor", "s
 
 
 def _job(instance: dict, method: str, P0, time_limit: float) -> dict:
-    from relaxations.bounds import lower_bound
+    from meetingtime.relaxations.bounds import lower_bound
 
     prob = build_problem(instance)
     res = lower_bound(prob, method, incumbent=P0, time_limit=time_limit)
@@ -38,7 +38,7 @@ def _job(instance: dict, method: str, P0, time_limit: float) -> dict:
 
 
 def _incumbent(instance: dict):
-    from solvers import design_pursuer
+    from meetingtime.solvers import design_pursuer
 
     prob = build_problem(instance)
     return {"P": design_pursuer(prob, method="sqp", qp_solver="daqp", starts=4).P}

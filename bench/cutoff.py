@@ -96,10 +96,9 @@ def _recorded_solve(prob, x0, k: int, method: str = "sqp", qp_solver: str = "daq
     """``method`` (``sqp`` or ``sqp-lbfgs``) with ``qp_solver`` from ``x0``, every
     iterate's ``(t, f)`` recorded: ``(result, records, seconds)``.  BLAS threads:
     ``threads``, or one up to n = 100 and the default above."""
+    from meetingtime.solvers import sqp
+    from meetingtime.solvers.api import METHODS
     from threadpoolctl import threadpool_limits
-
-    from solvers import sqp
-    from solvers.api import METHODS
 
     rec: list[tuple[float, float]] = []
     mod, opts = METHODS[method]
@@ -126,9 +125,9 @@ def _starts(prob, n_starts: int, hops: dict | None):
     if hops is None:
         return prob.random_feasible
     import numpy as np
+    from meetingtime.solvers.hopping import BallPerturbation
 
-    from meetingtime.cli import read_array
-    from solvers.hopping import BallPerturbation
+    from meetingtime.io import read_array
 
     x = prob.from_matrix(read_array(hops["chain"]))
 
@@ -145,7 +144,7 @@ def _starts(prob, n_starts: int, hops: dict | None):
 
 
 def _job(k: int, part: int, parts: int, n_starts: int, hops: dict | None = None) -> dict:
-    from solvers.cli import build_problem
+    from meetingtime.solvers.problems import build_problem
 
     method, qp = (hops["method"], hops["qp_solver"]) if hops else ("sqp", "daqp")
     warm_up(method, qp_solver=qp)
@@ -184,8 +183,9 @@ def field_names(paths) -> list[str]:
 
 def chain_fields(hops: dict | None) -> list[tuple[str, object]]:
     """``(label, direction field)`` of each chain of ``hops["fields"]`` (``--fields``)."""
-    from meetingtime.cli import read_array
-    from solvers.relink import direction_field
+    from meetingtime.solvers.relink import direction_field
+
+    from meetingtime.io import read_array
 
     paths = (hops or {}).get("fields") or ()
     return [(name, direction_field(read_array(f)))
@@ -195,7 +195,7 @@ def chain_fields(hops: dict | None) -> list[tuple[str, object]]:
 def field_text(P, fields) -> str:
     """``name:d;name:d``: per compared chain, the nodes where ``P``'s most likely successor
     differs from its (``""`` without ``--fields``)."""
-    from solvers.relink import direction_field
+    from meetingtime.solvers.relink import direction_field
 
     d = direction_field(P)
     return ";".join(f"{name}:{int((d != f).sum())}" for name, f in fields)
@@ -216,8 +216,9 @@ def _save_lower(hops: dict | None, k: int, s: int, res, ok: bool) -> str:
     """With ``hops["save"]`` (a folder, ``--save-lower``): write the verified end chain of
     hop ``s`` if it is lower than the chain it hopped from (by more than
     ``IMPROVE_RTOL``, relative) and return its file name; else ``""``."""
-    from meetingtime.cli import save_chain
-    from solvers.hopping import IMPROVE_RTOL
+    from meetingtime.solvers.hopping import IMPROVE_RTOL
+
+    from meetingtime.io import save_chain
 
     if not (hops and hops.get("save") and ok):
         return ""
@@ -319,7 +320,7 @@ def run_cutoff(sides=(6, 8, 10), n_starts: int = 40, workers: int = 1,
 
 
 def _header(n_starts: int, hops: dict | None) -> str:
-    from solvers.hopping import format_radius
+    from meetingtime.solvers.hopping import format_radius
 
     if hops is None:
         return ("SQP (daqp) to KKT tolerance 1e-8 (1e-6 from 20 x 20 up) from "
@@ -418,7 +419,7 @@ def _fields_table(rows: list[dict], hops: dict) -> list[str]:
 
 
 def _rules_table(rows: list[dict], hops: dict) -> list[str]:
-    from solvers.hopping import format_cutoff
+    from meetingtime.solvers.cutoff import format_cutoff
 
     L = []
     for grid in dict.fromkeys(r["grid"] for r in rows):
@@ -478,7 +479,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def _radius_arg(text: str):
     """``--hop-radius``: ``4`` or mixed radii ``4|2`` (:func:`solvers.hopping.check_radius`)."""
-    from solvers.hopping import check_radius
+    from meetingtime.solvers.hopping import check_radius
 
     try:
         return check_radius([int(v) for v in text.split("|")])  # (one: that radius)
@@ -501,7 +502,7 @@ def _centres_arg(text: str) -> tuple[tuple[int, int], ...]:
 
 def _rules_arg(text: str) -> tuple:
     """``--rules``: hop cutoffs in the plan's form, separated by spaces."""
-    from solvers.hopping import parse_cutoff
+    from meetingtime.solvers.cutoff import parse_cutoff
 
     try:
         rules = tuple(parse_cutoff(t, "/") for t in text.split())
@@ -520,9 +521,9 @@ def replay(row: dict, f_inc: float, rule) -> float | None:
     met them — at the start of step ``j`` the objective and residual of the iterate
     after step ``j - 1`` (the start's are not recorded: its residual is far above any
     ``κ`` of a hop, and no trend tier acts before the fifth step)."""
-    from solvers.hopping import cutoff_thresholds, cutoff_tiers
-    from solvers.sqp import check_cutoff as sqp_tiers
-    from solvers.sqp import cutoff_stops
+    from meetingtime.solvers.cutoff import cutoff_thresholds, cutoff_tiers
+    from meetingtime.solvers.sqp import check_cutoff as sqp_tiers
+    from meetingtime.solvers.sqp import cutoff_stops
 
     tiers = sqp_tiers(cutoff_thresholds(cutoff_tiers(rule)[0], f_inc))
     traj = trajectory(row)
@@ -565,11 +566,11 @@ def _hops(args) -> dict | None:
                                          "--from-chain")
         return None
     import numpy as np
+    from meetingtime.solvers.hopping import check_inner, check_options
+    from meetingtime.solvers.problems import build_problem
 
     from meetingtime import InvalidOptionError
-    from meetingtime.cli import read_array
-    from solvers.cli import build_problem
-    from solvers.hopping import check_inner, check_options
+    from meetingtime.io import read_array
 
     inner = check_inner(getattr(args, "hop_inner", 1.0))
     P = read_array(args.from_chain)  # (.csv or .npy; a clear error for a bad file)

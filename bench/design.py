@@ -45,8 +45,8 @@ MULTISTART_PEER_SIDES = (8, 10)  # where one start lands SQP and SLSQP in differ
 
 
 def _job(k: int, method: str, qp_solver: str, starts: int, time_limit: float) -> dict:
-    from solvers import design_pursuer
-    from solvers.cli import build_problem
+    from meetingtime.solvers import design_pursuer
+    from meetingtime.solvers.problems import build_problem
 
     kw = {"qp_solver": qp_solver} if qp_solver else {}
     warm_up(method, **kw)

@@ -34,10 +34,11 @@ KEYS = ["chain", "objective", "feasible", "cycles", "off", "sources", "differs",
 def field_rows(graph: str, evader: str, chains: list[str],
                patterns: str | None = None) -> list[dict]:
     """One row per chain (module docstring); ``library`` is ``label:d;label:d``."""
-    from meetingtime.cli import read_array
-    from solvers.cli import build_problem
-    from solvers.patterns import pattern_starts
-    from solvers.relink import direction_field, field_cycles
+    from meetingtime.solvers.patterns import pattern_starts
+    from meetingtime.solvers.problems import build_problem
+    from meetingtime.solvers.relink import direction_field, field_cycles
+
+    from meetingtime.io import read_array
 
     if not chains:
         raise InvalidOptionError("--chains: give at least one chain")

@@ -26,8 +26,7 @@ def _job(k: int, with_solves: bool) -> dict:
     import time
 
     import numpy as np
-
-    from solvers.cli import build_problem
+    from meetingtime.solvers.problems import build_problem
 
     prob = build_problem(f"grid:{k}x{k}", "rw")
     prob.method = "krylov"

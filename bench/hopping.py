@@ -30,7 +30,7 @@ from datetime import UTC, datetime
 from pathlib import Path
 
 from meetingtime import InvalidOptionError
-from meetingtime.cli import save_chain
+from meetingtime.io import save_chain
 
 from ._report import (
     add_report_arguments,
@@ -66,9 +66,10 @@ def _job(k: int, method: str, qp_solver: str, alpha, radius: int | None, intensi
          cutoff: tuple[float, float] | None = None, workers: int = 1,
          save: str | None = None, share: bool = False, chain: str | None = None,
          focus: float = 0.0) -> dict:
-    from meetingtime.cli import read_array
-    from solvers import design_pursuer, starting_points
-    from solvers.cli import build_problem
+    from meetingtime.solvers import design_pursuer, starting_points
+    from meetingtime.solvers.problems import build_problem
+
+    from meetingtime.io import read_array
 
     kw = {"qp_solver": qp_solver} if qp_solver else {}
     inner = inner_of(method)[1]
@@ -148,7 +149,7 @@ def inner_of(method: str) -> tuple[str, float]:
     hop_inner=0.8)``: ball hops redraw the flows within their ball with weight 0.8,
     :class:`solvers.hopping.BallPerturbation`), a cell without ``%`` has ``1``.  The
     suffix comes last (after any ``&F``)."""
-    from solvers.hopping import check_inner
+    from meetingtime.solvers.hopping import check_inner
 
     head, pct, text = method.partition("%")
     if not pct:
@@ -180,12 +181,16 @@ def relink_of(method: str) -> tuple[str, float]:
     return head, share
 
 
+# named method variants of a plan cell (a portfolio joins them with "+")
+VARIANTS = {"sqp-no-backoff": ("sqp", {"curvature_backoff": 1.0})}
+
+
 def patterns_of(method: str) -> tuple[str, str | None]:
     """A plan's method cell as ``(method, start library)``: ``"sqp-lbfgs@annuli"`` is
     ``("sqp-lbfgs", "annuli")`` (``design_pursuer(..., patterns="annuli")``: every
     replicate starts from the library, :mod:`solvers.patterns`), ``"sqp"`` is
     ``("sqp", None)`` (a relink suffix, :func:`relink_of`, left out)."""
-    from solvers.patterns import PATTERNS
+    from meetingtime.solvers.patterns import PATTERNS
 
     method, at, name = relink_of(method)[0].partition("@")
     if at and name not in PATTERNS:
@@ -197,11 +202,10 @@ def patterns_of(method: str) -> tuple[str, str | None]:
 def portfolio_of(method: str) -> tuple[str, list[dict] | None]:
     """A plan's method cell as ``(design_pursuer method, portfolio)``: ``"sqp"`` is
     ``("sqp", None)``; variants joined by ``+`` (names of
-    :data:`bench.basins.VARIANTS` or plain methods, one base method), e.g.
+    :data:`VARIANTS` or plain methods, one base method), e.g.
     ``"sqp+sqp-no-backoff"``, are a portfolio, ``("sqp", [{}, {"curvature_backoff":
     1.0}])``: run ``i`` of a configuration with W workers has the variant ``i mod k``."""
 
-    from .basins import VARIANTS
 
     names = method.split("+")
     if len(names) == 1:
@@ -217,7 +221,7 @@ def portfolio_of(method: str) -> tuple[str, list[dict] | None]:
 def _radius(value) -> int | tuple[int, ...] | None:
     """The ball radius of a row (``None``, or an empty CSV cell: the whole-chain move), or
     mixed radii (a tuple, or a cell ``"4|2"``; :func:`solvers.hopping.check_radius`)."""
-    from solvers.hopping import check_radius
+    from meetingtime.solvers.hopping import check_radius
 
     if value in (None, ""):
         return None
@@ -230,14 +234,14 @@ def _radius(value) -> int | tuple[int, ...] | None:
 def _focus(value) -> float:
     """A configuration's focus (``hop_focus``): 0 for ``None`` or an empty CSV cell (older
     CSVs have none)."""
-    from solvers.hopping import check_focus
+    from meetingtime.solvers.hopping import check_focus
 
     return 0.0 if value in (None, "") else check_focus(value)
 
 
 def _radius_cell(value) -> str:
     """A configuration's radius as a CSV cell (``""``, ``"4"``, mixed ``"4|2"``)."""
-    from solvers.hopping import format_radius
+    from meetingtime.solvers.hopping import format_radius
 
     return format_radius(_radius(value))
 
@@ -247,7 +251,7 @@ def _intensify(value):
     ``(alpha, patience, radius)`` (from a tuple, or a cell ``"0.5/15"``, ``"0.02/15/4"``
     or ``"(0.5, 15)"``; no radius: the whole-chain move), or several, in turn, as a tuple
     of these (from a tuple of tuples, or a cell ``"0.02/15/4+0.5/15"``)."""
-    from solvers.hopping import check_intensify, parse_intensify
+    from meetingtime.solvers.hopping import check_intensify, parse_intensify
 
     if value in (None, ""):
         return None
@@ -276,7 +280,7 @@ def _cutoff(value) -> tuple | None:
     ``"1e-4/1e-3;1e-5/1e-5"``; a trend tier ``"0/inf/5"``; or the tuple written out,
     ``"(0.01, 0.001)"``,
     ``"((0.0001, 0.001), (1e-05, 1e-05))"``, as the CSVs hold it)."""
-    from solvers.hopping import check_cutoff, parse_cutoff
+    from meetingtime.solvers.cutoff import check_cutoff, parse_cutoff
 
     if value in (None, ""):
         return None
@@ -292,7 +296,7 @@ def _cutoff(value) -> tuple | None:
 
 
 def _cutoff_cell(value) -> str:
-    from solvers.hopping import format_cutoff
+    from meetingtime.solvers.cutoff import format_cutoff
 
     return format_cutoff(_cutoff(value), "/")
 
@@ -323,7 +327,7 @@ def _conf(c: tuple) -> tuple:
 
 
 def _intensify_cell(value) -> str:
-    from solvers.hopping import polishes_of
+    from meetingtime.solvers.hopping import polishes_of
 
     return "+".join(f"{a:g}/{p}" + ("" if r is None else f"/{r}")
                     for a, p, r in polishes_of(_intensify(value)))
@@ -342,7 +346,7 @@ def _cells(r: dict) -> dict:
 def _alpha(value) -> float | tuple[float, ...]:
     """A configuration's hop weight: a float, or a tuple of stage weights (from a tuple, a
     list, or a CSV cell ``"(1.0, 0.3)"``)."""
-    from solvers.hopping import alphas_of
+    from meetingtime.solvers.hopping import alphas_of
 
     if isinstance(value, str):
         value = [v for v in value.strip().strip("()").replace("|", ",").split(",")
@@ -509,7 +513,7 @@ def _globalisation(alpha, radius: int | None = None, intensify=None,
                 f"hop centred with probability {focus:g} on a node the last improvement "
                 f"changed (hop_focus={focus:g})")
     if cutoff is not None:
-        from solvers.hopping import cutoff_tiers
+        from meetingtime.solvers.cutoff import cutoff_tiers
 
         tiers, scope = cutoff_tiers(_cutoff(cutoff))
         which = "the polishes' solves" if scope == "polish" else "solves"
@@ -517,7 +521,7 @@ def _globalisation(alpha, radius: int | None = None, intensify=None,
         return (f"{_globalisation(alpha, radius, intensify, polish_gap)}, {which} cut {at} "
                 f"the incumbent")
     if intensify is not None:
-        from solvers.hopping import polishes_of
+        from meetingtime.solvers.hopping import polishes_of
 
         polishes = [("hopping" if r is None else f"ball hopping r={r}") + f" α={a:g} "
                     f"(patience {p})" for a, p, r in polishes_of(_intensify(intensify))]
@@ -756,7 +760,7 @@ def _plan(text: str) -> tuple:
     radius) ball hops that redraw their ball with weight b (``hop_inner=b``)
     (``sqp/daqp:1,sqp/daqp:1|0.3,sqp/daqp:1+0.5/15,sqp/daqp:1+0.02/15/4,
     sqp/daqp:1+0.02/15/4+0.5/15,sqp/daqp:1+0.02/15/4+0.5/15~0.01,slsqp:0.02:2``)."""
-    from solvers.hopping import check_inner, check_options
+    from meetingtime.solvers.hopping import check_inner, check_options
 
     out = []
     for item in (t for t in text.split(",") if t):
@@ -852,8 +856,9 @@ def check_from_chain(path, sides, plan) -> str:
     """``--from-chain``: the path of a feasible pursuer of the one grid of ``sides`` vs the
     RW evader; raise :class:`meetingtime.InvalidOptionError` otherwise, or if a plan's
     method starts from a library (``@patterns``: it would ignore the chain)."""
-    from meetingtime.cli import read_array
-    from solvers.cli import build_problem
+    from meetingtime.solvers.problems import build_problem
+
+    from meetingtime.io import read_array
 
     if len(sides) != 1:
         raise InvalidOptionError(f"--from-chain: one grid side (--sides K), not {sides}")

@@ -66,8 +66,9 @@ def run_isolated(fn, *args, time_limit: float, context: str = "spawn", **kwargs)
     return {**out, "wall_seconds": wall}
 
 
-def forkserver_context(preload=("numpy", "scipy", "meetingtime", "relaxations", "solvers",
-                                 "bench.kinds")) -> str:
+def forkserver_context(preload=("numpy", "scipy", "meetingtime", "meetingtime.relaxations",
+                                 "meetingtime.solvers",
+                                 "meetingtime.bench.kinds")) -> str:
     """Set up the ``forkserver`` start method with ``preload`` (POSIX); returns the context
     name to pass to :func:`run_isolated` (``"spawn"`` where forkserver is unavailable)."""
     if "forkserver" not in mp.get_all_start_methods():

@@ -49,7 +49,7 @@ def split_method(name: str) -> tuple[str, str]:
 def build_problem(instance: dict):
     """The :class:`meetingtime.PursuerProblem` of a design instance (paper's convention:
     ``pi_p = pi_e`` unless ``pi_p == "uniform"``)."""
-    from solvers.cli import build_problem as _build
+    from meetingtime.solvers.problems import build_problem as _build
 
     return _build(instance["graph"], instance["evader"],
                   "uniform" if instance.get("pi_p") == "uniform" else None)
@@ -88,8 +88,8 @@ def warm_up(method: str, **options) -> None:
     ``options`` (``qp_solver``, ...), run before a timed one in the same process: the
     libraries' imports and one-time initialisation (qpsolvers and its backends, CasADi's
     code generation, SciPy's lazy modules) are not part of a solve."""
-    from solvers import design_pursuer
-    from solvers.cli import build_problem as grid_problem
+    from meetingtime.solvers import design_pursuer
+    from meetingtime.solvers.problems import build_problem as grid_problem
 
     design_pursuer(grid_problem("grid:2x2", "rw"), method=method, tol=1e-6, **options)
 
@@ -103,7 +103,7 @@ def _call_user(name: str, problem, x0, settings: Settings, time_limit: float):
 def run_design(instance: dict, method: str, settings: dict, seed: int,
                time_limit: float) -> dict:
     """One pursuer design from the seeded common start, verified by the core."""
-    from solvers import design_pursuer, starting_points
+    from meetingtime.solvers import design_pursuer, starting_points
 
     s = Settings(**settings)
     if ":" not in method:  # a user method is called cold: its own set-up is its business
@@ -154,9 +154,10 @@ def run_design(instance: dict, method: str, settings: dict, seed: int,
 def run_linsolve(instance: dict, method: str, settings: dict, seed: int,
                  time_limit: float) -> dict:
     """Meeting times by one evaluation method; residual recomputed matrix-free from ``M``."""
+    from meetingtime.relaxations import make_evader
+
     import meetingtime as mt
     from meetingtime.graphs import parse_graph
-    from relaxations import make_evader
 
     A = parse_graph(instance["graph"])
     ev = make_evader(instance["evader"], A)
@@ -184,8 +185,8 @@ def run_qp(instance: dict, method: str, settings: dict, seed: int,
            time_limit: float) -> dict:
     """A recorded SQP subproblem sequence replayed by one backend (warm-started from its
     own previous solution); residuals recomputed by qpsolvers."""
-    from solvers import sqp, starting_points
-    from solvers.qp import solve_qp
+    from meetingtime.solvers import sqp, starting_points
+    from meetingtime.solvers.qp import solve_qp
 
     s = Settings(**settings)
     prob = build_problem(instance)

@@ -56,9 +56,9 @@ def local_limit(k: int) -> float:
 
 def _job(k: int, mode: str, n_starts: int, coarse_budget: float,
          coarse_start: int = 0) -> dict:
-    from solvers import design_pursuer, starting_points
-    from solvers.cli import build_problem
-    from solvers.multilevel import prolong_grid_start
+    from meetingtime.solvers import design_pursuer, starting_points
+    from meetingtime.solvers.multilevel import prolong_grid_start
+    from meetingtime.solvers.problems import build_problem
 
     warm_up("sqp", qp_solver="daqp")
     prob = build_problem(f"grid:{k}x{k}", "rw")

@@ -49,8 +49,8 @@ on two of the 6 x 6 QPs in each form."""
 
 def record(graph: str, max_qps: int | None = None):
     """The QPs of one SQP run (the first ``max_qps`` of them, if given)."""
-    from solvers import sqp, starting_points
-    from solvers.cli import build_problem
+    from meetingtime.solvers import sqp, starting_points
+    from meetingtime.solvers.problems import build_problem
 
     prob = build_problem(graph, "rw")
     x0 = starting_points(prob, 1)[0][1]
@@ -69,8 +69,8 @@ def _record_job(graph: str, max_qps: int | None, path: str) -> dict:
 
 
 def _solve(q: dict, backend: str, form: str, per_qp_limit: float, prev):
-    from solvers.qp import solve_qp
-    from solvers.rowsum import solve_qp_eliminating_row_sums
+    from meetingtime.solvers.qp import solve_qp
+    from meetingtime.solvers.rowsum import solve_qp_eliminating_row_sums
 
     if form == "rowsum":
         return solve_qp_eliminating_row_sums(
@@ -114,7 +114,7 @@ def run_qp_replay(instances=INSTANCES, time_limit: float = 600.0, progress: bool
     replay them in one isolated process per backend and QP form (``"direct"``: as
     recorded; ``"rowsum"``: the row sums eliminated first, :mod:`solvers.rowsum`, the
     form sqp uses with ``daqp`` from ``m >= 100``; its time includes the elimination)."""
-    from solvers import available_backends
+    from meetingtime.solvers import available_backends
 
     rows = []
     with tempfile.TemporaryDirectory(prefix="meetingtime-qps-") as tmp:
@@ -205,7 +205,7 @@ def _run(args) -> int:
         raise InvalidOptionError(f"unknown QP form(s) {sorted(bad)}; use {list(FORMS)}")
     backends = tuple(args.backends.split(",")) if args.backends else None
     if backends:
-        from solvers.qp import get_backend
+        from meetingtime.solvers.qp import get_backend
 
         for b in backends:
             get_backend(b)  # unknown or not installed: a clear error before any run

@@ -38,7 +38,7 @@ def _graph(spec: str):
 def _entropy_job(spec: str, method: str, solver: str) -> dict:
     import time
 
-    from relaxations import max_entropy_chain
+    from meetingtime.relaxations import max_entropy_chain
 
     A = _graph(spec)
     t = time.perf_counter()
@@ -52,7 +52,7 @@ def _entropy_job(spec: str, method: str, solver: str) -> dict:
 def _kemeny_job(spec: str, solver: str) -> dict:
     import time
 
-    from relaxations import min_kemeny_reversible
+    from meetingtime.relaxations import min_kemeny_reversible
 
     A = _graph(spec)
     t = time.perf_counter()
@@ -66,9 +66,9 @@ def _pursuer_job(spec: str, method: str) -> dict:
     import time
 
     import numpy as np
+    from meetingtime.relaxations import best_reversible_pursuer
 
     import meetingtime as mt
-    from relaxations import best_reversible_pursuer
 
     A = _graph(spec)
     P_e = mt.random_walk(A)

@@ -111,8 +111,9 @@ def relink_rows(graph: str, evader: str, chains, others: list[str], *,
     """One row per patch of each pair (module docstring): each of ``chains`` (a path or a
     list of paths) against each of ``others`` but itself; with ``regions`` (parsed by
     :func:`parse_regions`) one row per region instead."""
-    from meetingtime.cli import read_array
-    from solvers.cli import build_problem
+    from meetingtime.solvers.problems import build_problem
+
+    from meetingtime.io import read_array
 
     prob = build_problem(graph, evader)
 
@@ -127,7 +128,7 @@ def relink_rows(graph: str, evader: str, chains, others: list[str], *,
                                      f"{evader}")
         return P, v
 
-    from solvers.patterns import grid_side
+    from meetingtime.solvers.patterns import grid_side
 
     k = grid_side(prob.adjacency)
     if regions and k is None:
@@ -148,10 +149,9 @@ def relink_rows(graph: str, evader: str, chains, others: list[str], *,
 
 def _pair_rows(prob, chain, others, feasible, method, qp_solver, tol, save_lower,
                progress, regions, time_limit, compare, k) -> list[dict]:
+    from meetingtime.solvers import design_pursuer
+    from meetingtime.solvers.relink import difference_patches, direction_field, transplant
     from threadpoolctl import threadpool_limits
-
-    from solvers import design_pursuer
-    from solvers.relink import difference_patches, direction_field, transplant
 
     P_a, ver = feasible(chain)
     f_a = ver.objective
@@ -171,7 +171,7 @@ def _pair_rows(prob, chain, others, feasible, method, qp_solver, tol, save_lower
             change = (res.objective - f_a) / f_a if ok else np.nan
             saved = ""
             if save_lower is not None and ok and change < 0:
-                from meetingtime.cli import save_chain
+                from meetingtime.io import save_chain
 
                 Path(save_lower).mkdir(parents=True, exist_ok=True)
                 name = f"{Path(chain).stem}_{Path(other).stem}_patch{j}.csv"

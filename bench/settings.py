@@ -63,7 +63,7 @@ def native_options(method: str, qp_solver: str, s: Settings) -> dict:
     elif method.startswith("ipopt"):
         out["ipopt.tol"] = s.tol
     if qp_solver:
-        from solvers.qp import get_backend
+        from meetingtime.solvers.qp import get_backend
 
         opts = get_backend(qp_solver).tolerance_options(s.qp_eps, s.qp_eps)
         out.update({f"{qp_solver}.{k}": v for k, v in opts.items()})

@@ -33,8 +33,8 @@ class SweepSummary:
 def _method_check(suite: Suite, methods: list[str]) -> None:
     if suite.kind != "design":
         return
-    from solvers import available_methods
-    from solvers.qp import available_backends
+    from meetingtime.solvers import available_methods
+    from meetingtime.solvers.qp import available_backends
 
     avail, qps = set(available_methods()), set(available_backends())
     for m in methods:

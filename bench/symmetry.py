@@ -50,14 +50,15 @@ CSV_KEYS = ["grid", "mode", "symmetry", "index", "status", "objective", "restric
 
 
 def _job(k: int, mode: str, name: str, n_starts: int) -> dict:
+    from meetingtime.solvers import design_pursuer
+    from meetingtime.solvers.problems import build_problem
+
     from meetingtime.symmetry import (
         class_members,
         landscape_symmetries,
         relabellings,
         symmetry_classes,
     )
-    from solvers import design_pursuer
-    from solvers.cli import build_problem
 
     warm_up("sqp", qp_solver="daqp")
     prob = build_problem(f"grid:{k}x{k}", "rw")
@@ -92,8 +93,9 @@ def _job(k: int, mode: str, name: str, n_starts: int) -> dict:
 def run_symmetry(sides=(8, 10), n_starts: int = 16, workers: int = 1,
                  progress: bool = True, checkpoint: Path | None = None) -> list[dict]:
     """One row per (grid, configuration, start)."""
+    from meetingtime.solvers.problems import build_problem
+
     from meetingtime.symmetry import symmetry_classes
-    from solvers.cli import build_problem
 
     ctx = forkserver_context()
     jobs = []

@@ -47,8 +47,8 @@ CSV_KEYS = ["grid", "mode", "copy", "index", "hops", "status", "call_seconds",
 
 
 def _job(k: int, replicate: int, hops: int, workers: int) -> dict:
-    from solvers import design_pursuer, starting_points
-    from solvers.cli import build_problem
+    from meetingtime.solvers import design_pursuer, starting_points
+    from meetingtime.solvers.problems import build_problem
 
     warm_up("sqp", qp_solver="daqp")
     prob = build_problem(f"grid:{k}x{k}", "rw")

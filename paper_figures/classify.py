@@ -16,9 +16,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+from meetingtime.solvers import PursuerProblem, design_pursuer, starting_points
 
 import meetingtime as mt
-from solvers import PursuerProblem, design_pursuer, starting_points
 
 __all__ = ["BestResponse", "best_response", "classify_chain", "is_tour"]
 

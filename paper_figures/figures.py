@@ -6,9 +6,9 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+from meetingtime.solvers import build_problem
 
 import meetingtime as mt
-from solvers import build_problem
 
 from .classify import best_response
 from .drawing import draw_chain, grid_positions, paper_style

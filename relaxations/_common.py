@@ -87,7 +87,6 @@ def cleaned_chain(P_raw: np.ndarray, adjacency, pi: np.ndarray, reversible: bool
     graph, (symmetrise the flows ``F = Π P`` if reversible), and Sinkhorn-scale ``F`` to
     row and column sums ``pi`` (symmetric scaling keeps reversibility).  Cleaning moves
     entries by the order of the solver's residuals."""
-    from .entropy import _sinkhorn
 
     A = np.asarray(adjacency, dtype=bool)
     P_raw = np.asarray(P_raw, dtype=float)
@@ -101,3 +100,32 @@ def cleaned_chain(P_raw: np.ndarray, adjacency, pi: np.ndarray, reversible: bool
     P = F / pi[:, None]
     P = P / P.sum(1, keepdims=True)
     return validate_chain(P, A, tol=1e-8), res
+
+
+def _sinkhorn(A: sp.csr_array, pi: np.ndarray, tol: float, max_iter: int):
+    """Scale ``F = diag(u) A diag(v)`` to row and column sums ``π``; returns (F, iters, err)
+    with ``err`` the largest relative row-sum error of ``P = Π^{-1} F`` (the column sums
+    are exact after each half-step).
+
+    For a symmetric pattern the symmetric form ``u = v`` (geometric-mean update
+    ``x <- sqrt(x π / (A x))``) is used: it keeps ``F`` symmetric (a reversible chain)."""
+    symmetric = (A != A.T).nnz == 0
+    AT = A.T.tocsr()
+    if symmetric:
+        x = np.sqrt(pi)
+        for it in range(1, max_iter + 1):  # noqa: B007 (the count is returned)
+            x = np.sqrt(x * pi / (A @ x))
+            err = np.abs(x * (A @ x) / pi - 1).max()
+            if err <= tol:
+                break
+        u = v = x
+    else:
+        u, v = np.ones_like(pi), np.ones_like(pi)
+        for it in range(1, max_iter + 1):  # noqa: B007 (the count is returned)
+            u = pi / (A @ v)
+            v = pi / (AT @ u)
+            err = np.abs(u * (A @ v) / pi - 1).max()
+            if err <= tol:
+                break
+    F = sp.diags_array(u) @ A @ sp.diags_array(v)
+    return F, it, float(err)

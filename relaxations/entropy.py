@@ -21,7 +21,7 @@ import scipy.sparse as sp
 from meetingtime import MeetingTimeError, UnknownMethodError
 from meetingtime.graphs import as_adjacency
 
-from ._common import ChainResult, check_pi, cleaned_chain
+from ._common import ChainResult, _sinkhorn, check_pi, cleaned_chain
 
 __all__ = ["InfeasibleError", "entropy_rate", "max_entropy_chain"]
 
@@ -60,35 +60,6 @@ def _check_flow_feasible(A: np.ndarray, pi: np.ndarray) -> None:
             f"carry mass {pi[rows].sum():.6g} but can only move into nodes {nbrs} of mass "
             f"{pi[nbrs].sum():.6g} (max flow {value:.6g} < 1)"
         )
-
-
-def _sinkhorn(A: sp.csr_array, pi: np.ndarray, tol: float, max_iter: int):
-    """Scale ``F = diag(u) A diag(v)`` to row and column sums ``π``; returns (F, iters, err)
-    with ``err`` the largest relative row-sum error of ``P = Π^{-1} F`` (the column sums
-    are exact after each half-step).
-
-    For a symmetric pattern the symmetric form ``u = v`` (geometric-mean update
-    ``x <- sqrt(x π / (A x))``) is used: it keeps ``F`` symmetric (a reversible chain)."""
-    symmetric = (A != A.T).nnz == 0
-    AT = A.T.tocsr()
-    if symmetric:
-        x = np.sqrt(pi)
-        for it in range(1, max_iter + 1):  # noqa: B007 (the count is returned)
-            x = np.sqrt(x * pi / (A @ x))
-            err = np.abs(x * (A @ x) / pi - 1).max()
-            if err <= tol:
-                break
-        u = v = x
-    else:
-        u, v = np.ones_like(pi), np.ones_like(pi)
-        for it in range(1, max_iter + 1):  # noqa: B007 (the count is returned)
-            u = pi / (A @ v)
-            v = pi / (AT @ u)
-            err = np.abs(u * (A @ v) / pi - 1).max()
-            if err <= tol:
-                break
-    F = sp.diags_array(u) @ A @ sp.diags_array(v)
-    return F, it, float(err)
 
 
 def max_entropy_chain(adjacency, pi=None, *, method: str = "balancing", solver: str = "CLARABEL",

@@ -15,7 +15,7 @@ import time
 import numpy as np
 import scipy.sparse as sp
 
-from .entropy import _sinkhorn
+from ._common import _sinkhorn
 
 __all__ = ["entropic_mirror_descent"]
 

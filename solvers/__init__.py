@@ -22,9 +22,9 @@
 from meetingtime import PursuerProblem
 
 from .api import METHODS, available_methods, design_pursuer, starting_points
-from .cli import build_problem
 from .evaders import fast_evader
 from .hopping import basin_hopping
+from .problems import build_problem
 from .qp import available_backends
 from .relink import relink
 from .result import DesignResult

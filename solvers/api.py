@@ -84,7 +84,7 @@ def starting_points(problem: PursuerProblem, starts: int, seed: int = 0):
     is reversible), and so is the max-entropy evader with uniform ``π``; the two
     would differ only in the 5 % of noise below (found at 20 x 20:
     ``bench/results/hopping_portfolio_20x20/hopping.md``)."""
-    from relaxations import best_reversible_pursuer, max_entropy_chain
+    from meetingtime.relaxations import best_reversible_pursuer, max_entropy_chain
 
     pts = [("maxent", problem.from_matrix(max_entropy_chain(problem.adjacency,
                                                              problem.pi_p).P))]

@@ -11,11 +11,11 @@ import json
 import numpy as np
 
 from .api import design_pursuer
-from .cli import build_problem
+from .problems import build_problem
 
 
 def _cmd(args) -> int:
-    from relaxations.bounds import lower_bound
+    from meetingtime.relaxations.bounds import lower_bound
 
     prob = build_problem(args.graph, args.evader, args.pi_p)
     inc = None
@@ -39,7 +39,7 @@ def _cmd(args) -> int:
 
 
 def register(subparsers) -> None:
-    from relaxations.bounds import BOUND_METHODS
+    from meetingtime.relaxations.bounds import BOUND_METHODS
 
     p = subparsers.add_parser("bound", help="lower bound / global certificate for Problem 1")
     p.add_argument("--graph", default="ring:5")

@@ -9,36 +9,11 @@ from pathlib import Path
 import numpy as np
 
 from meetingtime import PursuerProblem
-from meetingtime.cli import CHAIN_SUFFIXES, chain_path, load_model, read_array, save_chain
-from meetingtime.graphs import parse_graph
+from meetingtime.io import CHAIN_SUFFIXES, chain_path, load_model, read_array, save_chain
 
 from .api import available_methods, design_pursuer
 from .patterns import PATTERNS
-
-
-def build_problem(graph: str, evader: str, pi: str | None = None) -> PursuerProblem:
-    """The paper's convention: π_p = π_e, uniform except for the RW evader (its own π);
-    ``pi="uniform"`` forces uniform for the pursuer."""
-    from relaxations import make_evader
-
-    A = parse_graph(graph)
-    path = Path(evader)
-    if path.suffix in CHAIN_SUFFIXES and path.exists():
-        from meetingtime import stationary_distribution
-
-        P_e = read_array(path)
-        pi_e = stationary_distribution(P_e)
-    else:
-        if evader in ("fast", "kemeny"):  # over all chains, not only reversible ones
-            from .evaders import fast_evader
-
-            ev = fast_evader(A)
-        else:
-            ev = make_evader(evader, A)
-        P_e, pi_e = ev.P, ev.pi
-    n = A.shape[0]
-    pi_p = np.full(n, 1.0 / n) if pi == "uniform" else pi_e
-    return PursuerProblem(A, P_e, pi_e, pi_p, name=f"{graph} vs {evader}")
+from .problems import build_problem
 
 
 def _gap(text: str) -> float:
@@ -55,7 +30,7 @@ def _gap(text: str) -> float:
 def _cutoff(text: str) -> tuple:
     """``--hop-cutoff``: ``DELTA,KAPPA`` or ``DELTA,KAPPA,polish``, tiers joined by ``;``,
     trend tiers ``DELTA,KAPPA,C`` (:func:`solvers.hopping.parse_cutoff`)."""
-    from .hopping import parse_cutoff
+    from .cutoff import parse_cutoff
 
     try:
         return parse_cutoff(text, ",")
@@ -113,7 +88,7 @@ def _alphas(text: str):
 def _intensify(text: str):
     """``--hop-intensify``: ``ALPHA,PATIENCE[,RADIUS]``, e.g. ``0.5,15`` or ``0.02,15,4``;
     several joined by ``+`` run in turn, e.g. ``0.02,15,4+0.5,15``."""
-    from solvers.hopping import parse_intensify
+    from meetingtime.solvers.hopping import parse_intensify
 
     try:
         return parse_intensify(text)

@@ -30,7 +30,7 @@ def fast_evader(adjacency, pi=None, *, starts: int = 4, seed: int = 0,
     relaxations.Evader
         ``name`` is ``"fast"``; ``P`` the best chain found, verified feasible.
     """
-    from relaxations import Evader, make_evader
+    from meetingtime.relaxations import Evader, make_evader
 
     A = as_adjacency(adjacency)
     n = A.shape[0]

@@ -11,9 +11,9 @@ from __future__ import annotations
 
 import numpy as np
 import scipy.sparse as sp
+from meetingtime.relaxations.mirror import entropic_mirror_descent
 
 from meetingtime import EvalCounters, PursuerProblem
-from relaxations.mirror import entropic_mirror_descent
 
 from .result import DesignResult, Timer, finish, restore_feasibility
 

@@ -109,7 +109,7 @@ def prolong_grid_start(problem: PursuerProblem, P_c: np.ndarray, pi_c: np.ndarra
     normalised to total flow 1 so that every edge is positive, balanced to ``π_p`` by
     Sinkhorn scaling.
     """
-    from relaxations import max_entropy_chain
+    from meetingtime.relaxations import max_entropy_chain
 
     R, C = factor * rows, factor * cols
     if problem.n != R * C:

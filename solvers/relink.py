@@ -36,6 +36,7 @@ from scipy.sparse.csgraph import connected_components
 
 from meetingtime import InvalidOptionError, PursuerProblem
 
+from .cutoff import check_cutoff, cutoff_thresholds, cutoff_tiers
 from .result import DesignResult, restore_feasibility
 
 __all__ = ["difference_patches", "direction_field", "field_cycles", "relink", "transplant"]
@@ -141,7 +142,7 @@ def relink(problem: PursuerProblem, local, best: DesignResult, others, *,
     tol, grow : float, int
         The patches (:func:`difference_patches`).
     cutoff : tuple, optional
-        A hop cutoff (:func:`solvers.hopping.check_cutoff`, tiers allowed): each solve is
+        A hop cutoff (:func:`meetingtime.solvers.cutoff.check_cutoff`, tiers allowed): each solve is
         cut relative to the current chain's objective, as a hop is relative to the
         incumbent.
 
@@ -154,7 +155,6 @@ def relink(problem: PursuerProblem, local, best: DesignResult, others, *,
         size, ``objective``, ``status``, ``accepted``, ``best``, ``seconds`` since the
         start).
     """
-    from .hopping import check_cutoff, cutoff_thresholds, cutoff_tiers
 
     tiers = cutoff_tiers(check_cutoff(cutoff))[0]
     t0 = time.perf_counter()

@@ -9,14 +9,14 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-
-import meetingtime as mt
-from bench.accuracy import (
+from meetingtime.bench.accuracy import (
     make_chain,
     referee_hitting_times,
     referee_meeting_times,
     referee_stationary,
 )
+
+import meetingtime as mt
 from meetingtime.linsolve import dense
 from meetingtime.reduction import gth_stationary, reduction_hitting_times
 

@@ -6,8 +6,8 @@ import itertools
 
 import numpy as np
 import pytest
+from meetingtime.bench import cutoff as bc
 
-from bench import cutoff as bc
 from meetingtime.cli import main
 
 
@@ -82,11 +82,11 @@ def test_hops_from_a_chain_start_near_it_and_report_the_finer_levels(tmp_path):
     report has a row per level of ``KAPPAS_HOPS`` with F_inc the chain's objective, and
     names the chain and the move; a chain of another shape is an error."""
     import numpy as np
+    from meetingtime.solvers import design_pursuer
+    from meetingtime.solvers.hopping import BallPerturbation
+    from meetingtime.solvers.problems import build_problem
 
     import meetingtime as mt
-    from solvers import design_pursuer
-    from solvers.cli import build_problem
-    from solvers.hopping import BallPerturbation
 
     prob = build_problem("grid:4x4", "rw")
     best = design_pursuer(prob, method="sqp", qp_solver="daqp", seed=0)
@@ -118,9 +118,10 @@ def test_hops_from_a_chain_start_near_it_and_report_the_finer_levels(tmp_path):
 
 
 def test_hop_inner_makes_the_starts_partial_ball_redraws(tmp_path):
+    from meetingtime.solvers.hopping import BallPerturbation
+    from meetingtime.solvers.problems import build_problem
+
     import meetingtime as mt
-    from solvers.cli import build_problem
-    from solvers.hopping import BallPerturbation
 
     prob = build_problem("grid:4x4", "rw")
     x = prob.random_feasible(2)
@@ -151,9 +152,9 @@ def test_save_lower_keeps_the_chains_of_the_hops_that_end_below_the_chain(tmp_pa
     import types
 
     import numpy as np
+    from meetingtime.solvers.problems import build_problem
 
     import meetingtime as mt
-    from solvers.cli import build_problem
 
     prob = build_problem("grid:4x4", "rw")
     P0 = prob.to_matrix(prob.random_feasible(3))  # (far from any minimum)
@@ -183,7 +184,7 @@ def test_save_lower_keeps_the_chains_of_the_hops_that_end_below_the_chain(tmp_pa
 def test_replayed_hop_cutoffs_by_hand():
     """``replay``: the SQP's own cut test on the recorded iterates (the last one ends the
     solve); ``replay_rules``: solves cut, improvements kept and lost, time saved."""
-    from solvers.hopping import check_cutoff
+    from meetingtime.solvers.cutoff import check_cutoff
 
     slow = row(2, 9.0, 6.0, [(1, 20, 1), (2, 16, 1), (3, 14, 1), (4, 13, 1), (5, 12.5, 1),
                              (6, 9.0, 1e-9)])
@@ -206,9 +207,9 @@ def test_replayed_hop_cutoffs_by_hand():
 def test_replay_cuts_where_the_sqp_itself_cuts(rule):
     """The oracle is the solver: SQP run again from the same start with the rule's
     cutoff stops at the iterate (the same objective) where ``replay`` says."""
-    from solvers import sqp
-    from solvers.cli import build_problem
-    from solvers.hopping import check_cutoff, cutoff_thresholds, cutoff_tiers
+    from meetingtime.solvers import sqp
+    from meetingtime.solvers.cutoff import check_cutoff, cutoff_thresholds, cutoff_tiers
+    from meetingtime.solvers.problems import build_problem
 
     rule = check_cutoff(rule)
     rec = bc._job(5, 0, 1, 1)["starts"][0]  # (random start 0, SQP with daqp, 1e-8)
@@ -241,9 +242,9 @@ def test_aimed_hops_and_their_ends_compared_by_direction_field(tmp_path):
     from each chain's (rechecked here from the saved end chains), and the report counts
     the hops that end in each field, per centre; the nodes must lie on the chain's grid."""
     import numpy as np
+    from meetingtime.solvers.problems import build_problem
 
     import meetingtime as mt
-    from solvers.cli import build_problem
 
     prob = build_problem("grid:4x4", "rw")
     P0 = prob.to_matrix(prob.random_feasible(5))

@@ -1,6 +1,6 @@
 """The report of ``meetingtime bench design``: speed-up lines at equal or better objective."""
 
-from bench.design import write_report
+from meetingtime.bench.design import write_report
 
 
 def _row(grid, method, qp, seconds, objective, starts=1, status="ok"):

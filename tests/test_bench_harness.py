@@ -19,18 +19,18 @@ import pytest
 HERE = Path(__file__).parent
 sys.path.insert(0, str(HERE))
 
-from bench import ResultStore, load_results, load_suite  # noqa: E402
-from bench.executors import LocalExecutor  # noqa: E402
-from bench.metrics import (  # noqa: E402
+from meetingtime.bench import ResultStore, load_results, load_suite  # noqa: E402
+from meetingtime.bench.executors import LocalExecutor  # noqa: E402
+from meetingtime.bench.metrics import (  # noqa: E402
     data_profile,
     performance_profile,
     score,
     shifted_geomean,
     solve_time_from_trace,
 )
-from bench.report import write_report  # noqa: E402
-from bench.suites import Instance, Suite, SuiteError  # noqa: E402
-from bench.sweep import run_sweep  # noqa: E402
+from meetingtime.bench.report import write_report  # noqa: E402
+from meetingtime.bench.suites import Instance, Suite, SuiteError  # noqa: E402
+from meetingtime.bench.sweep import run_sweep  # noqa: E402
 
 
 def _suite(n_inst=2, name="fake"):
@@ -138,7 +138,7 @@ def test_rerun_failed_redoes_only_failures(tmp_path):
 
 def test_dask_local_cluster_equals_local(tmp_path):
     pytest.importorskip("distributed")
-    from bench.executors import DaskExecutor
+    from meetingtime.bench.executors import DaskExecutor
 
     os.environ["PYTHONPATH"] = _env()["PYTHONPATH"]
     suite = _suite(2)
@@ -201,7 +201,7 @@ def test_suites_load_and_validate(tmp_path):
 
 
 def test_bench_hessian_job_compares_both_ways():
-    from bench.hessian import _job
+    from meetingtime.bench.hessian import _job
 
     out = _job(4, True)
     assert out["m"] == 64 and out["difference"] < 1e-9 and out["hvp_check"] < 1e-9
@@ -209,7 +209,7 @@ def test_bench_hessian_job_compares_both_ways():
 
 
 def test_ert_and_basin_summary_by_hand(tmp_path):
-    from bench.basins import ert, summarise, write_report
+    from meetingtime.bench.basins import ert, summarise, write_report
 
     assert ert([1.0, 2.0, 3.0], [True, False, True]) == pytest.approx(3.0)
     assert ert([1.0, 2.0], [False, False]) == np.inf
@@ -245,9 +245,9 @@ def test_ert_and_basin_summary_by_hand(tmp_path):
 
 
 def test_bench_basins_runs_every_start_in_its_own_process():
-    from bench.basins import run_basins
-    from solvers import starting_points
-    from solvers.cli import build_problem
+    from meetingtime.bench.basins import run_basins
+    from meetingtime.solvers import starting_points
+    from meetingtime.solvers.problems import build_problem
 
     rows = run_basins(sides=(3,), n_starts=2, time_limit=60, progress=False,
                       methods={"sqp"})
@@ -257,9 +257,10 @@ def test_bench_basins_runs_every_start_in_its_own_process():
 
 
 def test_bench_basins_ablation_variant_is_sqp_without_the_backoff():
-    from bench.basins import VARIANTS, run_basins
-    from solvers import design_pursuer, starting_points
-    from solvers.cli import build_problem
+    from meetingtime.bench.basins import run_basins
+    from meetingtime.bench.hopping import VARIANTS
+    from meetingtime.solvers import design_pursuer, starting_points
+    from meetingtime.solvers.problems import build_problem
 
     method, options = VARIANTS["sqp-no-backoff"]
     prob = build_problem("grid:4x4", "rw")
@@ -274,9 +275,9 @@ def test_bench_basins_ablation_variant_is_sqp_without_the_backoff():
 
 
 def test_bench_basins_runs_the_limited_memory_sqp_with_its_sparse_backend():
-    from bench.basins import PLAN, run_basins
-    from solvers import design_pursuer, starting_points
-    from solvers.cli import build_problem
+    from meetingtime.bench.basins import PLAN, run_basins
+    from meetingtime.solvers import design_pursuer, starting_points
+    from meetingtime.solvers.problems import build_problem
 
     assert ("sqp-lbfgs", "piqp", 20) in PLAN
     rows = run_basins(sides=(3,), n_starts=1, time_limit=60, progress=False,
@@ -290,7 +291,7 @@ def test_bench_basins_runs_the_limited_memory_sqp_with_its_sparse_backend():
 
 
 def test_design_report_speedups_respect_the_objective_and_a_known_best(tmp_path):
-    from bench.design import write_report as write_design
+    from meetingtime.bench.design import write_report as write_design
 
     def row(method, qp, sec, obj, limit=600.0, solver_status="converged"):
         return {"grid": "10x10", "method": method, "qp_solver": qp, "starts": 1, "status": "ok",
@@ -308,7 +309,7 @@ def test_design_report_speedups_respect_the_objective_and_a_known_best(tmp_path)
 
 
 def test_design_repeats_keep_the_median_and_never_average_a_failure_away():
-    from bench.design import _median_run, _time_cell
+    from meetingtime.bench.design import _median_run, _time_cell
 
     ok = [{"status": "ok", "seconds": s, "objective": 1.0} for s in (3.0, 1.0, 2.0)]
     med = _median_run(ok)
@@ -350,13 +351,13 @@ def test_every_bench_time_limit_takes_positive_seconds_only(command, seconds, ca
 
 
 def test_positive_seconds_returns_the_number():
-    from bench._report import positive_seconds
+    from meetingtime.bench._report import positive_seconds
 
     assert positive_seconds("2.5") == 2.5 and positive_seconds("1e-9") == 1e-9
 
 
 def test_best_known_values_parses_several_grids():
-    from bench._report import best_known_values
+    from meetingtime.bench._report import best_known_values
 
     assert best_known_values("8x8=73.9, 10x10=116.0") == {"8x8": 73.9, "10x10": 116.0}
 
@@ -372,7 +373,7 @@ def test_bench_basins_names_a_missing_csv(capsys, tmp_path):
 def test_qp_replay_solves_every_recorded_qp_in_both_forms():
     """The replay bench records one SQP run's QPs and solves each as recorded and with the
     row sums eliminated (solvers.rowsum); daqp solves all of them in both forms."""
-    from bench.qp_replay import run_qp_replay
+    from meetingtime.bench.qp_replay import run_qp_replay
 
     rows = run_qp_replay(("grid:3x3",), time_limit=120.0, progress=False, max_qps=4,
                          backends=("daqp",))
@@ -396,8 +397,8 @@ def test_design_runs_warm_up_the_same_method_and_backend_untimed(monkeypatch):
     """A design run first solves the 2 x 2 grid with its own method and QP backend (so the
     lazy imports of qpsolvers and its backends are not solve time); a user method
     (``module:function``) is called cold."""
-    import bench.kinds as kinds
-    from bench.settings import PRESETS
+    import meetingtime.bench.kinds as kinds
+    from meetingtime.bench.settings import PRESETS
 
     calls = []
     monkeypatch.setattr(kinds, "warm_up", lambda method, **kw: calls.append((method, kw)))
@@ -460,7 +461,7 @@ def test_report_header_command_pastes_back(monkeypatch):
     (a plan with '|' or ';' would otherwise be a pipeline)."""
     import shlex
 
-    from bench._report import invocation
+    from meetingtime.bench._report import invocation
 
     argv = ["meetingtime", "bench", "hopping", "--plan", "a*2:0.02!1e-4/1e-3;0/inf/5:4|2",
             "--budget", "20=600"]

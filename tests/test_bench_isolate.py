@@ -8,8 +8,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).parent))
 
 import bench_helpers as h
-
-from bench.isolate import run_isolated
+from meetingtime.bench.isolate import run_isolated
 
 
 def test_isolated_run_statuses():

@@ -7,13 +7,13 @@ import itertools
 
 import numpy as np
 import pytest
+from meetingtime.relaxations import available_bound_methods, lower_bound, make_evader
+from meetingtime.relaxations.bounds._common import hunter_bound, union_value
+from meetingtime.relaxations.bounds.hunter import q_coefficients
+from meetingtime.solvers import design_pursuer
 
 import meetingtime as mt
 from meetingtime import PursuerProblem, graphs
-from relaxations import available_bound_methods, lower_bound, make_evader
-from relaxations.bounds._common import hunter_bound, union_value
-from relaxations.bounds.hunter import q_coefficients
-from solvers import design_pursuer
 
 
 def _problem(graph, evader, uniform=False):

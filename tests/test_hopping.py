@@ -11,20 +11,20 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-
-import meetingtime as mt
-from meetingtime import graphs
-from meetingtime.cli import main
-from relaxations import make_evader
-from solvers import design_pursuer, sqp
-from solvers.hopping import (
+from meetingtime.relaxations import make_evader
+from meetingtime.solvers import design_pursuer, sqp
+from meetingtime.solvers.hopping import (
     BallPerturbation,
     ChainPerturbation,
     basin_hopping,
     check_inner,
     staged_basin_hopping,
 )
-from solvers.result import restore_feasibility
+from meetingtime.solvers.result import restore_feasibility
+
+import meetingtime as mt
+from meetingtime import graphs
+from meetingtime.cli import main
 
 
 def problem(graph, evader="rw"):
@@ -422,9 +422,9 @@ def test_a_bad_polish_gap_raises(gap):
 def test_polishes_in_turn_through_design_pursuer_the_cli_and_the_bench(capsys, tmp_path):
     import json
 
-    from bench.hopping import _intensify_cell, _plan, load_rows, summarise, write_report
-    from solvers.cli import _intensify
-    from solvers.hopping import check_intensify, parse_intensify, polishes_of
+    from meetingtime.bench.hopping import _intensify_cell, _plan, load_rows, summarise, write_report
+    from meetingtime.solvers.cli import _intensify
+    from meetingtime.solvers.hopping import check_intensify, parse_intensify, polishes_of
 
     one = design_pursuer(problem("grid:3x3"), method="sqp", qp_solver="daqp",
                          hop_intensify=[(0.5, 2, 1), (0.5, 1)])
@@ -473,7 +473,7 @@ def test_polishes_in_turn_through_design_pursuer_the_cli_and_the_bench(capsys, t
 
 
 def test_a_polish_gap_in_the_bench_plan_label_and_csv(tmp_path):
-    from bench.hopping import _plan, load_rows, summarise, write_report
+    from meetingtime.bench.hopping import _plan, load_rows, summarise, write_report
 
     plan = _plan("sqp/daqp:1+0.5/15~0.01,sqp/daqp:1+0.5/15")
     assert [c[5] for c in plan] == [0.01, 0.0]
@@ -512,7 +512,7 @@ def test_intensified_restarts_on_6x6_through_design_pursuer_and_the_cli(capsys):
     one = design_pursuer(problem("grid:3x3"), method="sqp", qp_solver="daqp",
                          hop_intensify=(0.5, 2))
     assert [bool(h.get("inner")) for h in one.extras["hopping"]["history"]] == [0, 1, 1]
-    from solvers.cli import _intensify
+    from meetingtime.solvers.cli import _intensify
 
     assert _intensify("0.02,15,4") == (0.02, 15, 4) and _intensify("0.5,15") == (0.5, 15, None)
     for bad in ("0.5", "0,3", "0.5,0", "0.5,x", "1.5,2", "0.5,2,-1", "0.5,2,1,1"):
@@ -553,7 +553,7 @@ def test_cli_design_with_hops(capsys):
 
 
 def test_hit_times_and_ert_by_hand(tmp_path):
-    from bench.hopping import hit_time, summarise, write_report
+    from meetingtime.bench.hopping import hit_time, summarise, write_report
 
     def row(method, alpha, i, traj, sec, status="ok", feasible=True):
         return {"grid": "g", "method": method, "qp_solver": "", "alpha": alpha, "index": i,
@@ -593,7 +593,7 @@ def test_hit_times_and_ert_by_hand(tmp_path):
     text = (tmp_path / "hopping.md").read_text()
     assert "| g | 10.000000 | sqp ball hopping r=2 α=0.8 | 1 |" in text
     assert "- g, ball hopping r=2 α=0.8: to F*: only SQP reached it" in text
-    from bench.hopping import load_rows
+    from meetingtime.bench.hopping import load_rows
 
     back = load_rows(tmp_path / "hopping.csv")
     assert sorted(str(r["radius"]) for r in back) == ["2", "2", "None", "None", "None", "None"]
@@ -615,7 +615,7 @@ def test_the_same_minimum_again_is_not_an_improvement():
 def test_staged_configuration_in_the_report_and_its_csv(tmp_path):
     """A staged configuration (``alpha = (1, 0.3)``) is a configuration of its own: it is
     labelled, summarised apart from plain restarts, and read back from the CSV."""
-    from bench.hopping import _plan, load_rows, summarise, write_report
+    from meetingtime.bench.hopping import _plan, load_rows, summarise, write_report
 
     def row(alpha, i, traj):
         return {"grid": "g", "method": "sqp", "qp_solver": "daqp", "alpha": alpha,
@@ -719,7 +719,7 @@ def test_sqp_cutoff_tiers_cut_at_the_first_iterate_any_tier_cuts():
 def test_a_trend_tier_extrapolates_the_last_decreases_by_hand():
     """``(F_max, κ, c)`` cuts where ``f - c Δ > F_max`` (and the residual is ``<= κ``),
     ``Δ`` the largest decrease of the last three iterations, and only after four."""
-    from solvers.sqp import cutoff_stops
+    from meetingtime.solvers.sqp import cutoff_stops
 
     halving = [16.0, 8.0, 4.0, 2.0, 1.0]  # Δ = 4: f - 1 Δ = -3
     assert cutoff_stops(((-4.0, np.inf, 1.0),), 1.0, 1.0, halving)
@@ -740,7 +740,7 @@ def test_sqp_trend_tier_cuts_where_the_uncut_runs_trajectory_says():
     """The iteration a trend tier stops SQP at is the one the uncut run's objectives give
     by the rule of :func:`solvers.sqp.cutoff_stops`, computed here independently; ``F_max = -inf``
     cuts right after the fourth iteration and ``F_max = inf`` never."""
-    from solvers.result import restore_feasibility
+    from meetingtime.solvers.result import restore_feasibility
 
     prob = problem("grid:5x5")
     x0 = prob.random_feasible(3)
@@ -769,8 +769,8 @@ def test_hop_trend_tiers_are_read_written_and_passed_to_the_solves(tmp_path):
     """A hop cutoff with a trend tier ``(δ, κ, c)``: normalised (``c = 0`` is the pair),
     written ``"0/inf/5"`` and read back (also from the CSV, where ``κ = inf`` is no Python
     literal), and every solve after the first gets ``((1 + δ) F_inc, κ, c)``."""
-    from bench.hopping import load_rows, write_report
-    from solvers.hopping import check_cutoff, format_cutoff, parse_cutoff
+    from meetingtime.bench.hopping import load_rows, write_report
+    from meetingtime.solvers.cutoff import check_cutoff, format_cutoff, parse_cutoff
 
     tiers = check_cutoff(((1e-4, 1e-3), (0, np.inf, 5)))
     assert tiers == ((1e-4, 1e-3), (0.0, np.inf, 5.0))
@@ -802,7 +802,7 @@ def test_hop_trend_tiers_are_read_written_and_passed_to_the_solves(tmp_path):
 def test_hop_cutoff_tiers_are_normalised_written_and_read_back():
     """A tiered hop cutoff normalises (one tier is ``(δ, κ)``), is written with ``;``
     between its tiers and parsed back to the same value; a malformed one raises."""
-    from solvers.hopping import check_cutoff, cutoff_tiers, format_cutoff, parse_cutoff
+    from meetingtime.solvers.cutoff import check_cutoff, cutoff_tiers, format_cutoff, parse_cutoff
 
     assert check_cutoff(((0.01, 1e-3),)) == (0.01, 1e-3)
     two = check_cutoff(((2e-4, 1e-3), (0, 1e-5)))
@@ -966,8 +966,7 @@ def test_a_cutoff_in_the_bench_plan_label_and_csv(tmp_path):
     told apart by it only are summarised apart, labelled with it, and the CSV keeps it
     (older CSVs without the column read as none)."""
     from bench_helpers import drop_column
-
-    from bench.hopping import _plan, load_rows, run_hopping, summarise, write_report
+    from meetingtime.bench.hopping import _plan, load_rows, run_hopping, summarise, write_report
 
     plan = _plan("sqp/daqp:1+0.5/15!0.01/1e-3,sqp/daqp:1!0.02/3e-3")
     assert [c[6] for c in plan] == [(0.01, 1e-3), (0.02, 3e-3)]
@@ -1007,7 +1006,7 @@ def test_tiered_cutoffs_survive_the_bench_csv(tmp_path):
     """A tiered cutoff written to ``hopping.csv`` (as the tuple, or as the plan writes it)
     reads back as the same tiers, so ``--merge`` and ``--from-csv`` take such a CSV; a cell
     that is no cutoff is an error naming the file and line."""
-    from bench.hopping import load_rows, write_report
+    from meetingtime.bench.hopping import load_rows, write_report
 
     tiers = ((1e-4, 1e-3), (1e-5, 1e-5))
     row = {"grid": "g", "method": "sqp", "qp_solver": "daqp", "alpha": 1.0, "index": 0,
@@ -1036,7 +1035,7 @@ def test_a_merged_or_rereported_hopping_csv_keeps_its_cells(tmp_path):
     of a mixed radius stays ``"2|1"``, an empty polish gap or focus empty (``load_rows``
     parses them to ``(2, 1)`` and ``0.0``, which were written out as such before), so the
     CSV of a merged run has one form per column."""
-    from bench.hopping import _plan, load_rows, run_hopping, write_report
+    from meetingtime.bench.hopping import _plan, load_rows, run_hopping, write_report
 
     plan = _plan("sqp/daqp:0.02!2e-4/1e-3;0/inf/10:2|1")
     got = run_hopping((4,), n_runs=1, budget={4: 2.0}, progress=False, plan=plan)
@@ -1057,8 +1056,8 @@ def test_bench_hopping_saves_each_runs_best_chain_and_it_verifies(tmp_path):
     """``run_hopping(save_chains=DIR)``: each row names its CSV in ``chain``; the chain read
     back is feasible and its objective, recomputed by the problem's independent check, is
     the row's objective (so a reported minimum can be checked and reused)."""
-    from bench.hopping import _plan, run_hopping
-    from solvers.cli import build_problem
+    from meetingtime.bench.hopping import _plan, run_hopping
+    from meetingtime.solvers.problems import build_problem
 
     got = run_hopping((4,), n_runs=2, budget={4: 2.0}, progress=False,
                       plan=_plan("sqp/daqp:1"), save_chains=tmp_path / "chains")
@@ -1077,10 +1076,11 @@ def test_bench_hopping_from_a_chain_starts_every_run_there(tmp_path):
     solve ends at once at the chain's minimum, so no run ends above it), the rows name it
     in ``start``, and the report says so; ``check_from_chain`` rejects a chain of another
     grid, an infeasible one, two grid sides and a plan that starts from a library."""
-    from bench.hopping import _plan, check_from_chain, run_hopping, write_report
-    from meetingtime.cli import save_chain
-    from solvers import design_pursuer
-    from solvers.cli import build_problem
+    from meetingtime.bench.hopping import _plan, check_from_chain, run_hopping, write_report
+    from meetingtime.solvers import design_pursuer
+    from meetingtime.solvers.problems import build_problem
+
+    from meetingtime.io import save_chain
 
     prob = build_problem("grid:4x4", "rw")
     start = design_pursuer(prob, method="sqp", qp_solver="daqp", seed=3)
@@ -1124,7 +1124,8 @@ def test_bench_hopping_from_a_chain_starts_every_run_there(tmp_path):
 def test_load_rows_rejects_a_row_that_does_not_fit_its_header(tmp_path):
     """Two hopping.csv files of different columns concatenated: a clear error naming the
     line, not a float-conversion traceback; a cell that does not parse likewise."""
-    from bench.hopping import load_rows
+    from meetingtime.bench.hopping import load_rows
+
     from meetingtime import InvalidOptionError
 
     head = "grid,method,qp_solver,alpha,index,feasible,objective,kkt,seconds,wall_seconds"
@@ -1166,7 +1167,7 @@ def test_mixed_radii_draw_the_radius_first_then_make_that_radius_move():
 
 
 def test_check_radius_normalises_and_rejects_bad_radii():
-    from solvers.hopping import check_radius, format_radius
+    from meetingtime.solvers.hopping import check_radius, format_radius
 
     assert check_radius(None) is None and check_radius(4) == 4 and check_radius([4]) == 4
     assert check_radius([4, 2]) == (4, 2) and check_radius(np.array([1, 0])) == (1, 0)
@@ -1185,7 +1186,7 @@ def test_mixed_radii_through_design_pursuer_the_cli_and_the_bench_plan(capsys, t
     ``4|2``, read back as the tuple, labelled ``r=4|2``)."""
     import json
 
-    from bench.hopping import _plan, load_rows, write_report
+    from meetingtime.bench.hopping import _plan, load_rows, write_report
 
     prob = problem("grid:3x3")
     runs = [design_pursuer(prob, method="sqp", qp_solver="daqp", hops=4, hop_alpha=0.05,
@@ -1219,7 +1220,7 @@ def test_focused_centres_draw_from_the_last_improvements_patch():
     the unfocused move; :meth:`focus_on` names the rows changed by more than 0.1 (1-norm),
     and keeps the patch before it when no row changed that much; with ``q = 1`` every
     centre is then a patch node, with ``q = 0.5`` some are and some are not."""
-    from solvers.hopping import FOCUS_ROW_CHANGE
+    from meetingtime.solvers.hopping import FOCUS_ROW_CHANGE
 
     prob = problem("ring:24")
     x = prob.random_feasible(3)
@@ -1268,7 +1269,7 @@ def test_focused_hopping_centres_each_focused_hop_on_the_last_improvement():
     centre is a node whose row the last improvement changed by more than 0.1 (recomputed
     here from the local minima in order, independently of the move's state); the counts
     in ``extras`` agree with the records."""
-    from solvers.hopping import FOCUS_ROW_CHANGE
+    from meetingtime.solvers.hopping import FOCUS_ROW_CHANGE
 
     prob = PROB4
     mins = []
@@ -1309,8 +1310,8 @@ def test_hop_focus_options_are_checked_and_reach_the_cli_and_the_bench(capsys, t
     the report labels it and counts the focused hops; the CSV cell reads back."""
     import json
 
-    from bench.hopping import _plan, load_rows, summarise, write_report
-    from solvers.hopping import check_focus
+    from meetingtime.bench.hopping import _plan, load_rows, summarise, write_report
+    from meetingtime.solvers.hopping import check_focus
 
     assert check_focus(0.5, 2) == 0.5 and check_focus(0, None) == 0.0
     for bad in (-0.1, 1.5, True, "x", None):
@@ -1365,8 +1366,9 @@ def test_hop_focus_options_are_checked_and_reach_the_cli_and_the_bench(capsys, t
 def test_an_inner_weight_in_the_bench_plan_reaches_design_pursuer(monkeypatch):
     """``method%b``: the plan's ball hops redraw their ball with weight b (``hop_inner``),
     named in the label; a bad weight, or one without a radius, is a usage error."""
-    import solvers
-    from bench.hopping import _job, _label, _plan, inner_of, patterns_of, relink_of
+    from meetingtime.bench.hopping import _job, _label, _plan, inner_of, patterns_of, relink_of
+
+    from meetingtime import solvers
 
     assert inner_of("sqp-lbfgs@folded&0.1%0.8") == ("sqp-lbfgs@folded&0.1", 0.8)
     assert inner_of("sqp") == ("sqp", 1.0)

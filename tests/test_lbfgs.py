@@ -6,12 +6,12 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from meetingtime.solvers import design_pursuer, starting_points
+from meetingtime.solvers.lbfgs import LBFGSModel, lifted_qp
+from meetingtime.solvers.problems import build_problem
+from meetingtime.solvers.qp import solve_qp
 
 import meetingtime as mt
-from solvers import design_pursuer, starting_points
-from solvers.cli import build_problem
-from solvers.lbfgs import LBFGSModel, lifted_qp
-from solvers.qp import solve_qp
 
 
 def _bfgs_recursion(sigma, S, R):

@@ -8,11 +8,11 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from meetingtime.solvers.multilevel import prolong_grid_flows, prolong_grid_start
+from meetingtime.solvers.problems import build_problem
 
 from meetingtime import graphs
 from meetingtime.errors import DimensionMismatchError, GraphError, InvalidOptionError
-from solvers.cli import build_problem
-from solvers.multilevel import prolong_grid_flows, prolong_grid_start
 
 
 def coarse_flows(rows, cols, seed):
@@ -83,7 +83,7 @@ def test_bad_input_raises_our_errors():
 
 
 def test_bench_multilevel_summary_by_hand_and_real_jobs(tmp_path):
-    from bench import multilevel as bm
+    from meetingtime.bench import multilevel as bm
 
     def row(mode, i, obj, coarse=math.nan):
         return {"grid": "4x4", "mode": mode, "index": i, "status": "ok", "objective": obj,
@@ -112,7 +112,8 @@ def test_bench_multilevel_summary_by_hand_and_real_jobs(tmp_path):
 
 
 def test_bench_multilevel_cli_rewrites_a_report_and_refuses_odd_sides(tmp_path, capsys):
-    from bench import multilevel as bm
+    from meetingtime.bench import multilevel as bm
+
     from meetingtime.cli import main
 
     rows = [{"grid": "4x4", "mode": "random", "index": 0, "status": "ok", "objective": 7.5,
@@ -131,7 +132,7 @@ def test_bench_multilevel_cli_rewrites_a_report_and_refuses_odd_sides(tmp_path, 
 
 
 def test_run_multilevel_refuses_an_odd_side_with_our_error():
-    from bench.multilevel import run_multilevel
+    from meetingtime.bench.multilevel import run_multilevel
 
     with pytest.raises(InvalidOptionError, match="grid side 5 is odd"):
         run_multilevel(sides=(4, 5), n_starts=1, progress=False)

@@ -9,9 +9,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from meetingtime.paper_figures import classify_chain, is_tour, make_all
 
 from meetingtime import graphs
-from paper_figures import classify_chain, is_tour, make_all
 
 README = Path(__file__).parents[1] / "paper_figures" / "README.md"
 

@@ -8,12 +8,12 @@ import time
 
 import numpy as np
 import pytest
+from meetingtime.relaxations import make_evader
+from meetingtime.solvers import design_pursuer
 
 import meetingtime as mt
 from meetingtime import graphs
 from meetingtime.cli import main
-from relaxations import make_evader
-from solvers import design_pursuer
 
 
 def problem(graph, evader="rw"):
@@ -120,8 +120,7 @@ def test_workers_in_the_bench_plan_label_csv_and_a_real_run(tmp_path):
     it only are summarised apart, the CSV keeps it (older CSVs without the column read as
     1), and a real run's trajectory is the running minimum over its W runs."""
     from bench_helpers import drop_column
-
-    from bench.hopping import _plan, load_rows, run_hopping, summarise, write_report
+    from meetingtime.bench.hopping import _plan, load_rows, run_hopping, summarise, write_report
 
     plan = _plan("sqp/daqp*2:1+0.5/15,sqp/daqp:1")
     assert [c[7] for c in plan] == [2, 1] and plan[0][:2] == ("sqp", "daqp")
@@ -152,7 +151,7 @@ def test_workers_in_the_bench_plan_label_csv_and_a_real_run(tmp_path):
 
 
 def test_a_start_equal_to_x0_is_not_solved_twice():
-    from solvers import starting_points
+    from meetingtime.solvers import starting_points
 
     pts = starting_points(PROB4, 3, seed=0)
     res = design_pursuer(PROB4, method="sqp", qp_solver="daqp", x0=pts[0][1], starts=2)
@@ -167,7 +166,7 @@ def test_a_start_equal_to_x0_is_not_solved_twice():
 def test_bench_workers_by_hand_and_a_real_run(tmp_path, capsys):
     """The summary's slowdowns and throughputs from rows made by hand; a real 3 x 3 run
     makes the same minimum in every mode, and its CSV gives the same report back."""
-    from bench.workers import load_rows, run_workers, summarise, write_report
+    from meetingtime.bench.workers import load_rows, run_workers, summarise, write_report
 
     def row(mode, copy, start0, call, solves, began=0.0, f=10.0):
         return {"grid": "4x4", "mode": mode, "copy": copy, "index": 2, "hops": 3,
@@ -223,7 +222,7 @@ def test_x0_of_the_wrong_shape_is_a_clear_error():
 def test_a_portfolio_runs_start_i_with_entry_i_mod_k(workers):
     """Start i's local method has the options of entry i mod k, in turn and in workers:
     each start ends where a single call from that start with those options ends."""
-    from solvers import starting_points
+    from meetingtime.solvers import starting_points
 
     kw = dict(method="sqp", qp_solver="daqp", tol=1e-9)
     portfolio = ({}, {"max_iter": 2})
@@ -276,7 +275,7 @@ def test_cli_design_with_a_portfolio(capsys):
 
 def test_a_portfolio_in_the_bench_plan():
     """A plan's method ``a+b`` is the portfolio of the named variants of one method."""
-    from bench.hopping import _label, _plan, portfolio_of
+    from meetingtime.bench.hopping import _label, _plan, portfolio_of
 
     assert portfolio_of("sqp") == ("sqp", None)
     assert portfolio_of("sqp+sqp-no-backoff") == ("sqp", [{}, {"curvature_backoff": 1.0}])
@@ -298,14 +297,14 @@ def test_the_starts_leave_out_a_chain_equal_to_one_before_it():
     """For the RW evader (pi_p = pi_e) the max-entropy chain is the evader and its own
     reversal: the reversal is not a second start (it would differ in its noise only);
     where the reversal differs (the fast evader of the 3 x 3 grid), it is one."""
-    from relaxations import max_entropy_chain
-    from solvers import starting_points
+    from meetingtime.relaxations import max_entropy_chain
+    from meetingtime.solvers import starting_points
 
     np.testing.assert_allclose(max_entropy_chain(PROB4.adjacency, PROB4.pi_p).P, PROB4.P_e,
                                atol=1e-9)
     assert [lab for lab, _ in starting_points(PROB4, 3)] == ["maxent", "best_reversible",
                                                              "random:0"]
-    from solvers.cli import build_problem
+    from meetingtime.solvers.problems import build_problem
 
     fast = build_problem("grid:3x3", "kemeny")
     assert [lab for lab, _ in starting_points(fast, 2)] == ["maxent", "evader_reversal"]
@@ -316,7 +315,7 @@ def _recording_local(prob, objectives):
     objective replaced) and records the point each call starts from."""
     import dataclasses
 
-    from solvers import sqp
+    from meetingtime.solvers import sqp
 
     base = sqp.solve(prob, prob.random_feasible(0), qp_solver="daqp", tol=1e-8)
     script, given = iter(objectives), []
@@ -334,7 +333,7 @@ def test_a_hop_solves_from_the_shared_minimum_when_it_is_lower_and_offers_its_ow
     the incumbent and the hop is a perturbation again, whose 4 goes to the store."""
     import threading
 
-    from solvers.hopping import SharedIncumbent, basin_hopping
+    from meetingtime.solvers.hopping import SharedIncumbent, basin_hopping
 
     share = SharedIncumbent({}, threading.Lock())
     marker = PROB4.random_feasible(7)
@@ -359,7 +358,7 @@ def test_a_polish_adopts_the_shared_minimum_too():
     so the polish's hop starts from the shared chain, and the polish ends at 5."""
     import threading
 
-    from solvers.hopping import SharedIncumbent, basin_hopping
+    from meetingtime.solvers.hopping import SharedIncumbent, basin_hopping
 
     share = SharedIncumbent({}, threading.Lock())
     marker = PROB4.random_feasible(7)
@@ -407,8 +406,7 @@ def test_share_in_the_bench_plan_label_and_csv(tmp_path):
     """``*W/share`` in a plan: the configuration's share flag, its label, a CSV column that
     reads back (older CSVs without it: not shared); a malformed one is an error."""
     from bench_helpers import drop_column
-
-    from bench.hopping import _plan, load_rows, summarise, write_report
+    from meetingtime.bench.hopping import _plan, load_rows, summarise, write_report
 
     plan = _plan("sqp/daqp*2/share:1+0.5/15,sqp/daqp*2:1+0.5/15")
     assert [(c[7], c[8]) for c in plan] == [(2, True), (2, False)]

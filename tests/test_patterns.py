@@ -8,11 +8,7 @@ import threading
 
 import numpy as np
 import pytest
-from test_parallel_starts import _recording_local  # (tests/ is on the path)
-
-from meetingtime import InvalidChainError, InvalidOptionError, graphs
-from solvers.cli import build_problem
-from solvers.patterns import (
+from meetingtime.solvers.patterns import (
     annuli_compositions,
     annuli_start,
     annuli_starts,
@@ -24,6 +20,10 @@ from solvers.patterns import (
     grid_side,
     pattern_starts,
 )
+from meetingtime.solvers.problems import build_problem
+from test_parallel_starts import _recording_local  # (tests/ is on the path)
+
+from meetingtime import InvalidChainError, InvalidOptionError, graphs
 
 
 def _compositions_by_brute_force(rings: int, lo: int, hi: int) -> list[tuple[int, ...]]:
@@ -202,7 +202,7 @@ def test_the_folded_start_with_tongues_has_the_field_of_the_best_known_20x20_cha
     ``(4, 4, 2)`` with tongues at every node: four cycles of 84, 92, 108 and 116 nodes."""
     from pathlib import Path
 
-    from solvers.relink import direction_field
+    from meetingtime.solvers.relink import direction_field
 
     path = Path(__file__).parents[1] / "bench/results/best_known_20x20/combined_1223_20x20_rw.csv"
     field = direction_field(np.loadtxt(path, delimiter=","))
@@ -235,7 +235,7 @@ def test_the_folded_library_and_its_errors():
 
 
 def test_library_moves_take_the_library_first_then_the_move_and_put_back():
-    from solvers.hopping import LibraryMoves
+    from meetingtime.solvers.hopping import LibraryMoves
 
     calls = []
 
@@ -259,7 +259,7 @@ PROB4 = build_problem("grid:4x4", "rw")
 
 
 def test_basin_hopping_solves_from_the_library_first_then_perturbs():
-    from solvers.hopping import basin_hopping
+    from meetingtime.solvers.hopping import basin_hopping
 
     lib = [("L0", PROB4.random_feasible(11)), ("L1", PROB4.random_feasible(12))]
     local, given = _recording_local(PROB4, [10.0, 9.0, 12.0, 8.0])
@@ -279,7 +279,7 @@ def test_basin_hopping_solves_from_the_library_first_then_perturbs():
 def test_a_library_chain_waits_while_the_shared_minimum_is_adopted():
     """The store holds a lower minimum at the first hop: that hop solves from the store's
     chain, and the library's chain is solved at the next hop instead of being lost."""
-    from solvers.hopping import SharedIncumbent, basin_hopping
+    from meetingtime.solvers.hopping import SharedIncumbent, basin_hopping
 
     share = SharedIncumbent({}, threading.Lock())
     marker = PROB4.random_feasible(7)
@@ -298,7 +298,7 @@ def test_a_library_chain_waits_while_the_shared_minimum_is_adopted():
 def test_design_pursuer_deals_the_library_out_to_the_starts():
     """9 x 9: compositions (5,), (4, 1), (3, 2); two starts take the first two, and the
     third is start 0's first restart (start 1 has none left)."""
-    from solvers import design_pursuer
+    from meetingtime.solvers import design_pursuer
 
     prob = build_problem("grid:9x9", "rw")
     res = design_pursuer(prob, method="sqp", qp_solver="daqp", starts=2, hops=1,
@@ -319,7 +319,8 @@ def test_design_pursuer_deals_the_library_out_to_the_starts():
 def test_cli_and_bench_plan_take_the_annuli_starts(capsys):
     import argparse
 
-    from bench.hopping import _label, _plan, patterns_of
+    from meetingtime.bench.hopping import _label, _plan, patterns_of
+
     from meetingtime.cli import main
 
     assert main(["design", "--graph", "grid:6x6", "--method", "sqp", "--qp-solver", "daqp",
@@ -347,8 +348,8 @@ def test_cli_and_bench_plan_take_the_annuli_starts(capsys):
 def test_bench_basins_runs_the_library_one_chain_per_process(tmp_path):
     """9 x 9 has three annuli chains: three runs (not --starts), labelled by their bands,
     each the local minimum of a plain solve from that chain."""
-    from bench.basins import PLAN, run_basins, write_report
-    from solvers import design_pursuer
+    from meetingtime.bench.basins import PLAN, run_basins, write_report
+    from meetingtime.solvers import design_pursuer
 
     assert ("sqp-lbfgs@annuli", "piqp", 30) in PLAN
     rows = run_basins(sides=(9,), n_starts=20, time_limit=120, progress=False,
@@ -395,7 +396,7 @@ def test_the_committed_annuli_chains_are_feasible_with_the_objectives_quoted(nam
 def test_a_library_solve_is_never_cut_but_the_hops_after_it_are():
     """``cutoff=(0, 1e-3)`` cuts every outer hop near the incumbent; the library's chains
     are restarts, solved to their end: the local method gets no cutoff for them."""
-    from solvers.hopping import basin_hopping
+    from meetingtime.solvers.hopping import basin_hopping
 
     got = []
     local, _ = _recording_local(PROB4, [10.0, 9.0, 9.5, 9.7])

@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
+import meetingtime.relaxations as rx
 import numpy as np
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
 import meetingtime as mt
-import relaxations as rx
 from meetingtime import graphs
 
 
@@ -56,8 +56,7 @@ def test_max_entropy_beats_random_feasible_chains(seed):
     W = np.where(A, rng.random((12, 12)) ** 4 + 1e-3, 0.0)
     W = W + W.T
     import scipy.sparse as sp
-
-    from relaxations.entropy import _sinkhorn
+    from meetingtime.relaxations._common import _sinkhorn
 
     F = _sinkhorn(sp.csr_array(W), pi, 1e-13, 100_000)[0].toarray()
     other = F / pi[:, None]
@@ -116,8 +115,7 @@ def test_min_kemeny_grid_reference_and_weighted_case():
         W = np.where(A, rng.random((9, 9)), 0)
         W = W + W.T
         import scipy.sparse as sp
-
-        from relaxations.entropy import _sinkhorn
+        from meetingtime.relaxations._common import _sinkhorn
 
         F = _sinkhorn(sp.csr_array(W), pi_p, 1e-13, 100_000)[0].toarray()
         assert mt.mean_meeting_time(F / pi_p[:, None], np.eye(9), pi_p, pi_e) >= w.objective - 1e-6
@@ -159,8 +157,7 @@ def test_midpoint_convexity_over_reversible_pursuers(seed):
 
     def rev():  # uniform pi: symmetric doubly stochastic, by Sinkhorn of a symmetric matrix
         import scipy.sparse as sp
-
-        from relaxations.entropy import _sinkhorn
+        from meetingtime.relaxations._common import _sinkhorn
 
         S = rng.random((n, n)) ** 3 + 1e-3
         F = _sinkhorn(sp.csr_array(S + S.T), pi_p, 1e-14, 100_000)[0].toarray()
@@ -243,7 +240,7 @@ def test_mirror_descent_steps_that_underflow_are_shortened_without_warnings():
     divides by the zero row sums (which raised NumPy's divide/overflow/invalid warnings)."""
     import warnings
 
-    from relaxations.mirror import entropic_mirror_descent
+    from meetingtime.relaxations.mirror import entropic_mirror_descent
 
     n = 6
     C = np.random.default_rng(0).random((n, n)) * 100

@@ -7,12 +7,12 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from meetingtime.solvers import design_pursuer
+from meetingtime.solvers.problems import build_problem
+from meetingtime.solvers.relink import difference_patches, direction_field, relink, transplant
 
 from meetingtime import InvalidOptionError
 from meetingtime.cli import main
-from solvers import design_pursuer
-from solvers.cli import build_problem
-from solvers.relink import difference_patches, direction_field, relink, transplant
 
 PROB = build_problem("grid:4x4", "rw")
 
@@ -122,8 +122,9 @@ def test_design_pursuer_relinks_the_ends_of_its_starts():
 def test_bench_relink_report_and_errors(tmp_path, capsys):
     """The report's rows are the patches of the pair, each solved; the additivity table sums
     their changes; ``--from-csv`` rewrites it; a chain of another graph is exit 2."""
-    from bench.relink import load_rows, relink_rows, write_report
-    from meetingtime.cli import save_chain
+    from meetingtime.bench.relink import load_rows, relink_rows, write_report
+
+    from meetingtime.io import save_chain
 
     a, b = _minimum(0), _minimum(3)
     save_chain(tmp_path / "a.csv", a.P)
@@ -155,7 +156,7 @@ def test_the_bench_plan_takes_a_relink_share_and_labels_it():
     cell keeps it, the label names it, and a real short run records the relinking."""
     import argparse
 
-    from bench.hopping import _label, _plan, patterns_of, relink_of, run_hopping
+    from meetingtime.bench.hopping import _label, _plan, patterns_of, relink_of, run_hopping
 
     assert relink_of("sqp-lbfgs@annuli&0.1") == ("sqp-lbfgs@annuli", 0.1)
     assert relink_of("sqp") == ("sqp", 0.0)
@@ -186,7 +187,7 @@ def test_a_merged_adoption_relinks_the_incumbent_into_the_shared_minimum():
     the result is no higher than the store's, and what the store holds is the result."""
     import threading
 
-    from solvers.hopping import SharedIncumbent, basin_hopping
+    from meetingtime.solvers.hopping import SharedIncumbent, basin_hopping
 
     lo = _minimum(1)
     share = SharedIncumbent({}, threading.Lock())
@@ -213,7 +214,7 @@ def test_a_merged_adoption_relinks_the_incumbent_into_the_shared_minimum():
 
 
 def test_hop_share_merge_in_the_api_cli_and_plan():
-    from bench.hopping import _label, _plan, _share
+    from meetingtime.bench.hopping import _label, _plan, _share
 
     res = design_pursuer(PROB, method="sqp", qp_solver="daqp", starts=2, workers=2, hops=4,
                          hop_alpha=0.5, hop_share="merge", seed=1)
@@ -235,8 +236,9 @@ def test_bench_relink_moves_given_regions_compares_fields_and_bounds_each_solve(
     graph distance and by rows and columns; the ends compared by direction field
     (recomputed from a saved end); ``--time-limit`` reaches the solve; no additivity table
     (regions may overlap); bad regions are clear errors."""
-    from bench.relink import load_rows, parse_regions, relink_rows, write_report
-    from meetingtime.cli import save_chain
+    from meetingtime.bench.relink import load_rows, parse_regions, relink_rows, write_report
+
+    from meetingtime.io import save_chain
 
     a, b = _minimum(0), _minimum(3)
     for name, res in (("a.csv", a), ("b.csv", b)):
@@ -284,8 +286,7 @@ def test_field_cycles_reads_the_map_of_most_likely_successors(f):
     is ``f(u)`` has the cycles networkx finds in the graph ``u -> f(u)``; the other nodes are
     off the cycles, and the sources are the nodes outside the image of ``f``."""
     import networkx as nx
-
-    from solvers.relink import field_cycles
+    from meetingtime.solvers.relink import field_cycles
 
     n = len(f)
     P = np.full((n, n), 0.2 / n)
@@ -303,8 +304,8 @@ def test_bench_fields_reports_cycles_and_the_nodes_differing_from_a_library(tmp_
     cycles (a test of ``solvers.patterns`` says so independently), differs from
     itself nowhere and from the first chain where their fields differ; a chain of the
     wrong size is a clear error."""
-    from bench.fields import field_rows
-    from solvers.patterns import annuli_start, folded_start
+    from meetingtime.bench.fields import field_rows
+    from meetingtime.solvers.patterns import annuli_start, folded_start
 
     prob = build_problem("grid:8x8", "rw")
     a, b = tmp_path / "folded.csv", tmp_path / "annuli.csv"

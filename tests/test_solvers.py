@@ -10,13 +10,13 @@ import pytest
 import scipy.sparse as sp
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from meetingtime.relaxations import make_evader
+from meetingtime.solvers import available_backends, available_methods, design_pursuer
+from meetingtime.solvers.result import restore_feasibility
 
 import meetingtime as mt
 from meetingtime import graphs
 from meetingtime.cli import main
-from relaxations import make_evader
-from solvers import available_backends, available_methods, design_pursuer
-from solvers.result import restore_feasibility
 
 
 def problem(graph, evader, uniform=True):
@@ -243,8 +243,8 @@ def test_cli_design_json(capsys, tmp_path):
 def test_fast_evader_over_all_chains_beats_the_reversible_optimum():
     """Min Kemeny over all chains (SQP with a stationary 'evader'): feasible, between the
     union bound (n+1)/2 and the reversible SDP optimum, and the tour where one exists."""
-    import relaxations as rx
-    from solvers import fast_evader
+    import meetingtime.relaxations as rx
+    from meetingtime.solvers import fast_evader
 
     A = graphs.grid(3, 3)
     ev = fast_evader(A)
@@ -306,7 +306,7 @@ def test_structured_hessian_equals_m_solves(graph, evader, seed):
 
 
 def test_face_model_is_positive_definite_and_exact_on_the_face():
-    from solvers.sqp import _face_model
+    from meetingtime.solvers.sqp import _face_model
 
     rng = np.random.default_rng(4)
     m, k = 12, 4
@@ -617,7 +617,7 @@ def test_sparse_least_squares_multipliers_match_dense_lstsq(zeros, repeat, delta
 
 
 def test_verbatim_matrix_formulation_is_problem_1():
-    from solvers._literal import literal_objective, matrix_formulation
+    from meetingtime.solvers._literal import literal_objective, matrix_formulation
 
     prob = problem("grid:2x3", "rw", uniform=False)
     form = matrix_formulation(prob)
@@ -649,7 +649,7 @@ def test_mirror_result_is_balanced_in_the_limit_or_projected():
     Sinkhorn's linear convergence stalled); flows whose support has no balancing at all
     (the flows 0 -> 1 and 1 -> 0 both must be π_0 > π_1) are not, and the mirror method
     then projects onto the polytope."""
-    from solvers.mirror import _feasible
+    from meetingtime.solvers.mirror import _feasible
 
     A = graphs.complete(2)
     prob = mt.PursuerProblem(A, np.full((2, 2), 0.5), np.full(2, 0.5), np.full(2, 0.5))
@@ -693,9 +693,8 @@ def test_reduced_qp_is_the_full_qp_even_when_fixing_the_wrong_variables(seed):
     KKT conditions; variables that must move are released, so the step is the full QP's,
     whatever was fixed (here: every variable at zero, or a random half of them)."""
     import scipy.sparse as sp
-
-    from solvers.qp import solve_qp
-    from solvers.sqp import _reduced_qp
+    from meetingtime.solvers.qp import solve_qp
+    from meetingtime.solvers.sqp import _reduced_qp
 
     prob = problem("grid:4x4", "rw", uniform=False)
     rng = np.random.default_rng(seed)
@@ -724,9 +723,8 @@ def test_row_sum_elimination_solves_the_same_qp(seed, backend):
     conditions (checked here from their definition, not by the module), also on the
     free variables of a reduced QP (rows of P left with one variable, empty rows)."""
     import scipy.sparse as sp
-
-    from solvers.qp import solve_qp
-    from solvers.rowsum import solve_qp_eliminating_row_sums
+    from meetingtime.solvers.qp import solve_qp
+    from meetingtime.solvers.rowsum import solve_qp_eliminating_row_sums
 
     prob = problem("grid:4x4", "rw", uniform=False)
     rng = np.random.default_rng(seed)
@@ -785,7 +783,7 @@ def test_reduced_qp_holds_the_zeros_the_last_qp_held_at_their_bound(monkeypatch)
     multiplier ``g + B d - A^T y > 0`` (the model term included): every variable the last
     step set to zero with a positive multiplier is held (a predictor from the reduced cost
     ``g - A^T y`` alone held few of them where steps are long)."""
-    import solvers.sqp as sqp_mod
+    import meetingtime.solvers.sqp as sqp_mod
 
     calls = []
     orig = sqp_mod._reduced_qp
@@ -896,7 +894,7 @@ def test_the_committed_best_known_20x20_chain_is_feasible_with_the_objective_quo
     """The README and ``bench/results/hopping_lbfgs_20x20/`` quote 481.148574 for this chain."""
     from pathlib import Path
 
-    from solvers.cli import build_problem
+    from meetingtime.solvers.problems import build_problem
 
     path = Path(__file__).parents[1] / "bench/results/hopping_lbfgs_20x20/best_20x20_rw.csv"
     P = np.loadtxt(path, delimiter=",")
@@ -948,7 +946,7 @@ def test_cli_design_x0_bad_input_is_a_clear_error(capsys, tmp_path):
 def test_save_chain_reads_back_exactly(tmp_path, suffix):
     """``meetingtime.cli.save_chain`` then ``load_model``: every entry to the last bit
     (``%.17g`` in a CSV), zeros included."""
-    from meetingtime.cli import load_model, save_chain
+    from meetingtime.io import load_model, save_chain
 
     A = graphs.grid(4, 4)
     rng = np.random.default_rng(3)
@@ -962,12 +960,12 @@ def test_save_chain_reads_back_exactly(tmp_path, suffix):
 
 def test_cli_design_save_with_another_suffix_fails_before_the_solve(capsys, tmp_path,
                                                                    monkeypatch):
-    import solvers.cli
+    import meetingtime.solvers.cli as solvers_cli
 
     def no_solve(*args, **kwargs):
         raise AssertionError("the solve ran before --save was checked")
 
-    monkeypatch.setattr(solvers.cli, "design_pursuer", no_solve)
+    monkeypatch.setattr(solvers_cli, "design_pursuer", no_solve)
     assert main(["design", "--graph", "grid:3x3", "--evader", "rw",
                  "--save", str(tmp_path / "P.txt")]) == 2
     assert "must end in .npy or .csv" in capsys.readouterr().err
@@ -982,8 +980,8 @@ def test_a_local_solve_does_not_depend_on_earlier_evaluations_of_the_problem(met
     gives the same chain bit for bit, whatever the problem evaluated before.  Without the
     reset both cases fail here (and the mirror method's, which resets alike; 70 s at this
     size, so not run here)."""
-    from solvers import design_pursuer
-    from solvers.cli import build_problem
+    from meetingtime.solvers import design_pursuer
+    from meetingtime.solvers.problems import build_problem
 
     prob = build_problem("grid:8x8", "rw")
     x = prob.random_feasible(1)
@@ -1002,8 +1000,8 @@ def test_cli_design_x0_takes_one_chain_of_the_annuli_library(capsys, tmp_path):
     solve from it equals ``design_pursuer`` from ``annuli_start`` bit for bit; a
     composition that does not fill the rings, a malformed one and a graph that is not a
     square grid are clear errors."""
-    from solvers.cli import build_problem
-    from solvers.patterns import annuli_start
+    from meetingtime.solvers.patterns import annuli_start
+    from meetingtime.solvers.problems import build_problem
 
     saved = tmp_path / "P.npy"
     assert main(["design", "--graph", "grid:6x6", "--evader", "rw", "--method", "sqp",
@@ -1026,8 +1024,8 @@ def test_cli_design_x0_takes_one_chain_of_the_annuli_library(capsys, tmp_path):
 def test_cli_design_x0_takes_one_chain_of_the_folded_library(capsys):
     """``--x0 folded-tongues:2-2-1``: a solve from it equals ``design_pursuer`` from
     ``folded_start`` bit for bit, and ``--patterns folded`` takes the library."""
-    from solvers.cli import build_problem
-    from solvers.patterns import folded_start
+    from meetingtime.solvers.patterns import folded_start
+    from meetingtime.solvers.problems import build_problem
 
     prob = build_problem("grid:10x10", "rw")
     assert main(["design", "--graph", "grid:10x10", "--evader", "rw", "--method", "sqp",
@@ -1048,8 +1046,8 @@ def test_cli_design_x0_takes_the_field_of_a_chain_file(capsys, tmp_path):
     """``--x0 field:CHAIN``: the start from that chain's direction field — a solve from it
     equals ``design_pursuer`` from ``field_start`` bit for bit; a missing file is a clear
     error that names it."""
-    from solvers.cli import build_problem
-    from solvers.patterns import field_start
+    from meetingtime.solvers.patterns import field_start
+    from meetingtime.solvers.problems import build_problem
 
     prob = build_problem("grid:4x4", "rw")
     P = prob.to_matrix(prob.random_feasible(3))
@@ -1069,7 +1067,7 @@ def test_cli_design_x0_takes_the_field_of_a_chain_file(capsys, tmp_path):
 def test_design_pursuer_rejects_a_time_limit_that_is_not_positive_seconds(limit, capsys):
     """A time limit of 0 s, negative, NaN, a string or a bool is a clear error (before,
     ``--time-limit -1`` returned the start with status ``time_limit``)."""
-    from solvers.cli import build_problem
+    from meetingtime.solvers.problems import build_problem
 
     prob = build_problem("grid:3x3", "rw")
     with pytest.raises(mt.InvalidOptionError, match="time_limit is wall-clock seconds"):

@@ -8,12 +8,12 @@ import pytest
 from conftest import normalise
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from meetingtime.relaxations import make_evader
+from meetingtime.solvers import design_pursuer
 
 import meetingtime as mt
 from meetingtime import graphs
 from meetingtime.symmetry import landscape_symmetries, symmetry_classes
-from relaxations import make_evader
-from solvers import design_pursuer
 
 
 def problem(graph, evader="rw"):
@@ -172,7 +172,7 @@ def test_cli_lists_the_classes_and_solves_on_a_fixed_subspace(capsys):
 def test_restricted_to_reversal_sqp_finds_the_sdp_optimum_over_reversible_pursuers():
     # Fix(reversal) is the set of pi_p-reversible pursuers, whose optimum the relaxations
     # compute globally by an SDP (a different formulation, solver and code path)
-    from relaxations import best_reversible_pursuer
+    from meetingtime.relaxations import best_reversible_pursuer
 
     prob = problem("grid:3x3")  # (the SDP takes minutes at 4 x 4)
     s = next(c for c in symmetry_classes(prob) if c.name == "reversal")
@@ -187,7 +187,7 @@ def test_restricted_to_reversal_sqp_finds_the_sdp_optimum_over_reversible_pursue
 def test_bench_symmetry_summary_by_hand_and_one_real_job(tmp_path):
     import math
 
-    from bench import symmetry as bs
+    from meetingtime.bench import symmetry as bs
 
     def row(mode, sym, i, obj, fixed=""):
         return {"grid": "3x3", "mode": mode, "symmetry": sym, "index": i, "status": "ok",

@@ -120,7 +120,7 @@ def load_suite(spec: str) -> Suite:
 
             data = yaml.safe_load(text)
         return _from_mapping(data, spec)
-    module = f"bench.suites.{spec.replace('-', '_')}" if spec in SUITES else spec
+    module = f"meetingtime.bench.suites.{spec.replace('-', '_')}" if spec in SUITES else spec
     try:
         mod = importlib.import_module(module)
     except ImportError as exc:
