@@ -1,216 +1,37 @@
 r"""Monotonic basin hopping around any local design method (``scipy.optimize.basinhopping``).
 
-Problem 1 has many local minima (``bench/results/basins.md``: 9, 17–18 and 32–36 distinct
-minima from 20, 20 and 40 random starts on the 6 x 6, 8 x 8 and 10 x 10 grids).  Basin
-hopping (Wales & Doye 1997; the monotonic variant, temperature ``T = 0``, of Leary 2000)
-alternates a *perturbation* of the best local minimum found so far with a local solve from
-the perturbed point, and keeps the new minimum only if it is lower.  The perturbation here
-is the convex combination with a random feasible chain,
+Basin hopping (Wales & Doye 1997; the monotonic variant, temperature ``T = 0``, of Leary
+2000) alternates a *perturbation* of the best local minimum found so far with a local solve
+from the perturbed point, and keeps the new minimum only if it is lower.  The moves are
+feasible because the constraint set of Problem 1 (``P 1 = 1``, ``π_p^T P = π_p^T``,
+``P >= 0`` on the edges) is convex:
 
-    x' = (1 - α) x* + α x_rand,          x_rand = ``problem.random_feasible(seed_k)``,
+* the convex combination ``x' = (1 - α) x* + α x_rand`` with a random feasible chain
+  (``problem.random_feasible(seed_k)``, every edge positive); ``α = 1`` is restarts;
+* the *ball* move (:class:`BallPerturbation`, ``radius = r``): in flow coordinates
+  ``F = Π_p P``, ``W_e = (1 - β) F*_e + β F_rand,e`` on the edges with an end within
+  distance ``r`` of a random centre (``β = inner``, 1 by default: a full redraw),
+  ``W_e = (1 - α) F*_e + α F_rand,e`` elsewhere, then ``W`` balanced to row and column sums
+  ``π_p`` (``restore_feasibility``): the large-neighbourhood move of local search;
+* chains of a start library first (:class:`LibraryMoves`, :mod:`solvers.patterns`).
 
-which is feasible because the constraint set of Problem 1 is convex (``P 1 = 1``,
-``π_p^T P = π_p^T``, ``P >= 0`` on the edges), has every edge of the graph positive (so
-every support the local method may then reach is reachable), and keeps ``1 - α`` of the
-incumbent.  ``α = 1`` is independent random restarts.
+*Intensification* (``intensify = (α_i, p[, r_i])``) polishes every new best minimum by an
+inner hopping until ``p`` hops in a row fail (iterated local search, Lourenço, Martin &
+Stützle 2003); several polishes in turn are a variable neighbourhood descent (Hansen &
+Mladenović 2001).  A *cutoff* (:mod:`solvers.cutoff`) stops a hop's local solve that is
+still above the incumbent once its KKT residual, or its recent decrease, says it will not
+come down; *stages* (:func:`staged_basin_hopping`) run several ``α`` in turn; *sharing*
+(:class:`SharedIncumbent`) lets several runs adopt the lowest verified minimum any of them
+found (Crainic & Toulouse 2010), and ``share_merge`` relinks a run's own incumbent into it
+(:mod:`solvers.relink`).
 
-The local minima of the grid problems are circulations of flow in which most nodes send
-most of their mass one way (the best 6 x 6 pursuer found, 40.362064, is deterministic at 12
-of its 36 nodes), and two of them may differ in a region of the graph only.  The *ball* move
-(``radius = r``, :class:`BallPerturbation`) redraws the flows only near a random node ``c``
-and keeps the rest of the incumbent: in flow coordinates ``F = Π_p P`` (row and column
-sums ``π_p``),
-
-    W_e = F_rand,e                      on the edges with an end within distance r of c,
-    W_e = (1 - α) F*_e + α F_rand,e     elsewhere,
-
-then Sinkhorn scaling of ``W`` to row and column sums ``π_p`` (``restore_feasibility``) gives
-the feasible chain ``P' = Π_p^{-1} W'``; ``α`` (small, e.g. 0.02) keeps every edge
-positive.  This is the "large neighbourhood" move of local search.  With the whole graph
-as the ball it is a restart; with the empty ball (``radius=None``) it is the move above.
-
-*Intensification* (``intensify = (α_i, p)``) searches around every new best minimum
-before the hopping goes on: each time a local solve ends lower than the incumbent, an
-inner monotonic hopping with weight ``α_i`` starts from that minimum and runs until ``p``
-hops in a row fail to improve it; the outer hopping then continues from the lowest minimum
-found.  With ``α = 1`` outside (restarts) this is iterated local search with restarts
-(Lourenço, Martin & Stützle 2003): restarts find the funnel, the inner hops its floor.
-On the 8 x 8 grid the near-best minima are a cluster (72.975975, 72.976366, 72.979503,
-72.980916, 72.983095: within 1e-4 of each other) that restarts reach in every 240 s run
-but whose lowest member they reach in 4 of 10 (``bench/results/hopping_budget.md``); from
-72.979503, ``α = 0.5`` hops reach 72.975975 in 1–11 hops (12 of 12 seeds, ad hoc), where
-``α = 0.1`` hops return to the same minimum (0 of 3 in 60 hops).  Measured
-(``bench/results/hopping_intensify.md``, restarts with ``intensify=(0.5, 15)``, 10 runs of
-240 s): the best known in 9 of 10 runs at 8 x 8 (plain restarts: 4 of 10) and 7 of 10 at
-10 x 10 (6 of 10), whose misses end in a funnel the polish does not leave; with
-``intensify=(0.5, 40)`` in 10 of 10 at 8 x 8 (``bench/results/hopping_intensify40.md``).
-``intensify=(α_i, p, r_i)`` polishes by ball hops of radius ``r_i`` instead: the near-best
-10 x 10 minima share their outer rings and differ in the interior (at 36–44 of the 100
-nodes), which a ball of radius 4 redraws; restarts with ``intensify=(0.02, 15, 4)`` reach
-the best known in 9 of 10 runs of 240 s (ERT 96.7 s, ``bench/results/hopping_ballpolish.md``)
-against 7 of 10 for restarts (169.7 s) and for ball hopping alone (244.0 s,
-``bench/results/hopping_ball4.md``, side by side; a separate run from the polish's).  At
-8 x 8 the same ball polish is no better than restarts (4 of 10,
-``bench/results/hopping_ballpolish8.md``): there the whole-chain polish is the one to use.
-Several polishes, ``intensify=((0.02, 15, 4), (0.5, 15))``, run in turn as a variable
-neighbourhood descent (Hansen & Mladenović 2001): the ball polish, then the whole-chain one,
-back to the first after any that lowers the minimum, done when each in turn has failed.  It
-is one configuration for both grids: 19 of 20 runs of 240 s reach the best known at 8 x 8
-(ERT 141.1 s) and 16 of 20 at 10 x 10 (199.4 s, ``bench/results/hopping_vns.md``), slower
-than each grid's own polish (it pays at least 30 local solves for every new best).
-Its misses at 10 x 10 end at 116.253475 or 116.325865 (0.22 % and 0.28 % above the best
-known): once a polish has reached such a funnel floor, only new bests are polished, and a
-restart's minimum is rarely lower than the floor before its own polish (1 of 40 SQP starts
-ends at or below 116.26, ``bench/results/basins.md``), so the rest of the run is spent on
-restarts that are never polished (in ``bench/results/hopping_vns600.md``, 9 of 10 runs of
-600 s hit; the miss kept 116.325865 from 103 s to 469 s, then ended at 116.253475).
-``polish_gap = δ`` polishes also every minimum within ``δ`` (relative) above the incumbent,
-once each (a minimum met before in a polish is not polished again): the polishes then start
-from restarts in other funnels, too.  Measured, it does not pay at 240 s
-(``bench/results/hopping_gap.md``, side by side, 10 runs each): 8 of 10 hits without a gap,
-6 of 10 with ``δ = 0.01`` and 4 of 10 with ``δ = 0.02`` — the extra polishes take the time
-the restarts need and mostly end on the same floor.  It is off by default.
-
-*Cutoff* (``cutoff = (δ, κ)``): every local solve after the first stops (status
-``"cutoff"``, never accepted) at its first iterate with KKT residual ``<= κ`` whose
-objective is above ``(1 + δ)`` times the incumbent's (:func:`solvers.sqp.solve`'s
-``cutoff``).  SQP's objective only decreases and its end game is long: from 60 random
-starts per grid (``bench/results/cutoff.md``) a solve spends the last 27–38 % of its time
-at residual ``<= 1e-3``, its objective there within 5.4e-5 of its minimum (median) and
-within 0.82 % for every start that ends within 1 % of the best known, so ``(0.01, 1e-3)``
-cuts the restarts that end in worse funnels (most of them) without cutting one that would
-end in the incumbent's.  Measured side by side with the descent above
-(``bench/results/hopping_cutoff.md``, 10 x 10, replicates 0–9, 240 s): 9 of 10 hits with the
-cutoff (ERT 121.8 s; 136 hops per run, 61 of them cut) against 8 of 10 without (142.5 s;
-123 hops) — the replicate that gains reached the best known at 207 s (at 467 s
-in ``hopping_vns600.md``), the one that still misses ends at 116.253475.  A small gain, not
-significant over 10 runs; off by default.  The level ``κ`` depends on the size: at 20 x 20
-(``bench/results/cutoff_20x20/cutoff.md``, 4 starts) the residual is below ``1e-3`` for the
-last 69 % of a solve while its objective is still up to 19 % above its minimum (median
-0.9 %; above 1 % for 2 of the 4): there ``(0.01, 1e-3)`` could cut a solve that would end
-at the incumbent.  ``(δ, κ, "polish")`` cuts the polishes' solves only (with
-``intensify``), where the hops start near the incumbent's minimum and the cut was measured
-safe enough at 20 x 20 (``(0, 1e-3)``, ``bench/results/best_known_20x20/best_known.md``);
-the restarts run to their end.  Measured in ten-minute 20 x 20 calls
-(``bench/results/hopping_cut_20x20/hopping.md``, replicates 0–4, two workers): restarts with
-both polishes and ``(0, 1e-3, "polish")`` do 198 hops per call against 106 without the cutoff
-and end lower in 4 of 5 replicates (median 481.007 against 482.390); ball hopping with every
-hop cut at ``(0, 1e-3)`` does 242 hops against 81 (median of 5: 481.212; lower in 2 of the 3
-replicates the uncut one ran).  None comes within 0.1 % of the best known 479.804.
-
-*Tiers* (``cutoff = ((δ_1, κ_1), (δ_2, κ_2), ...)``) cut a solve at its first iterate that
-any tier cuts: a coarse level for the hops far above the incumbent, a finer one for those
-just above.  At the floor of a funnel the improvements left are smaller than the
-objective's error at ``κ = 1e-3``: of 12 ball hops from the best known 20 x 20 chain
-solved to the end (``bench/results/cutoff_hops_20x20/cutoff.md``, ``meetingtime bench cutoff
---from-chain``) two end at its minimum, 1.3e-5 and 5.9e-5 above it at their first iterate
-with residual ``<= 1e-3``, and ``(0, 1e-3)`` cuts both, also from an incumbent 1e-5 above
-the floor; ``((2e-4, 1e-3), (0, 1e-5))`` lets one of them through from there for 3 % more
-time.  In ten-minute 20 x 20 searches from the annuli library it shows no gain
-(``bench/results/annuli_20x20/tiers/hopping.md``, replicates 0–3 against those of
-``(0, 1e-3)``, which ran on a faster day): a median end of 478.366 against 477.384, about
-11 % fewer hops than ``(0, 1e-3)`` the same day; ``((1e-3, 1e-3), (1e-4, 1e-5))``, which also
-runs to their end the hops that return to the incumbent's own minimum, made 107 hops in its
-one replicate against 139.  Off by default.
-
-*Trend tiers* (``(δ, inf, c)``, plan text ``0/inf/10``; :func:`solvers.sqp.cutoff_stops`)
-judge the decrease instead of the residual: a solve is cut once its objective, less ``c``
-times its largest decrease over the last three iterations, is above ``F_inc (1 + δ)``.
-At the floor the residual a tier reads jumps by two orders between iterates while the
-objective is still 1e-5 above its end; replayed on the same 112 floor hops solved to their
-end (``bench/results/cutoff_trend_20x20/rules.md``, ``meetingtime bench cutoff --rules``),
-``((1e-4, 1e-3), (1e-5, 1e-5))`` keeps 6 of their 8 improvements, ``(0, inf, 10)`` all 8,
-for less time saved (17–44 % of the solves' time against 34–51 %).  In five-minute walks
-on the floor from a ten-minute end (``bench/results/floor_20x20/walk/``, 4 replicates, same
-seeds) the trend tiers end at or below the tiers in every replicate: medians 477.357531
-(``(0, inf, 10)``) and 477.359273 (``(0, inf, 5)``) against 477.365835.  In ten-minute
-searches from the library (``bench/results/annuli_20x20/trend/``, 3 replicates each, one slow
-day) the tiers end lower in 2 of 3 (median 477.391082 against 478.712974 for
-``(0, inf, 10)``): there the funnel is chosen before the floor, and three replicates do not
-separate them.  A residual tier before the trend tier, ``((2e-4, 1e-3), (0, inf, 10))``,
-keeps all 8 floor improvements and saves more than ``(0, inf, 10)`` alone in each of five
-replayed samples (26–54 % against 17–50 %; ``1e-4/1e-3`` in front loses the tiers' two); in
-five ten-minute searches from the library (``bench/results/annuli_20x20/combined/``) one
-ended at 477.3519866384, a new best known in another funnel, the others at 477.358–479.902;
-on a faster day (``bench/results/annuli_20x20/fast/``, about 200 hops per call against 60–87)
-the same hop seed went through the same minima and on to 477.3506000768, the best known, and
-the other eight seeds ended in the older funnel, 9.3e-6 to 2.8e-5 above it.
-
-*Focused centres* (``focus = q``, :class:`BallPerturbation`): with probability ``q`` a
-ball hop is centred on a node whose row the last improvement changed (by more than
-``FOCUS_ROW_CHANGE`` in the 1-norm), otherwise on any node; the idea of "don't look bits"
-in local search (Bentley 1992), which look again where the last move changed things.  In
-five-minute floor walks (``bench/results/floor_20x20/focus/``, 8 replicates each, side by
-side, the trend cutoff ``(0, inf, 10)``) focused hops are accepted more often (13 % against
-8 %, many the same state converged further), but the ends do not gain: each configuration
-is lower in 4 of the 8 pairs, medians 477.358946 (``q = 0.5``) against 477.358234; the one
-call of 16 that reaches the best known (477.355060) is focused.  Off by default.
-
-*The floor* (``bench/results/floor_20x20/``, 24 ball hops solved to their end from each
-chain): from the best known 20 x 20 chain of the time one hop of radius 4 ended 3.0e-6
-lower (477.356454; twenty minutes of hops from it then 477.355047, the best known until
-ten-minute searches found 477.351987 and 477.350600 in another funnel), a solve
-``(0, 1e-3)`` would have cut; from the end
-of a ten-minute search (477.367776) 6 of 24 hops of radius 2 end lower (by up to 2.1e-5)
-against 1 of 24 of radius 4, each solve 37 % cheaper — the small ball walks the floor.
-Polishing every new best by radius-2 hops (``intensify=(0.02, 10, 2)``) from the start of a
-search spends the time the library's restarts need (one ten-minute replicate, 480.066,
-``bench/results/annuli_20x20/vns2/``), and radius 2 alone moves between funnels too slowly
-(one replicate, 478.369, ``bench/results/annuli_20x20/ball2/``).  *Mixed radii*
-(``radius=(4, 2)``, :class:`BallPerturbation`: each hop draws its radius) end no lower than
-radius 4 in four ten-minute replicates (median 477.385 against 477.384,
-``bench/results/annuli_20x20/mixed/``); with the tiers ``((1e-4, 1e-3), (1e-5, 1e-5))`` as well,
-four replicates end lower than with ``(0, 1e-3)`` (median 477.365 against 477.385), one walking
-on down the floor to 477.358775, 7.8e-6 above the best known
-(``bench/results/annuli_20x20/mixtiers/``).
-
-*Relinking* (:mod:`solvers.relink`, ``design_pursuer(..., hop_relink=f)``): the chains of
-the floor of the deepest 20 x 20 funnel share one direction field and differ in a few
-patches, over which the objective is additive (``bench/results/floor_20x20/relink/``); the
-last share ``f`` of a call's budget moves the patches of the other runs' ends into the best
-one, each solved from there (ten-minute 20 x 20 calls: no gain, the ends rarely share a
-field, ``bench/results/annuli_20x20/relink/``).  With sharing, ``share_merge``
-(``hop_share="merge"``) relinks a run's own incumbent into every shared minimum it adopts:
-in six ten-minute 20 x 20 calls every one ends in the deepest funnel then known and one
-reaches the best known minimum of the time (``bench/results/annuli_20x20/merge/``; a deeper
-funnel was found later, ``bench/results/annuli_20x20/combined/`` and ``fast/``).
-
-*Stages* (``alpha = (α_1, ..., α_L)``, :func:`staged_basin_hopping`) run basin hopping
-with ``α_1``, then with ``α_2`` from the best minimum found, and so on, the budget split
-evenly over the stages.  ``(1, 0.3)`` is restarts, then hopping near the best restart: on
-the 8 x 8 grid the near-best minima (within 1e-4 of the best known, reached by few
-restarts) are a cluster that ``α = 0.3`` moves within, while restarts rarely land on its
-lowest member.  Measured (``bench/results/hopping.md``, side by side with restarts at the
-same budget) it is no better: the same 4 of 20 runs reach the best known at 8 x 8, 6 of 20
-against 12 at 10 x 10 — half the budget's restarts reach the cluster less often.
-
-*Sharing* (``share``, a :class:`SharedIncumbent`): several hopping runs at once (the
-workers of :func:`solvers.design_pursuer` with ``hop_share=True``) offer every verified
-minimum to one store, which keeps the lowest; before each local solve after its first, a run
-whose incumbent is above the store's minimum (by more than ``IMPROVE_RTOL``) solves from
-that chain instead of its perturbation (record ``adopted``), accepts it as a new best and so
-polishes it: the runs' independent searches become one cooperative search that keeps every
-worker on the best funnel found so far (the incumbent-sharing scheme of parallel
-metaheuristics, Crainic & Toulouse 2010), at the cost of their diversity.  Which hop adopts
-depends on the processes' timing, so a shared run is not reproducible from its seed.
-Measured in ten-minute 20 x 20 calls (``bench/results/hopping_share_20x20/hopping.md``, the
-descent with its polishes cut, replicates 0–4, two workers): lower than the independent runs
-in 2 of 5 replicates (480.426 against 483.371 on one), higher in 3, median 481.103 against
-481.007 — no gain over five replicates; off by default.
-
-*Library* (``library``, labelled chains, :class:`LibraryMoves`): the first outer hops solve
-from the chains of a start library in turn (structured starts, :mod:`solvers.patterns`)
-before any perturbation: restarts from a designed set of chains, then from random ones,
-each new best polished as usual.
-
-The local method is any of
-:data:`solvers.api.METHODS` (``sqp``, ``slsqp``, ``ipopt``, ...), so the peers get the same
+The local method is any of :data:`solvers.api.METHODS`, so the peers get the same
 globalisation.  A local result is accepted only if it claims convergence *and* passes the
 independent feasibility check (``problem.verify``); its objective is the core evaluator's.
-
 The stepping, acceptance and bookkeeping are SciPy's (``basinhopping`` with a custom
-``take_step`` and a custom local minimiser); this module only supplies the chain
-perturbation, the time limit and the record of every hop.
+``take_step`` and a custom local minimiser); this module supplies the perturbations, the
+time limit and the record of every hop.  Which settings measured best, and which did not
+pay: ``docs/search.md``.
 """
 
 from __future__ import annotations
