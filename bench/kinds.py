@@ -51,8 +51,7 @@ def build_problem(instance: dict):
     ``pi_p = pi_e`` unless ``pi_p == "uniform"``)."""
     from meetingtime.solvers.problems import build_problem as _build
 
-    return _build(instance["graph"], instance["evader"],
-                  "uniform" if instance.get("pi_p") == "uniform" else None)
+    return _build(instance["graph"], instance["evader"], instance.get("pi_p", "evader"))
 
 
 class _Trace:

@@ -21,25 +21,26 @@ from . import __version__
 from .chains import check_distribution, stationary_distribution
 from .errors import MeetingTimeError
 from .graphs import parse_graph
-from .io import load_model, read_array
+from .io import DISTRIBUTION_SPECS, load_distribution, load_model
 from .meeting import solve_meeting_times
 
 __all__ = ["build_parser", "main"]
 
 
-def _distribution(spec: str | None, P: np.ndarray, name: str) -> np.ndarray:
+def _distribution(spec: str | None, P: np.ndarray, name: str, evader_pi=None) -> np.ndarray:
+    """``--pi-p``/``--pi-e`` (:func:`meetingtime.io.load_distribution`), checked stationary
+    for its chain; default the chain's own stationary distribution."""
     if spec is None:
         return stationary_distribution(P)
-    if spec == "uniform":
-        return check_distribution(np.full(P.shape[0], 1.0 / P.shape[0]), P, name=name)
-    return check_distribution(read_array(spec), P, name=name)
+    v = load_distribution(spec, P.shape[0], evader_pi=evader_pi, name=f"--{name.replace('_', '-')}")
+    return check_distribution(v, P, name=name)
 
 
 def _cmd_evaluate(args: argparse.Namespace) -> int:
     A = parse_graph(args.graph)
     P_p, P_e = load_model(args.pursuer, A), load_model(args.evader, A)
-    pi_p = _distribution(args.pi_p, P_p, "pi_p")
     pi_e = _distribution(args.pi_e, P_e, "pi_e")
+    pi_p = _distribution(args.pi_p, P_p, "pi_p", evader_pi=pi_e)
     t = time.perf_counter()
     res = solve_meeting_times(P_p, P_e, method=args.method)
     seconds = time.perf_counter() - t
@@ -94,9 +95,9 @@ def register_evaluate(subparsers) -> None:
     p.add_argument("--pursuer", default="rw", help="model name or .npy/.csv matrix (default rw)")
     p.add_argument("--evader", default="rw", help="model name or .npy/.csv matrix (default rw)")
     p.add_argument("--pi-p", default=None,
-                   help="'uniform' or .npy/.csv vector (default: stationary)")
+                   help=f"{DISTRIBUTION_SPECS}, stationary for the pursuer (default: its own)")
     p.add_argument("--pi-e", default=None,
-                   help="'uniform' or .npy/.csv vector (default: stationary)")
+                   help=f"{DISTRIBUTION_SPECS}, stationary for the evader (default: its own)")
     p.add_argument("--method", default="auto", help="auto, dense, sparse or krylov")
     p.add_argument("--full", action="store_true", help="print the whole matrix M")
     p.add_argument("--json", action="store_true", help="machine-readable output")

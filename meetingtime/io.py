@@ -9,17 +9,20 @@ point group ``meetingtime.models`` (the evader models of :mod:`meetingtime.relax
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable
 from importlib.metadata import entry_points
 from pathlib import Path
 
 import numpy as np
 
-from .chains import random_walk, validate_chain
-from .errors import InvalidOptionError, UnknownMethodError
+from .chains import check_distribution, random_walk, validate_chain
+from .errors import DimensionMismatchError, InvalidOptionError, UnknownMethodError
 
-__all__ = ["CHAIN_SUFFIXES", "chain_path", "core_models", "load_model", "read_array",
-           "save_chain"]
+__all__ = ["CHAIN_SUFFIXES", "DISTRIBUTION_SPECS", "chain_path", "core_models",
+           "load_distribution", "load_model", "read_array", "save_chain", "writable_path"]
+
+DISTRIBUTION_SPECS = "'uniform', 'evader' or a .npy/.csv vector"
 
 
 def core_models() -> dict[str, Callable[[np.ndarray], np.ndarray]]:
@@ -100,3 +103,52 @@ def load_model(spec: str, adjacency: np.ndarray) -> np.ndarray:
     if hasattr(factory, "load"):
         factory = factory.load()
     return validate_chain(factory(adjacency), adjacency, name=spec)
+
+
+def writable_path(spec: str | Path) -> Path:
+    """``spec`` as a chain file that can be written now (suffix ``.npy``/``.csv``, an
+    existing writable directory, the file itself writable if it exists): checked before a
+    long run, so that its result is not lost at the end.
+
+    Raises
+    ------
+    InvalidOptionError
+        Naming the path and what is wrong with it.
+    """
+    path = chain_path(spec)
+    folder = path.parent if str(path.parent) else Path(".")
+    if not folder.is_dir():
+        raise InvalidOptionError(f"cannot write {str(spec)!r}: the directory "
+                                 f"{str(folder)!r} does not exist")
+    if not os.access(folder, os.W_OK) or (path.exists() and not os.access(path, os.W_OK)):
+        raise InvalidOptionError(f"cannot write {str(spec)!r}: permission denied")
+    return path
+
+
+def load_distribution(spec: str, n: int, *, evader_pi=None, name: str = "pi_p") -> np.ndarray:
+    """A distribution on ``n`` nodes from its specification, the same in every command:
+    ``"uniform"``, ``"evader"`` (``evader_pi``, the evader's stationary distribution) or a
+    ``.npy``/``.csv`` vector.
+
+    Raises
+    ------
+    InvalidOptionError
+        For any other specification, or ``"evader"`` where there is no evader.
+    DimensionMismatchError, InvalidDistributionError
+        For a vector of the wrong length or not a probability vector.
+    """
+    if spec == "uniform":
+        v = np.full(n, 1.0 / n)
+    elif spec == "evader":
+        if evader_pi is None:
+            raise InvalidOptionError(f"{name} 'evader': there is no evader distribution here")
+        v = np.asarray(evader_pi, dtype=float)
+    elif Path(spec).suffix in CHAIN_SUFFIXES:
+        v = read_array(spec)
+    else:
+        raise InvalidOptionError(f"{name} {spec!r} is not a distribution: give "
+                                 f"{DISTRIBUTION_SPECS}")
+    if v.shape != (n,):
+        raise DimensionMismatchError(f"{name} {spec!r} has shape {v.shape}, the graph "
+                                     f"{n} nodes")
+    return check_distribution(v, name=name)

@@ -44,7 +44,9 @@ def register(subparsers) -> None:
     p = subparsers.add_parser("bound", help="lower bound / global certificate for Problem 1")
     p.add_argument("--graph", default="ring:5")
     p.add_argument("--evader", default="rw")
-    p.add_argument("--pi-p", default=None, help="'uniform' (default: the evader's pi)")
+    p.add_argument("--pi-p", default=None,
+                   help="the pursuer's stationary distribution: 'uniform', 'evader' or a "
+                        ".npy/.csv vector (default: evader, the paper's convention)")
     p.add_argument("--method", default="hunter", choices=list(BOUND_METHODS))
     p.add_argument("--time-limit", type=float, default=600.0)
     p.add_argument("--starts", type=int, default=4,

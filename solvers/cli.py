@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from meetingtime import PursuerProblem
-from meetingtime.io import CHAIN_SUFFIXES, chain_path, load_model, read_array, save_chain
+from meetingtime.io import CHAIN_SUFFIXES, load_model, read_array, save_chain, writable_path
 
 from .api import available_methods, design_pursuer
 from .patterns import PATTERNS
@@ -226,7 +226,7 @@ def _start(prob: PursuerProblem, spec: str) -> np.ndarray:
 
 def _cmd(args) -> int:
     if args.save:
-        chain_path(args.save)  # a bad suffix is an error now, not after the solve
+        writable_path(args.save)  # a bad path is an error now, not after the solve
     prob = build_problem(args.graph, args.evader, args.pi_p)
     prob.method = args.eval_method
     if args.eval_rtol is not None:
@@ -292,7 +292,9 @@ def register(subparsers) -> None:
     p.add_argument("--graph", default="grid:3x3")
     p.add_argument("--evader", default="rw",
                    help="rw, entropy, kemeny, stationary, tour, or a .npy/.csv chain")
-    p.add_argument("--pi-p", default=None, help="'uniform' (default: the evader's pi)")
+    p.add_argument("--pi-p", default=None,
+                   help="the pursuer's stationary distribution: 'uniform', 'evader' or a "
+                        ".npy/.csv vector (default: evader, the paper's convention)")
     p.add_argument("--method", default="sqp", help=f"one of {available_methods()}")
     p.add_argument("--qp-solver", default="osqp")
     p.add_argument("--starts", type=int, default=1)

@@ -12,18 +12,18 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import numpy as np
-
 from meetingtime import PursuerProblem
 from meetingtime.graphs import parse_graph
-from meetingtime.io import CHAIN_SUFFIXES, read_array
+from meetingtime.io import CHAIN_SUFFIXES, load_distribution, read_array
 
 __all__ = ["build_problem"]
 
 
 def build_problem(graph: str, evader: str, pi: str | None = None) -> PursuerProblem:
-    """The paper's convention: π_p = π_e, uniform except for the RW evader (its own π);
-    ``pi="uniform"`` forces uniform for the pursuer."""
+    """Problem 1 on the graph spec ``graph`` against the evader model (or chain file)
+    ``evader``, with the pursuer's stationary distribution ``pi``: ``None`` or
+    ``"evader"`` (the paper's convention π_p = π_e), ``"uniform"``, or a ``.npy``/``.csv``
+    vector (:func:`meetingtime.io.load_distribution`; anything else is an error)."""
     from meetingtime.relaxations import make_evader
 
     A = parse_graph(graph)
@@ -42,5 +42,6 @@ def build_problem(graph: str, evader: str, pi: str | None = None) -> PursuerProb
             ev = make_evader(evader, A)
         P_e, pi_e = ev.P, ev.pi
     n = A.shape[0]
-    pi_p = np.full(n, 1.0 / n) if pi == "uniform" else pi_e
+    pi_p = pi_e if pi in (None, "evader") else load_distribution(pi, n, evader_pi=pi_e,
+                                                                  name="pi_p")
     return PursuerProblem(A, P_e, pi_e, pi_p, name=f"{graph} vs {evader}")
