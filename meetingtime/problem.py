@@ -452,7 +452,9 @@ class PursuerProblem:
         active-set threshold.  ``λ`` minimises the violation itself (a small LP, with free
         variables ``x_i > 1e-9`` or ``x_i > 1e-6``, the better of the two); any
         ``multipliers`` given (e.g. a QP's equality duals) are tried as further candidates
-        only.  Primal feasibility residuals are included.  ``solve_lp=False`` skips the LP
+        only.  Primal feasibility residuals are included: at any point the residual is at
+        least each constraint's violation (row sums, stationarity of ``π_p``, signs).
+        ``solve_lp=False`` skips the LP
         and uses the given multipliers only, or the least-squares multipliers of the free
         set if none are given (a cheap upper bound, for inner loops); ``free_tols`` are the
         free-set thresholds tried (one LP each).  ``accept_below``
@@ -463,7 +465,11 @@ class PursuerProblem:
         """
         x = np.asarray(x, float)
         if g is None:
-            value, g = self.value_and_gradient(x)
+            # defined at any point: an infeasible one is evaluated as it is (rows need not
+            # sum to 1; negative entries clipped for the gradient, and counted by the
+            # natural residual, |min(x_i, r_i)| >= |x_i|), its violations added below
+            with self.allowing_infeasible():
+                value, g = self.value_and_gradient(np.maximum(x, 0.0))
             if not np.isfinite(value):
                 return np.inf
         At = self._constraint_matrices()[2]

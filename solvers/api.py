@@ -56,19 +56,11 @@ METHODS: dict[str, tuple[ModuleType, dict]] = {
 }
 
 
-def _knitro_available() -> bool:
-    try:
-        import knitro  # noqa: F401
-    except Exception:
-        return False
-    return True
-
-
 def available_methods() -> list[str]:
-    """Methods usable on this machine (IPOPT needs casadi; KNITRO a licensed ``knitro``)."""
-    out = [name for name, (mod, _) in METHODS.items()
-           if mod is not ipopt_casadi or ipopt_casadi.available()]
-    return out + (["knitro"] if _knitro_available() else [])
+    """Methods usable on this machine (the IPOPT ones need casadi): every name listed is
+    one :func:`design_pursuer` runs.  KNITRO is not a method: no licence to test it."""
+    return [name for name, (mod, _) in METHODS.items()
+            if mod is not ipopt_casadi or ipopt_casadi.available()]
 
 
 def starting_points(problem: PursuerProblem, starts: int, seed: int = 0):
@@ -308,7 +300,8 @@ def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str 
         independent feasibility check.
     """
     if method == "knitro":
-        raise UnknownMethodError("KNITRO is not wired in: no licensed `knitro` package here")
+        raise UnknownMethodError("KNITRO is not a method of meetingtime (no licence to test "
+                                 f"it); available: {available_methods()}")
     if method not in METHODS:
         raise UnknownMethodError(f"unknown method {method!r}; available: {available_methods()}")
     mod, fixed = METHODS[method]

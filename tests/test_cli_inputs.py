@@ -7,10 +7,10 @@ import json
 
 import numpy as np
 import pytest
+from meetingtime.solvers import build_problem, design_pursuer
 
 import meetingtime as mt
 from meetingtime.cli import main
-from meetingtime.solvers import build_problem, design_pursuer
 
 PI5 = np.array([0.1, 0.2, 0.3, 0.2, 0.2])
 
@@ -31,7 +31,7 @@ def test_build_problem_takes_the_pursuers_distribution_from_a_file(pi_file):
 
 @pytest.mark.parametrize("bad", ["foo", "0.5", "uniformly"])
 def test_build_problem_rejects_what_is_not_a_distribution(bad):
-    with pytest.raises(mt.InvalidOptionError, match="'uniform', 'evader' or a .npy/.csv"):
+    with pytest.raises(mt.InvalidOptionError, match=r"'uniform', 'evader' or a \.npy/\.csv"):
         build_problem("ring:5", "rw", bad)
 
 

@@ -227,6 +227,19 @@ def test_unknown_method_and_backend():
         design_pursuer(prob, method="knitro")
 
 
+def test_every_listed_method_is_one_design_pursuer_runs(monkeypatch):
+    """A method is listed only if it runs, even where a ``knitro`` module imports."""
+    import sys
+    import types
+
+    monkeypatch.setitem(sys.modules, "knitro", types.ModuleType("knitro"))
+    prob = problem("ring:5", "rw")
+    for method in available_methods():
+        qp = "piqp" if method == "sqp-lbfgs" else "daqp"  # its lifted QPs are sparse
+        res = design_pursuer(prob, method=method, qp_solver=qp, time_limit=60)
+        assert res.verification is not None, method
+
+
 def test_cli_design_json(capsys, tmp_path):
     out_file = tmp_path / "P.npy"
     assert main(["design", "--graph", "ring:5", "--evader", "rw", "--pi-p", "uniform",
