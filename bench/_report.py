@@ -10,6 +10,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+from meetingtime.cliargs import positive_int, positive_seconds
+
 __all__ = ["add_report_arguments", "best_known_values", "budgets_by_side", "commit",
            "invocation", "machine", "missing_csv", "positive_int", "positive_seconds",
            "read_start_rows", "run_sweep", "start_rows", "start_sweep_arguments", "write_csv"]
@@ -76,33 +78,6 @@ def add_report_arguments(p, name: str) -> None:
     p.add_argument("--from-csv", default=None,
                    help=f"write the report of a {name}.csv without running anything")
     p.add_argument("-q", "--quiet", action="store_true")
-
-
-def positive_int(text: str) -> int:
-    """An argparse ``type`` for counts (starts, repeats): an integer >= 1."""
-    import argparse
-
-    try:
-        value = int(text)
-    except ValueError:
-        value = 0
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, not {text!r}")
-    return value
-
-
-def positive_seconds(text: str) -> float:
-    """An argparse ``type`` for ``--time-limit``: a finite number of seconds > 0."""
-    import argparse
-    import math
-
-    try:
-        value = float(text)
-    except ValueError:
-        value = math.nan
-    if not (value > 0 and math.isfinite(value)):
-        raise argparse.ArgumentTypeError(f"expected seconds > 0, not {text!r}")
-    return value
 
 
 def grid_sides(text: str) -> tuple[int, ...]:

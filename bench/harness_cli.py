@@ -5,7 +5,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from ._report import positive_seconds
+from meetingtime.cliargs import int_list, positive_int, positive_seconds
+
 from .settings import PRESETS
 
 DEFAULT_RESULTS = Path("bench/results")
@@ -22,10 +23,12 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--instances", default=None, help="comma-separated subset of instances")
     p.add_argument("--settings", default="default",
                    help=f"comma-separated presets or 'all' ({', '.join(PRESETS)})")
-    p.add_argument("--seeds", default="0", help="comma-separated seeds of the common start")
+    p.add_argument("--seeds", type=int_list, default=(0,),
+                   help="comma-separated seeds of the common start (default 0)")
     p.add_argument("--time-limit", type=positive_seconds, default=60.0, help="seconds per run")
     p.add_argument("--executor", choices=("local", "dask"), default="local")
-    p.add_argument("--jobs", type=int, default=1, help="local executor: runs at a time")
+    p.add_argument("--jobs", type=positive_int, default=1,
+                   help="local executor: runs at a time (default 1)")
     p.add_argument("--scheduler", default=None, help="dask: scheduler address")
     p.add_argument("--dask-local", type=int, default=None, metavar="N",
                    help="dask: start a LocalCluster of N workers")
@@ -54,7 +57,7 @@ def _run(args) -> int:
     try:
         s = run_sweep(suite, args.results, methods=args.methods.split(",") if args.methods
                       else None, settings=settings,
-                      seeds=[int(x) for x in args.seeds.split(",")],
+                      seeds=list(args.seeds),
                       time_limit=args.time_limit, executor=ex, rerun=args.rerun,
                       rerun_failed=args.rerun_failed, progress=not args.quiet)
     finally:

@@ -20,9 +20,15 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["STORE_NAME", "ResultStore", "load_results"]
+from meetingtime import MeetingTimeError
+
+__all__ = ["STORE_NAME", "ResultStore", "StoreError", "load_results"]
 
 STORE_NAME = "results.sqlite"
+
+
+class StoreError(MeetingTimeError):
+    """A results store that cannot be created, opened or written (named in the message)."""
 
 SCALARS = {
     "suite": "TEXT", "kind": "TEXT", "instance": "TEXT", "method": "TEXT",
@@ -60,8 +66,20 @@ class ResultStore:
         path = Path(path)
         if path.is_dir() or not path.suffix:
             path = path / STORE_NAME
-        path.parent.mkdir(parents=True, exist_ok=True)
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise StoreError(f"cannot create the results folder {str(path.parent)!r}: "
+                             f"{exc.strerror}") from None
         self.path = path
+        try:
+            self._open(path)
+        except sqlite3.DatabaseError as exc:  # never overwritten: reported as it is
+            raise StoreError(f"results store {str(path)!r} cannot be used: {exc} (a corrupt "
+                             "file is left as it is; move it away or give another --results)"
+                             ) from None
+
+    def _open(self, path: Path) -> None:
         self._con = sqlite3.connect(path, timeout=60, isolation_level=None)
         self._con.execute("PRAGMA journal_mode=WAL")
         self._con.execute("PRAGMA synchronous=FULL")

@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 import time
 from importlib.metadata import entry_points
@@ -124,6 +125,12 @@ def main(argv: list[str] | None = None) -> int:
     except MeetingTimeError as exc:
         print(f"meetingtime: error: {exc}", file=sys.stderr)
         return 2
+    except BrokenPipeError:
+        # the reader went away (``meetingtime ... | head``): end quietly, as the Python
+        # docs advise, with stdout pointed at devnull so the interpreter's flush is silent
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 1
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -173,8 +173,13 @@ def parse_graph(spec: str) -> np.ndarray:
     """Build a graph from a short specification.
 
     ``ring:N``, ``complete:N``, ``grid:RxC``, ``rgg:N[:RADIUS[:SEED]]``,
-    ``er:N:P[:SEED]``, or a file: ``.npy`` (adjacency matrix) or a text edge list
-    (one ``i j`` pair per line, ``#`` comments; undirected).
+    ``er:N:P[:SEED]``, or a file: ``.npy`` or ``.csv`` (adjacency matrix) or a text edge
+    list (one ``i j`` pair of integer node labels per line, ``#`` comments; undirected).
+
+    Raises
+    ------
+    GraphError
+        Naming the spec, the file or the line that cannot be read, and what is expected.
     """
     spec = spec.strip()
     m = re.fullmatch(r"(ring|complete):(\d+)", spec)
@@ -190,15 +195,39 @@ def parse_graph(spec: str) -> np.ndarray:
     if m:
         return erdos_renyi(int(m[1]), float(m[2]), seed=int(m[3] or 0))
     path = Path(spec)
-    if path.suffix == ".npy" and path.exists():
-        return as_adjacency(np.load(path))
-    if path.exists():
-        G = nx.read_edgelist(path, nodetype=int)
-        return from_networkx(G, nodelist=sorted(G.nodes))
+    if path.is_file():
+        return _read_graph_file(path)
+    if path.suffix or "/" in spec:
+        raise GraphError(f"graph file {spec!r} does not exist")
     raise GraphError(
         f"cannot read graph {spec!r}: expected ring:N, complete:N, grid:RxC, rgg:N[:R[:SEED]], "
-        "er:N:P[:SEED], a .npy adjacency or an edge-list file"
+        "er:N:P[:SEED], a .npy/.csv adjacency matrix or an edge-list file"
     )
+
+
+def _read_graph_file(path: Path) -> np.ndarray:
+    """An adjacency matrix (``.npy``, ``.csv``) or an edge list (any other suffix)."""
+    if path.suffix in (".npy", ".csv"):
+        try:
+            A = np.load(path, allow_pickle=False) if path.suffix == ".npy" \
+                else np.loadtxt(path, delimiter=",", ndmin=2)
+        except (OSError, ValueError) as exc:
+            raise GraphError(f"graph file {str(path)!r} is not a numeric {path.suffix} "
+                             f"adjacency matrix: {exc}") from None
+        return as_adjacency(A)
+    edges = []
+    for k, line in enumerate(path.read_text().splitlines(), start=1):
+        fields = line.split("#", 1)[0].split()
+        if not fields:
+            continue
+        if len(fields) != 2 or not all(re.fullmatch(r"-?\d+", f) for f in fields):
+            raise GraphError(f"graph file {str(path)!r}, line {k}: expected two integer node "
+                             f"labels 'i j', got {line.strip()!r}")
+        edges.append((int(fields[0]), int(fields[1])))
+    if not edges:
+        raise GraphError(f"graph file {str(path)!r} has no edges")
+    G = nx.Graph(edges)
+    return from_networkx(G, nodelist=sorted(G.nodes))
 
 
 def _check_n(n: int, low: int) -> None:

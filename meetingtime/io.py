@@ -92,7 +92,9 @@ def read_array(spec: str | Path) -> np.ndarray:
 def load_model(spec: str, adjacency: np.ndarray) -> np.ndarray:
     """A chain on ``adjacency`` from a model name or a ``.npy``/``.csv`` matrix file."""
     path = Path(spec)
-    if path.suffix in CHAIN_SUFFIXES and path.exists():
+    if path.suffix in CHAIN_SUFFIXES:
+        if not path.is_file():
+            raise InvalidOptionError(f"chain file {spec!r} does not exist")
         return validate_chain(read_array(path), adjacency, name=spec)
     models = _registered_models()
     if spec not in models:

@@ -14,7 +14,12 @@ import numpy as np
 import scipy.sparse as sp
 
 from .chains import stationary_distribution, validate_chain
-from .errors import DimensionMismatchError, InvalidDistributionError, MeetingTimeError
+from .errors import (
+    DimensionMismatchError,
+    InvalidDistributionError,
+    InvalidOptionError,
+    MeetingTimeError,
+)
 from .linsolve.base import _sandwich_t
 
 __all__ = ["SimulationResult", "capture_probability", "simulate_meeting"]
@@ -63,8 +68,8 @@ def capture_probability(P_p, P_e, horizon: int, start=None) -> np.ndarray:
     P_e = validate_chain(P_e, name="P_e")
     if P_p.shape != P_e.shape:
         raise DimensionMismatchError("pursuer and evader have different node counts")
-    if int(horizon) < 1:
-        raise MeetingTimeError(f"horizon must be >= 1, got {horizon}")
+    if isinstance(horizon, bool) or not isinstance(horizon, int | np.integer) or horizon < 1:
+        raise InvalidOptionError(f"horizon must be an integer >= 1, not {horizon!r}")
     X = _start_matrix(P_p, P_e, start)
     out = np.empty(int(horizon))
     caught = 0.0

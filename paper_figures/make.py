@@ -4,8 +4,11 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import time
 from pathlib import Path
+
+from meetingtime import InvalidOptionError
 
 from .figures import capture_curves, fig1, grid_designs, grid_figures
 from .tables import write_tables
@@ -19,7 +22,14 @@ def make_all(out: str | Path = DEFAULT_OUT, *, large_side: int = 6, starts: int 
              progress: bool = True) -> dict:
     """Write every output into ``out``; returns ``{file: what it is}`` plus the checks."""
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InvalidOptionError(f"cannot write the figures into {str(out)!r}: "
+                                 f"{exc.strerror}") from None
+    if not os.access(out, os.W_OK):
+        raise InvalidOptionError(f"cannot write the figures into {str(out)!r}: "
+                                 "permission denied")
     t0 = time.perf_counter()
     index: dict[str, str] = {}
 

@@ -43,6 +43,7 @@ import scipy.sparse as sp
 
 from meetingtime import (
     MeetingTimeError,
+    MemoryBudgetError,
     PursuerProblem,
     UnknownMethodError,
     is_reversible,
@@ -50,6 +51,7 @@ from meetingtime import (
     validate_chain,
 )
 from meetingtime.graphs import as_adjacency
+from meetingtime.linsolve.base import default_memory_limit
 
 from ._common import ChainResult, check_pi, cleaned_chain
 from .kemeny import _reversible_variable, _solve
@@ -81,6 +83,11 @@ def _check_evader(P_e, A, pi_e):
     return P_e
 
 
+# cvxpy's form of the matrix-fractional SDP over the n^2 - n pairs: peak 180 MB at n = 9 and
+# 4.5 GB at n = 16 (the 3 x 3 and 4 x 4 grids vs the RW evader), past 16 GB at n = 20
+SDP_BYTES_PER_N6 = 270
+
+
 def best_reversible_pursuer(adjacency, P_e, pi_e, pi_p=None, *, method: str = "sdp",
                             solver: str = "CLARABEL", x0=None, tol: float = 1e-10,
                             max_iter: int = 5000, verbose: bool = False) -> ChainResult:
@@ -95,6 +102,10 @@ def best_reversible_pursuer(adjacency, P_e, pi_e, pi_p=None, *, method: str = "s
     pi_p : array_like, optional
         Pursuer's stationary distribution; default ``pi_e`` (as in the paper).
     method : {"sdp", "mirror"}
+        ``"sdp"``: the convex program (below) by cvxpy, exact; its memory grows like
+        ``n^6`` and it refuses (``MemoryBudgetError``) before allocating beyond half the
+        machine's memory.  ``"mirror"``: entropic mirror descent to the same optimum, for
+        larger graphs.
     solver : str
         cvxpy SDP solver for ``"sdp"``.
     x0 : array_like, optional
@@ -114,6 +125,13 @@ def best_reversible_pursuer(adjacency, P_e, pi_e, pi_p=None, *, method: str = "s
     P_e = _check_evader(P_e, A, pi_e)
     if method == "sdp":
         import cvxpy as cp
+
+        need = SDP_BYTES_PER_N6 * n**6
+        limit = default_memory_limit()
+        if need > limit:
+            raise MemoryBudgetError(
+                f"the SDP of the best reversible pursuer needs about {need / 2**30:.0f} GiB "
+                f"for n = {n} (limit {limit / 2**30:.1f} GiB); use method='mirror'")
 
         _, S_p, F, cons = _reversible_variable(A, pi_p)
         S_e = _symmetrised(P_e, pi_e)

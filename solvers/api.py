@@ -325,6 +325,11 @@ def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str 
                                  f"{time_limit!r}")
     if isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) or workers < 1:
         raise InvalidOptionError(f"workers must be an integer >= 1, not {workers!r}")
+    if isinstance(starts, bool) or not isinstance(starts, (int, np.integer)) or starts < 1:
+        raise InvalidOptionError(f"starts must be an integer >= 1, not {starts!r}")
+    if isinstance(tol, bool) or not isinstance(tol, int | float | np.integer | np.floating) \
+            or not (tol > 0 and np.isfinite(tol)):
+        raise InvalidOptionError(f"tol must be a finite number > 0, not {tol!r}")
     if not (isinstance(hop_share, bool | np.bool_) or hop_share == "merge"):
         raise InvalidOptionError(f"hop_share must be True, False or 'merge', not "
                                  f"{hop_share!r}")

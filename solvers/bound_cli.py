@@ -10,6 +10,8 @@ import json
 
 import numpy as np
 
+from meetingtime.cliargs import nonnegative_int, positive_seconds
+
 from .api import design_pursuer
 from .problems import build_problem
 
@@ -48,8 +50,9 @@ def register(subparsers) -> None:
                    help="the pursuer's stationary distribution: 'uniform', 'evader' or a "
                         ".npy/.csv vector (default: evader, the paper's convention)")
     p.add_argument("--method", default="hunter", choices=list(BOUND_METHODS))
-    p.add_argument("--time-limit", type=float, default=600.0)
-    p.add_argument("--starts", type=int, default=4,
+    p.add_argument("--time-limit", type=positive_seconds, default=600.0,
+                   help="seconds for the bound method (default 600)")
+    p.add_argument("--starts", type=nonnegative_int, default=4,
                    help="SQP starts for the incumbent (0: a cheap feasible pursuer)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--json", action="store_true")

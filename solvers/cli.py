@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from meetingtime import PursuerProblem
+from meetingtime.cliargs import positive_float, positive_int, positive_seconds
 from meetingtime.io import CHAIN_SUFFIXES, load_model, read_array, save_chain, writable_path
 
 from .api import available_methods, design_pursuer
@@ -117,13 +118,6 @@ def _rtol(text: str) -> float:
     if 0.0 < value < 1.0:
         return value
     raise argparse.ArgumentTypeError(f"expected a number in (0, 1), not {text!r}")
-
-
-def _workers(text: str) -> int:
-    """``--workers``: a positive integer."""
-    if text.isdigit() and int(text) > 0:
-        return int(text)
-    raise argparse.ArgumentTypeError(f"expected a positive integer, not {text!r}")
 
 
 def _portfolio(text: str) -> list[dict]:
@@ -297,10 +291,13 @@ def register(subparsers) -> None:
                         ".npy/.csv vector (default: evader, the paper's convention)")
     p.add_argument("--method", default="sqp", help=f"one of {available_methods()}")
     p.add_argument("--qp-solver", default="osqp")
-    p.add_argument("--starts", type=int, default=1)
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--tol", type=float, default=1e-8)
-    p.add_argument("--time-limit", type=float, default=None)
+    p.add_argument("--starts", type=positive_int, default=1,
+                   help="starting points; the best verified result is returned (default 1)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the starts and hops (default 0)")
+    p.add_argument("--tol", type=positive_float, default=1e-8,
+                   help="KKT tolerance of the local solves (default 1e-8)")
+    p.add_argument("--time-limit", type=positive_seconds, default=None,
+                   help="wall-clock seconds for the whole call (default: none)")
     p.add_argument("--x0", default=None,
                    help="first start: a chain from a .npy/.csv file (e.g. one --save wrote, "
                         "to continue a search), a chain model's name (rw, ...) or one "
@@ -349,7 +346,7 @@ def register(subparsers) -> None:
                         "0,inf,10: cut once the objective less C x its largest decrease of "
                         "the last 3 iterations is above (1 + DELTA) x the best so far "
                         "(floor walks at 20x20: bench/results/floor_20x20/walk/)")
-    p.add_argument("--workers", type=_workers, default=1,
+    p.add_argument("--workers", type=positive_int, default=1,
                    help="run the starts (each with its own hopping) in this many processes "
                         "at once, e.g. --starts 2 --workers 2 --hops 1000000 --time-limit "
                         "240: two independent hopping runs on two cores")

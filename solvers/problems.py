@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from meetingtime import PursuerProblem
+from meetingtime import InvalidOptionError, PursuerProblem
 from meetingtime.graphs import parse_graph
 from meetingtime.io import CHAIN_SUFFIXES, load_distribution, read_array
 
@@ -28,7 +28,9 @@ def build_problem(graph: str, evader: str, pi: str | None = None) -> PursuerProb
 
     A = parse_graph(graph)
     path = Path(evader)
-    if path.suffix in CHAIN_SUFFIXES and path.exists():
+    if path.suffix in CHAIN_SUFFIXES and not path.is_file():
+        raise InvalidOptionError(f"evader chain file {evader!r} does not exist")
+    if path.suffix in CHAIN_SUFFIXES:
         from meetingtime import stationary_distribution
 
         P_e = read_array(path)

@@ -88,3 +88,111 @@ def test_design_save_into_a_missing_directory_fails_before_the_solve(tmp_path, c
     target = tmp_path / "missing" / "P.npy"
     assert main(["design", "--graph", "grid:3x3", "--evader", "rw", "--save", str(target)]) == 2
     assert "does not exist" in capsys.readouterr().err
+
+
+# --- the doors of issue 54: each bad input is one line, exit 2, and nothing lost --------
+
+def _one_line_error(capsys, argv, *expected):
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "Traceback" not in err, err
+    for text in expected:
+        assert text in err, err
+
+
+def test_graph_files_that_cannot_be_read(tmp_path, capsys):
+    bad = tmp_path / "bad.txt"
+    bad.write_text("0 1\n1 x\n")
+    three = tmp_path / "three.txt"
+    three.write_text("0 1 2\n")
+    _one_line_error(capsys, ["evaluate", "--graph", str(bad)], "line 2", "'1 x'")
+    _one_line_error(capsys, ["evaluate", "--graph", str(three)], "line 1", "two integer")
+    _one_line_error(capsys, ["evaluate", "--graph", str(tmp_path / "none.txt")],
+                    "does not exist")
+    _one_line_error(capsys, ["evaluate", "--graph", "ring:5", "--pursuer",
+                             str(tmp_path / "none.npy")], "chain file", "does not exist")
+
+
+def test_an_edge_list_and_a_csv_adjacency_give_the_same_graph(tmp_path):
+    edges = tmp_path / "tri.txt"
+    edges.write_text("0 1  # a comment\n1 2\n\n2 0\n")
+    adj = tmp_path / "tri.csv"
+    np.savetxt(adj, np.ones((3, 3)) - np.eye(3), delimiter=",")
+    A = mt.graphs.parse_graph(str(edges))
+    np.testing.assert_array_equal(A, mt.graphs.parse_graph(str(adj)))
+    np.testing.assert_array_equal(A, mt.graphs.complete(3))
+
+
+def test_a_malformed_suite_file_and_a_corrupt_store(tmp_path, capsys):
+    suite = tmp_path / "s.json"
+    suite.write_text('{"name": "x", "instances": [')
+    _one_line_error(capsys, ["bench", "run", "--suite", str(suite), "--results",
+                             str(tmp_path / "r")], "not valid json")
+    store = tmp_path / "c" / "results.sqlite"
+    store.parent.mkdir()
+    store.write_bytes(b"not a database at all")
+    _one_line_error(capsys, ["bench", "run", "--suite", "paper", "--instances", "ring5-rw",
+                             "--methods", "sqp/daqp", "--results", str(store.parent)],
+                    "cannot be used")
+    assert store.read_bytes() == b"not a database at all"  # reported, never overwritten
+
+
+def test_figures_into_an_unwritable_place(tmp_path, capsys):
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    _one_line_error(capsys, ["figures", "--out", str(blocker / "sub")], "cannot write")
+
+
+@pytest.mark.parametrize("argv, option", [
+    (["design", "--starts", "0"], "--starts"), (["design", "--tol", "-1"], "--tol"),
+    (["design", "--tol", "nan"], "--tol"), (["bound", "--time-limit", "-1"], "--time-limit"),
+    (["bench", "run", "--jobs", "0"], "--jobs"), (["bench", "run", "--seeds", "abc"], "--seeds"),
+])
+def test_bad_values_are_refused_before_any_work(argv, option, capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(argv)
+    assert exc.value.code == 2
+    assert f"argument {option}" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("kw", [{"starts": 0}, {"starts": 1.5}, {"tol": -1.0},
+                                {"tol": float("nan")}])
+def test_design_pursuer_refuses_bad_counts_and_tolerances(kw):
+    with pytest.raises(mt.InvalidOptionError):
+        design_pursuer(build_problem("ring:5", "rw"), **kw)
+
+
+def test_a_broken_pipe_ends_quietly(tmp_path):
+    import subprocess
+    import sys
+
+    out = subprocess.run(
+        f"{sys.executable} -m meetingtime.cli evaluate --graph grid:12x12 --full | head -1",
+        shell=True, capture_output=True, text=True, timeout=300, cwd=tmp_path)
+    assert out.stdout.startswith("graph grid:12x12")
+    assert "Traceback" not in out.stderr and "BrokenPipe" not in out.stderr, out.stderr
+
+
+@pytest.mark.parametrize("method", ["auto", "dense", "sparse", "krylov"])
+def test_no_method_silently_ignores_a_misspelt_option(method):
+    P = mt.random_walk(mt.graphs.ring(5))
+    with pytest.raises(mt.InvalidOptionError, match="rtoll"):
+        mt.meeting_times(P, P, method=method, rtoll=1e-3)
+    np.testing.assert_allclose(mt.meeting_times(P, P, method=method, rtol=1e-12),
+                               mt.meeting_times(P, P, method="dense"), rtol=1e-9)
+
+
+def test_a_horizon_must_be_an_integer():
+    P = mt.random_walk(mt.graphs.ring(5))
+    with pytest.raises(mt.InvalidOptionError, match="horizon"):
+        mt.capture_probability(P, P, horizon=2.5)
+
+
+def test_the_reversible_sdp_refuses_what_would_not_fit_before_allocating():
+    from meetingtime import relaxations as rx
+
+    A = mt.graphs.grid(6, 6)
+    P = mt.random_walk(A)
+    pi = mt.stationary_distribution(P)
+    with pytest.raises(mt.MemoryBudgetError, match="method='mirror'"):
+        rx.best_reversible_pursuer(A, P, pi, pi)

@@ -113,12 +113,21 @@ def load_suite(spec: str) -> Suite:
         if not path.exists():
             raise SuiteError(f"suite file {spec} not found")
         text = path.read_text()
-        if path.suffix == ".json":
-            data = json.loads(text)
-        else:
-            import yaml
+        try:
+            if path.suffix == ".json":
+                data = json.loads(text)
+            else:
+                import yaml
 
-            data = yaml.safe_load(text)
+                data = yaml.safe_load(text)
+        except ValueError as exc:  # json.JSONDecodeError and yaml.YAMLError's parse errors
+            raise SuiteError(f"suite file {spec} is not valid {path.suffix[1:]}: {exc}") \
+                from None
+        except Exception as exc:  # yaml.YAMLError does not subclass ValueError
+            raise SuiteError(f"suite file {spec} is not valid YAML: {exc}") from None
+        if not isinstance(data, dict):
+            raise SuiteError(f"suite file {spec} must hold a mapping with 'instances', not "
+                             f"{type(data).__name__}")
         return _from_mapping(data, spec)
     module = f"meetingtime.bench.suites.{spec.replace('-', '_')}" if spec in SUITES else spec
     try:

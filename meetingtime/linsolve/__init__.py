@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
-from ..errors import MemoryBudgetError, UnknownMethodError
+from ..errors import InvalidOptionError, MemoryBudgetError, UnknownMethodError
 from . import dense, krylov, sparse
 from .base import MeetingSystem, MethodSpec, SolveStats, default_memory_limit
 
@@ -70,10 +70,15 @@ def factorize(
 ) -> MeetingSystem:
     """Build the meeting-time system of ``(P_p, P_e)`` with ``method``.
 
+    Options a method does not take are dropped (the iterative method's ``rtol`` passed to
+    ``"auto"`` that picks a direct one); an option no method takes is an error.
+
     Raises
     ------
     UnknownMethodError
         For an unregistered name.
+    InvalidOptionError
+        For an option no registered method takes.
     MemoryBudgetError
         Before allocating anything, if the method's memory estimate exceeds
         ``memory_limit`` (default half the physical memory); names a method that fits.
@@ -83,6 +88,13 @@ def factorize(
         rows = max(float(np.abs(np.asarray(P.sum(axis=1)).ravel() - 1).max()) for P in (P_p, P_e))
         method = choose_method(n, bool(np.all(finite)), rows <= 1e-8)
     spec = get_method(method)
+    known = set().union(*(m.options for m in _REGISTRY.values()))
+    unknown = sorted(set(options) - known)
+    if unknown:  # a misspelt option is an error, never silently ignored
+        raise InvalidOptionError(f"unknown meeting-time option(s) {', '.join(unknown)}; the "
+                                 f"methods take {', '.join(sorted(known))}")
+    # the options of one method (the iterative one's rtol, ...) are not another's business
+    options = {k: v for k, v in options.items() if k in spec.options}
     limit = default_memory_limit() if memory_limit is None else memory_limit
     nnz_p, nnz_e = _nnz(P_p), _nnz(P_e)
     need = spec.memory_bytes(n, nnz_p, nnz_e)

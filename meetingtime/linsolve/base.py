@@ -61,12 +61,15 @@ class MethodSpec:
     memory_bytes : callable
         ``memory_bytes(n, nnz_p, nnz_e) -> int``: an upper estimate of the peak memory.
     summary : str
+    options : frozenset of str
+        The keyword options ``factorize`` takes.
     """
 
     name: str
     factorize: object
     memory_bytes: object
     summary: str
+    options: frozenset = frozenset()
 
 
 class MeetingSystem(ABC):

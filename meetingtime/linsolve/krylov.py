@@ -30,6 +30,7 @@ system ``L_U G~^{-1} y = c``, ``x = G~^{-1} y``, whose residual is the true resi
 
 from __future__ import annotations
 
+import inspect
 import time
 
 import numpy as np
@@ -585,5 +586,7 @@ def factorize(P_p, P_e, finite, **options) -> KrylovSystem:
 
 
 SPEC = MethodSpec(
-    NAME, factorize, memory_bytes, "matrix-free GMRES with a deflated Stein preconditioner"
+    NAME, factorize, memory_bytes, "matrix-free GMRES with a deflated Stein preconditioner",
+    frozenset(k for k, v in inspect.signature(KrylovSystem.__init__).parameters.items()
+              if v.kind is v.KEYWORD_ONLY),
 )
