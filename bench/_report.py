@@ -107,11 +107,17 @@ def machine() -> str:
 
 
 def commit() -> str:
+    """The git commit of the code that runs: asked of the package's own folder, not of the
+    working directory (a run from elsewhere names this code, not another repository);
+    ``meetingtime X.Y.Z`` where the package is not a git checkout (an installed wheel)."""
+    import meetingtime
+
+    here = Path(meetingtime.__file__).resolve().parent
     try:
         return subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
-                              text=True, check=True).stdout.strip()
+                              text=True, check=True, cwd=here).stdout.strip()
     except (OSError, subprocess.CalledProcessError):
-        return "unknown"
+        return f"meetingtime {meetingtime.__version__}"
 
 
 def write_csv(rows: list[dict], path: Path, keys: list[str] | None = None) -> None:

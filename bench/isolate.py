@@ -1,6 +1,7 @@
 """Run a function in a fresh process with a hard wall-clock limit.
 
-A hang is killed and reported as ``timeout``; a crash (segfault, ``MemoryError``, an
+A hang is killed, with every process it started (the run leads its own process group),
+and reported as ``timeout``; a crash (segfault, ``MemoryError``, an
 exception) as ``crash`` with the reason; otherwise ``ok`` with the function's result (a
 picklable dict) and the process's peak resident memory growth during the call.
 """
@@ -10,6 +11,7 @@ from __future__ import annotations
 import multiprocessing as mp
 import os
 import resource
+import signal
 import time
 import traceback
 
@@ -19,6 +21,7 @@ __all__ = ["forkserver_context", "run_isolated"]
 
 
 def _child(fn, args, kwargs, queue, parent) -> None:
+    os.setpgid(0, 0)  # its own process group: a timeout kills the run and all it started
     watch_parent(parent)  # end if the sweep that started it is gone (killed, even -9)
     base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     try:
@@ -29,6 +32,19 @@ def _child(fn, args, kwargs, queue, parent) -> None:
         return
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     queue.put({"status": "ok", "peak_mib": (peak - base) / 1024, **out})
+
+
+def _kill_group(p) -> None:
+    """SIGKILL the run's process group (the run and every process it started, e.g.
+    design_pursuer's workers or a solver's helper); the run alone if it has not yet made
+    its group."""
+    try:
+        if os.getpgid(p.pid) == p.pid:
+            os.killpg(p.pid, signal.SIGKILL)
+            return
+    except (ProcessLookupError, PermissionError):
+        pass
+    p.kill()
 
 
 def run_isolated(fn, *args, time_limit: float, context: str = "spawn", **kwargs) -> dict:
@@ -54,7 +70,7 @@ def run_isolated(fn, *args, time_limit: float, context: str = "spawn", **kwargs)
             if not p.is_alive():
                 break
             if time.perf_counter() >= deadline:
-                p.kill()
+                _kill_group(p)
                 p.join()
                 return {"status": "timeout", "wall_seconds": time.perf_counter() - t,
                         "error": f"killed after {time_limit:g} s"}

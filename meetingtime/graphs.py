@@ -42,8 +42,10 @@ def as_adjacency(A, *, self_loops: bool = True) -> np.ndarray:
 
     Parameters
     ----------
-    A : array_like or scipy.sparse matrix
-        Square matrix; nonzero entries are edges.
+    A : array_like, scipy.sparse matrix or networkx graph
+        Square matrix (nonzero entries are edges), or a networkx ``Graph``/``DiGraph``
+        (nodes in their insertion order, :func:`from_networkx`; an undirected edge is
+        both directions).
     self_loops : bool
         Add the self-loops the paper assumes (default).
 
@@ -52,6 +54,8 @@ def as_adjacency(A, *, self_loops: bool = True) -> np.ndarray:
     GraphError
         If ``A`` is not a square 2-D matrix of finite numbers, or is empty.
     """
+    if isinstance(A, nx.Graph):
+        return from_networkx(A, self_loops=self_loops)
     if sp.issparse(A):
         A = A.toarray()
     try:
@@ -173,8 +177,9 @@ def parse_graph(spec: str) -> np.ndarray:
     """Build a graph from a short specification.
 
     ``ring:N``, ``complete:N``, ``grid:RxC``, ``rgg:N[:RADIUS[:SEED]]``,
-    ``er:N:P[:SEED]``, or a file: ``.npy`` or ``.csv`` (adjacency matrix) or a text edge
-    list (one ``i j`` pair of integer node labels per line, ``#`` comments; undirected).
+    ``er:N:P[:SEED]``, or a file: ``.npy`` or ``.csv`` (adjacency matrix), ``.graphml`` or
+    ``.gml`` (networkx; nodes in file order), or a text edge list (one ``i j`` pair of
+    integer node labels per line, ``#`` comments; undirected).
 
     Raises
     ------
@@ -201,12 +206,20 @@ def parse_graph(spec: str) -> np.ndarray:
         raise GraphError(f"graph file {spec!r} does not exist")
     raise GraphError(
         f"cannot read graph {spec!r}: expected ring:N, complete:N, grid:RxC, rgg:N[:R[:SEED]], "
-        "er:N:P[:SEED], a .npy/.csv adjacency matrix or an edge-list file"
+        "er:N:P[:SEED], a .npy/.csv adjacency matrix, a .graphml/.gml file or an edge list"
     )
 
 
 def _read_graph_file(path: Path) -> np.ndarray:
     """An adjacency matrix (``.npy``, ``.csv``) or an edge list (any other suffix)."""
+    if path.suffix in (".graphml", ".gml"):
+        read = nx.read_graphml if path.suffix == ".graphml" else nx.read_gml
+        try:
+            G = read(path)
+        except Exception as exc:  # networkx raises many types for a malformed file
+            raise GraphError(f"graph file {str(path)!r} is not valid {path.suffix[1:]}: "
+                             f"{exc}") from None
+        return from_networkx(G)
     if path.suffix in (".npy", ".csv"):
         try:
             A = np.load(path, allow_pickle=False) if path.suffix == ".npy" \

@@ -60,3 +60,14 @@ def drop_column(src, dst, column: str) -> None:
         w = csv.DictWriter(fh, fieldnames=list(rows[0]))
         w.writeheader()
         w.writerows(rows)
+
+
+def hang_with_a_helper(pid_file: str):
+    """Start a helper process (as a solver or a worker pool would), then hang."""
+    import subprocess
+    import time
+
+    helper = subprocess.Popen(["sleep", "300"])
+    with open(pid_file, "w") as f:
+        f.write(str(helper.pid))
+    time.sleep(300)

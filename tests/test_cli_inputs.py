@@ -196,3 +196,39 @@ def test_the_reversible_sdp_refuses_what_would_not_fit_before_allocating():
     pi = mt.stationary_distribution(P)
     with pytest.raises(mt.MemoryBudgetError, match="method='mirror'"):
         rx.best_reversible_pursuer(A, P, pi, pi)
+
+
+# --- the inputs users have: networkx graphs, scipy.sparse, GraphML/GML --------------------
+
+def test_a_networkx_graph_is_an_adjacency_everywhere():
+    import networkx as nx
+
+    from meetingtime import relaxations as rx
+
+    G = nx.grid_2d_graph(3, 3)
+    A = mt.graphs.from_networkx(G)
+    np.testing.assert_array_equal(mt.random_walk(G), mt.random_walk(A))
+    D = nx.DiGraph([(0, 1), (1, 2), (2, 0)])  # directed: one way round, self-loops added
+    np.testing.assert_allclose(mt.random_walk(D), 0.5 * (np.eye(3) + np.roll(np.eye(3), 1, 1)))
+    ev = rx.make_evader("entropy", G)
+    np.testing.assert_allclose(ev.P, rx.make_evader("entropy", A).P)
+    prob = mt.PursuerProblem(G, ev.P, ev.pi, ev.pi)
+    assert prob.m == mt.PursuerProblem(A, ev.P, ev.pi, ev.pi).m
+
+
+def test_scipy_sparse_adjacency_and_graphml_gml_files(tmp_path):
+    import networkx as nx
+    import scipy.sparse as sp
+
+    A = mt.graphs.grid(3, 4)
+    np.testing.assert_array_equal(mt.random_walk(sp.csr_array(A.astype(float))),
+                                  mt.random_walk(A))
+    G = nx.petersen_graph()
+    nx.write_graphml(G, tmp_path / "p.graphml")
+    nx.write_gml(G, tmp_path / "p.gml")
+    for name in ("p.graphml", "p.gml"):
+        np.testing.assert_array_equal(mt.graphs.parse_graph(str(tmp_path / name)),
+                                      mt.graphs.from_networkx(G))
+    (tmp_path / "bad.graphml").write_text("<graphml><oops")
+    with pytest.raises(mt.GraphError, match="not valid graphml"):
+        mt.graphs.parse_graph(str(tmp_path / "bad.graphml"))
