@@ -48,8 +48,9 @@ def test_a_timed_out_run_takes_the_processes_it_started_with_it(tmp_path):
 def test_provenance_names_this_code_wherever_it_runs(tmp_path, monkeypatch):
     import subprocess
 
-    import meetingtime
     from meetingtime.bench._report import commit
+
+    import meetingtime
 
     here = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
                           text=True, cwd=h.__file__.rsplit("/", 2)[0])
