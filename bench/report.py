@@ -15,7 +15,7 @@ from .metrics import (
     solve_time_from_trace,
     summarize,
 )
-from .store import load_results
+from .store import STORE_NAME, StoreError, export_suite, load_results
 
 __all__ = ["write_report"]
 
@@ -155,17 +155,24 @@ def write_report(results: str | Path, suite: str, out: str | Path | None = None,
     """Write ``<out>/report.md`` (default ``<results>/<suite>/``), ``runs.csv``
     (``runs.parquet`` if pyarrow is installed) and the profile plots; returns the path."""
     results = Path(results)
+    out = Path(out) if out else (results if results.is_dir() else results.parent) / suite
+    folder = results if results.is_dir() else results.parent
+    if not (folder / STORE_NAME).exists() and (folder / suite / "runs.csv").exists() \
+            and not (folder / suite / "bounds.csv").exists() and out == folder / suite:
+        raise StoreError(f"the exports of suite {suite!r} in {str(folder)!r} predate the full "
+                         "export (no bounds.csv, no traces): a report from them would lose "
+                         "its bounds and profiles and overwrite the committed one; give --out "
+                         "DIR, or rerun the suite")
     df = load_results(results, suite=suite)
     known = load_results(results, suite=suite, known=True)
     bounds = load_results(results, suite=suite, bounds=True)
-    out = Path(out) if out else (results if results.is_dir() else results.parent) / suite
     out.mkdir(parents=True, exist_ok=True)
     df = score(df, known)
-    export = df.drop(columns=["trace", "versions", "machine"])
-    export.to_csv(out / "runs.csv", index=False)
+    export_suite(df, known, bounds, out)
     try:
-        export.astype({c: str for c in ("instance_spec", "settings_spec", "native",
-                                        "residuals", "extra")}).to_parquet(out / "runs.parquet")
+        df.drop(columns=["trace", "versions", "machine"]).astype(
+            {c: str for c in ("instance_spec", "settings_spec", "native", "residuals",
+                              "extra")}).to_parquet(out / "runs.parquet")
     except ImportError:
         pass
     L = [f"# Benchmark report: suite `{suite}`", ""]
@@ -281,7 +288,8 @@ def write_report(results: str | Path, suite: str, out: str | Path | None = None,
         L += ["", "SVG versions: " + ", ".join(f"`{f}`" for f in files if f.endswith(".svg")),
               ""]
     L += ["## Known limitations", "", *(f"- {x}" for x in LIMITATIONS), "",
-          f"Raw table: `runs.csv` ({len(export)} rows; every column of the store except the "
-          "chains, the objective traces and the version/machine JSON, which are in the store)."]
+          f"Raw tables: `runs.csv` ({len(df)} rows; every column of the store but the chains, "
+          "JSON cells as JSON), `known.csv`, `bounds.csv`: `bench report` and "
+          "`bench.load_results` read them back where there is no store."]
     (out / "report.md").write_text("\n".join(L) + "\n")
     return out / "report.md"

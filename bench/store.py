@@ -22,7 +22,7 @@ import numpy as np
 
 from meetingtime import MeetingTimeError
 
-__all__ = ["STORE_NAME", "ResultStore", "StoreError", "load_results"]
+__all__ = ["STORE_NAME", "ResultStore", "StoreError", "export_suite", "load_results"]
 
 STORE_NAME = "results.sqlite"
 
@@ -192,11 +192,14 @@ def load_results(path: str | Path, *, suite: str | None = None, known: bool = Fa
 
     path = Path(path)
     if path.is_dir():
+        if not (path / STORE_NAME).exists() and _exports(path):
+            return _load_exports(path, suite=suite, known=known, bounds=bounds)
         path = path / STORE_NAME
     if not path.exists():
         from .suites import SuiteError
 
-        raise SuiteError(f"no results store at {path}")
+        raise SuiteError(f"no results store at {path}, and no exported runs.csv below "
+                         f"{path.parent}")
     con = sqlite3.connect(path)
     try:
         if known or bounds:
@@ -216,3 +219,73 @@ def load_results(path: str | Path, *, suite: str | None = None, known: bool = Fa
     for k in ("found", "feasible"):
         df[k] = df[k].fillna(0).astype(bool)
     return df
+
+
+# --- the exports: what a report commits, read back where there is no store ------------
+DECODED = ("instance_spec", "settings_spec", "native", "residuals", "trace", "versions",
+           "machine", "extra")
+SCORES = ("best_known", "gap", "success", "correct", "charged_seconds", "certified")
+
+
+def _encode(v) -> str:
+    return json.dumps(_jsonable(v))
+
+
+def _decode(v):
+    """A JSON cell, or the Python ``repr`` of a dict that older exports wrote."""
+    import ast
+    import re
+
+    if not isinstance(v, str) or not v:
+        return None
+    try:
+        return json.loads(v)
+    except ValueError:
+        pass
+    try:  # older exports: str(dict), with bare inf/nan
+        return ast.literal_eval(re.sub(r"\bnan\b", "None", re.sub(r"\binf\b", "1e999", v)))
+    except (ValueError, SyntaxError):
+        return None
+
+
+def export_suite(df, known, bounds, out: Path) -> None:
+    """Write a suite's runs (every column but the chain, the scores included for readers),
+    its known optima and its bounds as ``runs.csv``, ``known.csv``, ``bounds.csv`` in
+    ``out``: what :func:`load_results` reads back (scores dropped, to be recomputed) where
+    there is no store."""
+    runs = df.assign(**{c: df[c].map(_encode) for c in DECODED if c in df.columns})
+    runs.to_csv(out / "runs.csv", index=False)
+    known.to_csv(out / "known.csv", index=False)
+    bounds.to_csv(out / "bounds.csv", index=False)
+
+
+def _exports(folder: Path) -> list[Path]:
+    return sorted(folder.glob("*/runs.csv"))
+
+
+def _load_exports(folder: Path, *, suite, known: bool, bounds: bool):
+    import pandas as pd
+
+    name = "known.csv" if known else "bounds.csv" if bounds else "runs.csv"
+    frames = [pd.read_csv(p.parent / name) for p in _exports(folder)
+              if (p.parent / name).exists()]
+    frames = [f for f in frames if len(f)]
+    if not frames:
+        return pd.DataFrame(columns=_KNOWN_COLUMNS if known else _BOUND_COLUMNS if bounds
+                            else ["suite"])
+    df = pd.concat(frames, ignore_index=True)
+    if suite:
+        df = df[df["suite"] == suite].reset_index(drop=True)
+    if known or bounds:
+        return df
+    df = df.drop(columns=[c for c in SCORES if c in df.columns])
+    for c in DECODED:
+        df[c] = [_decode(v) for v in df[c]] if c in df.columns else [None] * len(df)
+    for k in ("found", "feasible"):
+        df[k] = df[k].fillna(False).astype(bool)
+    return df
+
+
+_KNOWN_COLUMNS = ["suite", "instance", "lower_bound", "upper_bound", "certified", "source"]
+_BOUND_COLUMNS = ["suite", "instance", "method", "status", "lower_bound", "upper_bound", "gap",
+                  "certified", "seconds", "details_json", "commit_id", "finished"]

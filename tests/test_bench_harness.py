@@ -471,3 +471,30 @@ def test_report_header_command_pastes_back(monkeypatch):
     assert "'a*2:0.02!1e-4/1e-3;0/inf/5:4|2'" in line
     monkeypatch.setattr(sys, "argv", ["pytest"])
     assert invocation("hopping") is None
+
+
+def test_a_report_rebuilt_from_the_exports_of_a_fresh_clone_is_the_same(tmp_path):
+    """The store is not committed; ``runs.csv``, ``known.csv`` and ``bounds.csv`` are, and
+    ``bench report`` / ``load_results`` read them back where there is no store."""
+    from meetingtime.bench import load_results, load_suite
+    from meetingtime.bench.report import write_report
+    from meetingtime.bench.store import STORE_NAME, StoreError
+    from meetingtime.bench.sweep import run_sweep
+
+    suite = load_suite("paper").select(["ring5-rw", "grid3x3-rw"])
+    run_sweep(suite, tmp_path, methods=["sqp/daqp", "slsqp"], time_limit=60, progress=False)
+    first = write_report(tmp_path, "paper").read_text()
+    stored = load_results(tmp_path, suite="paper")
+    (tmp_path / STORE_NAME).rename(tmp_path / "elsewhere.sqlite")
+    for f in tmp_path.glob(STORE_NAME + "-*"):
+        f.unlink()
+    again = load_results(tmp_path, suite="paper")
+    assert len(again) == len(stored) == 4
+    for column in ("objective", "solve_seconds", "trace", "settings_spec", "residuals"):
+        assert list(again[column]) == list(stored[column]), column
+    second = write_report(tmp_path, "paper").read_text()
+    strip = [line for line in first.splitlines() if not line.startswith("Generated")]
+    assert strip == [line for line in second.splitlines() if not line.startswith("Generated")]
+    (tmp_path / "paper" / "bounds.csv").unlink()  # an export of the older kind
+    with pytest.raises(StoreError, match="predate"):
+        write_report(tmp_path, "paper")
