@@ -3,7 +3,8 @@ sweep, which writes them to the one store; neither ever writes results itself.
 
 - :class:`LocalExecutor`: ``jobs`` runs at a time on this machine, each in its own process
   (forked from a preloaded forkserver) with a hard wall-clock limit.
-- :class:`DaskExecutor`: the same isolated run submitted as a task to a
+- :class:`DaskExecutor`: the same isolated run submitted as a task (all at once, so a
+  sweep claims its runs as it submits them) to a
   ``distributed`` cluster (an existing scheduler address, or a ``LocalCluster`` of ``n``
   worker processes). Workers are started non-daemonic so that each task can start its own
   child process (``distributed.worker.daemon = False``; remote workers need the same
@@ -13,7 +14,7 @@ sweep, which writes them to the one store; neither ever writes results itself.
 from __future__ import annotations
 
 from collections.abc import Iterable, Iterator
-from concurrent.futures import ThreadPoolExecutor, as_completed
+from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
 
 from .isolate import forkserver_context, run_isolated
 
@@ -77,13 +78,25 @@ class LocalExecutor:
         self.context = context or forkserver_context()
 
     def map(self, tasks: Iterable[dict]) -> Iterator[dict]:
+        """Run the tasks, ``jobs`` at a time; a task is taken from ``tasks`` only when a
+        slot is free (the sweep claims it then, just before it starts)."""
         pool = ThreadPoolExecutor(self.jobs)
-        futs = [pool.submit(execute_task, t, self.context) for t in tasks]
+        it = iter(tasks)
+        running = set()
         try:
-            for f in as_completed(futs):
-                yield f.result()
+            while True:
+                while len(running) < self.jobs:
+                    task = next(it, None)
+                    if task is None:
+                        break
+                    running.add(pool.submit(execute_task, task, self.context))
+                if not running:
+                    return
+                done, running = wait(running, return_when=FIRST_COMPLETED)
+                for f in done:
+                    yield f.result()
         finally:
-            for f in futs:
+            for f in running:
                 f.cancel()
             pool.shutdown(wait=True, cancel_futures=True)
 

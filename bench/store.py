@@ -3,7 +3,9 @@
 Every finished run is committed in its own transaction as soon as it arrives, with
 ``synchronous=FULL``: a sweep killed at any point (even ``kill -9``) loses only the runs
 that had not finished, and ``bench run`` again skips what is stored. A run is keyed by
-``(suite, instance, method, settings, seed)``; rerunning a key replaces its row.
+``(suite, instance, method, settings, seed)``; rerunning a key replaces its row.  A sweep
+claims each run before it starts (the ``claims`` table), so two sweeps on one store share
+the work instead of both doing all of it.
 
 Rows are plain data: scalar columns for what the report aggregates, JSON columns for the
 rest (instance, settings and each solver's native options, residuals, the objective trace,
@@ -14,6 +16,8 @@ report can re-verify it later.
 from __future__ import annotations
 
 import json
+import os
+import socket
 import sqlite3
 from datetime import UTC, datetime
 from pathlib import Path
@@ -45,6 +49,20 @@ SCALARS = {
 JSONS = ("instance_json", "settings_json", "native_json", "residuals_json", "trace_json",
          "versions_json", "machine_json", "extra_json")
 KEY = ("suite", "instance", "method", "settings", "seed")
+
+
+def _alive(pid: int, host: str) -> bool:
+    """Whether the process that holds a claim is running (a claim from another host is
+    taken to be live: its process cannot be checked from here)."""
+    if host != socket.gethostname():
+        return True
+    try:
+        os.kill(int(pid), 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
 
 
 def _jsonable(v):
@@ -91,6 +109,10 @@ class ResultStore:
                           "method TEXT, status TEXT, lower_bound REAL, upper_bound REAL, "
                           "gap REAL, certified INTEGER, seconds REAL, details_json TEXT, "
                           "commit_id TEXT, finished TEXT, PRIMARY KEY (suite, instance, method))")
+        self._con.execute("CREATE TABLE IF NOT EXISTS claims (suite TEXT, instance TEXT, "
+                          "method TEXT, settings TEXT, seed INTEGER, owner TEXT, pid INTEGER, "
+                          "host TEXT, claimed TEXT, PRIMARY KEY (suite, instance, method, "
+                          "settings, seed))")
         self._con.execute("CREATE TABLE IF NOT EXISTS known (suite TEXT, instance TEXT, "
                           "lower_bound REAL, upper_bound REAL, certified INTEGER, "
                           "source TEXT, PRIMARY KEY (suite, instance))")
@@ -123,6 +145,42 @@ class ResultStore:
             self._con.execute("BEGIN IMMEDIATE")
             self._con.execute(f"INSERT OR REPLACE INTO runs ({', '.join(names)}) VALUES "
                               f"({', '.join('?' * len(names))})", [rec[k] for k in names])
+            self._con.execute(f"DELETE FROM claims WHERE {' AND '.join(f'{k} = ?' for k in KEY)}",
+                              [rec[k] for k in KEY])  # the run is stored: its claim is done
+
+    def claim(self, key: tuple, owner: str, seen: int | None) -> bool:
+        """Claim the run ``key`` (``(suite, instance, method, settings, seed)``) for the
+        sweep ``owner`` before it starts, in one transaction: ``False`` if another live sweep
+        holds it, or if its stored row is no longer the one the sweep saw when it planned
+        (``seen``, that row's id or ``None``: another sweep stored it since), so that two
+        sweeps on one store share the work.  A claim whose process has ended (same host) is
+        taken over."""
+        where = " AND ".join(f"{k} = ?" for k in KEY)
+        with self._con:
+            self._con.execute("BEGIN IMMEDIATE")
+            row = self._con.execute(f"SELECT id FROM runs WHERE {where}", key).fetchone()
+            if row is not None and row[0] != seen:
+                return False
+            held = self._con.execute(f"SELECT owner, pid, host FROM claims WHERE {where}",
+                                     key).fetchone()
+            if held is not None and held[0] != owner and _alive(held[1], held[2]):
+                return False
+            self._con.execute(f"INSERT OR REPLACE INTO claims ({', '.join(KEY)}, owner, pid, "
+                              "host, claimed) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)",
+                              [*key, owner, os.getpid(), socket.gethostname(),
+                               datetime.now(UTC).isoformat(timespec="seconds")])
+            return True
+
+    def ids(self, suite: str) -> dict[tuple, int]:
+        """``(instance, method, settings, seed) -> id`` of the stored runs of ``suite``."""
+        rows = self._con.execute("SELECT instance, method, settings, seed, id FROM runs "
+                                 "WHERE suite = ?", (suite,)).fetchall()
+        return {tuple(r[:4]): r[4] for r in rows}
+
+    def release(self, owner: str) -> None:
+        """Drop the claims of ``owner`` that no stored run closed (an interrupted sweep)."""
+        with self._con:
+            self._con.execute("DELETE FROM claims WHERE owner = ?", (owner,))
 
     def keys(self, suite: str) -> dict[tuple, tuple[str, bool]]:
         """``(instance, method, settings, seed) -> (status, ok)`` of the stored runs, where

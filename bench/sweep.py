@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import itertools
 import sys
+import uuid
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -109,8 +110,21 @@ def run_sweep(suite: Suite, results: str | Path, *, methods=None, settings=("def
 
         bar = tqdm(total=len(pending), unit="run", file=sys.stderr, dynamic_ncols=True,
                    desc=f"{suite.name} ({summary.skipped} stored)")
+    owner = uuid.uuid4().hex
+    seen = store.ids(suite.name)  # the rows as planned: one replaced since is another's
+
+    def claimed(tasks):  # claimed one by one, as the executor takes them
+        for t in tasks:
+            k = (t["instance"]["name"], t["method"], t["settings"]["name"], t["seed"])
+            if store.claim((suite.name, *k), owner, seen.get(k)):
+                yield t
+            else:
+                summary.skipped += 1
+                if bar is not None:
+                    bar.update(1)
+
     try:
-        for res in executor.map(pending):
+        for res in executor.map(claimed(pending)):
             row = _row(res, executor.name)
             store.put(row)
             summary.done += 1
@@ -124,5 +138,6 @@ def run_sweep(suite: Suite, results: str | Path, *, methods=None, settings=("def
     finally:
         if bar is not None:
             bar.close()
+        store.release(owner)
         store.close()
     return summary

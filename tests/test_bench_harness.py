@@ -498,3 +498,48 @@ def test_a_report_rebuilt_from_the_exports_of_a_fresh_clone_is_the_same(tmp_path
     (tmp_path / "paper" / "bounds.csv").unlink()  # an export of the older kind
     with pytest.raises(StoreError, match="predate"):
         write_report(tmp_path, "paper")
+
+
+def test_two_sweeps_on_one_store_share_the_work(tmp_path):
+    import threading
+
+    suite = _suite(6)
+    summaries = []
+
+    def sweep():
+        summaries.append(run_sweep(suite, tmp_path, methods=["bench_helpers:slow"],
+                                   time_limit=30, progress=False, executor=LocalExecutor(1)))
+
+    threads = [threading.Thread(target=sweep) for _ in range(2)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert sum(s.done for s in summaries) == 6  # each run once, not twice
+    assert all(s.done >= 1 for s in summaries)  # and both did some
+    df = load_results(tmp_path)
+    assert len(df) == 6 and df["instance"].is_unique
+
+
+def test_a_claim_left_by_a_dead_sweep_is_taken_over(tmp_path):
+    import socket
+    import sqlite3
+    import subprocess
+
+    from meetingtime.bench.store import ResultStore
+
+    suite = _suite(1)
+    ResultStore(tmp_path).close()
+    dead = subprocess.Popen(["true"])
+    dead.wait()
+    con = sqlite3.connect(tmp_path / "results.sqlite")
+    con.execute("INSERT INTO claims VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)",
+                (suite.name, "ring4", "bench_helpers:honest", "default", 0, "gone",
+                 dead.pid, socket.gethostname(), "2026-01-01T00:00:00+00:00"))
+    con.commit()
+    con.close()
+    s = run_sweep(suite, tmp_path, time_limit=30, progress=False)
+    assert s.done == 1
+    con = sqlite3.connect(tmp_path / "results.sqlite")
+    assert con.execute("SELECT COUNT(*) FROM claims").fetchone()[0] == 0
+    con.close()
