@@ -8,6 +8,7 @@ has a self-loop: an agent may stay put.  Generators build on :mod:`networkx`.
 from __future__ import annotations
 
 import re
+from dataclasses import dataclass
 from pathlib import Path
 
 import networkx as nx
@@ -18,6 +19,8 @@ from scipy.sparse.csgraph import connected_components
 from .errors import GraphError
 
 __all__ = [
+    "EXAMPLE_MAP",
+    "MapGraph",
     "as_adjacency",
     "complete",
     "erdos_renyi",
@@ -26,6 +29,7 @@ __all__ = [
     "is_strongly_connected",
     "parse_graph",
     "random_geometric",
+    "read_map",
     "ring",
     "to_networkx",
 ]
@@ -177,7 +181,8 @@ def parse_graph(spec: str) -> np.ndarray:
     """Build a graph from a short specification.
 
     ``ring:N``, ``complete:N``, ``grid:RxC``, ``rgg:N[:RADIUS[:SEED]]``,
-    ``er:N:P[:SEED]``, or a file: ``.npy`` or ``.csv`` (adjacency matrix), ``.graphml`` or
+    ``er:N:P[:SEED]``, ``map:IMAGE[:8]`` (an occupancy grid, :func:`read_map`; 4-connected
+    unless ``:8``), or a file: ``.npy`` or ``.csv`` (adjacency matrix), ``.graphml`` or
     ``.gml`` (networkx; nodes in file order), or a text edge list (one ``i j`` pair of
     integer node labels per line, ``#`` comments; undirected).
 
@@ -199,6 +204,9 @@ def parse_graph(spec: str) -> np.ndarray:
     m = re.fullmatch(r"er:(\d+):([0-9.eE+-]+)(?::(\d+))?", spec)
     if m:
         return erdos_renyi(int(m[1]), float(m[2]), seed=int(m[3] or 0))
+    m = re.fullmatch(r"map:(.+?)(?::([48]))?", spec)
+    if m:
+        return read_map(m[1], connectivity=int(m[2] or 4)).adjacency
     path = Path(spec)
     if path.is_file():
         return _read_graph_file(path)
@@ -206,7 +214,8 @@ def parse_graph(spec: str) -> np.ndarray:
         raise GraphError(f"graph file {spec!r} does not exist")
     raise GraphError(
         f"cannot read graph {spec!r}: expected ring:N, complete:N, grid:RxC, rgg:N[:R[:SEED]], "
-        "er:N:P[:SEED], a .npy/.csv adjacency matrix, a .graphml/.gml file or an edge list"
+        "er:N:P[:SEED], map:IMAGE[:8], a .npy/.csv adjacency matrix, a .graphml/.gml file or "
+        "an edge list"
     )
 
 
@@ -246,3 +255,80 @@ def _read_graph_file(path: Path) -> np.ndarray:
 def _check_n(n: int, low: int) -> None:
     if not isinstance(n, int | np.integer) or n < low:
         raise GraphError(f"size must be an integer >= {low}, got {n!r}")
+
+
+@dataclass(frozen=True)
+class MapGraph:
+    """The graph of an occupancy-grid map: one node per free cell.
+
+    Attributes
+    ----------
+    adjacency : ndarray
+        Boolean adjacency with self-loops, nodes in row-major order of the free cells.
+    cells : ndarray
+        ``(n, 2)`` integer ``(row, col)`` of each node's cell in the image.
+    positions : ndarray
+        ``(n, 2)`` drawing positions ``(col, -row)`` (as :func:`grid` numbers its nodes).
+    free : ndarray
+        The boolean image of free cells.
+    connectivity : int
+        4 or 8.
+    """
+
+    adjacency: np.ndarray
+    cells: np.ndarray
+    positions: np.ndarray
+    free: np.ndarray
+    connectivity: int
+
+
+EXAMPLE_MAP = Path(__file__).parent / "data" / "office.pgm"
+
+
+def read_map(image, *, connectivity: int = 4, threshold: float = 0.5) -> MapGraph:
+    """The graph of an occupancy-grid image (PGM or PNG), the usual start of a
+    surveillance problem.
+
+    A pixel is a free cell when its grey level is at least ``threshold`` of the full
+    scale (white free, black obstacle, as in ROS's map_server); obstacles are removed.
+    Free cells are joined to their 4 neighbours, or 8 with ``connectivity=8``, where a
+    diagonal step needs both cells it passes to be free (no cutting a wall's corner).
+    ``EXAMPLE_MAP`` is a small office floor.
+
+    Raises
+    ------
+    GraphError
+        If the file cannot be read as an image, ``connectivity`` is not 4 or 8, or no cell
+        is free.
+    """
+    if connectivity not in (4, 8):
+        raise GraphError(f"map connectivity is 4 or 8, not {connectivity!r}")
+    from PIL import Image, UnidentifiedImageError
+
+    path = Path(image)
+    if not path.is_file():
+        raise GraphError(f"map file {str(image)!r} does not exist")
+    try:
+        with Image.open(path) as im:
+            grey = np.asarray(im.convert("L"), dtype=float) / 255.0
+    except (UnidentifiedImageError, OSError, ValueError) as exc:
+        raise GraphError(f"map file {str(image)!r} is not a PGM/PNG image: {exc}") from None
+    free = grey >= threshold
+    cells = np.argwhere(free)
+    if cells.size == 0:
+        raise GraphError(f"map {str(image)!r} has no free cell (grey level >= {threshold})")
+    index = -np.ones(free.shape, dtype=int)
+    index[free] = np.arange(len(cells))
+    A = np.zeros((len(cells), len(cells)), dtype=bool)
+    steps = [(0, 1), (1, 0)] + ([(1, 1), (1, -1)] if connectivity == 8 else [])
+    rows, cols = free.shape
+    for k, (r, c) in enumerate(cells):
+        for dr, dc in steps:
+            r2, c2 = r + dr, c + dc
+            if not (0 <= r2 < rows and 0 <= c2 < cols and free[r2, c2]):
+                continue
+            if dr and dc and not (free[r + dr, c] and free[r, c + dc]):
+                continue
+            A[k, index[r2, c2]] = A[index[r2, c2], k] = True
+    positions = np.column_stack([cells[:, 1], -cells[:, 0]]).astype(float)
+    return MapGraph(_with_loops(A), cells, positions, free, connectivity)

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["draw_chain", "grid_positions", "paper_style"]
+__all__ = ["draw_chain", "draw_map", "grid_positions", "paper_style"]
 
 
 def paper_style():
@@ -62,3 +62,14 @@ def draw_chain(ax, P, pi, pos, *, title: str = "", color: str = "C0", min_alpha:
     ax.axis("off")
     if title:
         ax.set_title(title)
+
+
+def draw_map(ax, office, P, pi, *, title: str = "", node_scale: float = 300.0) -> None:
+    """Draw chain ``P`` (node areas ``∝ pi``, edge opacity ``∝ P[i, j]``) over the
+    occupancy grid of a :class:`meetingtime.graphs.MapGraph`, obstacles in black."""
+    rows, cols = office.free.shape
+    ax.imshow(~office.free, cmap="Greys", extent=(-0.5, cols - 0.5, -rows + 0.5, 0.5),
+              zorder=0)
+    draw_chain(ax, P, pi, office.positions, title=title, node_scale=node_scale)
+    ax.set_xlim(-0.5, cols - 0.5)
+    ax.set_ylim(-rows + 0.5, 0.5)

@@ -232,3 +232,65 @@ def test_scipy_sparse_adjacency_and_graphml_gml_files(tmp_path):
     (tmp_path / "bad.graphml").write_text("<graphml><oops")
     with pytest.raises(mt.GraphError, match="not valid graphml"):
         mt.graphs.parse_graph(str(tmp_path / "bad.graphml"))
+
+
+# --- maps: occupancy grids ---------------------------------------------------------------
+
+def test_the_example_map_is_its_free_cells_four_connected():
+    office = mt.graphs.read_map(mt.graphs.EXAMPLE_MAP)
+    free = office.free
+    assert office.adjacency.shape == (free.sum(), free.sum()) == (79, 79)
+    A = office.adjacency & ~np.eye(79, dtype=bool)
+    for k, (r, c) in enumerate(office.cells):  # each node: its free 4-neighbours
+        nbrs = {(r + dr, c + dc) for dr, dc in ((0, 1), (1, 0), (0, -1), (-1, 0))
+                if free[r + dr, c + dc]}
+        assert {tuple(office.cells[j]) for j in np.flatnonzero(A[k])} == nbrs
+    np.testing.assert_array_equal(office.positions, np.column_stack(
+        [office.cells[:, 1], -office.cells[:, 0]]))
+    assert mt.graphs.is_strongly_connected(office.adjacency)
+
+
+def test_eight_connected_maps_do_not_cut_a_walls_corner(tmp_path):
+    from PIL import Image
+
+    img = np.array([[255, 0], [255, 255]], dtype=np.uint8)  # a wall at the top right
+    Image.fromarray(img).save(tmp_path / "m.png")
+    four = mt.graphs.read_map(tmp_path / "m.png").adjacency
+    eight = mt.graphs.read_map(tmp_path / "m.png", connectivity=8).adjacency
+    # (0,0)-(1,1) would cut the wall's corner at (0,1): no diagonal, as 4-connected
+    assert four.sum() == eight.sum() == 3 + 4
+    Image.fromarray(np.array([[255, 0], [0, 255]], dtype=np.uint8)).save(tmp_path / "d.png")
+    assert not mt.graphs.read_map(tmp_path / "d.png", connectivity=8).adjacency[0, 1]
+    Image.fromarray(np.full((2, 2), 255, dtype=np.uint8)).save(tmp_path / "open.png")
+    full = mt.graphs.read_map(tmp_path / "open.png", connectivity=8).adjacency
+    assert full.all()  # an open 2 x 2: both diagonals
+
+
+def test_a_png_of_the_example_map_and_the_map_spec_give_the_same_graph(tmp_path):
+    from PIL import Image
+
+    office = mt.graphs.read_map(mt.graphs.EXAMPLE_MAP)
+    Image.open(mt.graphs.EXAMPLE_MAP).save(tmp_path / "office.png")
+    np.testing.assert_array_equal(mt.graphs.read_map(tmp_path / "office.png").adjacency,
+                                  office.adjacency)
+    np.testing.assert_array_equal(mt.graphs.parse_graph(f"map:{mt.graphs.EXAMPLE_MAP}"),
+                                  office.adjacency)
+    eight = mt.graphs.parse_graph(f"map:{mt.graphs.EXAMPLE_MAP}:8")
+    assert eight.sum() > office.adjacency.sum()
+
+
+def test_maps_that_cannot_be_read(tmp_path):
+    (tmp_path / "x.png").write_text("not an image")
+    for spec, text in ((tmp_path / "x.png", "not a PGM/PNG"), (tmp_path / "y.pgm", "exist")):
+        with pytest.raises(mt.GraphError, match=text):
+            mt.graphs.read_map(spec)
+    with pytest.raises(mt.GraphError, match="connectivity"):
+        mt.graphs.read_map(mt.graphs.EXAMPLE_MAP, connectivity=6)
+
+
+def test_a_pursuer_designed_on_a_map_beats_a_random_walk(capsys):
+    assert main(["design", "--graph", f"map:{mt.graphs.EXAMPLE_MAP}", "--evader", "rw",
+                 "--qp-solver", "daqp", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    P = mt.random_walk(mt.graphs.read_map(mt.graphs.EXAMPLE_MAP).adjacency)
+    assert out["feasible"] and out["objective"] < 0.5 * mt.mean_meeting_time(P, P)
