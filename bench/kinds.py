@@ -127,7 +127,7 @@ def run_design(instance: dict, method: str, settings: dict, seed: int,
     else:
         meth, qp = split_method(method)
         opts = {"qp_eps": s.qp_eps} if meth in ("sqp", "sqp-lbfgs") else {}
-        res = design_pursuer(prob, method=meth, qp_solver=qp or "osqp", x0=x0, starts=1,
+        res = design_pursuer(prob, method=meth, qp_solver=qp or None, x0=x0, starts=1,
                              seed=seed, tol=s.tol, time_limit=time_limit, **opts)
     solve_seconds = time.perf_counter() - t
     if res is not None:

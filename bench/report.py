@@ -47,6 +47,25 @@ def _table(header: list[str], rows: list[list[str]], align: str | None = None) -
             *("| " + " | ".join(r) + " |" for r in rows)]
 
 
+# Okabe & Ito's colour-blind-safe palette, crossed with line styles and markers: 24
+# methods stay distinguishable in print, on screen and for colour-blind readers
+PALETTE = ("#0072B2", "#D55E00", "#009E73", "#CC79A7", "#E69F00", "#56B4E9", "#000000",
+           "#F0E442")
+LINESTYLES = ("-", "--", ":")
+MARKERS = ("o", "s", "^", "D", "v", "P", "X", "*")
+
+
+def method_styles(methods: list[str]) -> dict[str, dict]:
+    """A distinct (colour, line style, marker) for each method, in order."""
+    out = {}
+    for k, m in enumerate(methods):
+        out[m] = {"color": PALETTE[k % len(PALETTE)],
+                  "linestyle": LINESTYLES[(k // len(PALETTE)) % len(LINESTYLES)],
+                  "marker": MARKERS[k % len(MARKERS)], "markevery": 40, "markersize": 4,
+                  "linewidth": 1.4}
+    return out
+
+
 def _plots(df, out: Path) -> list[str]:
     import matplotlib
 
@@ -64,11 +83,12 @@ def _plots(df, out: Path) -> list[str]:
                 solved[tau][m] = {r.instance + f"#{r.seed}": solve_time_from_trace(
                     r.trace, float(r.f0) if r.f0 is not None else np.nan,
                     float(r.best_known), tau) for r in gm.itertuples()}
-        fig, axes = plt.subplots(1, 3, figsize=(15, 4.5), constrained_layout=True)
+        styles = method_styles(list(times))
+        fig, axes = plt.subplots(1, 3, figsize=(15, 5.2), constrained_layout=True)
         taus = np.logspace(0, 4, 400)
         prof = performance_profile(times, taus)
         for m, rho in prof.items():
-            axes[0].step(taus, rho, where="post", label=m)
+            axes[0].plot(taus, rho, drawstyle="steps-post", label=m, **styles[m])
         axes[0].set(xscale="log", xlabel="performance ratio tau (time / fastest)",
                     ylabel="fraction of instances", ylim=(0, 1.02),
                     title=f"Dolan–Moré performance profile ({st})")
@@ -78,10 +98,12 @@ def _plots(df, out: Path) -> list[str]:
         budgets = np.logspace(np.log10(lo), np.log10(hi), 400)
         for ax, tau in zip(axes[1:], solved, strict=True):
             for m, d in data_profile(solved[tau], budgets).items():
-                ax.step(budgets, d, where="post", label=m)
+                ax.plot(budgets, d, drawstyle="steps-post", label=m, **styles[m])
             ax.set(xscale="log", xlabel="wall time budget (s)", ylim=(0, 1.02),
                    title=f"Moré–Wild data profile, tau = {tau:g}")
-        axes[0].legend(fontsize=7, ncol=2, loc="lower right")
+        # one legend for the three panels, below them: every line is told apart there
+        fig.legend(*axes[0].get_legend_handles_labels(), loc="outside lower center",
+                   ncol=min(6, len(styles)), fontsize=8, frameon=False)
         for ext in ("png", "svg"):
             p = out / f"profiles-{st}.{ext}"
             fig.savefig(p, dpi=130)

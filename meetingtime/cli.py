@@ -105,6 +105,55 @@ def register_evaluate(subparsers) -> None:
     p.set_defaults(func=_cmd_evaluate)
 
 
+# help of the options the subcommands share, where a subcommand gives none
+SHARED_HELP = {
+    "--graph": "graph spec: ring:N, complete:N, grid:RxC, rgg:N[:R[:SEED]], er:N:P[:SEED], "
+               "map:IMAGE[:8] or a file",
+    "--evader": "evader model (rw, entropy, kemeny, stationary, tour) or a .npy/.csv chain",
+    "--method": "method name",
+    "--methods": "comma-separated method names",
+    "--qp-solver": "QP backend",
+    "--tol": "KKT tolerance of the local solves",
+    "--seed": "seed of the starts",
+    "--starts": "starting points per instance",
+    "--runs": "replicates per configuration",
+    "--sides": "grid sides, comma-separated",
+    "--workers": "processes at once",
+    "--time-limit": "seconds per run",
+    "--instances": "comma-separated instance names or specs",
+    "--suite": "a built-in suite, a module with SUITE, or a .json/.yaml file",
+    "--results": "folder of the results store",
+    "--rerun": "redo runs already stored",
+    "--executor": "where runs execute: local processes or a Dask cluster",
+    "--no-report": "do not write the report after the sweep",
+    "--shift": "shift (seconds) of the shifted geometric mean; default the harness's",
+    "--out": "output folder",
+    "--json": "machine-readable output",
+    "--quiet": "no progress output",
+}
+
+
+class _HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
+    """Every option's default shown, unless its help states it already."""
+
+    def _get_help_string(self, action):
+        text = action.help or ""
+        if "default" in text.lower() or action.default in (None, False, argparse.SUPPRESS):
+            return text
+        return super()._get_help_string(action)
+
+
+def _finish(parser: argparse.ArgumentParser) -> None:
+    """Shared help where a subcommand gave none, and defaults shown, in every parser."""
+    parser.formatter_class = _HelpFormatter
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for sub in action.choices.values():
+                _finish(sub)
+        elif action.option_strings and not action.help:
+            action.help = SHARED_HELP.get(action.option_strings[-1])
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="meetingtime", description="Meeting times of random walks for robotic surveillance."
@@ -115,6 +164,7 @@ def build_parser() -> argparse.ArgumentParser:
     for ep in sorted(entry_points(group="meetingtime.commands"), key=lambda e: e.name):
         if ep.name != "evaluate":
             ep.load()(sub)
+    _finish(parser)
     return parser
 
 

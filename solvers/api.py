@@ -113,7 +113,7 @@ def _is_start(x: np.ndarray, pts: list) -> bool:
     return any(np.allclose(x, y, rtol=0.0, atol=1e-9) for _, y in pts)
 
 
-def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str = "osqp",
+def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str | None = None,
                    starts: int = 1, seed: int = 0, x0=None, tol: float = 1e-8,
                    time_limit: float | None = None, blas_threads: int | str | None = "auto",
                    hops: int = 0, hop_alpha: float | tuple = 0.8, hop_patience: int | None = None,
@@ -131,8 +131,11 @@ def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str 
     problem : PursuerProblem
     method : str
         One of :func:`available_methods` (``"sqp"``: ours, SQP over a QP backend).
-    qp_solver : str
-        QP backend for ``"sqp"`` (:func:`solvers.qp.available_backends`).
+    qp_solver : str, optional
+        QP backend for ``"sqp"`` and ``"sqp-lbfgs"`` (:func:`solvers.qp.available_backends`);
+        default the measured-fastest for the method's QPs,
+        :func:`meetingtime.solvers.sqp.default_qp_solver` (``daqp``; ``piqp`` for
+        ``sqp-lbfgs``).
     starts : int
         Number of starting points (:func:`starting_points`); the best verified result
         is returned, with every start's summary in ``extras["starts"]``.
@@ -364,7 +367,7 @@ def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str 
                                  f"its options: {', '.join(sorted(accepted))}")
     kw = dict(fixed, tol=tol, **options)
     if mod is sqp:
-        kw["qp_solver"] = qp_solver
+        kw["qp_solver"] = qp_solver or sqp.default_qp_solver(fixed.get("hessian", "hybrid"))
     portfolio = _check_portfolio(portfolio, method, accepted, options)
     if portfolio is not None and len(portfolio) > len(pts):
         raise InvalidOptionError(f"a portfolio of {len(portfolio)} entries needs as many "

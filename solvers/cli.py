@@ -290,7 +290,9 @@ def register(subparsers) -> None:
                    help="the pursuer's stationary distribution: 'uniform', 'evader' or a "
                         ".npy/.csv vector (default: evader, the paper's convention)")
     p.add_argument("--method", default="sqp", help=f"one of {available_methods()}")
-    p.add_argument("--qp-solver", default="osqp")
+    p.add_argument("--qp-solver", default=None,
+                   help="QP backend of sqp/sqp-lbfgs (default: the measured fastest, daqp; "
+                        "piqp for sqp-lbfgs)")
     p.add_argument("--starts", type=positive_int, default=1,
                    help="starting points; the best verified result is returned (default 1)")
     p.add_argument("--seed", type=int, default=0, help="seed of the starts and hops (default 0)")

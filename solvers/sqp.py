@@ -278,7 +278,16 @@ def cutoff_stops(tiers, f: float, kkt: float, trail: list[float]) -> bool:
     return False
 
 
-def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
+def default_qp_solver(hessian: str = "hybrid") -> str:
+    """The measured-fastest QP backend of each model on the grids: ``daqp`` for the dense
+    models (the ``qp`` suite and ``meetingtime bench qp``: fastest on every grid, the row
+    sums eliminated), ``piqp`` for the sparse lifted QPs of ``"lbfgs"`` (the ``scaling``
+    suite with ``sqp-lbfgs``: the lowest QP time at the same minima, clarabel next).  On
+    dense graphs ``scs`` can be faster (``meetingtime bench qp --instances rgg:100:0.34:1``)."""
+    return "piqp" if hessian == "lbfgs" else "daqp"
+
+
+def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str | None = None,
           hessian: str = "hybrid", tol: float = 1e-8, max_iter: int = 1000,
           time_limit: float | None = None, radius: float = 0.1, qp_eps: float = 1e-10,
           qp_time_limit: float | None = 60.0, record_qps: bool = False, start: str = "",
@@ -293,8 +302,9 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
 
     Parameters
     ----------
-    qp_solver : str
-        QP backend name (``solvers.qp.available_backends()``).
+    qp_solver : str, optional
+        QP backend name (``solvers.qp.available_backends()``); default
+        :func:`default_qp_solver` of the model (``daqp``, ``piqp`` for ``"lbfgs"``).
     hessian : {"hybrid", "bfgs", "exact", "lbfgs"}
         ``"hybrid"``: damped BFGS, the exact Hessian every ``refresh`` accepted steps and
         at every step once a step decreased ``F`` by less than ``newton_switch``
@@ -422,6 +432,7 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str = "osqp",
                                  "or 'exact'")
     lbfgs = hessian == "lbfgs"
     name = "sqp-lbfgs" if lbfgs else NAME  # (the method's name in the result)
+    qp_solver = qp_solver or default_qp_solver(hessian)
     if lbfgs:
         if symmetry is not None or record_qps:
             raise InvalidOptionError("hessian='lbfgs' solves the lifted QP of the whole "

@@ -543,3 +543,11 @@ def test_a_claim_left_by_a_dead_sweep_is_taken_over(tmp_path):
     con = sqlite3.connect(tmp_path / "results.sqlite")
     assert con.execute("SELECT COUNT(*) FROM claims").fetchone()[0] == 0
     con.close()
+
+
+def test_every_method_of_a_profile_plot_has_its_own_style():
+    from meetingtime.bench.report import method_styles
+
+    styles = method_styles([f"m{k}" for k in range(24)])
+    triples = {(s["color"], s["linestyle"], s["marker"]) for s in styles.values()}
+    assert len(triples) == 24

@@ -294,3 +294,30 @@ def test_a_pursuer_designed_on_a_map_beats_a_random_walk(capsys):
     out = json.loads(capsys.readouterr().out)
     P = mt.random_walk(mt.graphs.read_map(mt.graphs.EXAMPLE_MAP).adjacency)
     assert out["feasible"] and out["objective"] < 0.5 * mt.mean_meeting_time(P, P)
+
+
+def test_every_option_of_every_subcommand_has_help_with_its_default():
+    import argparse
+
+    from meetingtime.cli import build_parser
+
+    def parsers(p, path):
+        yield path, p
+        for a in p._actions:
+            if isinstance(a, argparse._SubParsersAction):
+                for name, sub in a.choices.items():
+                    yield from parsers(sub, [*path, name])
+
+    checked = 0
+    skip = (argparse._HelpAction, argparse._VersionAction)
+    for path, p in parsers(build_parser(), ["meetingtime"]):
+        fmt = p.formatter_class(prog=p.prog)
+        for a in p._actions:
+            if not a.option_strings or isinstance(a, skip):
+                continue
+            where = f"{' '.join(path)} {a.option_strings[-1]}"
+            assert a.help, f"{where} has no help"
+            if a.default not in (None, False):
+                assert "default" in fmt._get_help_string(a).lower(), f"{where}: no default"
+            checked += 1
+    assert checked > 150

@@ -1085,6 +1085,8 @@ def test_design_pursuer_rejects_a_time_limit_that_is_not_positive_seconds(limit,
     prob = build_problem("grid:3x3", "rw")
     with pytest.raises(mt.InvalidOptionError, match="time_limit is wall-clock seconds"):
         design_pursuer(prob, method="sqp", qp_solver="daqp", time_limit=limit)
-    if isinstance(limit, float):
-        assert main(["design", "--graph", "grid:3x3", "--time-limit", str(limit)]) == 2
-        assert "time_limit" in capsys.readouterr().err
+    if isinstance(limit, float):  # the CLI refuses it while parsing, before any work
+        with pytest.raises(SystemExit) as exc:
+            main(["design", "--graph", "grid:3x3", "--time-limit", str(limit)])
+        assert exc.value.code == 2
+        assert "argument --time-limit: expected seconds > 0" in capsys.readouterr().err
