@@ -228,5 +228,23 @@ def run_accuracy(instance: dict, method: str, settings: dict, seed: int,
 
 ACCURACY_GOAL = 1e-10  # the core's goal: entrywise relative error on every chain family
 
+
+def run_fuzz(instance: dict, method: str, settings: dict, seed: int,
+             time_limit: float) -> dict:
+    """``inputs`` generated inputs against one target (:func:`bench.fuzz.fuzz`, the
+    instance's ``graph`` is ``TARGET:INPUTS``); a success is zero findings."""
+    from .fuzz import fuzz
+
+    target, _, inputs = instance["graph"].partition(":")
+    t = time.perf_counter()
+    out = fuzz(target, int(inputs), seed)
+    found = out["uncaught"] + out["hangs"] + out["accepted_invalid"]
+    return {"n": out["inputs"], "found": True, "feasible": found == 0,
+            "max_residual": float(found), "solve_seconds": time.perf_counter() - t,
+            "residuals": {k: out[k] for k in ("inputs", "refused", "uncaught", "hangs",
+                                              "accepted_invalid")},
+            "solver_status": "clean" if found == 0 else f"{found} findings",
+            "message": " | ".join(out["findings"])[:2000]}
+
 RUNNERS = {"design": run_design, "linsolve": run_linsolve, "qp": run_qp,
-           "accuracy": run_accuracy}
+           "accuracy": run_accuracy, "fuzz": run_fuzz}

@@ -61,9 +61,9 @@ def score(df, known=None):
             df[c] = pd.Series(dtype=float)
         return df
     finite = np.isfinite(df["objective"].astype(float))
-    # qp and accuracy runs have no objective: their success is their own check (residuals
-    # within threshold; entrywise error within the goal)
-    no_objective = df["kind"].isin(["qp", "accuracy"])
+    # qp, accuracy and fuzz runs have no objective: their success is their own check
+    # (residuals within threshold; entrywise error within the goal; no findings)
+    no_objective = df["kind"].isin(["qp", "accuracy", "fuzz"])
     ok = (df["status"] == "ok") & df["feasible"] & (finite | no_objective)
     best = {}
     for (suite, inst, kind), g in df.groupby(["suite", "instance", "kind"]):

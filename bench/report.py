@@ -150,8 +150,26 @@ def _bounds_section(bounds, df) -> list[str]:
     return L
 
 
-def _accuracy_section(df) -> list[str]:
-    """Largest entrywise relative error per instance and method, by quantity."""
+ACCURACY_TITLE = ("## Per instance: largest entrywise relative error against the 50-digit "
+                  "referee", "`pi`: stationary distribution; `H`: first-passage times "
+                  "`H[i, j]`, `i != j`; `M`: meeting times. `*`: within the goal 1e-10.", ".0e")
+FUZZ_TITLE = ("## Per target: generated inputs and what became of them", "`refused`: the "
+              "package's own error (the right answer to a bad input); `uncaught`: any other "
+              "exception; `hangs`: an input past the limit; `accepted_invalid`: a wrong "
+              "answer to an accepted input. `*`: no findings.", ".0f")
+
+
+def _findings(df) -> list[str]:
+    rows = [(r.instance, str(r.message)) for r in df.itertuples()
+            if isinstance(r.message, str) and r.message]
+    if not rows:
+        return ["No findings: every input was answered or refused by the package's own "
+                "error.", ""]
+    return ["## Findings", "", *(f"- `{i}`: {m[:500]}" for i, m in rows), ""]
+
+
+def _residuals_section(df, title: tuple[str, str, str]) -> list[str]:
+    """Each run's residuals (errors or counts) per instance and method."""
     methods = list(dict.fromkeys(df["method"]))
     rows = []
     for inst, g in df.groupby("instance", sort=False):
@@ -162,12 +180,10 @@ def _accuracy_section(df) -> list[str]:
                 cells.append("" if r.empty else r.iloc[0]["status"])
                 continue
             res = r.iloc[0]["residuals"] or {}
-            cells.append(" / ".join(f"{k} {v:.0e}" for k, v in res.items()) +
+            cells.append(" / ".join(f"{k} {v:{title[2]}}" for k, v in res.items()) +
                          (" *" if r.iloc[0]["feasible"] else ""))
         rows.append(cells)
-    return ["## Per instance: largest entrywise relative error against the 50-digit referee",
-            "", "`pi`: stationary distribution; `H`: first-passage times `H[i, j]`, "
-            "`i != j`; `M`: meeting times. `*`: within the goal 1e-10.", "",
+    return [title[0], "", title[1], "",
             *_table(["instance", *(f"`{m}`" for m in methods)], rows,
                     "---|" + "|".join(["---:"] * len(methods))), ""]
 
@@ -265,9 +281,12 @@ def write_report(results: str | Path, suite: str, out: str | Path | None = None,
     if len(bounds):
         L += _bounds_section(bounds, df)
     if (df["kind"] == "accuracy").any():
-        L += _accuracy_section(df[df["kind"] == "accuracy"])
+        L += _residuals_section(df[df["kind"] == "accuracy"], ACCURACY_TITLE)
+    if (df["kind"] == "fuzz").any():
+        L += _residuals_section(df[df["kind"] == "fuzz"], FUZZ_TITLE)
+        L += _findings(df[df["kind"] == "fuzz"])
     metrics = [("solve_seconds", "solve time (s)", ".3f")]
-    if not df["kind"].isin(["accuracy"]).all():  # accuracy runs have no objective
+    if not df["kind"].isin(["accuracy", "fuzz"]).all():  # they have no objective
         metrics.append(("gap", "relative gap to best known", ".1e"))
     for metric, label, spec in metrics:
         for st, g in df.groupby("settings", sort=False):
