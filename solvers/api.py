@@ -38,6 +38,7 @@ from .hopping import (
     staged_basin_hopping,
 )
 from .patterns import pattern_starts
+from .progress import report
 from .relink import relink
 from .result import DesignResult, restore_feasibility
 
@@ -552,6 +553,8 @@ def _run_starts(problem, mod, pts, kw, time_limit, t0, hopping,
         take, ok = _better(res, best, best_ok)
         if take:
             best, best_ok = res, ok
+        report("start", index=i, total=len(pts), objective=res.objective,
+               best=best.objective)
     best.extras["starts"] = summaries
     return best, results
 
@@ -616,7 +619,13 @@ def _pool_starts(mod, pts, kw, hopping, workers, blas_threads, portfolio, spec, 
                                wall0, hopping, blas_threads, i < workers, portfolio)
                    for i, (label, x) in enumerate(pts)]
         try:
-            done = [f.result() for f in futures]
+            done = []
+            for i, f in enumerate(futures):
+                done.append(f.result())
+                if done[-1] is not None:
+                    report("start", index=i, total=len(futures),
+                           objective=done[-1][0].objective,
+                           best=min(d[0].objective for d in done if d is not None))
         except BrokenProcessPool as exc:
             raise SolverError(
                 "a worker process of design_pursuer(workers > 1) died; a script that "

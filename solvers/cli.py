@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -15,6 +17,7 @@ from meetingtime.io import CHAIN_SUFFIXES, load_model, read_array, save_chain, w
 from .api import available_methods, design_pursuer
 from .patterns import PATTERNS
 from .problems import build_problem
+from .progress import listening
 
 
 def _gap(text: str) -> float:
@@ -230,18 +233,8 @@ def _cmd(args) -> int:
     extra = {}
     if args.symmetry is not None:
         extra["symmetry"] = _symmetry(prob, args.symmetry)
-    res = design_pursuer(prob, method=args.method, qp_solver=args.qp_solver,
-                         starts=args.starts, seed=args.seed, tol=args.tol,
-                         x0=None if args.x0 is None else _start(prob, args.x0),
-                         time_limit=args.time_limit,
-                         blas_threads=args.blas_threads, hops=args.hops,
-                         hop_alpha=args.hop_alpha, hop_patience=args.hop_patience,
-                         hop_radius=args.hop_radius, hop_intensify=args.hop_intensify,
-                         hop_polish_gap=args.hop_polish_gap, hop_cutoff=args.hop_cutoff,
-                         hop_share=args.hop_share, workers=args.workers,
-                         portfolio=args.portfolio, patterns=args.patterns,
-                         hop_relink=args.hop_relink, hop_focus=args.hop_focus,
-                         hop_inner=args.hop_inner, **extra)
+    with _progress(args, starts=args.starts):
+        res = _design(prob, args, extra)
     if args.save:
         save_chain(args.save, res.P)
     if args.json:
@@ -279,6 +272,48 @@ def _cmd(args) -> int:
     if args.save:
         print(f"saved P_p to {args.save}")
     return 0
+
+
+
+def _design(prob, args, extra):
+    """``design_pursuer`` with the command line's options."""
+    return design_pursuer(
+        prob, method=args.method, qp_solver=args.qp_solver, starts=args.starts,
+        seed=args.seed, tol=args.tol, x0=None if args.x0 is None else _start(prob, args.x0),
+        time_limit=args.time_limit, blas_threads=args.blas_threads, hops=args.hops,
+        hop_alpha=args.hop_alpha, hop_patience=args.hop_patience, hop_radius=args.hop_radius,
+        hop_intensify=args.hop_intensify, hop_polish_gap=args.hop_polish_gap,
+        hop_cutoff=args.hop_cutoff, hop_share=args.hop_share, workers=args.workers,
+        portfolio=args.portfolio, patterns=args.patterns, hop_relink=args.hop_relink,
+        hop_focus=args.hop_focus, hop_inner=args.hop_inner, **extra)
+
+
+@contextlib.contextmanager
+def _progress(args, starts: int):
+    """A tqdm bar on stderr of the starts and hops, with the incumbent; none with --quiet,
+    and none when stderr is not a terminal (a log or a pipe)."""
+    if args.quiet or not sys.stderr.isatty():
+        yield
+        return
+    from tqdm import tqdm
+
+    bar = tqdm(total=starts, unit="start", file=sys.stderr, dynamic_ncols=True,
+               desc="design")
+    hops = [0]
+
+    def on(event: str, info: dict) -> None:
+        if event == "hop":
+            hops[0] += 1
+            bar.set_postfix(hops=hops[0], lowest=f"{info['lowest']:.8g}")
+        elif event == "start":
+            bar.update(1)
+            bar.set_postfix(hops=hops[0], best=f"{info['best']:.8g}")
+
+    try:
+        with listening(on):
+            yield
+    finally:
+        bar.close()
 
 
 def register(subparsers) -> None:
@@ -391,4 +426,6 @@ def register(subparsers) -> None:
     p.add_argument("--blas-threads", default="auto", type=_threads,
                    help="'auto' (one thread up to n = 100), 'none' (library default) or N")
     p.add_argument("--json", action="store_true")
+    p.add_argument("-q", "--quiet", action="store_true",
+                   help="no progress bar (there is none when stderr is not a terminal)")
     p.set_defaults(func=_cmd)

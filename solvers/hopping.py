@@ -50,6 +50,7 @@ from .cutoff import (
     format_cutoff,
     parse_cutoff,
 )
+from .progress import report
 from .relink import relink
 from .result import DesignResult, restore_feasibility
 
@@ -575,6 +576,8 @@ def basin_hopping(problem: PursuerProblem, local, x0: np.ndarray, *, hops: int,
         if ok and share is not None:
             share.offer(res.objective, problem.from_matrix(res.P))
         first[:] = first or [res]
+        report("hop", hop=len(history), objective=res.objective,
+               lowest=min([res.objective, *(h["objective"] for h in history)]))
         history.append({"hop": len(history), "objective": res.objective, "status": res.status,
                         "accepted": None, "seconds": time.perf_counter() - t0,
                         "nfev": res.nfev, "ngev": res.ngev,

@@ -321,3 +321,24 @@ def test_every_option_of_every_subcommand_has_help_with_its_default():
                 assert "default" in fmt._get_help_string(a).lower(), f"{where}: no default"
             checked += 1
     assert checked > 150
+
+
+def test_design_reports_its_starts_and_hops_to_a_listener():
+    from meetingtime.solvers.progress import listening
+
+    events = []
+    with listening(lambda event, info: events.append((event, info))):
+        res = design_pursuer(build_problem("grid:3x3", "rw"), starts=3, hops=2, seed=0,
+                             time_limit=60)
+    starts = [i for e, i in events if e == "start"]
+    assert [s["index"] for s in starts] == [0, 1, 2] and starts[-1]["total"] == 3
+    assert starts[-1]["best"] == pytest.approx(res.objective)
+    assert sum(e == "hop" for e, _ in events) >= 3 * 2
+    events.clear()
+    design_pursuer(build_problem("grid:3x3", "rw"), starts=2)  # nobody listening now
+    assert events == []
+
+
+def test_design_prints_no_progress_when_stderr_is_not_a_terminal(capsys):
+    assert main(["design", "--graph", "grid:3x3", "--starts", "2"]) == 0
+    assert capsys.readouterr().err == ""
