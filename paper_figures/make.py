@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import sys
 import time
 from pathlib import Path
 
@@ -35,7 +36,7 @@ def make_all(out: str | Path = DEFAULT_OUT, *, large_side: int = 6, starts: int 
 
     def say(msg):
         if progress:
-            print(f"[{time.perf_counter() - t0:6.1f} s] {msg}", flush=True)
+            print(f"[{time.perf_counter() - t0:6.1f} s] {msg}", file=sys.stderr, flush=True)
 
     f1 = fig1(out)
     for f in f1["files"]:

@@ -25,6 +25,7 @@ from meetingtime import (
     time_reversal,
 )
 from meetingtime._process import watch_parent
+from meetingtime.progress import report
 
 from . import ipopt_casadi, mirror, scipy_methods, sqp
 from .hopping import (
@@ -38,7 +39,6 @@ from .hopping import (
     staged_basin_hopping,
 )
 from .patterns import pattern_starts
-from .progress import report
 from .relink import relink
 from .result import DesignResult, restore_feasibility
 

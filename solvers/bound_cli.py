@@ -6,14 +6,42 @@ comes from :func:`relaxations.bounds.lower_bound` with ``--method``.
 
 from __future__ import annotations
 
+import contextlib
 import json
+import sys
 
 import numpy as np
 
 from meetingtime.cliargs import nonnegative_int, positive_seconds
+from meetingtime.progress import listening
 
 from .api import design_pursuer
 from .problems import build_problem
+
+
+@contextlib.contextmanager
+def _progress(args):
+    """A tqdm line on stderr of the global solve's dual bound, incumbent and gap (SCIP
+    reports them); none with --quiet or when stderr is not a terminal."""
+    if args.quiet or not sys.stderr.isatty():
+        yield
+        return
+    from tqdm import tqdm
+
+    bar = tqdm(total=None, unit="node", file=sys.stderr, dynamic_ncols=True,
+               desc=f"bound ({args.method})")
+
+    def on(event: str, info: dict) -> None:
+        if event == "bound":
+            bar.n = int(info["nodes"])
+            bar.set_postfix(dual=f"{info['dual']:.8g}", incumbent=f"{info['primal']:.8g}",
+                            gap=f"{info['gap']:.2%}")
+
+    try:
+        with listening(on):
+            yield
+    finally:
+        bar.close()
 
 
 def _cmd(args) -> int:
@@ -24,7 +52,8 @@ def _cmd(args) -> int:
     if args.starts > 0:
         inc = design_pursuer(prob, method="sqp", qp_solver="daqp", starts=args.starts,
                              seed=args.seed).P
-    res = lower_bound(prob, args.method, incumbent=inc, time_limit=args.time_limit)
+    with _progress(args):
+        res = lower_bound(prob, args.method, incumbent=inc, time_limit=args.time_limit)
     if args.json:
         out = res.summary()
         out["details"] = res.details
@@ -56,4 +85,6 @@ def register(subparsers) -> None:
                    help="SQP starts for the incumbent (0: a cheap feasible pursuer)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--json", action="store_true")
+    p.add_argument("-q", "--quiet", action="store_true",
+                   help="no progress line (there is none when stderr is not a terminal)")
     p.set_defaults(func=_cmd)

@@ -13,11 +13,11 @@ import numpy as np
 from meetingtime import PursuerProblem
 from meetingtime.cliargs import positive_float, positive_int, positive_seconds
 from meetingtime.io import CHAIN_SUFFIXES, load_model, read_array, save_chain, writable_path
+from meetingtime.progress import listening
 
 from .api import available_methods, design_pursuer
 from .patterns import PATTERNS
 from .problems import build_problem
-from .progress import listening
 
 
 def _gap(text: str) -> float:

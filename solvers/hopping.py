@@ -42,6 +42,7 @@ import numpy as np
 import scipy.optimize as so
 
 from meetingtime import InvalidOptionError, PursuerProblem
+from meetingtime.progress import report
 
 from .cutoff import (
     check_cutoff,
@@ -50,7 +51,6 @@ from .cutoff import (
     format_cutoff,
     parse_cutoff,
 )
-from .progress import report
 from .relink import relink
 from .result import DesignResult, restore_feasibility
 

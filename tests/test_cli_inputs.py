@@ -324,7 +324,7 @@ def test_every_option_of_every_subcommand_has_help_with_its_default():
 
 
 def test_design_reports_its_starts_and_hops_to_a_listener():
-    from meetingtime.solvers.progress import listening
+    from meetingtime.progress import listening
 
     events = []
     with listening(lambda event, info: events.append((event, info))):
@@ -342,3 +342,17 @@ def test_design_reports_its_starts_and_hops_to_a_listener():
 def test_design_prints_no_progress_when_stderr_is_not_a_terminal(capsys):
     assert main(["design", "--graph", "grid:3x3", "--starts", "2"]) == 0
     assert capsys.readouterr().err == ""
+
+
+def test_the_global_solve_reports_its_dual_bound_and_gap():
+    pytest.importorskip("pyscipopt")
+    from meetingtime.progress import listening
+    from meetingtime.relaxations import lower_bound
+
+    events = []
+    with listening(lambda event, info: events.append((event, info))):
+        res = lower_bound(build_problem("ring:5", "rw"), method="scip", time_limit=10)
+    bounds = [i for e, i in events if e == "bound"]
+    assert bounds, "no progress from SCIP"
+    assert all(b["dual"] <= b["primal"] + 1e-9 for b in bounds)
+    assert bounds[-1]["dual"] <= res.lower_bound + 1e-6

@@ -22,6 +22,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from meetingtime import progress
+
 from ._bilinear import Bilinear, symmetry_orbit
 from ._common import BoundResult, Clock
 
@@ -35,6 +37,35 @@ def available() -> bool:
     except ImportError:
         return False
     return True
+
+
+def _watch(mdl) -> None:
+    """Report SCIP's dual bound, incumbent and gap as it solves (at most twice a second)
+    to the progress listener (:mod:`meetingtime.progress`)."""
+    import time
+
+    from pyscipopt import SCIP_EVENTTYPE, Eventhdlr
+
+    events = SCIP_EVENTTYPE.NODESOLVED | SCIP_EVENTTYPE.LPSOLVED | SCIP_EVENTTYPE.BESTSOLFOUND
+
+    class Watch(Eventhdlr):
+        last = 0.0
+
+        def eventinit(self):
+            self.model.catchEvent(events, self)
+
+        def eventexit(self):
+            self.model.dropEvent(events, self)
+
+        def eventexec(self, event):
+            now = time.perf_counter()
+            if now - self.last >= 0.5:
+                self.last = now
+                m = self.model
+                progress.report("bound", dual=m.getDualbound(), primal=m.getPrimalbound(),
+                                gap=m.getGap(), nodes=m.getNNodes())
+
+    mdl.includeEventhdlr(Watch(), "meetingtime_progress", "reports the dual bound and gap")
 
 
 def bound(problem, *, P0, F0, time_limit=None, gap: float = 1e-4, symmetry: bool = True,
@@ -160,6 +191,8 @@ def bound(problem, *, P0, F0, time_limit=None, gap: float = 1e-4, symmetry: bool
                 for v in range(n * n):
                     mdl.setSolVal(sol, Z[e][v], float(x0[e] * M0v[v]))
         mdl.addSol(sol, free=True)  # checked by SCIP when solving starts
+    if progress.active():
+        _watch(mdl)
     mdl.optimize()
     status = mdl.getStatus()
     lb = float(mdl.getDualbound())

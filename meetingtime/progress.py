@@ -19,7 +19,7 @@ import contextlib
 import contextvars
 from collections.abc import Callable, Iterator
 
-__all__ = ["listening", "report"]
+__all__ = ["active", "listening", "report"]
 
 _LISTENER: contextvars.ContextVar[Callable[[str, dict], None] | None] = \
     contextvars.ContextVar("meetingtime_progress", default=None)
@@ -30,6 +30,11 @@ def report(event: str, **info) -> None:
     listener = _LISTENER.get()
     if listener is not None:
         listener(event, info)
+
+
+def active() -> bool:
+    """Whether anyone listens (to skip the cost of watching work nobody follows)."""
+    return _LISTENER.get() is not None
 
 
 @contextlib.contextmanager
