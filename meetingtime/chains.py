@@ -349,7 +349,7 @@ def check_distribution(pi, P=None, *, tol: float = 1e-8, name: str = "pi") -> np
         i = np.flatnonzero(v < -tol)[0]
         raise InvalidDistributionError(f"{name}[{i}] = {v[i]:.3g} is negative")
     if abs(v.sum() - 1) > tol * max(1, v.size):
-        raise InvalidDistributionError(f"{name} sums to {v.sum()!r}, not 1")
+        raise InvalidDistributionError(f"{name} sums to {float(v.sum())!r}, not 1")
     if P is not None:
         res = np.abs(P.T @ v - v).max()
         if res > tol:

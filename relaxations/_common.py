@@ -64,7 +64,7 @@ def check_pi(pi, n: int, name: str = "pi") -> np.ndarray:
         raise InvalidDistributionError(f"{name} must be strictly positive (nodes with zero mass "
                                        "can be removed from the graph)")
     if abs(v.sum() - 1) > 1e-9:
-        raise InvalidDistributionError(f"{name} sums to {v.sum()!r}, not 1")
+        raise InvalidDistributionError(f"{name} sums to {float(v.sum())!r}, not 1")
     return v
 
 
