@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 from meetingtime.cliargs import int_list, positive_int, positive_seconds
@@ -81,12 +82,18 @@ def add_report_arguments(p: argparse.ArgumentParser) -> None:
 
 def _report(args) -> int:
     from .report import write_report
-    from .store import load_results
+    from .store import StoreError, load_results
 
     suites = [args.suite] if args.suite else sorted(
         set(load_results(args.results)["suite"]) |
         set(load_results(args.results, bounds=True)["suite"]))
     kw = {} if args.shift is None else {"shift": args.shift}
-    for s in suites:
-        print(f"report: {write_report(args.results, s, args.out, **kw)}")
+    if args.suite:
+        print(f"report: {write_report(args.results, args.suite, args.out, **kw)}")
+        return 0
+    for s in suites:  # every suite: one that cannot be reported here is said, not fatal
+        try:
+            print(f"report: {write_report(args.results, s, args.out, **kw)}")
+        except StoreError as exc:
+            print(f"meetingtime: note: suite {s!r} not reported: {exc}", file=sys.stderr)
     return 0

@@ -346,8 +346,9 @@ def test_design_prints_no_progress_when_stderr_is_not_a_terminal(capsys):
 
 def test_the_global_solve_reports_its_dual_bound_and_gap():
     pytest.importorskip("pyscipopt")
-    from meetingtime.progress import listening
     from meetingtime.relaxations import lower_bound
+
+    from meetingtime.progress import listening
 
     events = []
     with listening(lambda event, info: events.append((event, info))):
@@ -356,3 +357,12 @@ def test_the_global_solve_reports_its_dual_bound_and_gap():
     assert bounds, "no progress from SCIP"
     assert all(b["dual"] <= b["primal"] + 1e-9 for b in bounds)
     assert bounds[-1]["dual"] <= res.lower_bound + 1e-6
+
+
+@pytest.mark.parametrize("method, option", [("union", "tim_limit"), ("hunter", "verbose"),
+                                            ("scip", "gapp")])
+def test_no_bound_method_silently_ignores_a_misspelt_option(method, option):
+    from meetingtime.relaxations import lower_bound
+
+    with pytest.raises(mt.InvalidOptionError, match=option):
+        lower_bound(build_problem("ring:5", "rw"), method=method, **{option: 1})

@@ -28,9 +28,10 @@ method          lower bound on ``min_P F(P)``
 
 from __future__ import annotations
 
+import inspect
 from types import ModuleType
 
-from meetingtime import PursuerProblem, UnknownMethodError
+from meetingtime import InvalidOptionError, PursuerProblem, UnknownMethodError
 
 from . import hunter, mccormick, rlt, rlt_obbt, scip, shor, union
 from ._common import BoundResult, finish, incumbent_chain
@@ -74,5 +75,17 @@ def lower_bound(problem: PursuerProblem, method: str = "hunter", *, incumbent=No
     mod = BOUND_METHODS[method]
     if not mod.available():
         raise UnknownMethodError(f"bound method {method!r} needs {mod.REQUIRES}")
+    _check_options(mod, method, options)
     P0, F0 = incumbent_chain(problem, incumbent)
     return finish(problem, mod.bound(problem, P0=P0, F0=F0, time_limit=time_limit, **options))
+
+
+def _check_options(mod, method: str, options: dict) -> None:
+    """An option the method does not take is an error, never silently ignored."""
+    takes = {k for k, v in inspect.signature(mod.bound).parameters.items()
+             if v.kind is v.KEYWORD_ONLY and k not in ("P0", "F0", "time_limit")}
+    unknown = sorted(set(options) - takes)
+    if unknown:
+        raise InvalidOptionError(f"bound method {method!r} has no option "
+                                 f"{', '.join(unknown)}; its options: "
+                                 f"{', '.join(sorted(takes)) or 'none'}")
