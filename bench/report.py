@@ -168,24 +168,42 @@ def _findings(df) -> list[str]:
     return ["## Findings", "", *(f"- `{i}`: {m[:500]}" for i, m in rows), ""]
 
 
-def _residuals_section(df, title: tuple[str, str, str]) -> list[str]:
-    """Each run's residuals (errors or counts) per instance and method."""
+def _run_cell(r, metric: str, spec: str) -> str:
+    """A design run's cell: ``T``/``C``/``E`` for a timeout, crash or error, else the metric,
+    marked ``x`` (not verified feasible) or ``*`` (a success)."""
+    mark = {"timeout": "T", "crash": "C", "error": "E"}.get(r["status"])
+    if mark:
+        return mark
+    if not r["feasible"]:
+        return " x"
+    return _fmt(r[metric], spec) + (" *" if r["success"] else "")
+
+
+def _per_instance(df, cell) -> list[str]:
+    """A table with a row per instance and a column per method; ``cell(row)`` is a run's
+    cell (empty where the method has no run of the instance)."""
     methods = list(dict.fromkeys(df["method"]))
     rows = []
     for inst, g in df.groupby("instance", sort=False):
         cells = [inst]
         for m in methods:
             r = g[g["method"] == m]
-            if r.empty or r.iloc[0]["status"] != "ok":
-                cells.append("" if r.empty else r.iloc[0]["status"])
-                continue
-            res = r.iloc[0]["residuals"] or {}
-            cells.append(" / ".join(f"{k} {v:{title[2]}}" for k, v in res.items()) +
-                         (" *" if r.iloc[0]["feasible"] else ""))
+            cells.append("" if r.empty else cell(r.iloc[0]))
         rows.append(cells)
-    return [title[0], "", title[1], "",
-            *_table(["instance", *(f"`{m}`" for m in methods)], rows,
-                    "---|" + "|".join(["---:"] * len(methods))), ""]
+    return _table(["instance", *(f"`{m}`" for m in methods)], rows,
+                  "---|" + "|".join(["---:"] * len(methods)))
+
+
+def _residuals_section(df, title: tuple[str, str, str]) -> list[str]:
+    """Each run's residuals (errors or counts) per instance and method."""
+
+    def cell(r) -> str:
+        if r["status"] != "ok":
+            return r["status"]
+        return (" / ".join(f"{k} {v:{title[2]}}" for k, v in (r["residuals"] or {}).items())
+                + (" *" if r["feasible"] else ""))
+
+    return [title[0], "", title[1], "", *_per_instance(df, cell), ""]
 
 
 def write_report(results: str | Path, suite: str, out: str | Path | None = None,
@@ -293,26 +311,8 @@ def write_report(results: str | Path, suite: str, out: str | Path | None = None,
             L += [f"## Per instance: {label}, settings `{st}`", "",
                   "Failed runs are marked: `T` timeout, `C` crash, `E` error, `x` not "
                   "verified feasible, `*` a success.", ""]
-            methods = list(dict.fromkeys(g["method"]))
-            rows = []
-            for inst, gi in g.groupby("instance", sort=False):
-                cells = [inst]
-                for m in methods:
-                    r = gi[gi["method"] == m]
-                    if r.empty:
-                        cells.append("")
-                        continue
-                    r = r.iloc[0]
-                    mark = {"timeout": "T", "crash": "C", "error": "E"}.get(r["status"])
-                    if mark:
-                        cells.append(mark)
-                        continue
-                    v = r[metric]
-                    cells.append(("" if not r["feasible"] else _fmt(v, spec)) +
-                                 (" x" if not r["feasible"] else (" *" if r["success"] else "")))
-                rows.append(cells)
-            L += _table(["instance", *(f"`{m}`" for m in methods)], rows,
-                        "---|" + "|".join(["---:"] * len(methods)))
+            L += _per_instance(g, lambda r, metric=metric, spec=spec: _run_cell(r, metric,
+                                                                            spec))
             L.append("")
     fails = df[df["status"] != "ok"]
     if len(fails):

@@ -33,26 +33,24 @@ def nonnegative_int(text: str) -> int:
     return value
 
 
-def positive_float(text: str) -> float:
-    """A finite number > 0 (tolerances)."""
+def _positive(text: str, expected: str) -> float:
     try:
         value = float(text)
     except ValueError:
         value = math.nan
     if not (value > 0 and math.isfinite(value)):
-        raise argparse.ArgumentTypeError(f"expected a finite number > 0, not {text!r}")
+        raise argparse.ArgumentTypeError(f"expected {expected}, not {text!r}")
     return value
+
+
+def positive_float(text: str) -> float:
+    """A finite number > 0 (tolerances)."""
+    return _positive(text, "a finite number > 0")
 
 
 def positive_seconds(text: str) -> float:
     """``--time-limit``: a finite number of seconds > 0."""
-    try:
-        value = float(text)
-    except ValueError:
-        value = math.nan
-    if not (value > 0 and math.isfinite(value)):
-        raise argparse.ArgumentTypeError(f"expected seconds > 0, not {text!r}")
-    return value
+    return _positive(text, "seconds > 0")
 
 
 def int_list(text: str) -> tuple[int, ...]:
