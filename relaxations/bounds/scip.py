@@ -71,10 +71,6 @@ def _watch(mdl) -> None:
 def bound(problem, *, P0, F0, time_limit=None, gap: float = 1e-4, symmetry: bool = True,
           hunter: bool = True, rlt: bool = True, verbose: bool = False, threads: int = 1,
           formulation: str = "rlt", obbt_time: float | None = None, **_) -> BoundResult:
-    from pyscipopt import Model, quicksum
-
-    import meetingtime as mt
-
     clock = Clock()
     if not np.isfinite(F0):
         return BoundResult(NAME, -np.inf, F0, status="no finite incumbent", P=P0)
@@ -98,6 +94,34 @@ def bound(problem, *, P0, F0, time_limit=None, gap: float = 1e-4, symmetry: bool
         ob_info = {"obbt_lb": float(ob["history"][-1]), "obbt_rounds": len(ob["history"]) - 1,
                    "obbt_seconds": clock()}
     B = Bilinear.of(problem, cutoff, M_lo, M_hi)
+    mdl, v = _model(B, formulation, verbose)
+    orbit = _cuts(mdl, v, B, problem, cutoff, rlt=rlt, hunter=hunter, symmetry=symmetry)
+    if time_limit is not None:
+        mdl.setParam("limits/time", max(1.0, float(time_limit) - clock()))
+    for xe in v["x"]:  # branch on the pursuer's probabilities first: M follows from them
+        mdl.chgVarBranchPriority(xe, 10)
+    mdl.setParam("limits/gap", float(gap))
+    mdl.setParam("parallel/maxnthreads", int(threads))
+    # the incumbent as a starting solution, moved by an automorphism into the
+    # symmetry-broken region (same objective)
+    P0m = np.asarray(P0, float)
+    if orbit[0] >= 0:
+        P0m = _into_orbit_region(problem, P0m, *orbit)
+    _start(mdl, v, B, P0m)
+    if progress.active():
+        _watch(mdl)
+    mdl.optimize()
+    return _result(mdl, v, B, problem, P0m, F0, clock, {**ob_info, "orbit": len(orbit[1])})
+
+
+def _model(B, formulation: str, verbose: bool):
+    """SCIP's model of Problem 1 as a bilinear program: edge variables ``x``, meeting times
+    ``M`` and ``Y = M~ P_e^T`` (bounded by ``B``), the polytope, and ``M = 1 1^T + P Y``
+    (``formulation="plain"``: bilinear rows; ``"rlt"``: products ``Z = x_e M_v`` with the
+    system linear in ``Z`` and every polytope row times every ``M_v``, so that SCIP's root
+    LP is the RLT bound).  Returns the model and its variables."""
+    from pyscipopt import Model, quicksum
+
     n, m, r, c = B.n, B.m, B.rows, B.cols
     mdl = Model("meeting-time pursuer")
     if not verbose:
@@ -117,33 +141,51 @@ def bound(problem, *, P0, F0, time_limit=None, gap: float = 1e-4, symmetry: bool
     for k in range(n - 1):
         mdl.addCons(quicksum(float(B.pi_p[r[e]]) * x[e] for e in range(m) if c[e] == k)
                     == float(B.pi_p[k]))
+    Z = None
     if formulation == "plain":
         for i in range(n):
             for j in range(n):
                 mdl.addCons(M[i][j] == 1 + quicksum(x[e] * Y[c[e]][j] for e in out_edges[i]))
     else:
-        # products Z[e][v] = x_e M_v, the system linear in Z, and the RLT rows (every
-        # equality of the polytope times every M_v): SCIP's root LP is then the RLT bound
-        Z = [[None] * (n * n) for _ in range(m)]
-        for e in range(m):
-            for kk in range(n):
-                for h in range(n):
-                    v = kk + n * h
-                    z = mdl.addVar(lb=0.0, ub=float(B.M_hi[kk, h]), name=f"Z{e}_{v}")
-                    mdl.addCons(z == x[e] * M[kk][h])
-                    Z[e][v] = z
+        Z = _rlt_products(mdl, B, x, M, out_edges)
+    return mdl, {"x": x, "M": M, "Y": Y, "Z": Z}
+
+
+def _rlt_products(mdl, B, x, M, out_edges):
+    """The products ``Z[e][v] = x_e M_v``, the meeting-time system linear in them, and the
+    RLT rows (module docstring)."""
+    from pyscipopt import quicksum
+
+    n, m, r, c = B.n, B.m, B.rows, B.cols
+    Z = [[None] * (n * n) for _ in range(m)]
+    for e in range(m):
+        for kk in range(n):
+            for h in range(n):
+                z = mdl.addVar(lb=0.0, ub=float(B.M_hi[kk, h]), name=f"Z{e}_{kk + n * h}")
+                mdl.addCons(z == x[e] * M[kk][h])
+                Z[e][kk + n * h] = z
+    for i in range(n):
+        for j in range(n):
+            mdl.addCons(M[i][j] == 1 + quicksum(
+                float(B.P_e[j, h]) * Z[e][c[e] + n * h] for e in out_edges[i]
+                for h in range(n) if h != c[e] and B.P_e[j, h] != 0))
+    for v in range(n * n):
+        kk, h = v % n, v // n
         for i in range(n):
-            for j in range(n):
-                mdl.addCons(M[i][j] == 1 + quicksum(
-                    float(B.P_e[j, h]) * Z[e][c[e] + n * h] for e in out_edges[i]
-                    for h in range(n) if h != c[e] and B.P_e[j, h] != 0))
-        for v in range(n * n):
-            kk, h = v % n, v // n
-            for i in range(n):
-                mdl.addCons(quicksum(Z[e][v] for e in out_edges[i]) == M[kk][h])
-            for k in range(n - 1):
-                mdl.addCons(quicksum(float(B.pi_p[r[e]]) * Z[e][v] for e in range(m)
-                                     if c[e] == k) == float(B.pi_p[k]) * M[kk][h])
+            mdl.addCons(quicksum(Z[e][v] for e in out_edges[i]) == M[kk][h])
+        for k in range(n - 1):
+            mdl.addCons(quicksum(float(B.pi_p[r[e]]) * Z[e][v] for e in range(m)
+                                 if c[e] == k) == float(B.pi_p[k]) * M[kk][h])
+    return Z
+
+
+def _cuts(mdl, v, B, problem, cutoff: float, *, rlt: bool, hunter: bool, symmetry: bool):
+    """The objective ``F <= cutoff`` as a variable to minimise, the Kac rows (``rlt``),
+    Hunter's cuts and symmetry breaking on an orbit of edges; returns the orbit."""
+    from pyscipopt import quicksum
+
+    n, m = B.n, B.m
+    x, M, Y = v["x"], v["M"], v["Y"]
     F = quicksum(float(B.W[i, j]) * M[i][j] for i in range(n) for j in range(n))
     mdl.addCons(F <= cutoff)
     if rlt:
@@ -162,57 +204,57 @@ def bound(problem, *, P0, F0, time_limit=None, gap: float = 1e-4, symmetry: bool
     z = mdl.addVar(lb=None, name="F")
     mdl.addCons(z == F)
     mdl.setObjective(z, "minimize")
-    if time_limit is not None:
-        mdl.setParam("limits/time", max(1.0, float(time_limit) - clock()))
-    for v in x:  # branch on the pursuer's probabilities first: M follows from them
-        mdl.chgVarBranchPriority(v, 10)
-    mdl.setParam("limits/gap", float(gap))
-    mdl.setParam("parallel/maxnthreads", int(threads))
-    # the incumbent as a starting solution, moved by an automorphism into the
-    # symmetry-broken region (same objective)
-    P0m = np.asarray(P0, float)
-    if orbit[0] >= 0:
-        P0m = _into_orbit_region(problem, P0m, *orbit)
+    v["F"] = z
+    return orbit
+
+
+def _start(mdl, v, B, P0m) -> None:
+    """The incumbent as SCIP's starting solution (checked by SCIP when solving starts)."""
+    import meetingtime as mt
+
+    n, m, r, c = B.n, B.m, B.rows, B.cols
     M0 = mt.solve_meeting_times(P0m, B.P_e, "dense" if n <= 10 else "auto").M
-    if np.all(np.isfinite(M0)):
-        sol = mdl.createSol()
-        x0 = P0m[r, c]
+    if not np.all(np.isfinite(M0)):
+        return
+    sol = mdl.createSol()
+    x0 = P0m[r, c]
+    for e in range(m):
+        mdl.setSolVal(sol, v["x"][e], float(x0[e]))
+    Y0 = (M0 * (1 - np.eye(n))) @ B.P_e.T
+    for i in range(n):
+        for j in range(n):
+            mdl.setSolVal(sol, v["M"][i][j], float(M0[i, j]))
+            mdl.setSolVal(sol, v["Y"][i][j], float(Y0[i, j]))
+    mdl.setSolVal(sol, v["F"], float(np.sum(B.W * M0)))
+    if v["Z"] is not None:
+        M0v = M0.ravel(order="F")
         for e in range(m):
-            mdl.setSolVal(sol, x[e], float(x0[e]))
-        Y0 = (M0 * (1 - np.eye(n))) @ B.P_e.T
-        for i in range(n):
-            for j in range(n):
-                mdl.setSolVal(sol, M[i][j], float(M0[i, j]))
-                mdl.setSolVal(sol, Y[i][j], float(Y0[i, j]))
-        mdl.setSolVal(sol, z, float(np.sum(B.W * M0)))
-        if formulation != "plain":
-            M0v = M0.ravel(order="F")
-            for e in range(m):
-                for v in range(n * n):
-                    mdl.setSolVal(sol, Z[e][v], float(x0[e] * M0v[v]))
-        mdl.addSol(sol, free=True)  # checked by SCIP when solving starts
-    if progress.active():
-        _watch(mdl)
-    mdl.optimize()
-    status = mdl.getStatus()
+            for k in range(n * n):
+                mdl.setSolVal(sol, v["Z"][e][k], float(x0[e] * M0v[k]))
+    mdl.addSol(sol, free=True)
+
+
+def _result(mdl, v, B, problem, P0m, F0: float, clock, details: dict) -> BoundResult:
+    """SCIP's dual bound and its best chain, verified by the core (a SCIP solution within
+    its own feasibility tolerance may fail our 1e-8 check: the incumbent is kept then,
+    and ``finish`` takes the better verified one)."""
+    from ._common import _verified
+
+    n, r, c = B.n, B.rows, B.cols
     lb = float(mdl.getDualbound())
     P_best = P0m
     if mdl.getNSols() > 0:
         best = mdl.getBestSol()
-        xs = np.array([mdl.getSolVal(best, v) for v in x])
+        xs = np.array([mdl.getSolVal(best, xe) for xe in v["x"]])
         cand = np.zeros((n, n))
         cand[r, c] = np.clip(xs, 0, None)
         cand /= cand.sum(1, keepdims=True)
         P_best = cand
     res = BoundResult(NAME, min(lb, F0) if np.isfinite(lb) else -np.inf, F0,
-                      status=status, seconds=clock(), P=P_best,
-                      details={**ob_info, "nodes": mdl.getNNodes(), "orbit": len(orbit[1]),
+                      status=mdl.getStatus(), seconds=clock(), P=P_best,
+                      details={**details, "nodes": mdl.getNNodes(),
                                "scip_primal": float(mdl.getPrimalbound()),
                                "scip_gap": float(mdl.getGap())})
-    # a SCIP solution within its feasibility tolerance may fail our 1e-8 check: keep the
-    # incumbent then (finish() takes the better verified one)
-    from ._common import _verified
-
     if _verified(problem, P_best) > F0:
         res.P = P0m
     return res
