@@ -113,8 +113,8 @@ class PursuerProblem:
         :meth:`objective`, :meth:`gradient` and :meth:`hvp` solve the meeting-time and
         adjoint systems (direct methods are exact to rounding).  ``1e-10`` by default:
         ``F`` and ``∇F`` to about that relative accuracy, ample for KKT tolerances down
-        to 1e-8, and 14–19 % less time per 20 x 20 local solve than the solver's own
-        ``1e-12`` (``bench/results/eval_rtol_20x20/ab.md``).  :meth:`verify` recomputes
+        to 1e-8, and less time per 20 x 20 local solve than the solver's own ``1e-12``
+        (the evaluation-tolerance A/B of the results index).  :meth:`verify` recomputes
         the objective with the core evaluator at its own default, whatever this is.
     eval_kernel : bool
         From ``n = KERNEL_MIN_N`` up, precondition the capacitance GMRES of the

@@ -23,7 +23,7 @@ fixed by ``T``.  Since ``F(T x) = F(x)``, ``T^T ∇F(x) = ∇F(x)`` on the fixed
 and a first-order point of the problem restricted to ``Fix(T)`` is one of the whole problem
 (a descent direction ``d`` gives the symmetric descent direction ``(d + T d) / 2``).
 
-``meetingtime bench symmetry`` (``bench/results/symmetry.md``) measures what symmetric starts
+``meetingtime bench symmetry`` measures what symmetric starts
 and searches restricted to a fixed subspace (``design_pursuer(..., symmetry=T)``, half the
 variables for an involution without fixed edges) find on grids, and which symmetries fix the
 best minima found.

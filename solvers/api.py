@@ -75,8 +75,7 @@ def starting_points(problem: PursuerProblem, starts: int, seed: int = 0):
     own reversal (of the chains on the graph with the random walk's stationary
     distribution, the random walk, each row uniform, has the largest entropy rate; and it
     is reversible), and so is the max-entropy evader with uniform ``π``; the two
-    would differ only in the 5 % of noise below (found at 20 x 20:
-    ``bench/results/hopping_portfolio_20x20/hopping.md``)."""
+    would differ only in the 5 % of noise below (found in the 20 x 20 portfolio study)."""
     from meetingtime.relaxations import best_reversible_pursuer, max_entropy_chain
 
     pts = [("maxent", problem.from_matrix(max_entropy_chain(problem.adjacency,
@@ -166,136 +165,59 @@ def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str 
         ``multiprocessing`` code, a script that calls this needs the
         ``if __name__ == "__main__":`` guard (the workers import the main module).
     portfolio : sequence of dict, optional
-        An algorithm portfolio (Gomes & Selman 2001; Huberman, Lukose & Hogg 1997): start
-        ``i`` (its local solves and its hopping) runs with the method's options
-        ``{**options, **portfolio[i % len(portfolio)]}``, e.g. ``portfolio=({},
-        {"curvature_backoff": 1.0})`` with ``starts=2, workers=2``: two hopping runs at once,
-        SQP with and without the curvature backoff.  Variants of one local method reach
-        different minima from the same start (``bench/results/basins.md``: at 20 x 20 from
-        the max-entropy chain, 486.652164 with the backoff and 484.910774 without), and a
-        portfolio on the cores buys that diversity at no extra wall time (measured at
-        20 x 20 with the hopping, it did not change the outcome:
-        ``bench/results/hopping_portfolio_20x20/hopping.md``).  Each entry's
-        keys must be options of ``method`` and not also given in ``options``, and there
-        must be at least as many starts as entries; each start's entry is in
-        ``extras["starts"][i]["options"]``.
+        An algorithm portfolio (Gomes & Selman 2001): start ``i`` runs with the method's
+        options ``{**options, **portfolio[i % len(portfolio)]}``, e.g. ``({},
+        {"curvature_backoff": 1.0})``; each start's entry is in
+        ``extras["starts"][i]["options"]``.  Keys must be options of ``method`` not also in
+        ``options``, and there must be at least as many starts as entries.
     hops : int
         Monotonic basin hopping after each start (:func:`solvers.hopping.basin_hopping`):
-        ``hops`` times, perturb the best minimum of that start towards a random feasible
-        chain (weight ``hop_alpha``; ``1`` is a random restart) and solve again with the
-        same method, keeping the lower verified minimum.  0: plain multistart.  The
-        starts run in turn and share ``time_limit``: with many hops the first start's
-        hopping may use the whole budget (``hops=10**6, time_limit=T``: hop for ``T``
-        seconds from the first start).
+        ``hops`` times, perturb the start's best minimum and solve again with the same
+        method, keeping the lower verified minimum.  0: plain multistart.  The starts share
+        ``time_limit`` (``hops=10**6, time_limit=T``: hop for ``T`` seconds).
     hop_alpha : float or sequence of float
-        Weight of the random chain in a hop, ``0 < hop_alpha <= 1``.  A sequence runs the
-        hopping in stages (:func:`solvers.hopping.staged_basin_hopping`), each from the
-        best minimum of the stages before with an even share of the budget: ``(1, 0.3)``
-        is restarts, then hopping near the best of them.
+        Weight ``0 < α <= 1`` of the random chain in a hop (``1``: a restart); a sequence
+        runs the hopping in stages (:func:`solvers.hopping.staged_basin_hopping`).
     hop_patience : int, optional
         End a start's hopping after this many hops in a row without a new best.
     hop_radius : int or tuple of int, optional
-        ``None``: a hop mixes the whole chain with a random one (weight ``hop_alpha``).
-        ``r``: a hop redraws the flows within graph distance ``r`` of a random node and
-        mixes ``hop_alpha`` (small, e.g. 0.02) of a random chain in elsewhere
-        (:class:`solvers.hopping.BallPerturbation`); ``(r_1, r_2, ...)``: each hop draws
-        its radius from these, uniformly (mixed radii, e.g. ``(4, 2)``).
+        ``r``: a hop redraws the flows within graph distance ``r`` of a random node and mixes
+        ``hop_alpha`` of a random chain in elsewhere (:class:`solvers.hopping.BallPerturbation`);
+        several radii: each hop draws one.  ``None``: the whole chain is mixed.
     hop_focus : float
-        With ``hop_radius``: the probability that a ball hop's centre is drawn from the
-        nodes the start's last improvement changed instead of all nodes (focused centres,
-        :class:`solvers.hopping.BallPerturbation`; ``extras["starts"][i]["focused"]`` and
-        ``["focused_accepted"]`` count such hops and those that improved).  ``0``:
-        uniform centres.
+        With ``hop_radius``: the probability that a ball hop is centred where the last
+        improvement changed the chain (0: uniform centres).
     hop_inner : float
-        With ``hop_radius``: the weight ``0 < β <= 1`` of the random flows within a ball
-        hop's ball, ``(1 - β) F + β F_rand`` (partial redraws,
-        :class:`solvers.hopping.BallPerturbation`); ``1``: the ball redrawn (the default).
+        With ``hop_radius``: the weight ``0 < β <= 1`` of the random flows inside the ball,
+        ``(1 - β) F + β F_rand`` (partial redraws); ``1``: the ball redrawn.
     hop_intensify : (float, int), (float, int, int) or a sequence of these, optional
-        ``(α_i, p)``: every new best minimum of the hopping is first searched around by
-        an inner hopping with weight ``α_i`` until ``p`` hops in a row fail to improve it;
-        ``(α_i, p, r_i)``: by ball hops of radius ``r_i`` (``α_i`` elsewhere)
-        (iterated local search; ``hop_alpha=1, hop_intensify=(0.5, 40)`` is restarts,
-        each new best polished by ``α = 0.5`` hops:
-        ``bench/results/hopping_intensify40.md``).  A sequence of these runs them in
-        turn, back to the first after any that improves, until each fails (variable
-        neighbourhood descent): ``((0.02, 15, 4), (0.5, 15))`` polishes by ball hops,
-        then by whole-chain hops.  With ``hops=0`` it polishes each start's minimum.
+        ``(α_i, p)``: every new best is first polished by an inner hopping with weight
+        ``α_i`` until ``p`` hops in a row fail; ``(α_i, p, r_i)``: by ball hops of radius
+        ``r_i``.  A sequence runs them in turn (variable neighbourhood descent).  With
+        ``hops=0`` it polishes each start's minimum.
     hop_polish_gap : float
-        With ``hop_intensify``, polish also the minima within ``hop_polish_gap``
-        (relative) above the incumbent, not only the new bests (each such minimum once;
-        :func:`solvers.hopping.basin_hopping`).  ``0``: new bests only (measured at 10 x 10,
-        240 s: no gain, ``bench/results/hopping_gap.md``).
+        With ``hop_intensify``, polish also the minima within this relative gap above the
+        incumbent (each once).  ``0``: new bests only.
     hop_cutoff : (float, float) or a sequence of such tiers, optional
-        ``(δ, κ)``: each local solve of the hopping after the first stops once its KKT
-        residual is ``<= κ`` while its objective is above ``(1 + δ)`` times the incumbent's
-        (:func:`solvers.hopping.basin_hopping`; ``cutoff`` of :func:`solvers.sqp.solve`,
-        so methods ``sqp`` and ``sqp-lbfgs`` only), e.g. ``(0.01, 1e-3)``: safe for
-        restarts on the grids up to 10 x 10, not at 20 x 20, where ``κ = 1e-3`` comes too
-        early for restarts (``bench/results/cutoff.md``,
-        ``bench/results/cutoff_20x20/cutoff.md``); ``(0, 1e-3)`` for ball hops from a deep
-        20 x 20 minimum: 3.5 times fewer evaluations, at the cost of the hops that
-        improve by less than about ``3e-5`` relative
-        (``bench/results/best_known_20x20/best_known.md``).  ``(δ, κ, "polish")`` cuts
-        the solves of the polishes (``hop_intensify``) only; the outer hops (restarts,
-        with ``hop_alpha=1``) run to their end.  In the README's 10-minute 20 x 20 search
-        ``(0, 1e-3, "polish")`` does 198 hops per call against 106 and ends lower in 4 of
-        5 replicates (median 481.007 against 482.390,
-        ``bench/results/hopping_cut_20x20/hopping.md``).  Several tiers
-        ``((δ_1, κ_1), (δ_2, κ_2), ...)`` cut at the first iterate one of them cuts
-        (:mod:`solvers.hopping`; measured at 20 x 20: no gain,
-        ``bench/results/annuli_20x20/tiers/hopping.md``).
-    hop_share : bool
+        ``(δ, κ)``: a hop's local solve stops once its KKT residual is ``<= κ`` while its
+        objective is above ``(1 + δ)`` times the incumbent's (``sqp`` and ``sqp-lbfgs``
+        only); ``(δ, κ, "polish")`` cuts the polishes' solves only; tiers and trend tiers
+        as :mod:`solvers.cutoff` describes.
+    hop_share : bool or "merge"
         With ``workers > 1`` and hopping: the workers share their incumbent
-        (:class:`solvers.hopping.SharedIncumbent`, held by a ``multiprocessing`` manager
-        process): every verified minimum is offered to it, and a worker whose incumbent is
-        above its minimum solves from that chain at its next hop and polishes it (with
-        ``hop_intensify``), so all workers search around the best minimum any has found —
-        one cooperative search instead of independent runs.  Not reproducible from the
-        seed (which worker adopts when depends on timing); each start's count of solves
-        from the shared chain is ``extras["starts"][i]["adopted"]``.  Measured in the README's
-        ten-minute 20 x 20 search with the polishes cut: lower in 2 of 5 replicates, median
-        481.103 against 481.007 (``bench/results/hopping_share_20x20/hopping.md``): no gain;
-        off by default.  ``"merge"``: a worker adopting the shared chain first solves from
-        it, then relinks its own incumbent's patches into that minimum
-        (:func:`solvers.relink.relink`), so that the states it found elsewhere are kept
-        (``extras["starts"][i]["merged"]``: the transplants that lowered it).  Measured in
-        the README's ten-minute 20 x 20 search (``bench/results/annuli_20x20/merge/``, 6
-        replicates): every call ends in the deepest funnel then known and one reaches the
-        best known of the time (ERT 3547.5 s); median 477.3578 against 477.3621 without
-        sharing.  On a faster day (``bench/results/annuli_20x20/fast/``, 9 replicates) one
-        call in nine found a deeper funnel, the best known now, and eight ended in that one.
-
+        (:class:`solvers.hopping.SharedIncumbent`, in a manager process), and a worker above
+        it solves from it at its next hop; ``"merge"``: it then relinks its own incumbent's
+        patches into it (:func:`solvers.relink.relink`).  Not reproducible from the seed
+        (which worker adopts when depends on timing).
     patterns : str, optional
-        A library of structured starts (:func:`solvers.patterns.pattern_starts`;
-        ``"annuli"``: the alternating annuli of circulation on the square grid,
-        ``"folded"``: two bands of them folded into one ribbon, on even grids,
-        :mod:`solvers.patterns`).  The starts after ``x0`` are the library's first
-        chains (then :func:`starting_points` if ``starts`` asks for more); with hopping,
-        the library's other chains are dealt out in turn to the starts (start ``i`` of
-        ``s`` takes the ``i``-th, ``(s + i)``-th, ... of them), whose first outer hops
-        solve from them before any perturbation (``library`` of
-        :func:`solvers.hopping.basin_hopping`; record ``library``).  Without hopping
-        only the first ``starts`` chains are solved.  On the 20 x 20 grid against the RW
-        evader one local solve from the annuli start ``4-4-2`` ended lower than every
-        random-start search before it, and the best known value comes from it
-        (``bench/results/best_known_20x20/best_known.md``); at 8 x 8 its minima are above
-        the best known (``bench/results/annuli_20x20/basins.md``).  The folded library's
-        ``folded-tongues:4-4-2`` has the best known 20 x 20 minimum's direction field, and
-        its minima are lower than the annuli library's on every even grid from 8 x 8 to
-        20 x 20 but 10 x 10 (``bench/results/folded_basins/basins.md``).  Off by default.
-
+        A start library (:mod:`solvers.patterns`: ``"annuli"``, ``"folded"``): its first
+        chains are the starts after ``x0``; with hopping, its other chains are dealt out in
+        turn to the starts, whose first outer hops solve from them.
     hop_relink : float
-        With ``starts > 1``: the share ``0 <= f < 1`` of ``time_limit`` kept for the end,
-        when the best start's chain is relinked with the other starts' chains patch by
-        patch (:func:`solvers.relink.relink`: each patch where another chain differs is
-        moved into the best one and solved locally from there, a lower minimum kept; the
-        hop cutoff, if any, cuts these solves too).  The starts get ``(1 - f)`` of the
-        budget; without a ``time_limit`` the relinking has none.  Record
-        ``extras["relink"]`` (with ``began``, seconds after the call began).  ``0``
-        (default): none.  Measured in the README's ten-minute 20 x 20 search with
-        ``f = 0.1`` (``bench/results/annuli_20x20/relink/hopping.md``, 2 replicates): no
-        gain — the two runs' ends rarely share a direction field, and the reserve costs
-        the last hops.
+        With ``starts > 1``: the share ``0 <= f < 1`` of ``time_limit`` kept for relinking
+        the best start's chain with the others' patch by patch (:func:`solvers.relink.relink`).
+
+    Which of these measured best, and which did not pay: ``docs/search.md``.
 
     Returns
     -------

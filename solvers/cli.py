@@ -375,14 +375,13 @@ def register(subparsers) -> None:
                    help="DELTA,KAPPA: stop a hop's local solve (sqp) once its KKT residual "
                         "is <= KAPPA while its objective is above (1 + DELTA) times the "
                         "best so far, e.g. 0.01,1e-3 (restarts: safe up to 10x10, not at "
-                        "20x20, bench/results/cutoff.md; 0,1e-3 for ball hops from a deep "
-                        "20x20 minimum, bench/results/best_known_20x20/); "
+                        "20x20; 0,1e-3 for ball hops from a deep 20x20 minimum); "
                         "DELTA,KAPPA,polish: the solves of --hop-intensify's polishes only; "
                         "tiers joined by ';', e.g. '2e-4,1e-3;0,1e-5': cut at the first "
                         "iterate that any tier cuts; a trend tier DELTA,KAPPA,C, e.g. "
                         "0,inf,10: cut once the objective less C x its largest decrease of "
                         "the last 3 iterations is above (1 + DELTA) x the best so far "
-                        "(floor walks at 20x20: bench/results/floor_20x20/walk/)")
+                        "(measured: docs/search.md)")
     p.add_argument("--workers", type=positive_int, default=1,
                    help="run the starts (each with its own hopping) in this many processes "
                         "at once, e.g. --starts 2 --workers 2 --hops 1000000 --time-limit "

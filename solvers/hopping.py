@@ -115,7 +115,7 @@ class BallPerturbation:
     ``(1 - β) F + β F_rand`` instead of ``F_rand``; ``β = 1`` (the default) is the full
     redraw, with the same draws.  A full redraw of a ball in a lane field mostly leaves the
     funnel; a partial one keeps the lanes and moves their small sideways weights
-    (``bench/results/annuli_20x20/folded/escape/``).
+    (``docs/search.md``).
     """
 
     def __init__(self, problem: PursuerProblem, alpha: float, radius,
@@ -136,8 +136,8 @@ class BallPerturbation:
     def focus_on(self, x_old: np.ndarray, x_new: np.ndarray) -> None:
         """Focus the centres on the nodes whose rows differ between the chains ``x_old``
         and ``x_new`` (edge vectors) by more than ``FOCUS_ROW_CHANGE`` in the 1-norm:
-        the patch an improvement changed (``bench/results/floor_20x20/relink/``: floor
-        minima differ in patches of 20–90 nodes).  A change below that everywhere (the
+        the patch an improvement changed (floor minima differ in patches of tens of
+        nodes, :mod:`solvers.relink`).  A change below that everywhere (the
         same minimum converged further) keeps the patch before it."""
         p = self.problem
         change = np.abs(p.to_matrix(x_new) - p.to_matrix(x_old)).sum(axis=1)

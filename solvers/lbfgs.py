@@ -1,10 +1,9 @@
 r"""A limited-memory BFGS model for SQP on graphs with many edges (``hessian="lbfgs"``).
 
 The dense model of :mod:`solvers.sqp` stores ``B`` (``m x m``) and every QP backend
-factorises it: ``O(m^3)`` per QP.  On the scaling suite's random geometric graph with
-``n = 100`` (``m = 2,754`` edge variables) a QP took daqp about 20 s
-(``bench/results/scaling/report.md``); at ``n = 200, 400`` (``m = 6,676, 16,892``) ``B``
-alone takes 0.36 and 2.3 GB.  Here ``B`` is kept as the compact limited-memory BFGS
+factorises it: ``O(m^3)`` per QP, seconds per QP from a few thousand edge variables (the
+``scaling`` suite's random geometric graphs), and at ``m = 6,676, 16,892`` ``B`` alone
+takes 0.36 and 2.3 GB.  Here ``B`` is kept as the compact limited-memory BFGS
 matrix (Byrd, Nocedal & Schnabel 1994, eq. 2.17) of the last ``memory`` pairs
 ``(s_i, r_i)``,
 

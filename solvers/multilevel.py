@@ -2,8 +2,8 @@ r"""Coarse-to-fine starts on grids: a pursuer of the ``k x l`` grid prolonged to
 ``f k x f l`` grid.
 
 The local minima of Problem 1 on the grids are circulations of flow (``solvers.hopping``);
-a coarse grid's minimum is cheap to find (``bench/results/basins.md``: a local solve takes
-about 0.6 s at 8 x 8, 1.7 s at 10 x 10, 150–250 s at 20 x 20).  The prolongation keeps the
+a coarse grid's minimum is cheap to find (a local solve takes a second on the 8 x 8 grid,
+minutes on the 20 x 20 one).  The prolongation keeps the
 coarse circulation and lets the fine local solve refine it (the multigrid idea of a coarse
 solution as the fine start).  Node ``(r, c)`` of the fine grid lies in block
 ``(r // f, c // f)``.  In flow coordinates ``F_c = Π_c P_c`` of the coarse chain,
@@ -18,11 +18,8 @@ its max-entropy chain; every edge positive, and the random one breaks the symmet
 symmetric coarse chain would pass on) is Sinkhorn-scaled to row and column sums ``π_p`` of
 the fine problem (``restore_feasibility``), which gives a feasible chain on the fine grid.
 
-Measured (``meetingtime bench multilevel``, ``bench/results/multilevel.md``): from the
-prolonged optima of the 3 x 3, 4 x 4 and 5 x 5 grids, SQP on the 6 x 6, 8 x 8 and 10 x 10
-grids ends at a common minimum, never the best known (6 x 6: 40.636008 from all 8 noise
-seeds; 8 x 8: 74.220478 from 7 of 8), no lower than from random starts: a negative result,
-kept as a tool and as a documented dead end.
+Measured by ``meetingtime bench multilevel``: no lower minima than random starts (a
+negative result, ``docs/search.md``).
 """
 
 from __future__ import annotations

@@ -23,19 +23,9 @@ successor and only the uniform part.
 :func:`annuli_starts` their chains — the start library of
 ``design_pursuer(..., patterns="annuli")``.
 
-Measured on the 20 x 20 grid against the RW evader: one ``sqp-lbfgs`` solve from the split
-``(4, 4, 2)`` ended at 479.680371, lower than any search from random starts had reached
-(ten-minute searches 480.43–483.75; 34 minutes of ball hops 479.803817), and ball hops from
-that minimum reached 477.357874, and hops from there 477.356454 and 477.355047
-(``bench/results/best_known_20x20/best_known.md``); a ten-minute search from the library then
-found 477.351987 in another funnel (``bench/results/annuli_20x20/combined/``), and the same
-search with the same hop seed on a faster day 477.350600 in it, the best known
-(``bench/results/annuli_20x20/fast/``); the ten-minute searches from the
-library are in ``bench/results/annuli_20x20/``.  One solve from each chain, each in its own
-process (``bench/results/annuli_20x20/basins.md``): at 20 x 20 the ten minima are
-480.16–483.99 (from random starts 485.57–502.96, ``bench/results/basins_lbfgs_20x20/``); at
-10 x 10 the split ``(3, 2)`` reaches the best known 116.002846 in 1.2 s; at 8 x 8 the two
-chains end at 74.22 and 73.92, above the best known 72.976.
+On the 20 x 20 grid against the RW evader a local solve from the split ``(4, 4, 2)`` ended
+lower than any search from random starts had, and the best known minima come from this
+library and the folded one (``docs/search.md``).
 
 *Folded annuli* (:func:`folded_starts`, ``patterns="folded"``, even ``k``).  The direction
 field of the best 20 x 20 minima (each node's most likely successor,
@@ -47,12 +37,7 @@ the top.  :func:`folded_successors` builds that field for bands ``(w, w, m)`` on
 grid, the fold with or without the tongues; the chain is built from it as the annuli start
 is (``ω`` on the successor).  The geometry was read off the best known chain, so at
 20 x 20 the start ``folded-tongues:4-4-2`` has its field at every node (a test); the other
-grids are out of sample.  One solve from each chain of both libraries
-(``bench/results/folded_basins/basins.md``): the lowest folded minimum is below the lowest
-annuli one at 8, 12, 14, 16, 18 and 20 (at 8 x 8 72.976366, 5.4e-6 above the best known;
-at 20 x 20 477.366608, in the best known's funnel, against 480.156198) and above it at
-10 x 10 (116.664864 against 116.002846).  Ten-minute searches from the folded library are
-in the deepest 20 x 20 funnel within 36 s (``bench/results/annuli_20x20/folded/``).
+grids are out of sample (``meetingtime bench basins`` compares the two libraries).
 :func:`field_start` builds the same kind of start from any chain's field.
 """
 
@@ -176,9 +161,8 @@ def field_start(problem: PursuerProblem, P, weight: float = 0.85) -> np.ndarray:
     forgets every probability of ``P``: the annuli start with the field of a given chain
     instead of the rings'.  Any graph: ``P`` must be a chain of ``problem``'s graph.
 
-    Measured on the 20 x 20 grid against the RW evader
-    (``bench/results/best_known_20x20/field/``): one local solve from the field start of
-    each of four local minima ends with that minimum's direction field at all but 0–2 nodes.
+    On the 20 x 20 grid against the RW evader one local solve from the field start of a
+    local minimum ends with that minimum's direction field at all but a few nodes.
 
     Parameters
     ----------

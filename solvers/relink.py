@@ -1,14 +1,13 @@
 r"""Relinking local minima patch by patch: the best of several runs' ends, combined.
 
 At the floor of the deepest 20 x 20 funnel the local minima found so far share one
-*direction field* (each node's most likely successor, ``argmax`` of its row): every chain
-of ``bench/results/best_known_20x20/`` and ``bench/results/floor_20x20/`` between
-477.3550 and 477.3678, and the ends of ten-minute searches in it, have the same field,
-and they differ from one another in a few *patches* only — groups of adjacent nodes whose
+*direction field* (each node's most likely successor, ``argmax`` of its row): the best
+known chains and the ends of ten-minute searches in it have the same field, and they
+differ from one another in a few *patches* only — groups of adjacent nodes whose
 rows differ (the small sideways weights of a lane) while every other row agrees to
 rounding.  The objective is close to additive over the patches: moving each patch of one
 minimum into another changes ``F`` by about its share of their difference
-(``bench/results/floor_20x20/relink/relink.md``).  So the best of two minima is not their best
+(``meetingtime bench relink``).  So the best of two minima is not their best
 combination: each patch may be better in the worse one.
 
 :func:`relink` takes the better chain ``A`` and, for each patch ``S`` where another chain

@@ -14,11 +14,9 @@ satisfies every row sum, and the QP becomes
 (``A_st`` the stationarity rows) with one variable fewer per row of ``P`` and the pivots'
 bounds as two-sided inequality rows (each row ``-1`` on the entries of its row of ``P``).
 A dense backend's set-up is cubic in the number of variables and quadratic times the
-equality count: replaying one 10 x 10 run's 53 full QPs (460 variables, 199 equalities),
-``daqp`` takes 2.11 s as recorded and 1.78 s in this form, and every backend is faster in it
-(``bench/results/qp_replay.md``); in SQP's own, reduced QPs the 10 x 10 solve's QP time went
-from 0.73 s to 0.47 s (``bench/results/design.md``; the ``QPResult.seconds`` returned here,
-and so the QP column there, is the backend's solve, the gathers below count as overhead).
+equality count, so every backend is faster in this form (``meetingtime bench qp``, the
+``direct`` and ``rowsum`` forms side by side); the ``QPResult.seconds`` returned here is the
+backend's solve, the gathers below count as overhead.
 ``Z^T B Z`` is gathers, no products:
 
     Z^T B Z = (B_k· - B_ρ·)_{·k} - (B_k· - B_ρ·)_{·ρ},    ρ_j = the pivot of j's row.

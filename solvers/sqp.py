@@ -321,8 +321,8 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str | None = No
         How an exact Hessian is made positive definite: absolute eigenvalues of the whole
         matrix (default), or exact on the current face (:func:`_face_model`), its negative
         eigenvalues flipped (``"face"``) or clipped to a floor (``"face-clip"``).  On grids
-        6 x 6 .. 10 x 10 the face models and ``newton_switch > 0`` cost iterations
-        (``bench/results/design.md`` uses the defaults).
+        6 x 6 .. 10 x 10 the face models and ``newton_switch > 0`` cost iterations (the
+        ``design`` study runs the defaults).
     tol : float
         Stop when the scaled KKT residual is below ``tol``.
     time_limit : float, optional
@@ -345,10 +345,10 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str | None = No
         (released and solved again otherwise), so the step is the full QP's step.  (The
         reduced cost ``g - A^T y`` without the model term, the predictor before, held few
         of the zeros where steps are long, and its QPs there took about as long as the
-        full ones: the 20 x 20 solve's QP time went from 157 s to 73 s,
-        ``bench/results/reduced_qp/``.)  ``"auto"``: from ``m >= 100``
-        edge variables (below, a dense QP takes well under a millisecond and the
-        bookkeeping costs more than it saves) with an active-set backend (``daqp``,
+        full ones; the 20 x 20 solve's QP time halved with the current rule.)
+        ``"auto"``: from ``m >= 100`` edge variables (below, a dense QP takes well under a
+        millisecond and the bookkeeping costs more than it saves) with an active-set
+        backend (``daqp``,
         ``quadprog``: exact zeros and multipliers; an interior-point or ADMM backend's
         inexact multipliers release fixed variables needlessly, one more QP each time: with
         osqp the 6 x 6 run took several times longer).
@@ -375,8 +375,8 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str | None = No
         over-estimates the curvature — an exact Hessian whose negative eigenvalues were
         flipped, or BFGS from the scaled identity — and the steps stay short although the
         region allows longer ones; on grids vs the RW evader ``ρ`` stays near 1.5–2 for
-        dozens of steps without it.  The ``sqp-no-backoff`` rows of
-        ``bench/results/basins.md`` measure what it buys.
+        dozens of steps without it.  The ``sqp-no-backoff`` rows of the basins study
+        (``meetingtime bench basins``) measure what it buys.
     cutoff : (float, float) or a sequence of such pairs, optional
         ``(F_max, κ)``: stop (status ``"cutoff"``, not a success) at the first iterate whose
         KKT residual is at most ``κ`` and whose objective is above ``F_max``; with several
@@ -384,7 +384,7 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str | None = No
         stops (a coarse level far above, a fine one just above).  SQP's
         objective only decreases, and near a first-order point little decrease is left:
         from 60 random starts on each of the 6 x 6, 8 x 8 and 10 x 10 grids
-        (``bench/results/cutoff.md``, ``meetingtime bench cutoff``) a solve spends the last
+        (``meetingtime bench cutoff``) a solve spends the last
         27–38 % of its time (median) at residual ``<= 1e-3``, where its objective is
         within 5.4e-5 of the minimum it reaches (median; 1.9 % at worst, 0.82 % for the
         starts that end within 1 % of the best known).  A run whose minimum cannot beat
@@ -394,7 +394,7 @@ def solve(problem: PursuerProblem, x0: np.ndarray, *, qp_solver: str | None = No
         times the largest decrease of the last three iterations is above ``F_max``
         (:func:`cutoff_stops`): it extrapolates the decrease instead of trusting the residual.
         The residual is a poor guide at 20 x 20: replayed on 112 ball hops at the floor
-        solved to their end (``bench/results/cutoff_trend_20x20/rules.md``), the
+        solved to their end (``meetingtime bench cutoff --rules``), the
         tiers ``((1e-4, 1e-3), (1e-5, 1e-5))`` of the incumbent cut 2 of 8 improvements,
         ``(0, inf, 10)`` none.
     hessian_time_limit : float, optional
