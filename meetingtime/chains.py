@@ -53,7 +53,7 @@ __all__ = [
 
 NEGATIVE_TOL = 1e-9  # entries down to -1e-9 pass as rounding (an optimizer's iterate)
 RESCALE_TOL = 1e-13  # rows off by more than rounding are rescaled (see the module doc)
-GTH_MAX_N = 1000  # GTH is O(n^3 / 3) in numpy steps: 0.3 s at n = 800 (bench accuracy)
+GTH_MAX_N = 1000  # GTH is O(n^3 / 3) in n NumPy steps; above, one LU solve (a cost bound)
 
 
 def row_sum_tolerance(dtype) -> float:

@@ -204,7 +204,8 @@ def _identity_like(P):
 
 
 HITTING_METHODS = ("auto", "reduction", "fundamental", "meeting")
-REDUCTION_MAX_N = 1000  # state reduction: 0.95 s at n = 800, 5x the fundamental formula
+REDUCTION_MAX_N = 1000  # above, the fundamental formula's one LAPACK inverse is the cheaper
+# O(n^3) (state reduction takes n log n NumPy steps); a cost bound, not a measured optimum
 
 
 def hitting_times(P, method: str = "auto") -> np.ndarray:

@@ -16,7 +16,7 @@ off-diagonal mass to the pairs not yet eliminated, never ``1 - K_tt`` by subtrac
 (:mod:`meetingtime.reduction`).  With nonnegative right-hand sides (meeting times, and
 the gradient's adjoint) every step adds nonnegative numbers, so each entry is accurate to
 rounding whatever the condition number.  The check costs ``O(n^4)`` against the LU's
-``O(n^6)``; the refactorisation is an unblocked NumPy loop, 15x an LU at ``n = 16``, paid
+``O(n^6)``; the refactorisation is an unblocked NumPy loop, several times an LU, paid
 only where LU would lose digits.
 """
 
