@@ -217,13 +217,16 @@ def design_pursuer(problem: PursuerProblem, method: str = "sqp", qp_solver: str 
         With ``starts > 1``: the share ``0 <= f < 1`` of ``time_limit`` kept for relinking
         the best start's chain with the others' patch by patch (:func:`solvers.relink.relink`).
 
-    Which of these measured best, and which did not pay: ``docs/search.md``.
-
     Returns
     -------
     DesignResult
         ``objective`` recomputed by the core evaluator; ``verification`` holds the
         independent feasibility check.
+
+    Notes
+    -----
+    Which of the search options measured best, and which did not pay:
+    ``docs/search.md``.
     """
     if method == "knitro":
         raise UnknownMethodError("KNITRO is not a method of meetingtime (no licence to test "
