@@ -33,7 +33,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["gth_stationary", "reduction_hitting_times"]
+__all__ = ["gth_ldu", "gth_stationary", "reduction_hitting_times"]
 
 
 def gth_stationary(P: np.ndarray) -> np.ndarray:
@@ -61,6 +61,29 @@ def gth_stationary(P: np.ndarray) -> np.ndarray:
     for k in range(1, n):
         pi[k] = pi[:k] @ A[:k, k]
     return pi / pi.sum()
+
+
+def gth_ldu(W: np.ndarray, exit: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Eliminate every state of a substochastic block in order: ``W`` its off-diagonal
+    transition weights, ``exit`` each row's mass leaving the block (to absorbing states).
+
+    Returns ``(W', d)``: the pivots ``d_t = exit_t + Σ_{s>t} W'[t, s]`` (never ``1 - W_tt``
+    by subtraction) and ``W'`` holding the factors in place, so that
+    ``I - W = L D U`` with ``L = I - tril(W', -1) / d`` (columns) and
+    ``U = I - triu(W', 1) / d`` (rows).  ``W`` and ``exit`` are not changed.
+    """
+    W = np.array(W, dtype=np.float64)
+    np.fill_diagonal(W, 0.0)
+    r = np.array(exit, dtype=np.float64)
+    m = r.size
+    d = np.empty(m)
+    for t in range(m):
+        row = W[t, t + 1:]
+        d[t] = r[t] + row.sum()
+        f = W[t + 1:, t] / d[t]
+        W[t + 1:, t + 1:] += np.outer(f, row)
+        r[t + 1:] += f * r[t]
+    return W, d
 
 
 def _censor(W: np.ndarray, b: np.ndarray, elim: np.ndarray, keep: np.ndarray):

@@ -28,6 +28,7 @@ import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sp
 
+from ..reduction import gth_ldu
 from .base import MeetingSystem, MethodSpec
 
 NAME = "dense"
@@ -117,17 +118,9 @@ class GTHFactors:
         self.O = np.flatnonzero(finite.ravel(order="F") & ~diag)
         self.D = np.flatnonzero(diag)
         self.K_DO = K[np.ix_(self.D, self.O)]
-        W = K[np.ix_(self.O, self.O)]
-        r = K[np.ix_(self.O, self.D)].sum(axis=1)  # meeting at the next step
-        np.fill_diagonal(W, 0.0)
+        # the exit mass of a pair: meeting at the next step
+        W, d = gth_ldu(K[np.ix_(self.O, self.O)], K[np.ix_(self.O, self.D)].sum(axis=1))
         m = self.O.size
-        d = np.empty(m)
-        for t in range(m):
-            row = W[t, t + 1:]
-            d[t] = r[t] + row.sum()
-            f = W[t + 1:, t] / d[t]
-            W[t + 1:, t + 1:] += np.outer(f, row)
-            r[t + 1:] += f * r[t]
         self.d = d
         self.L = np.eye(m) - np.tril(W, -1) / d[None, :]
         self.U = np.eye(m) - np.triu(W, 1) / d[:, None]
