@@ -246,5 +246,28 @@ def run_fuzz(instance: dict, method: str, settings: dict, seed: int,
             "solver_status": "clean" if found == 0 else f"{found} findings",
             "message": " | ".join(out["findings"])[:2000]}
 
+
+def run_mutation(instance: dict, method: str, settings: dict, seed: int,
+                 time_limit: float) -> dict:
+    """mutmut over one group of modules (:func:`bench.mutation.run_group`; the instance's
+    ``graph`` is the group's name); a success is a score of at least
+    :data:`MUTATION_GOAL` with every survivor explained in ``mutation_survivors.yaml``."""
+    import tempfile
+
+    from .mutation import MUTATION_GOAL, run_group, summarise
+
+    with tempfile.TemporaryDirectory(prefix="meetingtime-mutation-") as tmp:
+        out = run_group(instance["graph"], tmp, time_limit=max(time_limit - 60.0, 60.0))
+    s = summarise(out)
+    return {"n": s["mutants"], "found": out["exit_code"] == 0,
+            "feasible": s["score"] >= MUTATION_GOAL and not s["unexplained"],
+            "max_residual": float(len(s["unexplained"])), "solve_seconds": out["seconds"],
+            "residuals": {k: s[k] for k in ("mutants", "killed", "survived", "no_tests",
+                                            "equivalent", "timeout", "score")},
+            "solver_status": f"score {s['score']:.1%}",
+            "survivors": s["survivors"], "modules": s["modules"],
+            "message": "" if out["exit_code"] == 0 else out["log_tail"][-1000:]}
+
+
 RUNNERS = {"design": run_design, "linsolve": run_linsolve, "qp": run_qp,
-           "accuracy": run_accuracy, "fuzz": run_fuzz}
+           "accuracy": run_accuracy, "fuzz": run_fuzz, "mutation": run_mutation}

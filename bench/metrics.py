@@ -37,6 +37,9 @@ import numpy as np
 __all__ = ["DEFAULT_SHIFT", "data_profile", "performance_profile", "score",
            "shifted_geomean", "summarize"]
 
+NO_OBJECTIVE_KINDS = ("qp", "accuracy", "fuzz", "mutation")
+"""Suite kinds whose runs have no objective: a run's success is its own check."""
+
 DEFAULT_SHIFT = 0.01
 
 
@@ -61,9 +64,10 @@ def score(df, known=None):
             df[c] = pd.Series(dtype=float)
         return df
     finite = np.isfinite(df["objective"].astype(float))
-    # qp, accuracy and fuzz runs have no objective: their success is their own check
+    # qp, accuracy, fuzz and mutation runs have no objective: their success is their own
+    # check
     # (residuals within threshold; entrywise error within the goal; no findings)
-    no_objective = df["kind"].isin(["qp", "accuracy", "fuzz"])
+    no_objective = df["kind"].isin(NO_OBJECTIVE_KINDS)
     ok = (df["status"] == "ok") & df["feasible"] & (finite | no_objective)
     best = {}
     for (suite, inst, kind), g in df.groupby(["suite", "instance", "kind"]):

@@ -9,12 +9,14 @@ import numpy as np
 
 from .metrics import (
     DEFAULT_SHIFT,
+    NO_OBJECTIVE_KINDS,
     data_profile,
     performance_profile,
     score,
     solve_time_from_trace,
     summarize,
 )
+from .mutation import mutation_sections
 from .store import STORE_NAME, StoreError, export_suite, load_results
 
 __all__ = ["write_report"]
@@ -235,6 +237,8 @@ def write_report(results: str | Path, suite: str, out: str | Path | None = None,
         if (df["kind"] == "fuzz").any():
             L += _residuals_section(df[df["kind"] == "fuzz"], FUZZ_TITLE)
             L += _findings(df[df["kind"] == "fuzz"])
+        if (df["kind"] == "mutation").any():
+            L += mutation_sections(df[df["kind"] == "mutation"])
         L += _per_instance_sections(df) + _failed(df) + _profiles(df, out) + _footer(df)
     (out / "report.md").write_text("\n".join(L) + "\n")
     return out / "report.md"
@@ -340,7 +344,7 @@ def _instances(df, known) -> list[str]:
 
 def _per_instance_sections(df) -> list[str]:
     metrics = [("solve_seconds", "solve time (s)", ".3f")]
-    if not df["kind"].isin(["accuracy", "fuzz"]).all():  # they have no objective
+    if not df["kind"].isin(NO_OBJECTIVE_KINDS).all():
         metrics.append(("gap", "relative gap to best known", ".1e"))
     L = []
     for metric, label, spec in metrics:

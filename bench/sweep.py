@@ -78,7 +78,7 @@ def _row(result: dict, executor: str) -> dict:
     if row.get("status") == "ok" and row.get("error"):
         row["status"] = "error"
     extra = {k: row.pop(k) for k in ("traceback", "verify_message", "qps", "median_qp_ms",
-                                     "warnings", "output") if k in row}
+                                     "warnings", "output", "survivors", "modules") if k in row}
     row["extra_json"] = extra or None
     return row
 

@@ -1,7 +1,7 @@
 """Benchmark suites: instances are plain data, methods are names.
 
-A suite is a :class:`Suite`: a ``kind`` (``design``, ``linsolve``, ``qp``, ``accuracy`` or
-``fuzz``:
+A suite is a :class:`Suite`: a ``kind`` (``design``, ``linsolve``, ``qp``, ``accuracy``,
+``fuzz`` or ``mutation``:
 what a run computes, :mod:`bench.kinds`), a tuple of :class:`Instance` and the default methods. The
 built-in suites live one per module in this package; a user adds one without touching the
 harness, either as a module exposing ``SUITE`` (``--suite mypkg.mysuite``) or as a JSON/YAML
@@ -27,8 +27,9 @@ from meetingtime import MeetingTimeError
 
 __all__ = ["SUITES", "Instance", "Suite", "SuiteError", "load_suite"]
 
-SUITES = ("paper", "scaling", "linsolve", "qp", "accuracy", "accuracy-meeting", "fuzz")
-KINDS = ("design", "linsolve", "qp", "accuracy", "fuzz")
+SUITES = ("paper", "scaling", "linsolve", "qp", "accuracy", "accuracy-meeting", "fuzz",
+          "mutation")
+KINDS = ("design", "linsolve", "qp", "accuracy", "fuzz", "mutation")
 
 
 class SuiteError(MeetingTimeError):

@@ -1,0 +1,599 @@
+"""The contracts of the core's doors, stated as properties (written against the mutants
+that survived the rest of the suite: ``meetingtime bench run --suite mutation``).
+
+- every error about an argument names it (``P_p``, ``P_e``, ``pi_p``, ``pi_e``, ``start``);
+- boundaries: the smallest legal value is accepted, the first illegal one refused;
+- sparse and integer inputs give what dense float inputs give;
+- the capture curve sums to the meeting time: ``E[T] = sum_{t >= 0} P(T > t)``;
+- options and methods reach the solver (a misspelt one is refused, not ignored);
+- solve statistics count what happened.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+
+import meetingtime as mt
+from meetingtime.chains import random_walk
+from meetingtime.graphs import ring
+
+P3 = np.array([[0.5, 0.3, 0.2], [0.1, 0.6, 0.3], [0.3, 0.3, 0.4]])
+Q3 = np.array([[0.2, 0.4, 0.4], [0.5, 0.25, 0.25], [0.3, 0.5, 0.2]])
+
+
+def _bad(P: np.ndarray) -> np.ndarray:
+    B = P.copy()
+    B[1] *= 0.5
+    return B
+
+
+def _stationary(P):
+    return mt.stationary_distribution(P)
+
+
+CHAIN_DOORS = {
+    "meeting_times": lambda P, Q: mt.meeting_times(P, Q),
+    "mean_meeting_time": lambda P, Q: mt.mean_meeting_time(P, Q),
+    "mean_meeting_time_grad": lambda P, Q: mt.mean_meeting_time_grad(
+        P, Q, np.full(3, 1 / 3), np.full(3, 1 / 3)),
+    "mean_meeting_time_hvp": lambda P, Q: mt.mean_meeting_time_hvp(
+        P, Q, np.full(3, 1 / 3), np.full(3, 1 / 3), np.zeros((3, 3))),
+    "simulate_meeting": lambda P, Q: mt.simulate_meeting(P, Q, 0, 1, 5, 0),
+    "capture_probability": lambda P, Q: mt.capture_probability(P, Q, 3),
+}
+
+
+@pytest.mark.parametrize("door", sorted(CHAIN_DOORS))
+@pytest.mark.parametrize("which", ["P_p", "P_e"])
+def test_an_invalid_chain_is_refused_by_its_name(door, which):
+    P, Q = (_bad(P3), Q3) if which == "P_p" else (P3, _bad(Q3))
+    with pytest.raises(mt.InvalidChainError, match=rf"\b{which}\b"):
+        CHAIN_DOORS[door](P, Q)
+
+
+@pytest.mark.parametrize("door", ["meeting_times", "simulate_meeting", "capture_probability",
+                                  "mean_meeting_time"])
+def test_chains_of_different_sizes_are_refused(door):
+    with pytest.raises(mt.DimensionMismatchError):
+        CHAIN_DOORS[door](P3, random_walk(ring(4)))
+
+
+GRAD_DOORS = {
+    "grad": lambda pi_p, pi_e: mt.mean_meeting_time_grad(P3, Q3, pi_p, pi_e),
+    "hvp": lambda pi_p, pi_e: mt.mean_meeting_time_hvp(P3, Q3, pi_p, pi_e, np.zeros((3, 3))),
+}
+
+
+@pytest.mark.parametrize("door", sorted(GRAD_DOORS))
+@pytest.mark.parametrize("which", ["pi_p", "pi_e"])
+def test_a_distribution_that_is_not_stationary_for_its_chain_is_refused_by_name(door, which):
+    pi = {"pi_p": _stationary(P3), "pi_e": _stationary(Q3)}
+    pi[which] = np.array([0.5, 0.25, 0.25])  # a distribution, stationary for neither chain
+    with pytest.raises(mt.InvalidDistributionError, match=rf"\b{which}\b"):
+        GRAD_DOORS[door](pi["pi_p"], pi["pi_e"])
+
+
+@pytest.mark.parametrize("door", sorted(GRAD_DOORS))
+def test_the_method_and_its_options_reach_the_solver(door):
+    pi_p, pi_e = _stationary(P3), _stationary(Q3)
+    f = {"grad": mt.mean_meeting_time_grad,
+         "hvp": lambda *a, **k: mt.mean_meeting_time_hvp(*a[:4], np.eye(3), *a[4:], **k)}[door]
+    with pytest.raises(mt.UnknownMethodError):
+        f(P3, Q3, pi_p, pi_e, "no-such-method")
+    with pytest.raises(mt.InvalidOptionError):
+        f(P3, Q3, pi_p, pi_e, "dense", no_such_option=1)
+
+
+def test_gradient_and_hvp_of_sparse_and_dense_chains_agree():
+    pi_p, pi_e = _stationary(P3), _stationary(Q3)
+    D = np.array([[0.1, -0.1, 0.0], [0.0, 0.2, -0.2], [-0.05, 0.0, 0.05]])
+    f, g = mt.mean_meeting_time_grad(P3, Q3, pi_p, pi_e)
+    fs, gs = mt.mean_meeting_time_grad(sp.csr_array(P3), sp.csr_array(Q3), pi_p, pi_e)
+    assert fs == pytest.approx(f, rel=1e-12)
+    np.testing.assert_allclose(gs, g, rtol=1e-10, atol=1e-12)
+    h = mt.mean_meeting_time_hvp(P3, Q3, pi_p, pi_e, D)
+    for Pp, Pe in [(sp.csr_array(P3), Q3), (P3, sp.csr_array(Q3)),
+                   (sp.csr_array(P3), sp.csr_array(Q3))]:
+        np.testing.assert_allclose(np.asarray(mt.mean_meeting_time_hvp(Pp, Pe, pi_p, pi_e, D)),
+                                   h, rtol=1e-10, atol=1e-12)
+
+
+def test_an_integer_direction_gives_the_hvp_of_its_float_copy():
+    pi_p, pi_e = _stationary(P3), _stationary(Q3)
+    D = np.array([[1, -1, 0], [0, 1, -1], [-1, 0, 1]])
+    np.testing.assert_allclose(mt.mean_meeting_time_hvp(P3, Q3, pi_p, pi_e, D),
+                               mt.mean_meeting_time_hvp(P3, Q3, pi_p, pi_e, D.astype(float)),
+                               rtol=1e-12, atol=1e-12)
+
+
+# --- the capture curve ------------------------------------------------------------------
+
+def test_the_capture_curve_sums_to_the_meeting_time():
+    """``E[T] = sum_{t >= 0} P(T > t) = 1 + sum_{t >= 1} (1 - F(t))``, from a start pair and
+    from the stationary start."""
+    M = mt.meeting_times(P3, Q3)
+    F = mt.capture_probability(P3, Q3, 400, start=(0, 2))
+    assert 1 + np.sum(1 - F) == pytest.approx(M[0, 2], rel=1e-10)
+    F = mt.capture_probability(P3, Q3, 400)
+    assert 1 + np.sum(1 - F) == pytest.approx(mt.mean_meeting_time(P3, Q3), rel=1e-10)
+
+
+def test_the_first_step_of_the_capture_curve_is_the_chance_of_landing_together():
+    """``P(T = 1 | i, j) = sum_k P_p[i, k] P_e[j, k]``; ``P(T <= 2)`` adds the second step."""
+    F = mt.capture_probability(P3, Q3, 2, start=(1, 2))
+    p1 = float(P3[1] @ Q3[2])
+    X = np.outer(P3[1], Q3[2])
+    np.fill_diagonal(X, 0.0)
+    p2 = float(np.trace(P3.T @ X @ Q3))
+    assert F[0] == pytest.approx(p1, rel=1e-14)
+    assert F[1] == pytest.approx(p1 + p2, rel=1e-14)
+
+
+def test_the_capture_curve_starts_from_a_distribution_over_pairs():
+    X = np.zeros((3, 3))
+    X[0, 2] = X[1, 0] = 0.5
+    F = mt.capture_probability(P3, Q3, 5, start=X)
+    half = 0.5 * (mt.capture_probability(P3, Q3, 5, start=(0, 2))
+                  + mt.capture_probability(P3, Q3, 5, start=(1, 0)))
+    np.testing.assert_allclose(F, half, rtol=1e-14)
+
+
+@pytest.mark.parametrize("start", [(3, 0), (0, 3), (-1, 0), (0, -1)])
+def test_a_start_pair_outside_the_graph_is_refused(start):
+    with pytest.raises(mt.MeetingTimeError, match=r"outside 0\.\.2"):
+        mt.capture_probability(P3, Q3, 2, start=start)
+    with pytest.raises(mt.MeetingTimeError, match=r"outside 0\.\.2"):
+        mt.simulate_meeting(P3, Q3, *start, runs=2, seed=0)
+
+
+@pytest.mark.parametrize("start", [(0, 0), (2, 2), (0, 2), (2, 0)])
+def test_every_start_pair_inside_the_graph_is_accepted(start):
+    assert mt.capture_probability(P3, Q3, 1, start=start).shape == (1,)
+    assert mt.simulate_meeting(P3, Q3, *start, runs=1, seed=0).times.shape == (1,)
+
+
+@pytest.mark.parametrize("X", [np.full((3, 3), 1 / 8), -np.eye(3) / 3 + np.full((3, 3), 2 / 9),
+                               np.zeros((3, 3))])
+def test_a_start_that_is_not_a_distribution_over_pairs_is_refused(X):
+    with pytest.raises(mt.InvalidDistributionError, match="start"):
+        mt.capture_probability(P3, Q3, 2, start=X)
+
+
+def test_a_start_of_the_wrong_shape_is_refused_and_a_uniform_one_is_accepted():
+    with pytest.raises(mt.DimensionMismatchError, match=r"\(3, 3\)"):
+        mt.capture_probability(P3, Q3, 2, start=np.full((2, 2), 0.25))
+    assert mt.capture_probability(P3, Q3, 2, start=np.full((3, 3), 1 / 9)).shape == (2,)
+
+
+@pytest.mark.parametrize("horizon", [0, -1, 2.0, True])
+def test_a_horizon_that_is_not_a_positive_integer_is_refused(horizon):
+    with pytest.raises(mt.InvalidOptionError, match="horizon"):
+        mt.capture_probability(P3, Q3, horizon)
+
+
+def test_a_horizon_of_one_is_accepted():
+    assert mt.capture_probability(P3, Q3, 1).shape == (1,)
+
+
+# --- Monte Carlo --------------------------------------------------------------------------
+
+def test_simulation_is_reproducible_by_its_seed_and_varies_with_it():
+    a = mt.simulate_meeting(P3, Q3, 0, 1, 200, seed=7).times
+    b = mt.simulate_meeting(P3, Q3, 0, 1, 200, seed=7).times
+    c = mt.simulate_meeting(P3, Q3, 0, 1, 200, seed=8).times
+    np.testing.assert_array_equal(a, b)
+    assert not np.array_equal(a, c)
+
+
+def test_one_run_is_accepted_and_none_refused():
+    assert mt.simulate_meeting(P3, Q3, 0, 1, runs=1, seed=0).times.size == 1
+    with pytest.raises(mt.MeetingTimeError, match="runs"):
+        mt.simulate_meeting(P3, Q3, 0, 1, runs=0, seed=0)
+
+
+def test_a_sparse_chain_simulates_as_its_dense_copy():
+    a = mt.simulate_meeting(sp.csr_array(P3), sp.csr_array(Q3), 0, 1, 50, seed=3)
+    b = mt.simulate_meeting(P3, Q3, 0, 1, 50, seed=3)
+    np.testing.assert_array_equal(a.times, b.times)
+
+
+def test_the_simulation_result_records_its_step_limit_and_censors_beyond_it():
+    """The 2-cycle from (0, 1): the walkers swap places for ever and never meet."""
+    swap = np.array([[0.0, 1.0], [1.0, 0.0]])
+    r = mt.simulate_meeting(swap, swap, 0, 1, runs=4, seed=0, max_steps=25)
+    assert r.max_steps == 25 and r.censored == 4 and r.stderr == np.inf
+    stay = np.eye(2)
+    r = mt.simulate_meeting(stay, swap, 0, 1, runs=3, seed=0, max_steps=1)
+    np.testing.assert_array_equal(r.times, [1.0, 1.0, 1.0])  # met at the last step allowed
+
+
+def test_the_confidence_interval_is_mean_plus_minus_z_standard_errors():
+    r = mt.SimulationResult(np.array([1.0, 2.0, 4.0, 9.0]), 100)
+    se = np.std([1.0, 2.0, 4.0, 9.0], ddof=1) / 2.0
+    lo, hi = r.confidence_interval(2.0)
+    assert lo == pytest.approx(4.0 - 2.0 * se) and hi == pytest.approx(4.0 + 2.0 * se)
+    lo, hi = r.confidence_interval()
+    assert hi - lo == pytest.approx(2 * 3.29 * se)
+
+
+# --- the linear systems -------------------------------------------------------------------
+
+SWAP3 = np.roll(np.eye(3), 1, axis=1)  # a 3-cycle: with itself, pairs apart never meet
+SYSTEM_PAIRS = {"positive": (P3, Q3), "never-meeting": (SWAP3, SWAP3),
+                "sparse": (sp.csr_array(P3), sp.csr_array(Q3))}
+
+
+def _stack(k: int) -> np.ndarray:
+    rng = np.random.default_rng(k)
+    return rng.integers(-3, 4, size=(k, 3, 3))
+
+
+@pytest.mark.parametrize("method", ["dense", "sparse", "krylov"])
+@pytest.mark.parametrize("pair", sorted(SYSTEM_PAIRS))
+def test_every_solve_of_an_integer_right_hand_side_is_the_solve_of_its_float_copy(method, pair):
+    """The forward, adjoint and stacked solves are linear maps of the right-hand side: an
+    integer array is the float array of the same entries, and a stack is its solves."""
+    P, Q = SYSTEM_PAIRS[pair]
+    s = mt.meeting_system(P, Q, method)
+    fin = s.finite
+    for C in _stack(2):
+        C = np.where(fin, C, 0)
+        np.testing.assert_allclose(s.solve(C), s.solve(C.astype(float)), rtol=1e-9, atol=1e-9)
+        np.testing.assert_allclose(s.solve_adjoint(C), s.solve_adjoint(C.astype(float)),
+                                   rtol=1e-9, atol=1e-9)
+        X = s.solve(C.astype(float))
+        np.testing.assert_allclose(np.where(fin, s.apply(X), 0), C, atol=1e-8)
+    for k in (3, 6):
+        Cs = np.where(fin, _stack(k), 0)
+        np.testing.assert_allclose(s.solve_many(Cs),
+                                   np.stack([s.solve(C.astype(float)) for C in Cs]),
+                                   rtol=1e-8, atol=1e-8)
+
+
+@pytest.mark.parametrize("method", ["dense", "sparse", "krylov"])
+def test_solve_statistics_count_what_was_solved(method):
+    s = mt.meeting_system(P3, Q3, method)
+    C = np.ones((3, 3))
+    s.solve(C)
+    t1 = s.stats.solve_seconds
+    it1 = s.stats.iterations
+    s.solve(C)
+    s.solve_adjoint(C)
+    s.solve_adjoint(C)
+    t2 = s.stats.solve_seconds
+    s.solve_many(np.stack([C] * 6))
+    assert s.stats.solves == 8 and s.stats.adjoint_solves == 2
+    assert 0 < t1 < t2 < s.stats.solve_seconds
+    if method == "krylov":
+        assert 0 < it1 < s.stats.iterations
+
+
+def test_the_relative_residual_divides_by_the_norm_of_the_solution():
+    s = mt.meeting_system(P3, Q3, "dense")
+    X = 1e-3 * np.arange(9.0).reshape(3, 3)
+    assert s.residual(X, s.apply(X)) == 0.0
+    assert s.residual(X, np.zeros((3, 3))) == pytest.approx(
+        np.linalg.norm(s.apply(X)) / np.linalg.norm(X), rel=1e-12)
+
+
+# --- the deflated Stein operator (the Krylov method's preconditioner) ----------------------
+
+from meetingtime.linsolve.stein import HalfSchurStein, SteinPreconditioner, spectral_basis  # noqa: E402
+
+
+def _chains7():
+    rng = np.random.default_rng(11)
+    W = rng.random((7, 7)) * (rng.random((7, 7)) < 0.6) + np.roll(np.eye(7), 1, axis=1)
+    general = W / W.sum(axis=1, keepdims=True)
+    S = rng.random((7, 7))
+    reversible = (S + S.T) / (S + S.T).sum(axis=1, keepdims=True)
+    tour = np.roll(np.eye(7), 1, axis=1)  # complex eigenvalues, several unit products
+    return {"general": general, "reversible": reversible, "tour": tour}
+
+
+STEIN_CASES = [("general", "reversible", "auto"), ("reversible", "reversible", "symmetric"),
+               ("general", "general", "eig"), ("tour", "general", "eig"),
+               ("tour", "tour", "eig"), ("general", "reversible", "schur"),
+               ("tour", "tour", "schur")]
+
+
+def _check_inverse_pair(forward, inverse, forward_adj, inverse_adj, n, seed=0):
+    rng = np.random.default_rng(seed)
+    X, Y = rng.standard_normal((n, n)), rng.standard_normal((n, n))
+    np.testing.assert_allclose(inverse(forward(X)), X, rtol=1e-8, atol=1e-8)
+    np.testing.assert_allclose(forward(inverse(X)), X, rtol=1e-8, atol=1e-8)
+    np.testing.assert_allclose(inverse_adj(forward_adj(X)), X, rtol=1e-8, atol=1e-8)
+    assert np.sum(forward(X) * Y) == pytest.approx(np.sum(X * forward_adj(Y)), rel=1e-9)
+    assert np.sum(inverse(X) * Y) == pytest.approx(np.sum(X * inverse_adj(Y)), rel=1e-9)
+
+
+@pytest.mark.parametrize("p,q,kind", STEIN_CASES)
+def test_the_deflated_stein_operator_is_the_stein_operator_plus_its_deflation(p, q, kind):
+    """``G(X) = X - P X Q^T + (rank n_deflated)``; ``G^{-1}`` inverts it exactly, and the
+    adjoints are adjoint, in every decomposition."""
+    ch = _chains7()
+    P, Q = ch[p], ch[q]
+    pre = SteinPreconditioner(P, Q, kind=kind)
+    assert pre.kind == (kind if kind != "auto" else "eig")
+    assert pre.n_deflated >= 1
+    _check_inverse_pair(pre.forward, pre.inverse, pre.forward_adjoint, pre.inverse_adjoint, 7)
+    X = np.random.default_rng(1).standard_normal((7, 7))
+    s = np.linalg.svd(pre.forward(X) - (X - P @ X @ Q.T), compute_uv=False)
+    assert int((s > 1e-9 * s[0]).sum()) <= pre.n_deflated and s[0] > 1e-6
+
+
+@pytest.mark.parametrize("block", [2, 3, 48])
+@pytest.mark.parametrize("p,q", [("general", "reversible"), ("tour", "general")])
+def test_the_half_schur_operator_inverts_in_blocks_of_any_size(p, q, block):
+    """The Schur side in blocks of ``block`` rows (``block`` >= n is one block)."""
+    ch = _chains7()
+    P, Q = ch[p], ch[q]
+    half = HalfSchurStein(P, spectral_basis(Q), block=block)
+    _check_inverse_pair(half.forward, half.inverse, half.forward_adjoint, half.inverse_adjoint,
+                        7, seed=block)
+    X = np.random.default_rng(2).standard_normal((7, 7))
+    s = np.linalg.svd(half.forward(X) - (X - P @ X @ Q.T), compute_uv=False)
+    assert int((s > 1e-9 * s[0]).sum()) <= half.n_deflated
+
+
+def test_a_pursuer_without_a_basis_takes_the_half_schur_operator():
+    """A defective pursuer (a Jordan block at 0: a path into a lazy end) against a
+    reversible evader."""
+    P = np.array([[0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1], [0, 0, 0.5, 0.5]])
+    Q = random_walk(ring(4))
+    assert spectral_basis(P) is None and spectral_basis(Q) is not None
+    pre = SteinPreconditioner(P, Q)
+    assert pre.kind == "half-schur"
+    _check_inverse_pair(pre.forward, pre.inverse, pre.forward_adjoint, pre.inverse_adjoint, 4)
+    pre = SteinPreconditioner(Q, P)  # the Schur side second: the transposed form
+    assert pre.kind == "half-schur"
+    _check_inverse_pair(pre.forward, pre.inverse, pre.forward_adjoint, pre.inverse_adjoint, 4)
+
+
+# --- hitting times, the Kemeny constant, state reduction ------------------------------------
+
+from meetingtime.reduction import gth_ldu, gth_stationary, reduction_hitting_times  # noqa: E402
+
+
+@pytest.mark.parametrize("method", ["reduction", "fundamental", "meeting", "auto"])
+def test_every_hitting_time_method_gives_the_first_passage_equations(method):
+    """``H = 1 1^T + P (H - Diag(H))`` with ``H_jj = 1 / π_j`` (Kac), for each method on a
+    well-conditioned chain, dense and sparse."""
+    for P in (P3, sp.csr_array(P3)):
+        H = mt.hitting_times(P, method=method)
+        Pd = P3
+        np.testing.assert_allclose(H, 1 + Pd @ (H - np.diag(np.diag(H))), rtol=1e-10)
+        np.testing.assert_allclose(np.diag(H), 1 / _stationary(P3), rtol=1e-10)
+
+
+def test_the_meeting_method_is_taken_when_asked_for_by_name():
+    """Asked for by name, ``"meeting"`` solves the corollary's system (a chain whose
+    other methods would refuse it: reducible) and agrees with them where all apply."""
+    A = np.array([[0.5, 0.5, 0.0], [0.0, 0.5, 0.5], [0.0, 0.0, 1.0]])  # absorbing at 2
+    H = mt.hitting_times(A, method="meeting")
+    assert np.isinf(H[2, 0]) and H[0, 2] == pytest.approx(4.0)
+    with pytest.raises(mt.InvalidChainError, match="irreducible"):
+        mt.hitting_times(A, method="reduction")
+    with pytest.raises(mt.InvalidChainError, match="irreducible"):
+        mt.hitting_times(A, method="fundamental")
+    with pytest.raises(mt.UnknownMethodError):
+        mt.hitting_times(P3, method="no-such-method")
+
+
+def test_the_kemeny_constant_takes_a_given_stationary_distribution_and_checks_it():
+    pi = _stationary(P3)
+    K = mt.kemeny_constant(P3)
+    assert mt.kemeny_constant(P3, pi) == pytest.approx(K, rel=1e-12)
+    assert mt.kemeny_constant(P3, pi, method="fundamental") == pytest.approx(K, rel=1e-10)
+    with pytest.raises(mt.UnknownMethodError):
+        mt.kemeny_constant(P3, method="no-such-method")
+    with pytest.raises(mt.InvalidDistributionError, match="stationary"):
+        mt.kemeny_constant(P3, np.array([0.5, 0.25, 0.25]))
+    # two absorbing classes: pi picks one, and the constant is that class's (= 1)
+    two = np.array([[1.0, 0.0, 0.0], [0.25, 0.5, 0.25], [0.0, 0.0, 1.0]])
+    assert mt.kemeny_constant(two, np.array([1.0, 0.0, 0.0])) == pytest.approx(1.0)
+
+
+def test_state_reduction_takes_integer_weights():
+    """Counts are weights: an integer cycle is the float cycle (H of a 4-cycle: 4 on the
+    diagonal, ``(j - i) mod 4`` off it)."""
+    C = np.roll(np.eye(4, dtype=int), 1, axis=1)
+    H = reduction_hitting_times(C)
+    expect = (np.arange(4)[None, :] - np.arange(4)[:, None]) % 4
+    np.testing.assert_allclose(H, np.where(expect == 0, 4, expect))
+    np.testing.assert_allclose(gth_stationary(C), np.full(4, 0.25))
+    W = np.array([[5, 1, 2], [1, 7, 0], [3, 1, 9]])
+    exit = np.array([1, 2, 1])
+    Wf, d = gth_ldu(W, exit)
+    Wg, dg = gth_ldu(W.astype(float), exit.astype(float))
+    np.testing.assert_allclose(d, dg)
+    np.testing.assert_allclose(np.tril(Wf, -1) + np.triu(Wf, 1),
+                               np.tril(Wg, -1) + np.triu(Wg, 1))
+
+
+def test_gth_factors_multiply_back_to_the_matrix():
+    """``I - W~ = L D U`` for the substochastic block ``W~ = W / (exit + row sums)``, read
+    as ``D~ - W = L D U`` in weights: ``D~`` the rows' total mass."""
+    rng = np.random.default_rng(5)
+    W = rng.random((5, 5))
+    np.fill_diagonal(W, 0.0)
+    exit = rng.random(5)
+    Wp, d = gth_ldu(W, exit)
+    L = np.eye(5) - np.tril(Wp, -1) / d[None, :]
+    U = np.eye(5) - np.triu(Wp, 1) / d[:, None]
+    np.testing.assert_allclose(L @ np.diag(d) @ U, np.diag(exit + W.sum(axis=1)) - W,
+                               rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.parametrize("door", ["meeting_times", "solve_meeting_times", "meeting_system"])
+def test_options_reach_the_method(door):
+    f = getattr(mt, door)
+    with pytest.raises(mt.InvalidOptionError):
+        f(P3, Q3, "dense", no_such_option=1)
+    with pytest.raises(mt.UnknownMethodError):
+        f(P3, Q3, "no-such-method")
+
+
+# --- the pursuer problem: evaluation, verification, counters ------------------------------
+
+from meetingtime.problem import balance_flows  # noqa: E402
+
+
+def _ring_problem(n: int = 5, **kw) -> mt.PursuerProblem:
+    A = ring(n)
+    Q = random_walk(A)
+    pi = _stationary(Q)
+    return mt.PursuerProblem(A, Q, pi, pi, **kw)
+
+
+def _tour(n: int = 5) -> np.ndarray:
+    return np.roll(np.eye(n), 1, axis=1)
+
+
+def test_verify_measures_each_violation_and_recomputes_the_objective():
+    prob = _ring_problem()
+    T = _tour()
+    v = prob.verify(T)
+    assert v.feasible and v.message == ""
+    assert v.objective == pytest.approx(mt.mean_meeting_time(T, prob.P_e, prob.pi_p, prob.pi_e),
+                                        rel=1e-12)
+    assert v.residuals == {"row_sum": 0.0, "stationarity": 0.0, "negativity": 0.0,
+                           "off_graph": 0.0}
+    bad = T.copy()
+    bad[0, 1], bad[0, 0] = 0.9, 0.1 - 0.3  # a negative self-loop; row 0 sums to 0.7
+    bad[0, 2] = 0.0
+    v = prob.verify(bad)
+    assert not v.feasible
+    assert v.residuals["row_sum"] == pytest.approx(0.3)
+    assert v.residuals["negativity"] == pytest.approx(0.2)
+    assert v.residuals["stationarity"] == pytest.approx(
+        np.abs(prob.pi_p @ bad - prob.pi_p).max())
+    assert "row_sum" in v.message and "negativity" in v.message
+    off = T.copy()
+    off[0, 1], off[0, 3] = 0.75, 0.25  # 0 -> 3 is not an edge of the 5-ring
+    v = prob.verify(off)
+    assert not v.feasible and v.residuals["off_graph"] == 0.25 and "off_graph" in v.message
+
+
+def test_verify_accepts_violations_up_to_its_tolerance_and_a_sparse_chain():
+    prob = _ring_problem()
+    T = _tour() * (1 + 1e-9)
+    assert prob.verify(T, tol=2e-9).feasible
+    assert not prob.verify(T, tol=5e-10).feasible
+    assert prob.verify(sp.csr_array(_tour())).feasible
+    for method in ("dense", "krylov"):
+        assert prob.verify(_tour(), method=method).objective == pytest.approx(
+            prob.verify(_tour()).objective, rel=1e-9)
+
+
+@pytest.mark.parametrize("P, text", [(np.eye(4), "shape"), (np.full((5, 5), np.nan), "finite"),
+                                     (np.zeros((5, 5)), "no mass")])
+def test_verify_refuses_what_is_not_a_chain_of_the_graph(P, text):
+    v = _ring_problem().verify(P)
+    assert not v.feasible and np.isnan(v.objective) and text in v.message
+
+
+def test_feasibility_reports_the_full_constraint_set():
+    prob = _ring_problem()
+    x = prob.from_matrix(_tour())
+    assert prob.feasibility(x) == {"row_sum": 0.0, "stationarity": 0.0, "negativity": 0.0}
+    y = x * 0.5
+    y[0] = -0.1
+    f = prob.feasibility(y)
+    assert f["negativity"] == pytest.approx(0.1)
+    assert f["row_sum"] == pytest.approx(np.abs(prob.to_matrix(y).sum(1) - 1).max())
+    A, b = prob.constraints()
+    assert A.shape == (2 * prob.n - 1, prob.m)
+    np.testing.assert_allclose(A @ x, b, atol=1e-15)
+
+
+def test_counters_count_evaluations():
+    prob = _ring_problem()
+    x = prob.from_matrix(0.5 * _tour() + 0.5 * random_walk(ring(5)))
+    prob.objective(x)
+    prob.objective(x)
+    prob.value_and_gradient(x)
+    prob.hvp(x, np.ones_like(x))
+    prob.hvp(x, np.ones_like(x))
+    c = prob.counters
+    assert (c.f, c.grad, c.hvp) == (2, 1, 2) and c.seconds > 0
+
+
+def test_an_integer_point_evaluates_as_its_float_copy():
+    """A deterministic tour is a 0/1 point: integer arrays are accepted as they are."""
+    prob = _ring_problem()
+    x = prob.from_matrix(0.5 * _tour() + 0.5 * random_walk(ring(5)))
+    xi = prob.from_matrix(_tour()).astype(int)
+    xf = xi.astype(float)
+    assert prob.objective(xi) == prob.objective(xf)
+    np.testing.assert_array_equal(prob.gradient(xi), prob.gradient(xf))
+    d = np.arange(x.size) % 3 - 1
+    np.testing.assert_allclose(prob.hvp(x, d), prob.hvp(x, d.astype(float)), rtol=1e-12)
+    np.testing.assert_allclose(prob.meeting_times(xi).M, prob.meeting_times(xf).M)
+
+
+def test_the_meeting_times_of_a_point_of_infinite_objective_are_solved_on_request():
+    """``F = inf`` is decided by a graph search without a solve; ``meeting_times`` then
+    solves for the matrix itself (``inf`` on the pairs that never meet)."""
+    P = P_e = np.eye(4)  # both stand still: pairs apart stay apart for ever
+    prob = mt.PursuerProblem(ring(4), P_e, np.full(4, 0.25), np.full(4, 0.25))
+    x = prob.from_matrix(P)
+    assert prob.objective(x) == np.inf
+    M = prob.meeting_times(x).M
+    expect = mt.meeting_times(P, P_e)
+    np.testing.assert_array_equal(np.isinf(M), np.isinf(expect))
+    np.testing.assert_allclose(M[np.isfinite(M)], expect[np.isfinite(expect)])
+    with pytest.raises(mt.MeetingTimeError, match="infinite"):
+        prob.hvp(x, np.ones_like(x))
+
+
+def test_from_matrix_refuses_mass_off_the_graph_and_the_wrong_shape():
+    prob = _ring_problem()
+    P = _tour()
+    P[0, 2] = 1e-11
+    with pytest.raises(mt.InvalidChainError, match="not an edge"):
+        prob.from_matrix(P)
+    P[0, 2] = 1e-13  # rounding is not mass
+    assert prob.from_matrix(P).shape == (prob.m,)
+    with pytest.raises(mt.DimensionMismatchError):
+        prob.from_matrix(np.eye(4))
+
+
+@pytest.mark.parametrize("kw", [{"eval_rtol": 0.0}, {"eval_rtol": 1.0}, {"eval_rtol": True},
+                                {"eval_rtol": "1e-8"}, {"eval_kernel": 1}])
+def test_the_problem_refuses_bad_evaluation_options(kw):
+    with pytest.raises(mt.InvalidOptionError):
+        _ring_problem(**kw)
+
+
+def test_the_problem_accepts_the_edges_of_the_evaluation_options():
+    assert _ring_problem(eval_rtol=0.5, eval_kernel=np.bool_(False)).eval_rtol == 0.5
+
+
+def test_random_feasible_points_are_feasible_and_seeded():
+    prob = _ring_problem(6)
+    a, b, c = prob.random_feasible(1), prob.random_feasible(1), prob.random_feasible(2)
+    np.testing.assert_array_equal(a, b)
+    assert not np.array_equal(a, c)
+    assert max(prob.feasibility(a).values()) < 1e-12 and a.min() > 0
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_balanced_flows_have_the_given_marginals_without_warnings(seed):
+    """Row and column sums ``pi`` (``F = Π P``, ``P`` stationary for ``pi``), by Sinkhorn
+    and by Newton alike, on weights spanning many orders of magnitude."""
+    import warnings
+
+    rng = np.random.default_rng(seed)
+    A = mt.graphs.grid(3, 3)
+    W = np.where(A, rng.random((9, 9)) ** 8 + 1e-12, 0.0)
+    pi = rng.random(9) + 0.1
+    pi /= pi.sum()
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        F = balance_flows(W, pi)
+    np.testing.assert_allclose(F.sum(1), pi, rtol=1e-12)
+    np.testing.assert_allclose(F.sum(0), pi, rtol=1e-12)
+    assert (F[~A] == 0).all() and (F >= 0).all()
