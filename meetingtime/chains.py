@@ -212,11 +212,14 @@ class ChainStructure:
 
 
 def _support(P) -> sp.csr_array:
+    """The pattern of ``P``'s positive entries, as a new 0/1 CSR matrix: stored zeros are
+    no transitions, and ``P`` itself is never modified (a CSR view of a sparse ``P`` shares
+    its index arrays, which ``eliminate_zeros`` rewrites in place)."""
     if sp.issparse(P):
-        S = sp.csr_array(P, dtype=np.float64)
-        S = sp.csr_array((S.data > 0, S.indices, S.indptr), shape=S.shape)
+        S = sp.csr_array(P, dtype=np.float64, copy=True)
+        S.data = (S.data > 0).astype(np.float64)
     else:
-        S = sp.csr_array(np.asarray(P) > 0)
+        S = sp.csr_array((np.asarray(P) > 0).astype(np.float64))
     S.eliminate_zeros()
     return S
 

@@ -16,16 +16,9 @@ from math import gcd
 import numpy as np
 import scipy.sparse as sp
 
-from .chains import ChainStructure, chain_structure
+from .chains import ChainStructure, _support, chain_structure
 
 __all__ = ["finite_pairs"]
-
-
-def _support(P) -> sp.csr_array:
-    S = sp.csr_array(P, dtype=np.float64) if sp.issparse(P) else sp.csr_array(np.asarray(P))
-    S = sp.csr_array(((S.data > 0).astype(np.float64), S.indices, S.indptr), shape=S.shape)
-    S.eliminate_zeros()
-    return S
 
 
 def _predecessors(Sp: sp.csr_array, Se: sp.csr_array, frontier: np.ndarray) -> np.ndarray:
@@ -38,7 +31,7 @@ def _predecessors(Sp: sp.csr_array, Se: sp.csr_array, frontier: np.ndarray) -> n
     return np.vstack([pred.row, pred.col])
 
 
-def _backward_closure(Sp, Se, seeds: np.ndarray, mark: np.ndarray, through_offdiag: bool):
+def _backward_closure(Sp, Se, seeds: np.ndarray, mark: np.ndarray):
     """Mark every pair that has a walk into ``seeds``; walks pass only through
     off-diagonal pairs (meeting ends the walk).  ``mark`` is updated in place."""
     frontier = seeds
@@ -50,7 +43,7 @@ def _backward_closure(Sp, Se, seeds: np.ndarray, mark: np.ndarray, through_offdi
             break
         pred = np.unique(pred, axis=1)
         mark[pred[0], pred[1]] = True
-        frontier = pred[:, pred[0] != pred[1]] if through_offdiag else pred
+        frontier = pred[:, pred[0] != pred[1]]
     return mark
 
 
@@ -90,13 +83,13 @@ def finite_pairs(P_p, P_e, *, structure_e: ChainStructure | None = None) -> np.n
         return np.ones((n, n), dtype=bool)
     Sp, Se = _support(P_p), _support(P_e)
     diag = np.vstack([np.arange(n), np.arange(n)])
-    can_meet = _backward_closure(Sp, Se, diag, np.zeros((n, n), dtype=bool), True)
+    can_meet = _backward_closure(Sp, Se, diag, np.zeros((n, n), dtype=bool))
     cannot = ~can_meet
     np.fill_diagonal(cannot, False)  # a diagonal pair that cannot meet again is handled below
     bad_off = np.vstack(np.nonzero(cannot))
     infinite = cannot.copy()
     if bad_off.shape[1]:
-        infinite = _backward_closure(Sp, Se, bad_off, infinite, True)
+        infinite = _backward_closure(Sp, Se, bad_off, infinite)
     # A diagonal pair (i, i) never re-meets iff it cannot meet at all, or it may step to an
     # off-diagonal pair of infinite mean.
     d = np.arange(n)

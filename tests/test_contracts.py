@@ -597,3 +597,71 @@ def test_balanced_flows_have_the_given_marginals_without_warnings(seed):
     np.testing.assert_allclose(F.sum(1), pi, rtol=1e-12)
     np.testing.assert_allclose(F.sum(0), pi, rtol=1e-12)
     assert (F[~A] == 0).all() and (F >= 0).all()
+
+
+# --- symmetry classes, finiteness on sparse supports, the simulator's step limit -------------
+
+def test_the_classes_of_symmetries_partition_them():
+    """On the 6-ring every symmetry is conjugate to exactly one class representative
+    (reflections through nodes and through edges, each with and without time reversal);
+    given the symmetries and the group, the members are the same."""
+    from meetingtime.symmetry import class_members, landscape_symmetries, relabellings, \
+        symmetry_classes
+
+    prob = _ring_problem(6)
+    syms = landscape_symmetries(prob)
+    group = relabellings(prob)
+    classes = symmetry_classes(prob)
+    def key(s):
+        return (s.reversal, tuple(int(u) for u in s.perm))
+
+    members = [[key(m) for m in class_members(prob, c)] for c in classes]
+    assert all(key(c) in ms for c, ms in zip(classes, members, strict=True))
+    keys = [k for ms in members for k in ms]
+    assert sorted(keys) == sorted(key(s) for s in syms)
+    assert len(set(keys)) == len(keys) and len(classes) >= 2
+    assert [[key(m) for m in class_members(prob, c, syms, group=group)]
+            for c in classes] == members
+
+
+def test_explicit_zeros_of_a_sparse_chain_are_not_edges():
+    """A stored zero is no transition: finiteness (and so the meeting times) read the
+    support, not the sparsity structure."""
+    swap = np.array([[0.0, 1.0], [1.0, 0.0]])
+    S = sp.csr_array((np.array([0.0, 1.0, 1.0, 0.0]), np.array([0, 1, 0, 1]),
+                      np.array([0, 2, 4])), shape=(2, 2))  # swap, with stored zeros
+    np.testing.assert_array_equal(mt.finite_pairs(S, S), mt.finite_pairs(swap, swap))
+    assert not mt.finite_pairs(S, S)[0, 1]
+
+
+def test_the_simulator_stops_at_its_step_limit():
+    """The pursuer stays at 2, the evader tours 0 -> 1 -> 2: they meet at t = 2 exactly,
+    so a limit of one step censors every run and a limit of two catches every one."""
+    stay = np.eye(3)
+    tour = np.roll(np.eye(3), 1, axis=1)
+    r = mt.simulate_meeting(stay, tour, 2, 0, runs=3, seed=0, max_steps=1)
+    assert r.censored == 3
+    r = mt.simulate_meeting(stay, tour, 2, 0, runs=3, seed=0, max_steps=2)
+    np.testing.assert_array_equal(r.times, [2.0, 2.0, 2.0])
+
+
+@pytest.mark.parametrize("door", ["simulate_meeting", "capture_probability"])
+def test_chains_of_different_sizes_are_refused_with_the_reason(door):
+    with pytest.raises(mt.DimensionMismatchError, match="different node counts"):
+        CHAIN_DOORS[door](P3, random_walk(ring(4)))
+
+
+def test_reading_a_sparse_chain_never_changes_it():
+    """Every door that reads a sparse chain leaves its data and structure as they were
+    (stored zeros included)."""
+    def make():
+        return sp.csr_array((np.array([0.0, 1.0, 1.0, 0.0]), np.array([0, 1, 0, 1]),
+                             np.array([0, 2, 4])), shape=(2, 2))
+    for door in (mt.chain_structure, mt.stationary_distribution,
+                 lambda S: mt.finite_pairs(S, S), lambda S: mt.meeting_times(S, S),
+                 lambda S: mt.hitting_times(S)):
+        S = make()
+        door(S)
+        ref = make()
+        for attr in ("data", "indices", "indptr"):
+            np.testing.assert_array_equal(getattr(S, attr), getattr(ref, attr))
