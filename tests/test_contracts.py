@@ -11,6 +11,8 @@ that survived the rest of the suite: ``meetingtime bench run --suite mutation``)
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 import scipy.sparse as sp
@@ -18,6 +20,15 @@ import scipy.sparse as sp
 import meetingtime as mt
 from meetingtime.chains import random_walk
 from meetingtime.graphs import ring
+from meetingtime.linsolve.stein import HalfSchurStein, SteinPreconditioner, spectral_basis
+from meetingtime.problem import balance_flows
+from meetingtime.reduction import gth_ldu, gth_stationary, reduction_hitting_times
+from meetingtime.symmetry import (
+    class_members,
+    landscape_symmetries,
+    relabellings,
+    symmetry_classes,
+)
 
 P3 = np.array([[0.5, 0.3, 0.2], [0.1, 0.6, 0.3], [0.3, 0.3, 0.4]])
 Q3 = np.array([[0.2, 0.4, 0.4], [0.5, 0.25, 0.25], [0.3, 0.5, 0.2]])
@@ -280,7 +291,6 @@ def test_the_relative_residual_divides_by_the_norm_of_the_solution():
 
 # --- the deflated Stein operator (the Krylov method's preconditioner) ----------------------
 
-from meetingtime.linsolve.stein import HalfSchurStein, SteinPreconditioner, spectral_basis  # noqa: E402
 
 
 def _chains7():
@@ -354,7 +364,6 @@ def test_a_pursuer_without_a_basis_takes_the_half_schur_operator():
 
 # --- hitting times, the Kemeny constant, state reduction ------------------------------------
 
-from meetingtime.reduction import gth_ldu, gth_stationary, reduction_hitting_times  # noqa: E402
 
 
 @pytest.mark.parametrize("method", ["reduction", "fundamental", "meeting", "auto"])
@@ -438,7 +447,6 @@ def test_options_reach_the_method(door):
 
 # --- the pursuer problem: evaluation, verification, counters ------------------------------
 
-from meetingtime.problem import balance_flows  # noqa: E402
 
 
 def _ring_problem(n: int = 5, **kw) -> mt.PursuerProblem:
@@ -605,9 +613,6 @@ def test_the_classes_of_symmetries_partition_them():
     """On the 6-ring every symmetry is conjugate to exactly one class representative
     (reflections through nodes and through edges, each with and without time reversal);
     given the symmetries and the group, the members are the same."""
-    from meetingtime.symmetry import class_members, landscape_symmetries, relabellings, \
-        symmetry_classes
-
     prob = _ring_problem(6)
     syms = landscape_symmetries(prob)
     group = relabellings(prob)
@@ -665,3 +670,33 @@ def test_reading_a_sparse_chain_never_changes_it():
         ref = make()
         for attr in ("data", "indices", "indptr"):
             np.testing.assert_array_equal(getattr(S, attr), getattr(ref, attr))
+
+
+@pytest.mark.parametrize("cycles, period", [((2,), 2), ((3,), 3), ((2, 4), 2), ((2, 3), 1),
+                                            ((4, 6), 2), ((3, 6, 9), 3)])
+def test_the_period_is_the_gcd_of_the_cycle_lengths(cycles, period):
+    """A flower of cycles through node 0 (no self-loops): the period of the one class is
+    the gcd of the petals' lengths, whatever the order the search meets them in."""
+    edges, nxt = [], 1
+    for L in cycles:
+        path = [0, *range(nxt, nxt + L - 1), 0]
+        nxt += L - 1
+        edges += list(itertools.pairwise(path))
+    n = nxt
+    P = np.zeros((n, n))
+    for u, v in edges:
+        P[u, v] = 1.0
+    P /= P.sum(axis=1, keepdims=True)
+    for Q in (P, P[::-1, ::-1]):  # relabelled: the search starts elsewhere
+        assert mt.chain_structure(Q).periods == (period,)
+
+
+def test_the_capture_curve_never_exceeds_one():
+    """The running sum of ``P(T = t)`` can round above 1 (here by 4.4e-16 by t = 400);
+    a probability is clipped to 1."""
+    P = np.array([[0.21013568681473993, 0.7898643131852602],
+                  [0.3624128515027888, 0.6375871484972113]])
+    Q = np.array([[0.7320505667298602, 0.2679494332701397],
+                  [0.34001385397233885, 0.6599861460276611]])
+    F = mt.capture_probability(P, Q, 400)
+    assert F.max() == 1.0 and np.all(np.diff(F) >= 0)
