@@ -11,6 +11,7 @@ nav:
   - Pursuer design: design.md
   - The global search: search.md
   - Bounds: bounds.md
+  - Testing: testing.md
   - API reference: api.md
   - History of the design study: history.md
 hooks:

@@ -80,6 +80,11 @@ case changed) changes messages and labels, not what is computed; the fuzz suite 
 that every refusal is the package's own typed error, and the tests match the messages'
 key words."""
 
+TIMEOUT = (4.0, 5.0)
+"""A mutant's time limit: 4 x its tests' time unmutated + 5 s (mutmut's default, 15 x + 1 s,
+lets a mutant that loops for ever hold a core for minutes); a mutant that hits it is
+killed (``timeout``)."""
+
 _SUBPACKAGES = ("solvers", "relaxations", "bench", "paper_figures")
 _STATUS = {1: "killed", 3: "killed", 0: "survived", 5: "no tests", 33: "no tests",
            34: "skipped", 36: "timeout", -24: "timeout", 24: "timeout", 152: "timeout",
@@ -123,7 +128,8 @@ def _mutmut_config(group: dict) -> str:
             'pytest_add_cli_args = ["-p", "no:cacheprovider", "--hypothesis-seed=0", '
             '"-W", "ignore"]\n'
             f"pytest_add_cli_args_test_selection = {json.dumps(sel)}\n"
-            f"disable_mutation_types = {json.dumps(list(DISABLED_MUTATIONS))}\n")
+            f"disable_mutation_types = {json.dumps(list(DISABLED_MUTATIONS))}\n"
+            f"timeout_multiplier = {TIMEOUT[0]}\ntimeout_constant = {TIMEOUT[1]}\n")
 
 
 def build_tree(dest: str | Path, group: str) -> Path:

@@ -21,7 +21,7 @@ import meetingtime as mt
 from meetingtime.chains import random_walk
 from meetingtime.graphs import ring
 from meetingtime.linsolve.stein import HalfSchurStein, SteinPreconditioner, spectral_basis
-from meetingtime.problem import balance_flows
+from meetingtime.problem import _balance_newton, _balance_sinkhorn, balance_flows
 from meetingtime.reduction import gth_ldu, gth_stationary, reduction_hitting_times
 from meetingtime.symmetry import (
     class_members,
@@ -700,3 +700,133 @@ def test_the_capture_curve_never_exceeds_one():
                   [0.34001385397233885, 0.6599861460276611]])
     F = mt.capture_probability(P, Q, 400)
     assert F.max() == 1.0 and np.all(np.diff(F) >= 0)
+
+
+# --- the Hessian, the KKT residual's variants, balancing -----------------------------------
+
+
+
+def _grid_problem(method: str = "auto") -> mt.PursuerProblem:
+    A = mt.graphs.grid(2, 3)
+    Q = random_walk(A)
+    pi = _stationary(Q)
+    return mt.PursuerProblem(A, Q, pi, pi, method=method)
+
+
+@pytest.mark.parametrize("method", ["dense", "sparse", "krylov"])
+def test_the_hessian_is_symmetric_and_its_products_are_the_hvp(method):
+    prob = _grid_problem(method)
+    x = prob.random_feasible(3)
+    H = prob.hessian(x)
+    np.testing.assert_allclose(H, H.T, rtol=0, atol=1e-9 * np.abs(H).max())
+    rng = np.random.default_rng(0)
+    for _ in range(2):
+        d = rng.standard_normal(prob.m)
+        np.testing.assert_allclose(H @ d, prob.hvp(x, d), rtol=1e-7,
+                                   atol=1e-9 * np.abs(H).max() * np.abs(d).max())
+    for kw in ({"structured": False}, {"structured": False, "chunk": 1}, {"chunk": 5}):
+        np.testing.assert_allclose(prob.hessian(x, **kw), H, rtol=1e-8,
+                                   atol=1e-10 * np.abs(H).max())
+    assert prob.counters.hvp >= 4 * prob.m
+
+
+def test_the_hessian_is_undefined_where_the_objective_is_infinite():
+    prob = mt.PursuerProblem(ring(4), np.eye(4), np.full(4, 0.25), np.full(4, 0.25))
+    with pytest.raises(mt.MeetingTimeError, match="infinite"):
+        prob.hessian(prob.from_matrix(np.eye(4)))
+
+
+def test_every_variant_of_the_kkt_residual_bounds_the_exact_one_from_above():
+    """The LP's multipliers minimise the violation; least squares, given multipliers and
+    the early acceptance are upper bounds; at the optimal tour (a degenerate vertex, where
+    least squares is loose) the LP's residual vanishes for either free-set threshold."""
+    prob = _ring_problem()
+    x = prob.random_feasible(4)
+    exact = prob.kkt_residual(x)
+    assert exact > 1e-3
+    g = prob.gradient(x)
+    assert prob.kkt_residual(x, g) == pytest.approx(exact)
+    assert prob.kkt_residual(x, solve_lp=False) >= exact - 1e-12
+    lam = np.zeros(2 * prob.n - 1)
+    assert prob.kkt_residual(x, multipliers=[lam], solve_lp=False) >= exact - 1e-12
+    assert prob.kkt_residual(x, multipliers=[lam]) == pytest.approx(exact)
+    assert prob.kkt_residual(x, accept_below=1e-12) == pytest.approx(exact)
+    assert exact - 1e-12 <= prob.kkt_residual(x, accept_below=10.0) <= 10.0
+    T = prob.from_matrix(_tour())
+    for kw in ({}, {"accept_below": 1e-8}, {"free_tols": (1e-9,)}, {"free_tols": (1e-6,)}):
+        assert prob.kkt_residual(T, **kw) < 1e-10
+
+
+def test_the_kkt_residual_is_infinite_where_the_objective_is():
+    prob = mt.PursuerProblem(ring(4), np.eye(4), np.full(4, 0.25), np.full(4, 0.25))
+    assert prob.kkt_residual(prob.from_matrix(np.eye(4))) == np.inf
+
+
+def test_least_squares_multipliers_agree_between_the_dense_and_the_sparse_path():
+    """The augmented-system path (forced by ``dense_max=0``) gives the same reduced
+    gradient on the free set as dense ``lstsq``."""
+    prob = _grid_problem()
+    x = prob.random_feasible(5)
+    x[::4] = 0.0  # some variables at their bound
+    g = prob.gradient(prob.random_feasible(5))
+    At = prob._constraint_matrices()[2]
+    free = x > 1e-9
+    dense = prob._least_squares_multipliers(At, g, x)
+    sparse = prob._least_squares_multipliers(At, g, x, dense_max=0)
+    r_d, r_s = (g - At @ dense)[free], (g - At @ sparse)[free]
+    np.testing.assert_allclose(r_s, r_d, rtol=1e-8, atol=1e-10 * np.abs(g).max())
+
+
+def test_violation_minimising_multipliers_reach_the_lp_optimum():
+    """The LP's value is the least ``max_i |min(x_i, r_i)|`` bound: no other multiplier
+    (least squares, zero) does better."""
+    prob = _grid_problem()
+    x = prob.random_feasible(6)
+    g = prob.gradient(x)
+    At = prob._constraint_matrices()[2]
+
+    def natural(lam):
+        return float(np.abs(np.minimum(x, g - At @ lam)).max())
+
+    lp = prob._violation_minimising_multipliers(At, g, x)
+    for lam in (prob._least_squares_multipliers(At, g, x), np.zeros(At.shape[1])):
+        assert natural(lp) <= natural(lam) + 1e-12
+
+
+@pytest.mark.parametrize("solver", ["newton", "sinkhorn"])
+def test_each_balancing_method_scales_to_the_marginals(solver):
+    rng = np.random.default_rng(7)
+    A = mt.graphs.grid(3, 3)
+    W = np.where(A, rng.random((9, 9)) + 0.1, 0.0)
+    pi = rng.random(9) + 0.2
+    pi /= pi.sum()
+    F = _balance_newton(W, pi, 1e-14) if solver == "newton" else \
+        _balance_sinkhorn(W, pi, 1e-14, 100_000)
+    np.testing.assert_allclose(F.sum(1), pi, rtol=1e-12)
+    np.testing.assert_allclose(F.sum(0), pi, rtol=1e-12)
+    np.testing.assert_array_equal(F > 0, W > 0)
+
+
+def test_sinkhorn_stops_at_its_iteration_limit_and_at_rounding():
+    rng = np.random.default_rng(8)
+    W = rng.random((5, 5)) + 0.1
+    pi = np.full(5, 0.2)
+    one = _balance_sinkhorn(W, pi, 0.0, 1)
+    np.testing.assert_allclose(one.sum(0), pi, rtol=1e-14)  # a column half-step is exact
+    assert np.abs(one.sum(1) / pi - 1).max() > 1e-6
+    F = _balance_sinkhorn(W, pi, 0.0, 100_000)  # tol 0: stops at rounding, not the limit
+    assert np.abs(F.sum(1) / pi - 1).max() <= 1e-13
+
+
+@pytest.mark.parametrize("W, pi, error", [
+    (np.ones((2, 3)), np.full(2, 0.5), mt.DimensionMismatchError),
+    (np.ones((2, 2)), np.array([1.0, 0.0]), mt.InvalidDistributionError),
+    (np.ones((2, 2)), np.array([np.inf, 0.5]), mt.InvalidDistributionError),
+    (np.array([[1.0, -1.0], [1.0, 1.0]]), np.full(2, 0.5), mt.InvalidChainError),
+    (np.array([[1.0, np.nan], [1.0, 1.0]]), np.full(2, 0.5), mt.InvalidChainError),
+    (np.array([[1.0, 1.0], [0.0, 0.0]]), np.full(2, 0.5), mt.InvalidChainError),
+    (np.array([[1.0, 0.0], [1.0, 0.0]]), np.full(2, 0.5), mt.InvalidChainError),
+])
+def test_balance_flows_refuses_what_cannot_be_balanced(W, pi, error):
+    with pytest.raises(error, match="balance_flows"):
+        balance_flows(W, pi)
