@@ -54,8 +54,6 @@ GROUPS: dict[str, dict] = {
     "meeting": {"modules": ("meeting.py", "linsolve/__init__.py", "linsolve/base.py",
                             "linsolve/dense.py", "linsolve/sparse.py"),
                 "tests": _CORE_TESTS, "deselect": _SLOW_CORE},
-    "krylov": {"modules": ("linsolve/krylov.py", "linsolve/stein.py"),
-               "tests": _CORE_TESTS},
     "problem": {"modules": ("problem.py",), "tests": _CORE_TESTS, "deselect": _SLOW_CORE},
     "bounds": {"modules": ("relaxations/bounds/*",),
                "tests": ("tests/test_certificates.py", "tests/test_bounds.py",
@@ -68,6 +66,8 @@ GROUPS: dict[str, dict] = {
                 "k": "not test_bench_harness or geomean or profiles or ert_and or speedups "
                      "or repeats or report_names or profile_plot or header",
                 "deselect": ()},
+    "krylov": {"modules": ("linsolve/krylov.py", "linsolve/stein.py"),
+               "tests": _CORE_TESTS},
 }
 """Each group: the modules mutated (paths inside the package, globs allowed), the test
 files run against them (``k``: a pytest ``-k`` filter of them) and the tests left out: the
@@ -85,6 +85,8 @@ TIMEOUT = (4.0, 5.0)
 lets a mutant that loops for ever hold a core for minutes); a mutant that hits it is
 killed (``timeout``)."""
 
+_THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS",
+                "VECLIB_MAXIMUM_THREADS", "NUMEXPR_NUM_THREADS")
 _SUBPACKAGES = ("solvers", "relaxations", "bench", "paper_figures")
 _STATUS = {1: "killed", 3: "killed", 0: "survived", 5: "no tests", 33: "no tests",
            34: "skipped", 36: "timeout", -24: "timeout", 24: "timeout", 152: "timeout",
@@ -256,7 +258,10 @@ def run_group(group: str, workdir: str | Path, max_children: int = 2,
     mutmut exit code; a timed-out run keeps what finished (mutmut records each mutant as
     it ends) and says so."""
     tree = build_tree(workdir, group)
-    env = {**os.environ, "PYTHONHASHSEED": "0"}
+    # one BLAS/OpenMP thread: mutmut forks each mutant from a process that ran the tests,
+    # and a fork taken while a thread pool holds a lock deadlocks (asleep, so no CPU
+    # limit ends it); each mutant has a core of its own anyway
+    env = {**os.environ, "PYTHONHASHSEED": "0", **{v: "1" for v in _THREAD_VARS}}
     t0 = time.perf_counter()
     try:
         r = subprocess.run([*_mutmut(), "run", "--max-children", str(max_children)],

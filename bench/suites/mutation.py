@@ -11,7 +11,7 @@ from . import Instance, Suite
 SUITE = Suite(
     name="mutation",
     kind="mutation",
-    instances=tuple(Instance(g, g, "", pursuer="") for g in GROUPS),
+    instances=tuple(Instance(g, g, "", pursuer="") for g in GROUPS),  # in GROUPS' order
     methods=("mutmut",),
     description="mutants of the core, the certificates and the metrics against the tests",
 )
