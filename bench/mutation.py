@@ -62,7 +62,8 @@ GROUPS: dict[str, dict] = {
                                  f"feasible_pursuer[{c}]"
                                  for c in ("grid2x3-entropy", "grid2x3-rw", "ring4-rw"))},
     "metrics": {"modules": ("bench/metrics.py",),
-                "tests": ("tests/test_certificates.py", "tests/test_bench_harness.py"),
+                "tests": ("tests/test_metrics.py", "tests/test_certificates.py",
+                          "tests/test_bench_harness.py"),
                 "k": "not test_bench_harness or geomean or profiles or ert_and or speedups "
                      "or repeats or report_names or profile_plot or header",
                 "deselect": ()},
