@@ -9,7 +9,6 @@ import math
 import numpy as np
 import pandas as pd
 import pytest
-
 from meetingtime.bench.metrics import (
     DEFAULT_SHIFT,
     data_profile,
