@@ -43,10 +43,44 @@ def _fmt(v, spec: str) -> str:
     return format(v, spec)
 
 
-def _table(header: list[str], rows: list[list[str]], align: str | None = None) -> list[str]:
+def _table(header: list[str], rows: list[list[str]], align: str | None = None,
+           tex: list | None = None, caption: str = "") -> list[str]:
+    """A Markdown table; with ``tex``, its booktabs LaTeX twin is appended there."""
     align = align or "|".join(["---"] + ["---:"] * (len(header) - 1))
+    if tex is not None:
+        tex.append(latex_table(caption, header, rows, align))
     return ["| " + " | ".join(header) + " |", "|" + align + "|",
             *("| " + " | ".join(r) + " |" for r in rows)]
+
+
+_TEX_ESCAPES = str.maketrans({"_": r"\_", "%": r"\%", "&": r"\&", "#": r"\#",
+                              "$": r"\$", "~": r"\textasciitilde{}"})
+
+
+def _tex_cell(cell: str) -> str:
+    """A Markdown cell in LaTeX: ``**b**`` bold, backticks typewriter, ``<=`` as ``\\le``."""
+    import re
+
+    out = []
+    for k, part in enumerate(re.split(r"(`[^`]*`)", cell)):
+        if k % 2:
+            out.append(r"\texttt{" + part[1:-1].translate(_TEX_ESCAPES) + "}")
+            continue
+        part = part.translate(_TEX_ESCAPES).replace("<=", r"$\le$").replace(">=", r"$\ge$")
+        out.append(re.sub(r"\*\*(.+?)\*\*", r"\\textbf{\1}", part))
+    return "".join(out)
+
+
+def latex_table(caption: str, header: list[str], rows: list[list[str]], align: str) -> str:
+    """A booktabs ``table`` of the same cells as a Markdown table (``align`` its Markdown
+    alignment row: ``---:`` right, else left)."""
+    cols = "".join("r" if a.strip().endswith(":") else "l" for a in align.split("|"))
+    L = [r"\begin{table}", r"\centering", rf"\caption{{{_tex_cell(caption)}}}",
+         rf"\begin{{tabular}}{{{cols}}}", r"\toprule",
+         " & ".join(_tex_cell(h) for h in header) + r" \\", r"\midrule",
+         *(" & ".join(_tex_cell(c) for c in r) + r" \\" for r in rows),
+         r"\bottomrule", r"\end{tabular}", r"\end{table}", ""]
+    return "\n".join(L)
 
 
 # Okabe & Ito's colour-blind-safe palette, crossed with line styles and markers: 24
@@ -114,7 +148,7 @@ def _plots(df, out: Path) -> list[str]:
     return files
 
 
-def _bounds_section(bounds, df) -> list[str]:
+def _bounds_section(bounds, df, tex: list | None = None) -> list[str]:
     """Lower bound of every method per instance, with the gap to the best known."""
     methods = list(dict.fromkeys(bounds["method"]))
     best = bounds.groupby("instance")["upper_bound"].min().to_dict()  # verified incumbents
@@ -145,7 +179,9 @@ def _bounds_section(bounds, df) -> list[str]:
             cells.append(txt)
         rows.append(cells)
     L += _table(["instance", "best known", *(f"`{m}`" for m in methods)], rows,
-                "---|" + "|".join(["---:"] * (1 + len(methods))))
+                "---|" + "|".join(["---:"] * (1 + len(methods))), tex,
+                "Lower bounds by method: bound (relative gap to the best known, seconds); "
+                "bold: certified (gap <= 1e-4); T: time limit reached")
     n_cert = int(bounds.groupby("instance")["certified"].any().sum())
     L += ["", f"Certified global optima: {n_cert} of {bounds['instance'].nunique()} instances.",
           ""]
@@ -210,9 +246,10 @@ def _residuals_section(df, title: tuple[str, str, str]) -> list[str]:
 
 def write_report(results: str | Path, suite: str, out: str | Path | None = None,
                  shift: float = DEFAULT_SHIFT) -> Path:
-    """Write ``<out>/report.md`` (default ``<results>/<suite>/``), the exports ``runs.csv``,
-    ``known.csv``, ``bounds.csv`` (``runs.parquet`` if pyarrow is installed) and the
-    profile plots; returns the path of the report."""
+    """Write ``<out>/report.md`` (default ``<results>/<suite>/``), its scoring and bounds
+    tables in booktabs LaTeX (``tables.tex``), the exports ``runs.csv``, ``known.csv``,
+    ``bounds.csv`` (``runs.parquet`` if pyarrow is installed) and the profile plots;
+    returns the path of the report."""
     results = Path(results)
     out = Path(out) if out else (results if results.is_dir() else results.parent) / suite
     _check_exports(results, suite, out)
@@ -224,14 +261,15 @@ def write_report(results: str | Path, suite: str, out: str | Path | None = None,
     export_suite(df, known, bounds, out)
     _parquet(df, out)
     L = [f"# Benchmark report: suite `{suite}`", ""]
+    tex: list[str] = []  # the scoring and bounds tables in booktabs LaTeX (tables.tex)
     if df.empty:
-        L += _bounds_only(results, suite, bounds, df)
+        L += _bounds_only(results, suite, bounds, df, tex)
     else:
         L += _header(df, results, suite, shift)
-        L += _summary_tables(df, shift)
-        L += _instances(df, known)
+        L += _summary_tables(df, shift, tex)
+        L += _instances(df, known, tex)
         if len(bounds):
-            L += _bounds_section(bounds, df)
+            L += _bounds_section(bounds, df, tex)
         if (df["kind"] == "accuracy").any():
             L += _residuals_section(df[df["kind"] == "accuracy"], ACCURACY_TITLE)
         if (df["kind"] == "fuzz").any():
@@ -241,6 +279,9 @@ def write_report(results: str | Path, suite: str, out: str | Path | None = None,
             L += mutation_sections(df[df["kind"] == "mutation"])
         L += _per_instance_sections(df) + _failed(df) + _profiles(df, out) + _footer(df)
     (out / "report.md").write_text("\n".join(L) + "\n")
+    if tex:
+        (out / "tables.tex").write_text("% booktabs tables of report.md (\\usepackage{booktabs})"
+                                        "\n\n" + "\n".join(tex))
     return out / "report.md"
 
 
@@ -264,14 +305,14 @@ def _parquet(df, out: Path) -> None:
         pass
 
 
-def _bounds_only(results, suite: str, bounds, df) -> list[str]:
+def _bounds_only(results, suite: str, bounds, df, tex: list | None = None) -> list[str]:
     L = ["No design runs stored for this suite."]
     if len(bounds):
         L += ["", f"Generated by `meetingtime bench report --results {results} --suite "
               f"{suite}` on {datetime.now(UTC):%Y-%m-%d %H:%M UTC}; bounds computed at "
               f"commit(s) {', '.join(sorted(set(bounds['commit_id'].dropna())))}. Best "
               "known = the verified objective of the SQP multistart incumbent.", "",
-              *_bounds_section(bounds, df)]
+              *_bounds_section(bounds, df, tex)]
     return L
 
 
@@ -301,7 +342,7 @@ def _header(df, results, suite: str, shift: float) -> list[str]:
             "solve time).", ""]
 
 
-def _summary_tables(df, shift: float) -> list[str]:
+def _summary_tables(df, shift: float, tex: list | None = None) -> list[str]:
     """One table per settings preset: found, success, correct, times, gaps, failures."""
     L = []
     for st, g in summarize(df, shift).groupby("settings", sort=False):
@@ -316,12 +357,14 @@ def _summary_tables(df, shift: float) -> list[str]:
                       f"{r.sgm_seconds:.3f}", f"{r.sgm_ratio:.1f}", _fmt(r.median_gap, ".1e"),
                       _fmt(r.max_gap, ".1e"), str(r.timeouts), str(r.crashes),
                       str(r.errors)] for r in g.itertuples()],
-                    "---|" + "|".join(["---:"] * 11))
+                    "---|" + "|".join(["---:"] * 11), tex,
+                    f"Settings `{st}`: success is verified feasibility within the gap of the "
+                    "best known; time: shifted geometric mean, failures charged the limit")
         L.append("")
     return L
 
 
-def _instances(df, known) -> list[str]:
+def _instances(df, known, tex: list | None = None) -> list[str]:
     """Per instance: the best known objective, the best lower bound, who reached it."""
     kn = {r.instance: r for r in known.itertuples()} if len(known) else {}
     rows = []
@@ -339,7 +382,8 @@ def _instances(df, known) -> list[str]:
     return ["## Instances: best known objective and lower bounds", "",
             *_table(["instance", "n", "best known", "lower bound", "rel. gap", "certified",
                      "successful runs", "reached by"], rows,
-                    "---|" + "|".join(["---:"] * 6) + "|---"), ""]
+                    "---|" + "|".join(["---:"] * 6) + "|---", tex,
+                    "Instances: best known objective and lower bounds"), ""]
 
 
 def _per_instance_sections(df) -> list[str]:

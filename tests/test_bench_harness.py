@@ -551,3 +551,36 @@ def test_every_method_of_a_profile_plot_has_its_own_style():
     styles = method_styles([f"m{k}" for k in range(24)])
     triples = {(s["color"], s["linestyle"], s["marker"]) for s in styles.values()}
     assert len(triples) == 24
+
+
+def test_the_report_writes_its_scoring_and_bounds_tables_in_booktabs_latex(tmp_path):
+    """``tables.tex`` holds one booktabs table per Markdown scoring, instances and bounds
+    table of ``report.md``, with the same rows; certified bounds are bold in both."""
+    import re
+    import shutil
+
+    from meetingtime.bench.report import write_report
+
+    src = HERE.parent / "bench" / "results" / "paper"
+    for name in ("runs.csv", "known.csv", "bounds.csv"):
+        shutil.copy(src / name, tmp_path / name)
+    (tmp_path / "paper").mkdir()
+    for name in ("runs.csv", "known.csv", "bounds.csv"):
+        shutil.move(tmp_path / name, tmp_path / "paper" / name)
+    report = write_report(tmp_path, "paper", out=tmp_path / "out").read_text()
+    tex = (tmp_path / "out" / "tables.tex").read_text()
+    tables = tex.split(r"\begin{table}")[1:]
+    md_heads = [ln for ln in report.splitlines() if ln.startswith("| method | runs")
+                or ln.startswith("| instance | n | best known") or
+                ln.startswith("| instance | best known")]
+    assert len(tables) == len(md_heads) >= 3
+    for t in tables:
+        assert t.count(r"\toprule") == t.count(r"\midrule") == t.count(r"\bottomrule") == 1
+        assert r"\end{table}" in t and "**" not in t and "`" not in t
+        body = t.split(r"\midrule")[1].split(r"\bottomrule")[0].strip().splitlines()
+        cols = t.split(r"\begin{tabular}{")[1].split("}")[0]
+        assert all(ln.count(" & ") == len(cols) - 1 for ln in body)
+    bounds_md = report.split("## Lower bounds by method")[1].split("Certified global optima")[0]
+    rows = [ln for ln in bounds_md.splitlines() if ln.startswith("| ")]
+    bold = len(re.findall(r"\*\*", "\n".join(rows))) // 2
+    assert bold == tables[-1].count(r"\textbf{") > 0
