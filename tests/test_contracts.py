@@ -830,3 +830,27 @@ def test_sinkhorn_stops_at_its_iteration_limit_and_at_rounding():
 def test_balance_flows_refuses_what_cannot_be_balanced(W, pi, error):
     with pytest.raises(error, match="balance_flows"):
         balance_flows(W, pi)
+
+
+def test_class_members_use_the_symmetries_group_and_limit_they_are_given():
+    """Given only the identity as the group, a symmetry is conjugate to itself alone;
+    given a subset of the symmetries, members come from that subset; a limit of one
+    relabelling is that group."""
+    prob = _ring_problem(6)
+    syms = landscape_symmetries(prob)
+    rep = max(symmetry_classes(prob), key=lambda c: len(class_members(prob, c)))
+    ident = [np.arange(6)]
+
+    def keys(ms):
+        return sorted((m.reversal, tuple(int(u) for u in m.perm)) for m in ms)
+
+    own = keys([rep])
+    assert keys(class_members(prob, rep, syms, group=ident)) == own
+    assert keys(class_members(prob, rep, syms, limit=1)) == own  # the group: the identity
+    full = class_members(prob, rep)
+    assert len(full) > 1
+    few = landscape_symmetries(prob, 1)  # the symmetries found under a limit of one
+    assert keys(class_members(prob, rep, limit=1, group=relabellings(prob))) == \
+        keys([s for s in few if (s.reversal, tuple(int(u) for u in s.perm)) in keys(full)])
+    assert len(few) < len(syms)
+    assert keys(class_members(prob, rep, [rep])) == own
