@@ -81,6 +81,10 @@ case changed) changes messages and labels, not what is computed; the fuzz suite 
 that every refusal is the package's own typed error, and the tests match the messages'
 key words."""
 
+# Each mutant is forked from mutmut's fork server, a process that has only collected the
+# tests: forked straight from the process that ran them (mutmut's default), a mutant
+# inherited the locks of that process's threads and could wait on one for ever, and the
+# time limit then counted the hang as a kill.
 TIMEOUT = (4.0, 5.0)
 """A mutant's time limit: 4 x its tests' time unmutated + 5 s (mutmut's default, 15 x + 1 s,
 lets a mutant that loops for ever hold a core for minutes); a mutant that hits it is
@@ -132,7 +136,8 @@ def _mutmut_config(group: dict) -> str:
             '"-W", "ignore"]\n'
             f"pytest_add_cli_args_test_selection = {json.dumps(sel)}\n"
             f"disable_mutation_types = {json.dumps(list(DISABLED_MUTATIONS))}\n"
-            f"timeout_multiplier = {TIMEOUT[0]}\ntimeout_constant = {TIMEOUT[1]}\n")
+            f"timeout_multiplier = {TIMEOUT[0]}\ntimeout_constant = {TIMEOUT[1]}\n"
+            'process_isolation = "forkserver"\n')
 
 
 def build_tree(dest: str | Path, group: str) -> Path:
