@@ -1,8 +1,14 @@
-"""Fig. 1 (two-node Kronecker graphs), Figs. 2–4 (3 x 3 grid: evaders and optimal
-pursuers), capture-probability curves, and the same designs on a 6 x 6 grid."""
+"""Fig. 1 (two-node Kronecker graphs), Figs. 2–4 (3 x 3 grid: evaders and designed
+pursuers), capture-probability curves, and the same designs on a 6 x 6 grid.
+
+Every design is labelled with what is known of it: *certified optimal* when a lower bound
+(:func:`meetingtime.relaxations.lower_bound`) is within ``1e-4`` of its verified objective,
+else *best found* with the number of starts, the best lower bound, the method that gave
+it and the gap.  The budget (:data:`BUDGETS`) sets the starts and the bound methods."""
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
@@ -11,9 +17,28 @@ from meetingtime.solvers import build_problem
 import meetingtime as mt
 
 from .classify import best_response
-from .drawing import draw_chain, grid_positions, paper_style
+from .drawing import (
+    EVADER_COLOR,
+    PURSUER_COLOR,
+    chain_key,
+    draw_chain,
+    grid_positions,
+    paper_style,
+)
 
-__all__ = ["GRID_EVADERS", "capture_curves", "fig1", "grid_designs", "grid_figures"]
+__all__ = ["BUDGETS", "GRID_EVADERS", "best_known_panel", "capture_curves", "certificate",
+           "certificates_figure", "design_label", "fig1", "grid_designs", "grid_figures"]
+
+BUDGETS = {
+    "quick": {"starts": 6, "large_starts": 8, "bounds": ("union", "hunter")},
+    "full": {"starts": 16, "large_starts": 32, "bounds": ("union", "hunter", "rlt")},
+}
+"""What ``meetingtime figures --budget`` spends: multistart SQP starts on the 3 x 3 grid and
+the tables (``starts``) and on the larger grid (``large_starts``; the 6 x 6 RW design's best
+known value needs more than two), and the bound methods tried on every design (RLT's LP
+takes minutes at 3 x 3; the union and Hunter bounds are closed forms)."""
+
+CERTIFY_GAP = 1e-4
 
 GRID_EVADERS = (("rw", "RW evader", "fig2_grid_rw"),
                 ("entropy", "Unpredictable evader", "fig3_grid_entropy"),
@@ -87,18 +112,50 @@ def fig1(out: Path) -> dict:
     return {"files": [*files, "fig1_two_node.md"], "M": res}
 
 
-def grid_designs(side: int, starts: int = 4) -> list[dict]:
-    """The optimal pursuer against each grid evader (multistart SQP), with the RW pursuer
-    for comparison."""
+def certificate(problem, P, methods=("union", "hunter"), time_limit: float = 600.0) -> dict:
+    """What is proved of pursuer ``P``: its verified objective, the best lower bound of
+    ``methods`` (:func:`meetingtime.relaxations.lower_bound`, ``P`` as the incumbent), the
+    method that gave it, the relative gap and whether it certifies ``P`` (gap <= 1e-4)."""
+    from meetingtime.relaxations import lower_bound
+
+    F = float(problem.verify(P).objective)
+    best, by = -np.inf, ""
+    for m in methods:
+        r = lower_bound(problem, m, incumbent=P, time_limit=time_limit)
+        if np.isfinite(r.lower_bound) and r.lower_bound > best:
+            best, by = float(r.lower_bound), m
+    gap = max(0.0, (F - best) / F) if np.isfinite(best) else np.inf
+    return {"objective": F, "lower_bound": best, "bound_method": by, "gap": gap,
+            "certified": bool(gap <= CERTIFY_GAP)}
+
+
+def design_label(cert: dict, found_by: str) -> str:
+    """``certified optimal (gap <= 1e-4, METHOD)`` or ``best found (HOW); lower bound L
+    (METHOD), gap G %``."""
+    if cert["certified"]:
+        return f"certified optimal (gap $\\leq$ 1e-4, {cert['bound_method']})"
+    if not np.isfinite(cert["lower_bound"]):
+        return f"best found ({found_by}); no finite lower bound"
+    return (f"best found ({found_by}); lower bound {cert['lower_bound']:.4g} "
+            f"({cert['bound_method']}), gap {100 * cert['gap']:.1f} %")
+
+
+def grid_designs(side: int, starts: int = 6, bounds=("union", "hunter")) -> list[dict]:
+    """The best pursuer found against each grid evader (multistart SQP from ``starts``
+    starts) with its certificate (:func:`certificate` over ``bounds``), and the RW and
+    stationary pursuers for comparison."""
     out = []
     for evader, label, stem in GRID_EVADERS:
         prob = build_problem(f"grid:{side}x{side}", evader)
         br = best_response(prob, starts=starts, flat_samples=5)
         P_rw = mt.random_walk(prob.adjacency)
         pi_rw = mt.stationary_distribution(P_rw)
+        cert = certificate(prob, br.P, bounds)
+        found_by = f"multistart SQP, {starts} starts"
         out.append({"evader": evader, "label": label, "stem": stem, "problem": prob,
                     "P": br.P, "objective": br.objective, "class": br.label,
-                    "optimizer_missed": br.optimizer_missed,
+                    "optimizer_missed": br.optimizer_missed, "found_by": found_by,
+                    "certificate": cert, "design_label": design_label(cert, found_by),
                     "F_stationary": mt.mean_meeting_time(np.eye(prob.n), prob.P_e, prob.pi_p,
                                                          prob.pi_e),
                     "rw_objective": mt.mean_meeting_time(P_rw, prob.P_e, pi_rw, prob.pi_e)})
@@ -106,7 +163,8 @@ def grid_designs(side: int, starts: int = 4) -> list[dict]:
 
 
 def grid_figures(designs: list[dict], out: Path, side: int) -> list[str]:
-    """One two-panel figure per evader: (a) the evader chain, (b) the optimal pursuer."""
+    """One two-panel figure per evader: (a) the evader chain, (b) the designed pursuer,
+    titled with what is known of it (:func:`design_label`), and a key to the encoding."""
     import matplotlib.pyplot as plt
 
     paper_style()
@@ -114,20 +172,37 @@ def grid_figures(designs: list[dict], out: Path, side: int) -> list[str]:
     files = []
     for d in designs:
         prob = d["problem"]
-        fig, axes = plt.subplots(1, 2, figsize=(6.4, 3.4) if side <= 3 else (9, 4.8))
+        fig, axes = plt.subplots(1, 2, figsize=(6.8, 4.0) if side <= 3 else (9, 5.4))
         scale = 2500.0 if side <= 3 else 600.0
         draw_chain(axes[0], prob.P_e, prob.pi_e, pos, title=f"(a) {d['label']} chain",
-                   color="C3", node_scale=scale)
-        draw_chain(axes[1], d["P"], prob.pi_p, pos, color="C0", node_scale=scale,
-                   title=f"(b) Optimal pursuer, F = {d['objective']:.4f}")
+                   color=EVADER_COLOR, node_scale=scale)
+        draw_chain(axes[1], d["P"], prob.pi_p, pos, color=PURSUER_COLOR, node_scale=scale,
+                   title=f"(b) Pursuer, $F$ = {d['objective']:.4f}")
+        axes[1].text(0.5, 0.0, d["design_label"].replace("; ", "\n"), ha="center", va="top",
+                     fontsize=7, transform=axes[1].transAxes)
+        chain_key(fig, prob.n, scale)
         stem = d["stem"] if side == 3 else f"grid{side}x{side}_{d['evader']}"
         files += _save(fig, out, stem)
         plt.close(fig)
     return files
 
 
-def capture_curves(designs: list[dict], out: Path, side: int, horizon: int = 60) -> list[str]:
-    """P(T <= t) from pi_p x pi_e for the optimal and the RW pursuer against each evader."""
+def _best_reversible(prob, method: str):
+    """The best ``π_p``-reversible pursuer (the exact convex case), or ``None`` where the
+    evader is not reversible."""
+    from meetingtime.relaxations import best_reversible_pursuer
+
+    if not mt.is_reversible(prob.P_e, prob.pi_e):
+        return None
+    return best_reversible_pursuer(prob.adjacency, prob.P_e, prob.pi_e, prob.pi_p,
+                                   method=method).P
+
+
+def capture_curves(designs: list[dict], out: Path, side: int, horizon: int = 60,
+                   reversible: str | None = "sdp") -> list[str]:
+    """``P(T <= t)`` from ``pi_p x pi_e`` for the designed pursuer, the RW pursuer and
+    (``reversible``: the method of :func:`meetingtime.relaxations.best_reversible_pursuer`,
+    ``None`` for none) the best reversible pursuer, against each evader."""
     import matplotlib.pyplot as plt
 
     paper_style()
@@ -136,18 +211,79 @@ def capture_curves(designs: list[dict], out: Path, side: int, horizon: int = 60)
     for ax, d in zip(np.atleast_1d(axes), designs, strict=True):
         prob = d["problem"]
         P_rw = mt.random_walk(prob.adjacency)
-        for P, pi_p, lab, style in ((d["P"], prob.pi_p, f"optimal (F = {d['objective']:.2f})",
-                                     "-"),
-                                    (P_rw, mt.stationary_distribution(P_rw),
-                                     f"RW pursuer (F = {d['rw_objective']:.2f})", "--")):
+        which = "certified optimal" if d["certificate"]["certified"] else "best found"
+        curves = [(d["P"], prob.pi_p, f"{which} ($F$ = {d['objective']:.2f})", "-",
+                   PURSUER_COLOR),
+                  (P_rw, mt.stationary_distribution(P_rw),
+                   f"RW pursuer ($F$ = {d['rw_objective']:.2f})", "--", EVADER_COLOR)]
+        R = _best_reversible(prob, reversible) if reversible else None
+        if R is not None:
+            f = mt.mean_meeting_time(R, prob.P_e, prob.pi_p, prob.pi_e)
+            curves.append((R, prob.pi_p, f"best reversible ($F$ = {f:.2f})", ":", "#009E73"))
+            d["reversible_objective"] = f
+        for P, pi_p, lab, style, color in curves:
             cdf = mt.capture_probability(P, prob.P_e, horizon=horizon,
                                          start=np.outer(pi_p, prob.pi_e))
-            ax.plot(t, cdf, style, label=lab)
-        ax.set(xlabel="t", title=d["label"], ylim=(0, 1.02))
+            ax.plot(t, cdf, style, label=lab, color=color)
+        ax.set(xlabel="$t$", title=d["label"], ylim=(0, 1.02))
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7, loc="lower right")
-    np.atleast_1d(axes)[0].set_ylabel("P(T <= t)")
+    np.atleast_1d(axes)[0].set_ylabel(r"$P(T \leq t)$")
     stem = f"capture_grid{side}x{side}"
+    files = _save(fig, out, stem)
+    plt.close(fig)
+    return files
+
+
+BOUND_METHODS_SHOWN = ("union", "hunter", "mccormick", "rlt", "rlt-obbt", "scip")
+
+
+def certificates_figure(results: Path, out: Path) -> list[str]:
+    """Per instance of the paper suite: every bound method's lower bound as a fraction of
+    the best known objective (read from the suite's exports in ``results``: ``bounds.csv``
+    and ``known.csv``); a filled star where the instance is certified (gap <= 1e-4)."""
+    import matplotlib.pyplot as plt
+    from meetingtime.bench import load_results
+
+    bounds = load_results(results, suite="paper", bounds=True)
+    known = load_results(results, suite="paper", known=True).set_index("instance")
+    insts = list(known.index)
+    paper_style()
+    fig, ax = plt.subplots(figsize=(7.2, 3.2))
+    x = np.arange(len(insts))
+    markers = ("o", "s", "^", "D", "v", "P")
+    for k, m in enumerate(BOUND_METHODS_SHOWN):
+        rows = bounds[bounds["method"] == m].set_index("instance")
+        y = [float(rows.loc[i, "lower_bound"]) / float(known.loc[i, "upper_bound"])
+             if i in rows.index and np.isfinite(float(rows.loc[i, "lower_bound"])) else np.nan
+             for i in insts]
+        ax.plot(x + (k - 2.5) * 0.08, y, ls="", marker=markers[k], ms=4, label=m)
+    cert = [i for i in insts if bool(known.loc[i, "certified"])]
+    ax.plot([insts.index(i) for i in cert], [1.04] * len(cert), ls="", marker="*", ms=9,
+            color="black", label="certified (gap $\\leq$ 1e-4)")
+    ax.axhline(1.0, color="0.6", lw=0.8)
+    ax.set_xticks(x, insts, rotation=60, ha="right", fontsize=7)
+    ax.set(ylabel="lower bound / best known $F$", ylim=(0, 1.1))
+    ax.legend(fontsize=7, ncol=4, loc="lower left")
+    ax.grid(axis="y", alpha=0.3)
+    files = _save(fig, out, "certificates_paper")
+    plt.close(fig)
+    return files
+
+
+def best_known_panel(problem, P, cert: dict, out: Path, stem: str, found_by: str) -> list[str]:
+    """One panel: a large design (e.g. the 20 x 20 grid's best-known pursuer), labelled."""
+    import matplotlib.pyplot as plt
+
+    paper_style()
+    side = math.isqrt(problem.n)
+    fig, ax = plt.subplots(figsize=(7.5, 8.0))
+    draw_chain(ax, P, problem.pi_p, grid_positions(side, side), node_scale=150.0,
+               title=f"Pursuer on the {side} x {side} grid vs the RW evader, "
+                     f"$F$ = {cert['objective']:.4f}")
+    ax.text(0.5, 0.0, design_label(cert, found_by), ha="center", va="top", fontsize=8,
+            transform=ax.transAxes)
+    chain_key(fig, problem.n, 150.0)
     files = _save(fig, out, stem)
     plt.close(fig)
     return files

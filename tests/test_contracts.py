@@ -854,3 +854,51 @@ def test_class_members_use_the_symmetries_group_and_limit_they_are_given():
         keys([s for s in few if (s.reversal, tuple(int(u) for u in s.perm)) in keys(full)])
     assert len(few) < len(syms)
     assert keys(class_members(prob, rep, [rep])) == own
+
+
+# --- stationary distributions above the GTH size, and every refusal of a distribution ----
+
+@pytest.mark.parametrize("sparse", [False, True])
+def test_the_lu_path_for_large_classes_gives_the_gth_distribution(monkeypatch, sparse):
+    """Classes above ``GTH_MAX_N`` states take one LU solve; forced at small size, it
+    agrees with GTH on every recurrent class of a reducible chain (and the transient
+    states get zero)."""
+    import meetingtime.chains as chains
+
+    rng = np.random.default_rng(12)
+    W = rng.random((7, 7)) + 0.1
+    W[:4, 4:] = W[4:, :4] = 0.0
+    W[4:6, 6] = 0.0
+    W[6, 0] = 1.0  # closed classes {0, 1, 2, 3} and {4, 5}; 6 is transient
+    P = W / W.sum(axis=1, keepdims=True)
+    Pin = sp.csr_array(P) if sparse else P
+    gth = mt.stationary_distributions(Pin).basis
+    monkeypatch.setattr(chains, "GTH_MAX_N", 1)
+    lu = mt.stationary_distributions(Pin).basis
+    assert lu.shape == (2, 7) and np.all(lu[:, 6] == 0)
+    np.testing.assert_allclose(lu, gth, rtol=1e-10, atol=1e-14)
+    for pi in lu:
+        np.testing.assert_allclose(pi @ P, pi, atol=1e-13)
+        assert pi.sum() == pytest.approx(1.0)
+
+
+@pytest.mark.parametrize("pi, error, text", [
+    (np.full((3, 1), 1 / 3), mt.InvalidDistributionError, r"pi must be a vector, got shape"),
+    (np.full(2, 0.5), mt.DimensionMismatchError, r"pi has 2 entries, the chain 3"),
+    (np.array([0.5, np.nan, 0.5]), mt.InvalidDistributionError, "pi has a non-finite entry"),
+    (np.array([0.6, -0.1, 0.5]), mt.InvalidDistributionError, r"pi\[1\] = -0.1 is negative"),
+    (np.array([0.5, 0.25, 0.5]), mt.InvalidDistributionError, r"pi sums to 1.25, not 1"),
+    (np.array([0.5, 0.25, 0.25]), mt.InvalidDistributionError, "not stationary"),
+])
+def test_every_refusal_of_a_distribution_says_what_is_wrong(pi, error, text):
+    with pytest.raises(error, match=text):
+        mt.check_distribution(pi, P3)
+
+
+def test_a_distribution_at_the_edge_of_the_tolerance_is_accepted():
+    pi = _stationary(P3)
+    mt.check_distribution(pi + np.array([1e-9, -1e-9, 0.0]), P3)  # within 1e-8
+    tiny = np.array([1.0 + 1e-9, -1e-9])  # a rounding-size negative entry is no error
+    mt.check_distribution(tiny)
+    with pytest.raises(mt.InvalidDistributionError, match="negative"):
+        mt.check_distribution(np.array([1.0 + 2e-8, -2e-8]))

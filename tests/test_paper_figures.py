@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 from meetingtime.paper_figures import classify_chain, is_tour, make_all
 
+from meetingtime import errors as mt_errors
 from meetingtime import graphs
 
 README = Path(__file__).parents[1] / "paper_figures" / "README.md"
@@ -19,7 +20,7 @@ README = Path(__file__).parents[1] / "paper_figures" / "README.md"
 @pytest.fixture(scope="module")
 def outputs(tmp_path_factory):
     out = tmp_path_factory.mktemp("figures")
-    return out, make_all(out, large_side=4, starts=4, progress=False)
+    return out, make_all(out, large_side=4, budget="quick", progress=False)
 
 
 def test_every_output_is_produced_and_indexed(outputs):
@@ -30,7 +31,8 @@ def test_every_output_is_produced_and_indexed(outputs):
     stems = {Path(f).name for f in res["index"]}
     for want in ("fig1_two_node.png", "fig1_two_node.pdf", "table1_ring.md", "table1_ring.tex",
                  "table2_complete.md", "table2_complete.tex", "fig2_grid_rw.pdf",
-                 "fig3_grid_entropy.png", "fig4_grid_fast.pdf", "capture_grid3x3.png"):
+                 "fig3_grid_entropy.png", "fig4_grid_fast.pdf", "capture_grid3x3.png",
+                 "certificates_paper.pdf", "grid20x20_rw_best_known.pdf"):
         assert want in stems
     # the committed index names every output of the default run (6 x 6 instead of 4 x 4)
     text = README.read_text()
@@ -88,3 +90,64 @@ def test_classifier_on_known_chains():
     assert classify_chain(np.roll(np.eye(n), 2, axis=1), T) == "Hamiltonian tour"
     A = graphs.ring(n).astype(float)
     assert classify_chain(A / A.sum(1, keepdims=True), T) == "other"
+
+
+def test_every_number_of_the_summary_is_the_cores(outputs):
+    """Each design's objective, the RW, stationary and reversible pursuers' objectives and
+    the lower bound are recomputed from the instance and the saved chain by the core and
+    the bound methods, not read back; a design is called certified exactly when its gap
+    is at most 1e-4, and the label says so."""
+    from meetingtime.paper_figures.make import load_chain
+    from meetingtime.relaxations import best_reversible_pursuer, lower_bound
+    from meetingtime.solvers import build_problem
+
+    import meetingtime as mt
+
+    out, _ = outputs
+    summary = json.loads((out / "summary.json").read_text())
+    designs = [d for ds in summary["grids"].values() for d in ds] + [summary["grid20x20"]]
+    assert len(designs) == 7
+    for d in designs:
+        prob = build_problem(d["graph"], d["evader"])
+        P = load_chain(out / d["chain"], prob.n)
+        v = prob.verify(P)
+        assert v.feasible and v.objective == pytest.approx(d["objective"], rel=1e-9)
+        lb = lower_bound(prob, d["bound_method"], incumbent=P).lower_bound
+        assert lb == pytest.approx(d["lower_bound"], rel=1e-9)
+        assert lb <= d["objective"] * (1 + 1e-9)
+        assert d["gap"] == pytest.approx(max(0.0, (d["objective"] - lb) / d["objective"]),
+                                         abs=1e-12)
+        assert d["certified"] == (d["gap"] <= 1e-4)
+        assert "starts" in d["found_by"] or "global search" in d["found_by"]
+        if "rw_pursuer" not in d:
+            continue
+        R = mt.random_walk(prob.adjacency)
+        assert d["rw_pursuer"] == pytest.approx(
+            mt.mean_meeting_time(R, prob.P_e, mt.stationary_distribution(R), prob.pi_e))
+        assert d["stationary_pursuer"] == pytest.approx(
+            mt.mean_meeting_time(np.eye(prob.n), prob.P_e, prob.pi_p, prob.pi_e))
+        if d["reversible_pursuer"] is not None:
+            method = "sdp" if prob.n <= 9 else "mirror"
+            Rv = best_reversible_pursuer(prob.adjacency, prob.P_e, prob.pi_e, prob.pi_p,
+                                         method=method)
+            assert d["reversible_pursuer"] == pytest.approx(Rv.objective, rel=1e-6)
+            assert d["objective"] <= d["reversible_pursuer"] * (1 + 1e-9)
+    fast = next(d for d in summary["grids"]["3"] if d["evader"] == "fast")
+    assert fast["certified"] is False or fast["bound_method"] in ("union", "hunter")
+    assert summary["grid20x20"]["objective"] == pytest.approx(477.3505996897, abs=1e-6)
+
+
+def test_the_design_label_says_what_is_known():
+    from meetingtime.paper_figures.figures import design_label
+
+    cert = {"certified": True, "bound_method": "union", "lower_bound": 3.0, "gap": 0.0}
+    assert design_label(cert, "x").startswith("certified optimal")
+    cert = {"certified": False, "bound_method": "hunter", "lower_bound": 6.0912, "gap": 0.365}
+    text = design_label(cert, "multistart SQP, 6 starts")
+    assert text == ("best found (multistart SQP, 6 starts); lower bound 6.091 (hunter), "
+                    "gap 36.5 %")
+
+
+def test_an_unknown_budget_is_refused(tmp_path):
+    with pytest.raises(mt_errors.InvalidOptionError, match="budget"):
+        make_all(tmp_path, budget="huge", progress=False)
