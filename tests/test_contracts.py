@@ -902,3 +902,32 @@ def test_a_distribution_at_the_edge_of_the_tolerance_is_accepted():
     mt.check_distribution(tiny)
     with pytest.raises(mt.InvalidDistributionError, match="negative"):
         mt.check_distribution(np.array([1.0 + 2e-8, -2e-8]))
+
+
+@pytest.mark.parametrize("sparse", [False, True])
+def test_rows_off_by_more_than_rounding_are_rescaled_and_others_left_alone(sparse):
+    """Within the tolerance, a row off by more than ``RESCALE_TOL`` is divided by its sum
+    (so it sums to 1 to rounding); a row off by less is returned bit for bit; the input is
+    never modified."""
+    from meetingtime.chains import RESCALE_TOL
+
+    P = P3.copy()
+    P[0] *= 1 + 1e-10          # off by 1e-10: rescaled
+    P[1] *= 1 + 0.4 * RESCALE_TOL  # off by rounding: left alone
+    before = P.copy()
+    Q = mt.validate_chain(sp.csr_array(P) if sparse else P)
+    Q = Q.toarray() if sp.issparse(Q) else Q
+    np.testing.assert_array_equal(P, before)
+    assert abs(Q[0].sum() - 1) <= 4e-16
+    np.testing.assert_allclose(Q[0], P3[0], rtol=1e-15)
+    np.testing.assert_array_equal(Q[1], P[1])
+    np.testing.assert_array_equal(Q[2], P[2])
+    exact = mt.validate_chain(sp.csr_array(P3) if sparse else P3)
+    exact = exact.toarray() if sp.issparse(exact) else exact
+    np.testing.assert_array_equal(exact, P3)
+
+
+def test_a_substochastic_iterate_is_left_as_it_is():
+    """``stochastic=False`` (an optimizer's infeasible point): rows are not rescaled."""
+    half = 0.5 * P3
+    np.testing.assert_array_equal(mt.validate_chain(half, stochastic=False), half)
