@@ -931,3 +931,61 @@ def test_a_substochastic_iterate_is_left_as_it_is():
     """``stochastic=False`` (an optimizer's infeasible point): rows are not rescaled."""
     half = 0.5 * P3
     np.testing.assert_array_equal(mt.validate_chain(half, stochastic=False), half)
+
+
+def _brute_force_symmetries(prob) -> list[tuple[bool, tuple[int, ...]]]:
+    """Every involutive relabelling ``g`` of the graph fixing ``π_p``, ``π_e`` and mapping
+    ``P_e`` (plain) or its time reversal (with reversal) to ``P_e``, by enumeration."""
+    n = prob.n
+    A, Q = prob.adjacency, prob.P_e
+    R = mt.time_reversal(Q, prob.pi_e)
+    out = []
+    for g in itertools.permutations(range(n)):
+        g = np.array(g)
+        if not (np.array_equal(A[np.ix_(g, g)], A) and np.array_equal(g[g], np.arange(n))
+                and np.allclose(prob.pi_p[g], prob.pi_p) and np.allclose(prob.pi_e[g], prob.pi_e)):
+            continue
+        for rev, target in ((False, Q), (True, R)):
+            if not rev and np.array_equal(g, np.arange(n)):
+                continue
+            if np.abs(target[np.ix_(g, g)] - Q).max() <= 1e-12:
+                out.append((rev, tuple(int(u) for u in g)))
+    return sorted(out)
+
+
+@pytest.mark.parametrize("graph, evader, pi_p", [("ring", "rw", "evader"),
+                                                 ("grid", "rw", "evader"),
+                                                 ("ring", "tour", "evader"),
+                                                 ("ring", "rw", "mirror")])
+def test_the_landscape_symmetries_are_every_involution_that_fixes_the_instance(graph, evader,
+                                                                               pi_p):
+    """Against enumeration of all ``n!`` relabellings: a ring and a grid (non-uniform ``π``)
+    against the RW evader (reversible), a ring against a one-way lazy tour (not reversible:
+    no reversal symmetry without a reflection), and a pursuer's ``π_p`` fixed by one
+    reflection only (``mirror``)."""
+    A = ring(6) if graph == "ring" else mt.graphs.grid(2, 3)
+    Q = random_walk(A) if evader == "rw" else np.roll(np.eye(6), 1, axis=1) * 0.5 + np.eye(6) * 0.5
+    pi = _stationary(Q)
+    w = np.array([1.0, 2.0, 3.0, 4.0, 3.0, 2.0])  # fixed by u -> -u (mod 6) alone
+    prob = mt.PursuerProblem(A, Q, pi, pi if pi_p == "evader" else w / w.sum())
+    got = sorted((s.reversal, tuple(int(u) for u in s.perm)) for s in landscape_symmetries(prob))
+    assert got == _brute_force_symmetries(prob) and got
+
+
+def test_symmetry_classes_use_the_symmetries_group_and_limit_they_are_given():
+    prob = _ring_problem(6)
+    syms = landscape_symmetries(prob)
+    full = symmetry_classes(prob)
+    assert len(symmetry_classes(prob, syms, group=[np.arange(6)])) == len(syms) > len(full)
+    assert len(symmetry_classes(prob, syms, limit=1)) == len(syms)
+    assert len(symmetry_classes(prob, syms[:2])) <= 2
+    assert len(symmetry_classes(prob, limit=1)) <= len(landscape_symmetries(prob, 1))
+
+
+@pytest.mark.parametrize("kw, text", [({"limit": 0}, "limit must be a positive integer"),
+                                      ({"limit": 2.5}, "limit must be a positive integer"),
+                                      ({"tol": 0.0}, "tol must be a positive number"),
+                                      ({"tol": np.nan}, "tol must be a positive number")])
+def test_the_symmetry_search_refuses_bad_options(kw, text):
+    with pytest.raises(mt.InvalidOptionError, match=text):
+        landscape_symmetries(_ring_problem(6), **kw)
