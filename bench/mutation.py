@@ -31,7 +31,7 @@ from pathlib import Path
 from meetingtime.errors import MeetingTimeError
 
 __all__ = ["GROUPS", "MutationError", "build_tree", "collect", "explanations",
-           "run_group"]
+           "run_group", "work_dir"]
 
 
 class MutationError(MeetingTimeError):
@@ -254,6 +254,17 @@ def score(counts: dict[str, int], equivalent: int = 0) -> float:
     total = sum(counts.values()) - equivalent - counts.get("skipped", 0)
     killed = counts.get("killed", 0) + counts.get("timeout", 0) + counts.get("segfault", 0)
     return killed / total if total > 0 else 1.0
+
+
+def work_dir(group: str) -> Path:
+    """Where a group's tree lives between runs (``$MEETINGTIME_MUTATION_DIR/<group>``,
+    default under the system's temporary folder): mutmut keeps its verdicts there, so a
+    rerun after a change of the tests retests only the mutants that change can affect."""
+    import tempfile
+
+    root = os.environ.get("MEETINGTIME_MUTATION_DIR") or \
+        Path(tempfile.gettempdir()) / "meetingtime-mutation"
+    return Path(root) / group
 
 
 def run_group(group: str, workdir: str | Path, max_children: int = 2,
