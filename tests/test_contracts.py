@@ -989,3 +989,51 @@ def test_symmetry_classes_use_the_symmetries_group_and_limit_they_are_given():
 def test_the_symmetry_search_refuses_bad_options(kw, text):
     with pytest.raises(mt.InvalidOptionError, match=text):
         landscape_symmetries(_ring_problem(6), **kw)
+
+
+# --- the registry of linear-solve methods ---------------------------------------------------
+
+def test_auto_chooses_by_size_finiteness_and_stochasticity():
+    from meetingtime.linsolve import DENSE_MAX_N, SPARSE_MAX_N, choose_method
+
+    assert (DENSE_MAX_N, SPARSE_MAX_N) == (20, 60)
+    assert choose_method(20, True) == choose_method(20, False) == "dense"
+    assert choose_method(21, True) == "krylov"
+    assert choose_method(21, False) == "sparse" == choose_method(21, True, stochastic=False)
+    assert choose_method(60, False) == "sparse" and choose_method(61, False) == "krylov"
+    assert choose_method(61, True, stochastic=False) == "krylov"
+
+
+def test_auto_takes_the_sparse_method_for_a_substochastic_iterate_of_middle_size():
+    A = mt.graphs.grid(5, 5)
+    P = random_walk(A)
+    s = mt.meeting_system(0.9 * P, P, stochastic=False)
+    assert s.method == "sparse"
+    assert mt.meeting_system(P, P).method == "krylov"
+
+
+def test_a_memory_budget_names_a_method_that_fits_or_says_none_does():
+    from meetingtime.linsolve import factorize, get_method
+
+    fin = mt.finite_pairs(P3, Q3)
+    need = {m: get_method(m).memory_bytes(3, 9, 9) for m in ("dense", "sparse", "krylov")}
+    small = min(need.values())
+    with pytest.raises(mt.MemoryBudgetError, match="no method fits n = 3"):
+        factorize(P3, Q3, fin, "dense", memory_limit=small - 1)
+    fits = min(need, key=need.get)
+    with pytest.raises(mt.MemoryBudgetError, match=f"use method='{fits}'"):
+        factorize(P3, Q3, fin, max(need, key=need.get), memory_limit=small)
+    assert factorize(P3, Q3, fin, fits, memory_limit=small).method == fits
+
+
+def test_an_option_of_another_method_is_dropped_and_an_unknown_one_refused():
+    from meetingtime.linsolve import available_methods, factorize
+
+    assert available_methods() == ["auto", "dense", "sparse", "krylov"]
+    fin = mt.finite_pairs(P3, Q3)
+    s = factorize(P3, Q3, fin, "dense", rtol=1e-6)  # the iterative method's option
+    assert s.method == "dense"
+    with pytest.raises(mt.InvalidOptionError, match=r"unknown meeting-time option.*bogus"):
+        factorize(P3, Q3, fin, "dense", bogus=1)
+    with pytest.raises(mt.UnknownMethodError, match="available"):
+        factorize(P3, Q3, fin, "nope")
