@@ -180,3 +180,26 @@ def test_the_data_profile_and_the_convergence_test_by_hand():
                      [0.5, 1.0, 2.0, 5.0])
     np.testing.assert_allclose(d["a"], [0, 0.5, 0.5, 1.0])
     np.testing.assert_allclose(d["b"], [0, 0, 0.5, 0.5])
+
+
+def test_profiles_at_their_edges():
+    """One instance (a fraction of 0 or 1), sub-second times (ratios to the best, not to
+    one second), no methods at all."""
+    d = data_profile({"a": {"p": 1.0}, "b": {}}, [0.5, 2.0])
+    np.testing.assert_allclose(d["a"], [0.0, 1.0])
+    np.testing.assert_allclose(d["b"], [0.0, 0.0])
+    rho = performance_profile({"a": {"p": 0.01, "q": 0.2}, "b": {"p": 0.02, "q": 0.1}},
+                              [1.0, 1.5, 2.0])
+    np.testing.assert_allclose(rho["a"], [0.5, 0.5, 1.0])
+    np.testing.assert_allclose(rho["b"], [0.5, 0.5, 1.0])
+    assert performance_profile({}, [1.0]) == {}
+
+
+def test_the_convergence_test_at_its_edges():
+    """A target met exactly counts; with ``f_L = 0`` there is no relative slack; the
+    reduction asked for is of ``f0 - f_L`` even when that is below one."""
+    trace = [(1.0, 7.0), (2.0, 5.0), (3.0, 4.0)]
+    assert solve_time_from_trace(trace, 10.0, 0.0, 0.5) == 2.0  # f = 5 = target exactly
+    assert solve_time_from_trace(trace, 10.0, 0.0, 0.4) == 3.0
+    small = [(1.0, 10.3), (2.0, 10.05)]
+    assert solve_time_from_trace(small, 10.5, 10.0, 0.2) == 2.0  # target 10.1
