@@ -99,11 +99,12 @@ def validate_chain(P, adjacency=None, *, tol: float | None = None, name: str = "
     neg_tol = NEGATIVE_TOL if tol is None else tol
     if sp.issparse(P):
         if P.ndim != 2 or P.shape[0] != P.shape[1]:
-            raise InvalidChainError(f"{name} must be square, got shape {P.shape}")
+            raise InvalidChainError(f"{name} must be a square 2-D matrix, got shape {P.shape}")
         if not np.issubdtype(P.dtype, np.number) or np.issubdtype(P.dtype, np.complexfloating):
-            raise InvalidChainError(f"{name} must have real entries, got dtype {P.dtype}")
+            raise InvalidChainError(f"{name} must have real numeric entries, got dtype "
+                                    f"{P.dtype}")
         tol = row_sum_tolerance(P.dtype) if tol is None else tol
-        M = sp.csr_array(P, dtype=np.float64)
+        M = sp.csr_array(P, dtype=np.float64, copy=True)  # sum_duplicates works in place
         M.sum_duplicates()
         data, rows = M.data, np.repeat(np.arange(M.shape[0]), np.diff(M.indptr))
         cols = M.indices

@@ -1037,3 +1037,73 @@ def test_an_option_of_another_method_is_dropped_and_an_unknown_one_refused():
         factorize(P3, Q3, fin, "dense", bogus=1)
     with pytest.raises(mt.UnknownMethodError, match="available"):
         factorize(P3, Q3, fin, "nope")
+
+
+def test_validating_a_sparse_chain_with_duplicate_entries_leaves_it_as_it_was():
+    """Duplicates are summed on a copy (``sum_duplicates`` works in place)."""
+    S = sp.csr_array((np.array([0.25, 0.25, 0.5, 1.0]), np.array([1, 1, 0, 0]),
+                      np.array([0, 3, 4])), shape=(2, 2))
+    before = (S.data.copy(), S.indices.copy(), S.indptr.copy())
+    V = mt.validate_chain(S)
+    np.testing.assert_array_equal(V.toarray(), [[0.5, 0.5], [1.0, 0.0]])
+    for a, b in zip((S.data, S.indices, S.indptr), before, strict=True):
+        np.testing.assert_array_equal(a, b)
+
+
+@pytest.mark.parametrize("sparse", [False, True])
+@pytest.mark.parametrize("P, text", [
+    (np.ones((2, 3)) / 3, r"P must be a square 2-D matrix, got shape \(2, 3\)"),
+    (np.array([[1 + 0j, 0], [0, 1]]), "P must have real numeric entries, got dtype complex"),
+])
+def test_what_is_not_a_real_square_matrix_is_refused(P, text, sparse):
+    with pytest.raises(mt.InvalidChainError, match=text):
+        mt.validate_chain(sp.csr_array(P) if sparse else P)
+
+
+def test_the_row_sum_tolerance_follows_the_dtype():
+    assert mt.chains.row_sum_tolerance(np.float64) == pytest.approx(1.4901161193847656e-08)
+    assert mt.chains.row_sum_tolerance(np.float32) == pytest.approx(3.4526698300124393e-04)
+    assert mt.chains.row_sum_tolerance(np.int64) == mt.chains.row_sum_tolerance(np.float64)
+    assert mt.chains.row_sum_tolerance(bool) == mt.chains.row_sum_tolerance(np.float64)
+    P32 = (P3 * (1 + 1e-5)).astype(np.float32)  # off by 1e-5: fine in float32 only
+    mt.validate_chain(P32)
+    mt.validate_chain(sp.csr_array(P32))
+    with pytest.raises(mt.InvalidChainError, match="sums to"):
+        mt.validate_chain(P32.astype(np.float64))
+
+
+@pytest.mark.parametrize("sparse", [False, True])
+def test_reversibility_and_the_time_reversal_dense_and_sparse(sparse):
+    """Detailed balance holds for a random walk on an undirected graph (to ``tol``
+    inclusive) and fails for a tour; ``P^*`` of a reversible chain is the chain, of a
+    tour its transpose."""
+    A = mt.graphs.grid(2, 3)
+    R = random_walk(A)
+    pi = _stationary(R)
+    T = np.roll(np.eye(4), 1, axis=1) * 0.5 + np.eye(4) * 0.5
+    wrap = sp.csr_array if sparse else np.asarray
+    assert mt.is_reversible(wrap(R), pi)
+    assert not mt.is_reversible(wrap(T), np.full(4, 0.25))
+    F = pi[:, None] * R
+    worst = float(np.abs(F - F.T).max())
+    assert mt.is_reversible(wrap(T), np.full(4, 0.25), tol=0.125)  # |F - F^T| = 1/8
+    assert not mt.is_reversible(wrap(T), np.full(4, 0.25), tol=0.124)
+    assert worst <= 1e-15
+    np.testing.assert_allclose(mt.time_reversal(wrap(R), pi), R, atol=1e-15)
+    np.testing.assert_allclose(mt.time_reversal(wrap(T), [0.25] * 4), T.T, atol=1e-15)
+    Ti = (np.roll(np.eye(4, dtype=int), 1, axis=1))
+    np.testing.assert_allclose(mt.time_reversal(Ti, [1, 1, 1, 1]), Ti.T)
+
+
+def test_the_sum_tolerance_of_a_distribution_grows_with_its_size():
+    """``|sum - 1| <= tol * max(1, n)``: off by 2.5 tol is accepted for n = 3, not for n = 2."""
+    tol = 1e-8
+    three = np.array([0.5, 0.25, 0.25 + 2.5 * tol])
+    mt.check_distribution(three, tol=tol)
+    with pytest.raises(mt.InvalidDistributionError, match="sums to"):
+        mt.check_distribution(np.array([0.5, 0.5 + 2.5 * tol]), tol=tol)
+    mt.check_distribution(np.array([1.0 + 0.9 * tol]), tol=tol)
+    with pytest.raises(mt.InvalidDistributionError, match="sums to"):
+        mt.check_distribution(np.array([1.0 + 1.5 * tol]), tol=tol)
+    ints = mt.check_distribution([1, 0, 0])
+    assert ints.dtype == np.float64
