@@ -48,7 +48,7 @@ def test_success_is_verified_feasibility_within_the_gap_of_the_best_known():
                                        "late": False, "liar": False, "shy": True}
     assert df["correct"].to_dict() == {"best": True, "close": True, "far": False,
                                        "late": False, "liar": False, "shy": False}
-    assert not df["certified"].any()
+    assert df["certified"].tolist() == [False] * 6  # (pandas' all/any skip None: compare)
 
 
 def test_failures_are_charged_the_time_limit_and_successes_their_time():
@@ -78,10 +78,10 @@ def test_a_certified_optimum_replaces_the_best_run_and_others_are_ignored():
             {"method": "best", "instance": "k", "objective": 4.0}]
     df = score(_table(rows), known)
     i = df[df["instance"] == "i"].set_index("method")
-    assert (i["best_known"] == 9.99999999).all() and i["certified"].all()
+    assert (i["best_known"] == 9.99999999).all() and i["certified"].tolist() == [True] * 6
     assert i.loc["best", "success"] and not i.loc["far", "success"]
     assert df.loc[df["instance"] == "j", "best_known"].item() == 3.0
-    assert not df.loc[df["instance"] == "j", "certified"].item()
+    assert df.loc[df["instance"] == "j", "certified"].item() is False
     assert df.loc[df["instance"] == "k", "best_known"].item() == 4.0
 
 
@@ -203,3 +203,24 @@ def test_the_convergence_test_at_its_edges():
     assert solve_time_from_trace(trace, 10.0, 0.0, 0.4) == 3.0
     small = [(1.0, 10.3), (2.0, 10.05)]
     assert solve_time_from_trace(small, 10.5, 10.0, 0.2) == 2.0  # target 10.1
+
+
+def test_an_instance_without_a_verified_run_has_no_best_known_and_no_success():
+    rows = [{"method": "a", "feasible": False}, {"method": "b", "status": "crash",
+                                                 "objective": np.nan}]
+    df = score(_table(rows))
+    assert df["best_known"].isna().all() and df["gap"].isna().all()
+    assert df["success"].tolist() == [False, False]
+    assert df["charged_seconds"].tolist() == [60.0, 60.0]
+
+
+def test_the_correct_rate_is_correct_over_found_and_the_summary_keeps_the_order_of_runs():
+    rows = [{"method": "zeta", "objective": 10.0}, {"method": "zeta", "objective": 12.0},
+            {"method": "alpha", "objective": 10.0, "solve_seconds": 0.5}]
+    s = summarize(score(_table(rows)), shift=1.0)
+    assert s["method"].tolist() == ["zeta", "alpha"]  # as they first appear, not sorted
+    z = s.set_index("method").loc["zeta"]
+    assert z["correct_pct"] == 50.0 and z["success_pct"] == 50.0
+    # zeta's charged times: 1.0 (success) and 60.0 (a failure): shift 1 s
+    assert z["sgm_seconds"] == pytest.approx(math.sqrt((1.0 + 1.0) * (60.0 + 1.0)) - 1.0)
+    assert s.set_index("method").loc["alpha", "correct_pct"] == 100.0
