@@ -1107,3 +1107,65 @@ def test_the_sum_tolerance_of_a_distribution_grows_with_its_size():
         mt.check_distribution(np.array([1.0 + 1.5 * tol]), tol=tol)
     ints = mt.check_distribution([1, 0, 0])
     assert ints.dtype == np.float64
+
+
+@pytest.mark.parametrize("sparse", [False, True])
+def test_every_refusal_of_a_chain_names_the_entry_or_row(sparse):
+    wrap = sp.csr_array if sparse else np.asarray
+    bad = P3.copy()
+    bad[1, 2] = np.inf
+    with pytest.raises(mt.InvalidChainError, match=r"P\[1, 2\] = inf is not finite"):
+        mt.validate_chain(wrap(bad))
+    bad = P3.copy()
+    bad[2, 0], bad[2, 1] = -0.25, 0.85
+    with pytest.raises(mt.InvalidChainError, match=r"P\[2, 0\] = -0.25 is negative"):
+        mt.validate_chain(wrap(bad))
+    bad = P3.copy()
+    bad[2] *= 2
+    with pytest.raises(mt.InvalidChainError, match=r"row 2 of P sums to 2.0"):
+        mt.validate_chain(wrap(bad))
+    ring4 = ring(4)
+    off = np.array([[0.5, 0.0, 0.5, 0.0], [0.5, 0.5, 0.0, 0.0], [0.0, 0.5, 0.5, 0.0],
+                    [0.5, 0.0, 0.0, 0.5]])  # 0 -> 2 is not an edge of the 4-ring
+    with pytest.raises(mt.InvalidChainError, match=r"P\[0, 2\] = 0.5 but \(0, 2\) is not an"):
+        mt.validate_chain(wrap(off), ring4)
+    with pytest.raises(mt.DimensionMismatchError, match="P has 3 states but the graph has 4"):
+        mt.validate_chain(wrap(P3), ring4)
+
+
+def test_an_explicit_tolerance_is_used_for_the_rows_and_the_signs():
+    near = P3.copy()
+    near[0] *= 1 + 1e-6  # beyond the default 1.5e-8
+    with pytest.raises(mt.InvalidChainError):
+        mt.validate_chain(near)
+    mt.validate_chain(near, tol=1e-5)
+    mt.validate_chain(sp.csr_array(near), tol=1e-5)
+    neg = P3.copy()
+    neg[0, 0], neg[0, 1] = -1e-7, 0.3 + 0.5 + 1e-7
+    with pytest.raises(mt.InvalidChainError, match="negative"):
+        mt.validate_chain(neg)  # NEGATIVE_TOL is 1e-9
+    mt.validate_chain(neg, tol=1e-6)
+
+
+def test_a_graph_without_self_loops_refuses_a_chain_that_stays_put():
+    """The adjacency given is taken as it is: no self-loop is added to it."""
+    A = ring(4) & ~np.eye(4, dtype=bool)
+    move = A / A.sum(axis=1, keepdims=True)
+    stay = 0.5 * move + 0.5 * np.eye(4)
+    with pytest.raises(mt.InvalidChainError, match=r"\(0, 0\) is not an edge"):
+        mt.validate_chain(stay, A)
+    mt.validate_chain(move, A)
+
+
+def test_boolean_and_integer_chains_are_accepted_and_others_refused():
+    perm = np.roll(np.eye(3, dtype=bool), 1, axis=1)  # a deterministic tour, as 0/1
+    np.testing.assert_array_equal(mt.validate_chain(perm), perm.astype(float))
+    np.testing.assert_array_equal(mt.validate_chain(perm.astype(int)), perm.astype(float))
+    with pytest.raises(mt.InvalidChainError, match="real numeric entries, got dtype object"):
+        mt.validate_chain(np.array([[1, None], [0, 1]], dtype=object))
+    with pytest.raises(mt.InvalidChainError, match="real numeric entries, got dtype <U1"):
+        mt.validate_chain(np.array([["a", "b"], ["c", "d"]]))
+    with pytest.raises(mt.InvalidChainError, match="has no states"):
+        mt.validate_chain(np.zeros((0, 0)))
+    with pytest.raises(mt.InvalidChainError, match="not array-like"):
+        mt.validate_chain([[1.0, 0.0], [1.0]])
