@@ -1169,3 +1169,76 @@ def test_boolean_and_integer_chains_are_accepted_and_others_refused():
         mt.validate_chain(np.zeros((0, 0)))
     with pytest.raises(mt.InvalidChainError, match="not array-like"):
         mt.validate_chain([[1.0, 0.0], [1.0]])
+
+
+# --- the meeting-time group: HVP with never-meeting pairs, GTH factors, timings ------------
+
+def test_the_hvp_is_the_derivative_of_the_gradient_where_some_pairs_never_meet():
+    """The evader may sit in an absorbing state the pursuer never reaches: those pairs never
+    meet (``M = inf``) but carry no weight, so ``F`` and its derivatives are finite; the
+    HVP is the central difference of the gradient along a direction that keeps ``π_p``
+    stationary."""
+    Q = np.array([[0.7, 0.3, 0.0], [0.4, 0.6, 0.0], [0.0, 0.0, 1.0]])
+    pi = np.array([4 / 7, 3 / 7, 0.0])
+    P = np.array([[0.55, 0.45, 0.0], [0.6, 0.4, 0.0], [1.0, 0.0, 0.0]])
+    assert np.isinf(mt.meeting_times(P, Q)[:, 2]).all()
+    D = 0.01 * np.array([[-3.0, 3.0, 0.0], [4.0, -4.0, 0.0], [0.0, 0.0, 0.0]])
+    h = 1e-4
+    gp = mt.mean_meeting_time_grad(P + h * D, Q, pi, pi)[1]
+    gm = mt.mean_meeting_time_grad(P - h * D, Q, pi, pi)[1]
+    H = mt.mean_meeting_time_hvp(P, Q, pi, pi, D)
+    np.testing.assert_allclose(H, (gp - gm) / (2 * h), rtol=1e-6, atol=1e-9)
+    assert np.abs(H).max() > 1e-3
+    for Pp, Pe in ((sp.csr_array(P), Q), (P, sp.csr_array(Q))):
+        np.testing.assert_allclose(mt.mean_meeting_time_hvp(Pp, Pe, pi, pi, D), H, rtol=1e-10,
+                                   atol=1e-12)
+    with pytest.raises(mt.DimensionMismatchError, match=r"direction D has shape \(2, 2\)"):
+        mt.mean_meeting_time_hvp(P, Q, pi, pi, np.zeros((2, 2)))
+
+
+def test_an_unknown_kemeny_convention_is_refused_by_name():
+    with pytest.raises(mt.UnknownMethodError, match="unknown Kemeny convention 'modern'"):
+        mt.kemeny_constant(P3, convention="modern")
+
+
+@pytest.mark.parametrize("method", ["dense", "sparse", "krylov"])
+def test_solve_seconds_never_exceed_the_time_that_passed(method):
+    import time
+
+    s = mt.meeting_system(P3, Q3, method)
+    C = np.ones((3, 3))
+    t0 = time.perf_counter()
+    s.solve(C)
+    s.solve_adjoint(C)
+    s.solve_many(np.stack([C] * 6))
+    assert 0 < s.stats.solve_seconds <= time.perf_counter() - t0
+
+
+@pytest.mark.parametrize("case", ["one-pair", "sparse", "integer"])
+def test_the_gth_factors_solve_what_lu_solves(monkeypatch, case):
+    """Forced on (``GTH_RCOND = 2``): a pair with a single finite off-diagonal unknown (the
+    pursuer walks into 1 and stays, the evader never moves), sparse chains, and an integer
+    right-hand side; forward, adjoint and stacked solves against the LU factors."""
+    from meetingtime.linsolve import dense
+
+    if case == "one-pair":
+        P, Q = np.array([[0.0, 1.0], [0.0, 1.0]]), np.eye(2)
+    else:
+        P, Q = P3, Q3
+    fin = mt.finite_pairs(P, Q)
+    if case == "one-pair":
+        assert fin[0, 1] and not fin[1, 0]
+    wrap = sp.csr_array if case == "sparse" else np.asarray
+    lu = dense.DenseSystem(wrap(P), wrap(Q), fin)
+    monkeypatch.setattr(dense, "GTH_RCOND", 2.0)
+    gth = dense.DenseSystem(wrap(P), wrap(Q), fin)
+    assert gth._gth is not None and lu._gth is None
+    n = P.shape[0]
+    C = np.where(fin, np.arange(1, n * n + 1).reshape(n, n), 0)
+    if case != "integer":
+        C = C.astype(float)
+    np.testing.assert_allclose(gth.solve(C), lu.solve(C), rtol=1e-11, atol=1e-11)
+    np.testing.assert_allclose(gth.solve_adjoint(C), lu.solve_adjoint(C), rtol=1e-11,
+                               atol=1e-11)
+    np.testing.assert_allclose(gth.solve_many(np.stack([C, 2 * C])),
+                               lu.solve_many(np.stack([C, 2 * C])), rtol=1e-11, atol=1e-11)
