@@ -1242,3 +1242,75 @@ def test_the_gth_factors_solve_what_lu_solves(monkeypatch, case):
                                atol=1e-11)
     np.testing.assert_allclose(gth.solve_many(np.stack([C, 2 * C])),
                                lu.solve_many(np.stack([C, 2 * C])), rtol=1e-11, atol=1e-11)
+
+
+# --- the pursuer problem's evaluator: strictness, caches, warm starts ----------------------
+
+def test_an_infeasible_point_is_evaluated_only_when_allowed():
+    prob = _ring_problem()
+    x = prob.from_matrix(0.5 * _tour() + 0.5 * random_walk(ring(5)))
+    half = 0.5 * x
+    with pytest.raises(mt.InvalidChainError, match="sums to"):
+        prob.objective(half)
+    with prob.allowing_infeasible() as p:
+        assert p is prob and not prob.strict
+        F = prob.objective(half)
+    assert prob.strict
+    P = prob.to_matrix(half)
+    expect = mt.solve_meeting_times(P, prob.P_e, stochastic=False).M
+    assert F == pytest.approx(float(np.sum(np.outer(prob.pi_p, prob.pi_e) * expect)))
+    with pytest.raises(RuntimeError), prob.allowing_infeasible():
+        raise RuntimeError("inside")
+    assert prob.strict  # restored on the way out of an exception too
+
+
+@pytest.mark.parametrize("bad, text", [(np.nan, "NaN or infinite"), (-0.1, "negative")])
+def test_a_point_with_a_nan_or_a_negative_entry_is_refused(bad, text):
+    prob = _ring_problem()
+    x = prob.from_matrix(_tour())
+    x[0] = bad
+    with pytest.raises(mt.MeetingTimeError, match=text):
+        prob.objective(x)
+
+
+def test_a_negative_entry_within_rounding_is_evaluated_as_zero():
+    prob = _ring_problem()
+    x = prob.from_matrix(_tour())
+    y = x.copy()
+    y[x == 0] = -1e-13
+    with prob.allowing_infeasible():
+        assert prob.objective(y) == pytest.approx(prob.objective(x), rel=1e-9)
+
+
+def test_the_finiteness_cache_follows_every_support():
+    """``_finite`` reuses a support's mask and a known all-finite support's supersets;
+    along a sequence of supports (repeated, shrunk, grown) it is ``finite_pairs``."""
+    prob = mt.PursuerProblem(ring(4), np.eye(4), np.full(4, 0.25), np.full(4, 0.25))
+    T = np.roll(np.eye(4), 1, axis=1)
+    seq = [np.eye(4), 0.5 * (np.eye(4) + T), np.eye(4), T, 0.5 * (np.eye(4) + T),
+           0.25 * np.eye(4) + 0.75 * T]
+    for P in seq:
+        np.testing.assert_array_equal(prob._finite(P), mt.finite_pairs(P, prob.P_e))
+
+
+def test_warm_starts_change_an_evaluation_only_within_its_tolerance():
+    prob = _grid_problem("krylov")
+    x, y = prob.random_feasible(1), prob.random_feasible(2)
+    cold = prob.value_and_gradient(y)
+    prob.reset_warm_starts()
+    prob.value_and_gradient(x)
+    warm = prob.value_and_gradient(y)  # warm-started from x's solves
+    assert warm[0] == pytest.approx(cold[0], rel=1e-9)
+    np.testing.assert_allclose(warm[1], cold[1], rtol=1e-7, atol=1e-9)
+    prob.reset_warm_starts()
+    assert prob._cache is None and prob._lam0 is None and prob._cap_pre is None
+
+
+def test_a_hessian_over_its_time_limit_is_refused_before_the_rest_of_its_solves():
+    prob = _grid_problem("krylov")
+    x = prob.random_feasible(3)
+    H = prob.hessian(x, structured=False)
+    with pytest.raises(mt.SolverError, match="the exact Hessian needs about"):
+        prob.hessian(x, structured=False, time_limit=1e-12)
+    np.testing.assert_allclose(prob.hessian(x, structured=False, time_limit=1e6), H,
+                               rtol=1e-9, atol=1e-12 * np.abs(H).max())
