@@ -53,3 +53,88 @@
 - why: "equivalent (a limit): the cap on the size of the relabelling group is far above that of any graph of the tests (at most 8)"
   mutants:
     meetingtime.symmetry.x_class_members: [1]
+
+- why: "equivalent: more squarings, a larger clip, or a float dtype change nothing once the transitive closure is reached (and R @ R of 0/1 entries stays finite)"
+  mutants:
+    meetingtime.finiteness.x__irreducible_with_loop: [14, 26, 36]
+
+- why: "equivalent: the matrix is square (validated), so shape[1] == shape[0]"
+  mutants:
+    meetingtime.finiteness.x__irreducible_with_loop: [20, 30, 4]
+    meetingtime.finiteness.x_finite_pairs: [2]
+    meetingtime.symmetry.x__automorphisms: [2]
+    meetingtime.chains.x_check_distribution: [14, 17]
+
+- why: "equivalent: a routing threshold between the closure test and the class search, which give the same answer (n = 100 exactly, or the default max_n)"
+  mutants:
+    meetingtime.finiteness.x__irreducible_with_loop: [1, 5]
+
+- why: "equivalent: the fast path (gcd of the periods is 1: every pair meets) and the backward search it skips give the same mask; the mutant only takes the search more often"
+  mutants:
+    meetingtime.finiteness.x_finite_pairs: [20, 21]
+
+- why: "equivalent: the evader's structure recomputed when it was given is the same structure"
+  mutants:
+    meetingtime.finiteness.x_finite_pairs: [5]
+
+- why: "equivalent: filling the boolean diagonal with None writes False, as the original does"
+  mutants:
+    meetingtime.finiteness.x_finite_pairs: [53]
+
+- why: "equivalent: with d = None the OR with ~can_meet covers the whole matrix, but off the diagonal every pair that cannot meet is already marked infinite (cannot is a subset of infinite there)"
+  mutants:
+    meetingtime.finiteness.x_finite_pairs: [71]
+
+- why: "equivalent: the label match and the edge list's strict zip only prune the automorphism search; every candidate is checked against the graph, pi and P_e afterwards (the landscape symmetries are tested against enumeration of all n! relabellings)"
+  mutants:
+    meetingtime.symmetry.x__automorphisms: [6, 20, 23, 24, 28, 31, 41]
+
+- why: "equivalent (a limit): one more automorphism enumerated than the cap, far above the groups of the tests' graphs"
+  mutants:
+    meetingtime.symmetry.x__automorphisms: [43]
+
+- why: "equivalent: the same values for any numeric x; an integer x keeps its dtype"
+  mutants:
+    meetingtime.symmetry.xǁEdgeSymmetryǁapply: [3, 5]
+    meetingtime.symmetry.xǁEdgeSymmetryǁsymmetrize: [3, 5]
+
+- why: "equivalent: differs only when an entry of P_e moved by a relabelling differs by exactly tol"
+  mutants:
+    meetingtime.symmetry.x_relabellings: [23]
+    meetingtime.symmetry.x_landscape_symmetries: [60]
+
+- why: "equivalent: numeric inputs give the same arrays with or without the float dtype; a missing entry read as None becomes NaN, which fails every comparison as inf does"
+  mutants:
+    meetingtime.bench.metrics.x_data_profile: [12, 14, 17, 19, 21, 23]
+    meetingtime.bench.metrics.x_performance_profile: [7, 9, 40, 42]
+
+- why: "equivalent: numpy's floating-point error state only decides whether a warning is printed; the values are the same"
+  mutants:
+    meetingtime.bench.metrics.x_performance_profile: [20, 21, 22, 23]
+
+- why: "equivalent: sort=None is falsy, so the groups keep their order of appearance as with sort=False"
+  mutants:
+    meetingtime.bench.metrics.x_summarize: [3]
+
+- why: "equivalent: L and U have exact unit diagonals and solve_triangular reads only the triangle named by lower, so the unit_diagonal, check_finite and lower flags (None and the default are False) and a trans of 2 (the conjugate transpose of a real matrix) or None (falsy: no transpose) give the same solves"
+  mutants:
+    meetingtime.linsolve.dense.xǁGTHFactorsǁ_inner: [6, 7, 8, 12, 13, 14, 16, 17, 22, 23, 28, 29, 35, 36, 41, 42, 46, 47, 49, 50, 53, 54, 55, 58, 59, 60, 66, 67]
+    meetingtime.linsolve.dense.xǁGTHFactorsǁsolve: [17, 20]
+
+- why: "equivalent: the diagonal of W is zero (gth_ldu) and the triangular solves read only the strict triangles, so tril(W, 0), tril(W, +1) and triu(W, 0) give the same factors"
+  mutants:
+    meetingtime.linsolve.dense.xǁGTHFactorsǁ__init__: [60, 61, 70]
+
+- why: "equivalent: the matrix is square (validated), so shape[1] == shape[0]"
+  mutants:
+    meetingtime.linsolve.dense.xǁGTHFactorsǁ__init__: [2]
+    meetingtime.meeting.x__identity_like: [2]
+
+- why: "equivalent: the product Lam P_e computed in either order of the sparse branch, and the identity as a dense or a sparse (CSR or DIA) matrix, are the same numbers"
+  mutants:
+    meetingtime.meeting.x__hvp: [30, 31, 32]
+    meetingtime.meeting.x__identity_like: [3, 4, 6, 8, 9]
+
+- why: "equivalent: an integer direction D enters the HVP only through products with float arrays, which numpy computes in float"
+  mutants:
+    meetingtime.meeting.x_mean_meeting_time_hvp: [51, 53]
