@@ -224,3 +224,11 @@ def test_the_correct_rate_is_correct_over_found_and_the_summary_keeps_the_order_
     # zeta's charged times: 1.0 (success) and 60.0 (a failure): shift 1 s
     assert z["sgm_seconds"] == pytest.approx(math.sqrt((1.0 + 1.0) * (60.0 + 1.0)) - 1.0)
     assert s.set_index("method").loc["alpha", "correct_pct"] == 100.0
+
+
+def test_a_preset_without_a_gap_uses_the_default_gap():
+    rows = [{"method": "a", "objective": 10.0, "settings_spec": {"tol": 1e-8}},
+            {"method": "b", "objective": 10.000001, "settings_spec": {"tol": 1e-8}},
+            {"method": "c", "objective": 10.0001, "settings_spec": {"tol": 1e-8}}]
+    df = score(_table(rows)).set_index("method")
+    assert df["success"].to_dict() == {"a": True, "b": True, "c": False}

@@ -138,3 +138,27 @@
 - why: "equivalent: an integer direction D enters the HVP only through products with float arrays, which numpy computes in float"
   mutants:
     meetingtime.meeting.x_mean_meeting_time_hvp: [51, 53]
+
+- why: "equivalent: the store's objective and time columns are float64 already (SQLite REAL and the CSV exports read back as float), so astype(None) keeps them as astype(float) does; the score columns of an empty table hold no values in either dtype"
+  mutants:
+    meetingtime.bench.metrics.x_score: [2, 3, 6, 59, 100, 109]
+
+- why: "equivalent: the zips run over columns of one table, so they have the same length whether strict or not"
+  mutants:
+    meetingtime.bench.metrics.x_score: [44, 47, 48, 53, 56, 57]
+
+- why: "equivalent: numpy's floating-point error state only decides whether a warning is printed; the values are the same"
+  mutants:
+    meetingtime.bench.metrics.x_score: [60, 61, 62, 63]
+
+- why: "equivalent: a gap left NaN fails the test |gap| <= tol as an infinite one does"
+  mutants:
+    meetingtime.bench.metrics.x_score: [93, 94]
+
+- why: "equivalent: the times are numbers, and log(t + shift) is the same for an integer or a float array"
+  mutants:
+    meetingtime.bench.metrics.x_shifted_geomean: [3, 5]
+
+- why: "equivalent: with nothing found numpy's 0 / 0 is NaN, the value the guard returns; a median or maximum of gaps that are all NaN is NaN too"
+  mutants:
+    meetingtime.bench.metrics.x_summarize: [15, 24, 28]
