@@ -1314,3 +1314,12 @@ def test_a_hessian_over_its_time_limit_is_refused_before_the_rest_of_its_solves(
         prob.hessian(x, structured=False, time_limit=1e-12)
     np.testing.assert_allclose(prob.hessian(x, structured=False, time_limit=1e6), H,
                                rtol=1e-9, atol=1e-12 * np.abs(H).max())
+
+
+def test_a_chain_comes_back_as_float64_whatever_its_dtype():
+    perm = np.roll(np.eye(3, dtype=np.int64), 1, axis=1)
+    for P in (perm, sp.csr_array(perm), perm.astype(np.float32),
+              sp.csr_array(perm.astype(np.float32))):
+        V = mt.validate_chain(P)
+        assert V.dtype == np.float64
+        np.testing.assert_array_equal(V.toarray() if sp.issparse(V) else V, perm)
