@@ -53,6 +53,17 @@ def _save(fig, out: Path, stem: str) -> list[str]:
     return names
 
 
+def _matrix_tex(title: str, M) -> str:
+    """A two-node meeting-time matrix as a booktabs LaTeX table."""
+    cell = [["$\\infty$" if not np.isfinite(v) else f"{v:g}" for v in row] for row in M]
+    return "\n".join([r"\begin{table}", r"\centering", rf"\caption{{{title}}}",
+                      r"\begin{tabular}{lrr}", r"\toprule",
+                      r" & evader at 1 & evader at 2 \\", r"\midrule",
+                      *(f"pursuer at {i + 1} & {cell[i][0]} & {cell[i][1]} \\\\"
+                        for i in range(2)),
+                      r"\bottomrule", r"\end{tabular}", r"\end{table}", ""])
+
+
 def _matrix_md(M) -> str:
     rows = ["| | evader at 1 | evader at 2 |", "|---|---:|---:|"]
     for i in range(2):
@@ -74,6 +85,7 @@ def fig1(out: Path) -> dict:
     paper_style()
     fig, axes = plt.subplots(1, 2, figsize=(7, 3.2))
     text = ["# Fig. 1: the two-node example", ""]
+    tex = ["% Fig. 1's meeting-time matrices (\\usepackage{booktabs})", ""]
     res = {}
     # Kronecker graph on pairs (i, j): pursuer at i, evader at j; edge (i,j)->(k,h) with
     # probability P_p[i, k] P_e[j, h]
@@ -104,12 +116,14 @@ def fig1(out: Path) -> dict:
         ax.axis("off")
         text += [f"## {title}", "", "P_p = " + str(P_p.tolist()) + ", P_e = " +
                  str(P_e.tolist()), "", _matrix_md(M), ""]
+        tex.append(_matrix_tex(f"Fig. 1 {title}: meeting times", M))
     fig.text(0.5, 0.02, "shaded: the diagonal (the agents meet); pair (i, j): pursuer at i, "
              "evader at j", ha="center", fontsize=8)
     files = _save(fig, out, "fig1_two_node")
     plt.close(fig)
     (out / "fig1_two_node.md").write_text("\n".join(text))
-    return {"files": [*files, "fig1_two_node.md"], "M": res}
+    (out / "fig1_two_node.tex").write_text("\n".join(tex))
+    return {"files": [*files, "fig1_two_node.md", "fig1_two_node.tex"], "M": res}
 
 
 def certificate(problem, P, methods=("union", "hunter"), time_limit: float = 600.0) -> dict:

@@ -74,7 +74,7 @@ def make_all(out: str | Path = DEFAULT_OUT, *, large_side: int = 6, budget: str 
     for key, what in (("table1_ring", "Table I (ring graphs)"),
                       ("table2_complete", "Table II (complete graphs)")):
         index[f"{key}.md"] = what + ", Markdown, with the lemma checks"
-        index[f"{key}.tex"] = what + ", LaTeX"
+        index[f"{key}.tex"] = what + ", LaTeX (booktabs)"
     say("Tables I-II")
     d3 = grid_designs(3, starts=starts, bounds=spend["bounds"])
     for f in grid_figures(d3, out, 3):
@@ -99,9 +99,7 @@ def make_all(out: str | Path = DEFAULT_OUT, *, large_side: int = 6, budget: str 
                         "paper instance (from the paper suite's committed exports)")
         say("certificates")
     summary = {
-        "tables": {k: [{x: r[x] for x in ("graph", "n", "evader", "derived", "paper", "agrees",
-                                          "objective", "checks")} for r in rows]
-                   for k, rows in tabs.items()},
+        "tables": {k: [_table_row(r, out) for r in rows] for k, rows in tabs.items()},
         "grids": {str(side): [_design_summary(d, out, side) for d in ds]
                   for side, ds in ((3, d3), (large_side, dl))},
         "grid20x20": big,
@@ -148,6 +146,14 @@ def _best_known_20x20(out: Path, index: dict) -> dict:
     _save_chain(out / "chains" / "grid20x20_rw_pursuer.csv", P)
     return {"evader": "rw", "graph": "grid:20x20", "chain": "chains/grid20x20_rw_pursuer.csv",
             "found_by": found_by, **cert}
+
+
+def _table_row(r: dict, out: Path) -> dict:
+    """A row of Tables I–II in ``summary.json``, with the file of its optimal chain."""
+    name = f"{r['graph']}{r['n']}_{r['evader']}_pursuer.csv"
+    _save_chain(out / "chains" / name, r["P"])
+    return {**{x: r[x] for x in ("graph", "n", "evader", "derived", "paper", "agrees",
+                                 "objective", "checks")}, "chain": f"chains/{name}"}
 
 
 def _design_summary(d: dict, out: Path, side: int) -> dict:

@@ -97,12 +97,12 @@ def _latex(caption: str, label: str, rows: list[dict]) -> str:
                 f" ({r['objective']:.4g})")
 
     L = [r"\begin{table}", r"\centering", rf"\caption{{{caption}}}\label{{{label}}}",
-         r"\begin{tabular}{|c|c|c|c|}", r"\hline",
-         r"$n$ & Fast & RW & Unpredictable \\ \hline"]
+         r"\begin{tabular}{cccc}", r"\toprule",
+         r"$n$ & Fast & RW & Unpredictable \\", r"\midrule"]
     for n in (5, 6):
         L.append(f"$n={n}$ & {cell(rows, n, 'fast')} & {cell(rows, n, 'rw')} & "
-                 f"{cell(rows, n, 'entropy')} \\\\ \\hline")
-    L += [r"\end{tabular}", r"\end{table}"]
+                 f"{cell(rows, n, 'entropy')} \\\\")
+    L += [r"\bottomrule", r"\end{tabular}", r"\end{table}"]
     return "\n".join(L) + "\n"
 
 

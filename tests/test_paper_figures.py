@@ -32,7 +32,8 @@ def test_every_output_is_produced_and_indexed(outputs):
     for want in ("fig1_two_node.png", "fig1_two_node.pdf", "table1_ring.md", "table1_ring.tex",
                  "table2_complete.md", "table2_complete.tex", "fig2_grid_rw.pdf",
                  "fig3_grid_entropy.png", "fig4_grid_fast.pdf", "capture_grid3x3.png",
-                 "certificates_paper.pdf", "grid20x20_rw_best_known.pdf"):
+                 "certificates_paper.pdf", "grid20x20_rw_best_known.pdf",
+                 "fig1_two_node.tex"):
         assert want in stems
     # the committed index names every output of the default run (6 x 6 instead of 4 x 4)
     text = README.read_text()
@@ -132,6 +133,10 @@ def test_every_number_of_the_summary_is_the_cores(outputs):
                                          method=method)
             assert d["reversible_pursuer"] == pytest.approx(Rv.objective, rel=1e-6)
             assert d["objective"] <= d["reversible_pursuer"] * (1 + 1e-9)
+    for r in (r for rows in summary["tables"].values() for r in rows):
+        prob = build_problem(f"{r['graph']}:{r['n']}", r["evader"])
+        v = prob.verify(load_chain(out / r["chain"], prob.n))
+        assert v.feasible and v.objective == pytest.approx(r["objective"], rel=1e-9)
     fast = next(d for d in summary["grids"]["3"] if d["evader"] == "fast")
     assert fast["certified"] is False or fast["bound_method"] in ("union", "hunter")
     assert summary["grid20x20"]["objective"] == pytest.approx(477.3505996897, abs=1e-6)
