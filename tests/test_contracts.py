@@ -1323,3 +1323,40 @@ def test_a_chain_comes_back_as_float64_whatever_its_dtype():
         V = mt.validate_chain(P)
         assert V.dtype == np.float64
         np.testing.assert_array_equal(V.toarray() if sp.issparse(V) else V, perm)
+
+
+@pytest.mark.parametrize("method", ["dense", "sparse", "krylov"])
+def test_set_up_and_solve_seconds_add_up_on_a_clock_that_ticks_once_per_reading(method,
+                                                                               monkeypatch):
+    """With ``time.perf_counter`` replaced by a counter, every timed section adds exactly
+    the readings between its start and end: the totals are sums, never the last term."""
+    import time
+
+    ticks = iter(range(10**6))
+    monkeypatch.setattr(time, "perf_counter", lambda: float(next(ticks)))
+    s = mt.meeting_system(P3, Q3, method)
+    setup = s.stats.setup_seconds
+    assert setup >= 1
+    C = np.ones((3, 3))
+    before = s.stats.solve_seconds
+    s.solve(C)
+    one = s.stats.solve_seconds - before
+    assert one >= 1
+    s.solve(C)
+    assert s.stats.solve_seconds - before == pytest.approx(2 * one)
+    s.solve_adjoint(C)
+    s.solve_adjoint(C)
+    adj = s.stats.solve_seconds - before - 2 * one
+    assert adj >= 2 and adj % 2 == 0
+    s.solve_many(np.stack([C] * 6))
+    assert s.stats.solve_seconds > before + 2 * one + adj
+    assert s.stats.setup_seconds == setup
+
+
+@pytest.mark.parametrize("method", ["dense", "sparse", "krylov"])
+def test_chains_that_never_move_meet_only_where_they_start_together(method):
+    """``P_p = P_e = I``: no off-diagonal pair ever meets (the system has no off-diagonal
+    unknowns at all) and a diagonal pair meets at t = 1."""
+    M = mt.meeting_times(np.eye(3), np.eye(3), method=method)
+    np.testing.assert_allclose(np.diag(M), [1.0, 1.0, 1.0], rtol=1e-14)
+    assert np.isinf(M[~np.eye(3, dtype=bool)]).all()
