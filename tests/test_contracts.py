@@ -1360,3 +1360,31 @@ def test_chains_that_never_move_meet_only_where_they_start_together(method):
     M = mt.meeting_times(np.eye(3), np.eye(3), method=method)
     np.testing.assert_allclose(np.diag(M), [1.0, 1.0, 1.0], rtol=1e-14)
     assert np.isinf(M[~np.eye(3, dtype=bool)]).all()
+
+
+@pytest.mark.parametrize("method", ["dense", "sparse", "krylov"])
+@pytest.mark.parametrize("pair", sorted(SYSTEM_PAIRS))
+def test_the_operator_and_its_adjoint_are_adjoint_on_every_matrix(method, pair):
+    """``<L_U(X), Λ> = <X, L_U*(Λ)>`` for any ``X`` and ``Λ`` — entries on pairs that never
+    meet included, where both operators must ignore their input."""
+    P, Q = SYSTEM_PAIRS[pair]
+    s = mt.meeting_system(P, Q, method)
+    rng = np.random.default_rng(4)
+    X, L = rng.standard_normal((3, 3)), rng.standard_normal((3, 3))
+    assert np.sum(s.apply(X) * L) == pytest.approx(np.sum(X * s.apply_adjoint(L)), rel=1e-12)
+
+
+@pytest.mark.parametrize("which", ["pi_p", "pi_e"])
+def test_the_mean_meeting_time_names_the_distribution_it_refuses(which):
+    kw = {which: np.array([0.5, 0.25, 0.25])}
+    with pytest.raises(mt.InvalidDistributionError, match=rf"\b{which}\b"):
+        mt.mean_meeting_time(P3, Q3, **kw)
+
+
+def test_the_mean_meeting_time_passes_its_method_and_options_on():
+    with pytest.raises(mt.UnknownMethodError):
+        mt.mean_meeting_time(P3, Q3, method="no-such-method")
+    with pytest.raises(mt.InvalidOptionError):
+        mt.mean_meeting_time(P3, Q3, method="dense", no_such_option=1)
+    with pytest.raises(mt.UnknownMethodError, match="unknown hitting-time method 'nope'"):
+        mt.hitting_times(P3, method="nope")
