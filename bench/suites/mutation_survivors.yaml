@@ -162,3 +162,53 @@
 - why: "equivalent: with nothing found numpy's 0 / 0 is NaN, the value the guard returns; a median or maximum of gaps that are all NaN is NaN too"
   mutants:
     meetingtime.bench.metrics.x_summarize: [15, 24, 28]
+
+- why: "equivalent: (I - P + c 1 pi^T)^{-1} changes with c only by a multiple of 1 pi^T, which is constant down each column and cancels in Z_jj - Z_ij: H is the same for c = 1 and c = -1"
+  mutants:
+    meetingtime.meeting.x_hitting_times: [35]
+
+- why: "equivalent: a routing threshold between two exact methods (state reduction and the fundamental matrix), at n = REDUCTION_MAX_N exactly"
+  mutants:
+    meetingtime.meeting.x_hitting_times: [29]
+
+- why: "equivalent: the matrix is square (validated), so shape[1] == shape[0]"
+  mutants:
+    meetingtime.meeting.x_hitting_times: [24]
+    meetingtime.meeting.x__value_and_grad: [2]
+    meetingtime.linsolve.dense.x_kronecker_matrix: [2]
+
+- why: "equivalent: a warm start changes only where an iterative solve starts, and the direct methods ignore it; dropping it, or keeping a non-finite one that GMRES then replaces, gives the same adjoint to the solve tolerance"
+  mutants:
+    meetingtime.meeting.x__value_and_grad: [16, 17, 19, 22, 24]
+
+- why: "equivalent: the value put on pairs that never meet enters the gradient only in entries that the next lines set to +inf (an increase there creates a never-meeting pair of positive weight), and the HVP only where the gradient is infinite and the Hessian undefined; elsewhere it multiplies a zero adjoint (checked against the gradient's differences in tests/test_contracts.py)"
+  mutants:
+    meetingtime.meeting.x__value_and_grad: [40]
+    meetingtime.meeting.x__hvp: [12, 24, 28, 58]
+
+- why: "equivalent: a boolean mask cast with astype(None) is float64, as astype(float)"
+  mutants:
+    meetingtime.meeting.x__value_and_grad: [50]
+
+- why: "equivalent: the product with P_e in either order of the sparse branch is the same matrix"
+  mutants:
+    meetingtime.meeting.x__lam_q_xt: [2, 3, 4]
+    meetingtime.linsolve.base.x__sandwich: [2, 3, 4]
+    meetingtime.linsolve.base.x__sandwich_t: [2, 3, 4]
+
+- why: "equivalent: LAPACK's solve casts an integer right-hand side to float, and trans = 2 (the conjugate transpose) of a real matrix is its transpose, trans = None no transpose"
+  mutants:
+    meetingtime.linsolve.dense.xǁDenseSystemǁ_solve: [10, 12]
+    meetingtime.linsolve.dense.xǁDenseSystemǁsolve: [5]
+    meetingtime.linsolve.dense.xǁDenseSystemǁsolve_adjoint: [8]
+    meetingtime.linsolve.dense.xǁDenseSystemǁsolve_many: [15, 17, 24]
+
+- why: "not killed: the constants of a memory estimate (the budget check's model, not a computed answer); the tests check that a budget refuses before allocating and names a method that fits, not the estimate's exact bytes"
+  mutants:
+    meetingtime.linsolve.dense.x_memory_bytes: [1, 4, 5, 7, 8, 9, 10, 11]
+    meetingtime.linsolve.sparse.x_memory_bytes: [1, 2, 3, 4, 5, 6, 7, 8, 9, 10]
+
+- why: "equivalent: the identity matrix's diagonal is symmetric, so its C- and Fortran-order ravels agree; the identity built in any sparse format gives the same CSC matrix after tocsc()"
+  mutants:
+    meetingtime.linsolve.sparse.xǁSparseSystemǁ__init__: [21, 39, 41]
+    meetingtime.linsolve.dense.xǁGTHFactorsǁ__init__: [19]
