@@ -70,7 +70,7 @@ def make_all(out: str | Path = DEFAULT_OUT, *, large_side: int = 6, budget: str 
     for f in f1["files"]:
         index[f] = "Fig. 1: two-node example, Kronecker graphs and meeting-time matrices"
     say("Fig. 1")
-    tabs = write_tables(out, starts)
+    tabs = write_tables(out, starts, spend["bounds"])
     for key, what in (("table1_ring", "Table I (ring graphs)"),
                       ("table2_complete", "Table II (complete graphs)")):
         index[f"{key}.md"] = what + ", Markdown, with the lemma checks"
@@ -153,7 +153,8 @@ def _table_row(r: dict, out: Path) -> dict:
     name = f"{r['graph']}{r['n']}_{r['evader']}_pursuer.csv"
     _save_chain(out / "chains" / name, r["P"])
     return {**{x: r[x] for x in ("graph", "n", "evader", "derived", "paper", "agrees",
-                                 "objective", "checks")}, "chain": f"chains/{name}"}
+                                 "objective", "checks", "lower_bound", "bound_method", "gap",
+                                 "certified")}, "chain": f"chains/{name}"}
 
 
 def _design_summary(d: dict, out: Path, side: int) -> dict:

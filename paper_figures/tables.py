@@ -54,8 +54,13 @@ def _lemma_checks(graph: str, n: int, evader: str, problem, br) -> list[str]:
     return out
 
 
-def best_response_table(graph: str, starts: int = 6, seed: int = 0) -> list[dict]:
-    """Rows (n, evader, derived label, paper's label, objective, checks) for one graph."""
+def best_response_table(graph: str, starts: int = 6, seed: int = 0,
+                        bounds=("union", "hunter")) -> list[dict]:
+    """Rows (n, evader, derived label, paper's label, objective, checks, and what is proved
+    of the optimum: :func:`paper_figures.figures.certificate` over ``bounds``) for one
+    graph."""
+    from .figures import certificate
+
     rows = []
     for n in (5, 6):
         for evader in ("fast", "rw", "entropy"):
@@ -63,20 +68,29 @@ def best_response_table(graph: str, starts: int = 6, seed: int = 0) -> list[dict
             br = best_response(prob, starts=starts, seed=seed)
             paper = PAPER[(graph, n, evader)]
             agrees = set(paper.split(" or ")) <= set(br.label.split(" or "))
+            cert = certificate(prob, br.P, bounds)
             rows.append({"graph": graph, "n": n, "evader": evader, "derived": br.label,
                          "paper": paper, "agrees": agrees, "objective": br.objective,
                          "checks": _lemma_checks(graph, n, evader, prob, br),
-                         "equally_good": br.equally_good, "P": br.P})
+                         "equally_good": br.equally_good, "P": br.P,
+                         **{k: cert[k] for k in ("lower_bound", "bound_method", "gap",
+                                                 "certified")}})
     return rows
 
 
 def _markdown(title: str, rows: list[dict]) -> str:
     L = [f"## {title}", "",
-         "| n | evader | best response (derived) | paper | agrees | mean meeting time |",
-         "|---:|---|---|---|---|---:|"]
+         "| n | evader | best response (derived) | paper | agrees | mean meeting time | "
+         "lower bound (method) | gap |",
+         "|---:|---|---|---|---|---:|---:|---:|"]
     for r in rows:
+        proof = "certified" if r["certified"] else f"{100 * r['gap']:.1f} %"
         L.append(f"| {r['n']} | {r['evader']} | {r['derived']} | {r['paper']} | "
-                 f"{'yes' if r['agrees'] else '**no**'} | {r['objective']:.10g} |")
+                 f"{'yes' if r['agrees'] else '**no**'} | {r['objective']:.10g} | "
+                 f"{r['lower_bound']:.6g} ({r['bound_method']}) | {proof} |")
+    L += ["", "Lower bounds here: the union and Hunter bounds (closed forms) with the optimum "
+          "as incumbent; `certified` = within 1e-4. The RLT and SCIP certificates of the "
+          "rings and complete graphs are the paper suite's (`meetingtime bench bounds`)."]
     L += ["", "Checks:", ""]
     for r in rows:
         for c in r["checks"]:
@@ -106,7 +120,8 @@ def _latex(caption: str, label: str, rows: list[dict]) -> str:
     return "\n".join(L) + "\n"
 
 
-def write_tables(out: Path, starts: int = 6) -> dict[str, list[dict]]:
+def write_tables(out: Path, starts: int = 6, bounds=("union", "hunter")
+                 ) -> dict[str, list[dict]]:
     """``table1_ring.{md,tex}`` and ``table2_complete.{md,tex}`` in ``out``."""
     out.mkdir(parents=True, exist_ok=True)
     res = {}
@@ -115,7 +130,7 @@ def write_tables(out: Path, starts: int = 6) -> dict[str, list[dict]]:
              "tb:ring"),
             ("table2_complete", "complete",
              "Table II: best response of the pursuer, complete graphs", "tb:complete")):
-        rows = best_response_table(graph, starts)
+        rows = best_response_table(graph, starts, bounds=bounds)
         (out / f"{key}.md").write_text(_markdown(title, rows))
         (out / f"{key}.tex").write_text(_latex(title.split(": ", 1)[1].capitalize() +
                                                " (mean meeting time)", label, rows))

@@ -135,8 +135,14 @@ def test_every_number_of_the_summary_is_the_cores(outputs):
             assert d["objective"] <= d["reversible_pursuer"] * (1 + 1e-9)
     for r in (r for rows in summary["tables"].values() for r in rows):
         prob = build_problem(f"{r['graph']}:{r['n']}", r["evader"])
-        v = prob.verify(load_chain(out / r["chain"], prob.n))
+        P = load_chain(out / r["chain"], prob.n)
+        v = prob.verify(P)
         assert v.feasible and v.objective == pytest.approx(r["objective"], rel=1e-9)
+        lb = lower_bound(prob, r["bound_method"], incumbent=P).lower_bound
+        assert lb == pytest.approx(r["lower_bound"], rel=1e-9)
+        assert r["certified"] == (r["gap"] <= 1e-4)
+        if r["evader"] == "fast":  # the union bound (n + 1)/2 is attained: certified
+            assert r["certified"]
     fast = next(d for d in summary["grids"]["3"] if d["evader"] == "fast")
     assert fast["certified"] is False or fast["bound_method"] in ("union", "hunter")
     assert summary["grid20x20"]["objective"] == pytest.approx(477.3505996897, abs=1e-6)
