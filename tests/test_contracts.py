@@ -1217,12 +1217,13 @@ def test_solve_seconds_never_exceed_the_time_that_passed(method):
 @pytest.mark.parametrize("case", ["one-pair", "sparse", "integer"])
 def test_the_gth_factors_solve_what_lu_solves(monkeypatch, case):
     """Forced on (``GTH_RCOND = 2``): a pair with a single finite off-diagonal unknown (the
-    pursuer walks into 1 and stays, the evader never moves), sparse chains, and an integer
-    right-hand side; forward, adjoint and stacked solves against the LU factors."""
+    pursuer lingers at 0, then walks into 1 and stays; the evader never moves: (0, 1) is
+    its own successor), sparse chains, and an integer right-hand side; forward, adjoint and
+    stacked solves against the LU factors."""
     from meetingtime.linsolve import dense
 
     if case == "one-pair":
-        P, Q = np.array([[0.0, 1.0], [0.0, 1.0]]), np.eye(2)
+        P, Q = np.array([[0.5, 0.5], [0.0, 1.0]]), np.eye(2)
     else:
         P, Q = P3, Q3
     fin = mt.finite_pairs(P, Q)
