@@ -212,3 +212,28 @@
   mutants:
     meetingtime.linsolve.sparse.xǁSparseSystemǁ__init__: [21, 39, 41]
     meetingtime.linsolve.dense.xǁGTHFactorsǁ__init__: [19]
+
+- why: "equivalent: GTHFactors.solve is called only by DenseSystem._solve, which passes a float array"
+  mutants:
+    meetingtime.linsolve.dense.xǁGTHFactorsǁsolve: [3, 5]
+
+- why: "equivalent: the inputs are finite (validated), so LAPACK's check_finite changes nothing"
+  mutants:
+    meetingtime.linsolve.dense.xǁDenseSystemǁ__init__: [17, 19, 20]
+
+- why: "equivalent: the condition estimate (any norm, dgecon's default '1', rcond at the threshold exactly) only chooses between two exact factorisations of the same system"
+  mutants:
+    meetingtime.linsolve.dense.xǁDenseSystemǁ__init__: [28, 31, 34, 35, 36, 37, 38]
+
+- why: "not killed: the GTH factors for a pair of which only one chain is stochastic (or both within 1 of it) need an ill-conditioned system, which the contraction of a substochastic chain rules out unless its rows are within about 1e-6 of one; no test builds such a pair"
+  mutants:
+    meetingtime.linsolve.dense.xǁDenseSystemǁ__init__: [22]
+    meetingtime.linsolve.dense.x__stochastic: [9, 10]
+
+- why: "equivalent: the rows of pairs that never meet take no part in the finite block (their columns are zeroed), and their values are replaced by inf; the identity's diagonal ravels the same in C and Fortran order"
+  mutants:
+    meetingtime.linsolve.dense.x_kronecker_matrix: [24, 32]
+
+- why: "not killed: the constants of the default memory budget (half the physical memory, 8 GiB where it is unknown), a policy; the tests give explicit budgets"
+  mutants:
+    meetingtime.linsolve.base.x_default_memory_limit: [1, 5, 6, 7, 8, 9, 10]
