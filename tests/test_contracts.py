@@ -1389,3 +1389,19 @@ def test_the_mean_meeting_time_passes_its_method_and_options_on():
         mt.mean_meeting_time(P3, Q3, method="dense", no_such_option=1)
     with pytest.raises(mt.UnknownMethodError, match="unknown hitting-time method 'nope'"):
         mt.hitting_times(P3, method="nope")
+
+
+def test_the_relabellings_are_the_automorphisms_that_fix_the_evader():
+    """On the 6-ring: a one-way lazy tour is fixed by the 6 rotations only, the RW by all
+    12 symmetries of the hexagon (identity included in both)."""
+    from meetingtime.symmetry import relabellings
+
+    A = ring(6)
+    tour = np.roll(np.eye(6), 1, axis=1) * 0.5 + np.eye(6) * 0.5
+    for Q, count in ((tour, 6), (random_walk(A), 12)):
+        pi = _stationary(Q)
+        group = relabellings(mt.PursuerProblem(A, Q, pi, pi))
+        assert len(group) == count
+        assert any(np.array_equal(g, np.arange(6)) for g in group)
+        for g in group:
+            np.testing.assert_allclose(Q[np.ix_(g, g)], Q, atol=1e-12)

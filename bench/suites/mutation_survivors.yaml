@@ -237,3 +237,17 @@
 - why: "not killed: the constants of the default memory budget (half the physical memory, 8 GiB where it is unknown), a policy; the tests give explicit budgets"
   mutants:
     meetingtime.linsolve.base.x_default_memory_limit: [1, 5, 6, 7, 8, 9, 10]
+
+- why: "equivalent: integer or float keys of the rounded distributions give the same labels"
+  mutants:
+    meetingtime.symmetry.x__labels: [13]
+
+- why: "equivalent (a limit): the defaults of the enumeration's cap, far above the groups of the tests' graphs"
+  mutants:
+    meetingtime.symmetry.x_landscape_symmetries: [1]
+    meetingtime.symmetry.x_relabellings: [1]
+    meetingtime.symmetry.x_symmetry_classes: [1]
+
+- why: "not killed: the edge-map check drops a reversal symmetry of a directed graph whose reversed edges are not edges; on the tests' undirected graphs every reversed edge is one, and no test builds a directed instance with such a symmetry"
+  mutants:
+    meetingtime.symmetry.x_landscape_symmetries: [19, 71]
