@@ -312,7 +312,9 @@ def summarise(out: dict) -> dict:
     for rel, counts in out["modules"].items():
         mod = rel[: -len(".py")].replace("/", ".")
         eq = sum(1 for s in equivalent if module_of[s["name"]] == mod)
-        modules[rel] = {**counts, "equivalent": eq, "score": score(counts, eq)}
+        unexplained = sum(1 for s in survivors if not s["why"] and module_of[s["name"]] == mod)
+        modules[rel] = {**counts, "equivalent": eq, "unexplained": unexplained,
+                        "score": score(counts, eq)}
     total: dict[str, int] = {}
     for counts in out["modules"].values():
         for k, v in counts.items():
@@ -327,12 +329,14 @@ def summarise(out: dict) -> dict:
 
 def _module_rows(rows) -> list[str]:
     L = ["| group | module | mutants | killed | timeout | survived | no tests | equivalent "
-         "| score |", "|---|---|---:|---:|---:|---:|---:|---:|---:|"]
+         "| unexplained | score |", "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
     for r in rows:
         for mod, c in sorted(((r["extra"] or {}).get("modules") or {}).items()):
-            total = sum(v for k, v in c.items() if k not in ("equivalent", "score"))
+            total = sum(v for k, v in c.items() if k not in ("equivalent", "unexplained",
+                                                              "score"))
             cells = [c.get(k, 0) for k in ("killed", "timeout", "survived", "no tests",
                                            "equivalent")]
+            cells.append(c.get("unexplained", ""))
             L.append(f"| {r['instance']} | `{mod}` | {total} | "
                      + " | ".join(str(v) for v in cells) + f" | {100 * c['score']:.1f} % |")
     return L
@@ -343,18 +347,35 @@ def _html(text: str) -> str:
         .replace("|", "&#124;")
 
 
+def _rederived(extra: dict) -> dict:
+    """A stored run's summary with today's explanations (``mutation_survivors.yaml``):
+    the run stores its raw counts and survivors, the reasons are read when reporting."""
+    _derived = ("equivalent", "unexplained", "score")
+    modules = {rel: {k: v for k, v in c.items() if k not in _derived}
+               for rel, c in (extra.get("modules") or {}).items()}
+    surv = extra.get("survivors") or []
+    return summarise({"modules": modules, "survivors": [s["name"] for s in surv],
+                      "diffs": {s["name"]: s.get("diff", "") for s in surv}})
+
+
 def mutation_sections(df) -> list[str]:
     """The report's sections for ``mutation`` runs: the score of every module, then every
-    survivor with its diff and the maintainers' word on it."""
-    rows = [r for _, r in df.iterrows()]
+    survivor with its diff and the maintainers' word on it (read now, not at the run)."""
+    rows = []
+    for _, r in df.iterrows():
+        s = _rederived(r["extra"] or {})
+        rows.append({"instance": r["instance"], "extra": s})
     L = ["## Mutation score per module", "",
          "score = (killed + timeout) / (mutants - equivalent); a survivor is *equivalent* "
-         "when no test can tell it from the original (the reason is given below); `no "
-         "tests`: a mutant no test of its group runs.", "", *_module_rows(rows), "",
+         "when no test can tell it from the original (the reason is given below); "
+         "*unexplained*: a survivor nobody has looked at yet — a test gap until a test kills "
+         "it or a reason is given; `no tests`: a mutant no test of its group runs. Each "
+         "group's score is for the tests of its run's commit (the report's header).", "",
+         *_module_rows(rows), "",
          "## Surviving mutants", "",
          "Each with its changed lines and why it survives; *unexplained* is a test gap.", ""]
     for r in rows:
-        surv = (r["extra"] or {}).get("survivors") or []
+        surv = r["extra"]["survivors"]
         if not surv:
             continue
         L += [f"### Group `{r['instance']}`: {len(surv)} survivors", "",

@@ -267,7 +267,8 @@ def write_report(results: str | Path, suite: str, out: str | Path | None = None,
     else:
         L += _header(df, results, suite, shift)
         L += _summary_tables(df, shift, tex)
-        L += _instances(df, known, tex)
+        if not df["kind"].isin(NO_OBJECTIVE_KINDS).all():  # objectives and their bounds
+            L += _instances(df, known, tex)
         if len(bounds):
             L += _bounds_section(bounds, df, tex)
         if (df["kind"] == "accuracy").any():
