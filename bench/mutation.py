@@ -211,6 +211,8 @@ def diffs(tree: str | Path, names: list[str]) -> dict[str, str]:
     for name in names:
         mod, _, fn = name.rpartition(".")
         path = tree / "mutants" / (mod.replace(".", "/") + ".py")
+        if not path.exists():  # a package's __init__.py
+            path = tree / "mutants" / mod.replace(".", "/") / "__init__.py"
         if mod not in cache:
             cache[mod] = _functions(path) if path.exists() else {}
         funcs = cache[mod]
@@ -310,7 +312,7 @@ def summarise(out: dict) -> dict:
     equivalent = [s for s in survivors if s["why"].startswith("equivalent")]
     modules = {}
     for rel, counts in out["modules"].items():
-        mod = rel[: -len(".py")].replace("/", ".")
+        mod = rel[: -len(".py")].replace("/", ".").removesuffix(".__init__")
         eq = sum(1 for s in equivalent if module_of[s["name"]] == mod)
         unexplained = sum(1 for s in survivors if not s["why"] and module_of[s["name"]] == mod)
         modules[rel] = {**counts, "equivalent": eq, "unexplained": unexplained,
