@@ -1405,3 +1405,22 @@ def test_the_relabellings_are_the_automorphisms_that_fix_the_evader():
         assert any(np.array_equal(g, np.arange(6)) for g in group)
         for g in group:
             np.testing.assert_allclose(Q[np.ix_(g, g)], Q, atol=1e-12)
+
+
+def test_a_memory_budget_error_reports_the_estimate_and_the_limit_in_gib():
+    """Checked before any allocation: a 200-node pair would need the dense method's estimate
+    (tens of GiB); the message gives it and the limit in GiB and names a method that fits."""
+    from meetingtime.linsolve import factorize, get_method
+
+    P = random_walk(ring(200))
+    fin = np.ones((200, 200), dtype=bool)
+    nnz = int(np.count_nonzero(P))
+    need = get_method("dense").memory_bytes(200, nnz, nnz) / 2**30
+    with pytest.raises(mt.MemoryBudgetError) as err:
+        factorize(P, P, fin, "dense", memory_limit=2**30)
+    assert str(err.value) == (f"method 'dense' needs about {need:.1f} GiB for n = 200 (limit "
+                              f"1.0 GiB); use method='krylov'")
+    small = min(get_method(m).memory_bytes(200, nnz, nnz) for m in ("sparse", "krylov")) - 1
+    with pytest.raises(mt.MemoryBudgetError) as err:
+        factorize(P, P, fin, "dense", memory_limit=small)
+    assert str(err.value) == f"no method fits n = 200 in {small / 2**30:.1f} GiB"
