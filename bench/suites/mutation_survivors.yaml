@@ -251,3 +251,11 @@
 - why: "not killed: the edge-map check drops a reversal symmetry of a directed graph whose reversed edges are not edges; on the tests' undirected graphs every reversed edge is one, and no test builds a directed instance with such a symmetry"
   mutants:
     meetingtime.symmetry.x_landscape_symmetries: [19, 71]
+
+- why: "equivalent: auto's choice between exact methods (the stochasticity flag passed as the finiteness one, or a row-sum deviation of exactly 1e-8) changes only which exact method solves"
+  mutants:
+    meetingtime.linsolve.x_factorize: [18, 22]
+
+- why: "equivalent: the matrix is square (validated), so shape[1] == shape[0]"
+  mutants:
+    meetingtime.linsolve.x_factorize: [2]
