@@ -108,6 +108,20 @@ AUTO_SPARSE_FALLBACK_N = 150  # a direct fallback for a stalled Krylov solve up 
 # sparse LU on the n^2 system takes ~2 s at n = 100 (bench linsolve)
 
 
+def _caller_level() -> int:
+    """The ``stacklevel`` of the first frame outside the core package, so that a warning
+    points at the user's line whichever door they came in by (``meeting_times`` or
+    ``solve_meeting_times``)."""
+    import os
+    import sys
+
+    here = os.path.dirname(os.path.abspath(__file__))
+    level, frame = 1, sys._getframe(1)
+    while frame is not None and os.path.abspath(frame.f_code.co_filename).startswith(here):
+        frame, level = frame.f_back, level + 1
+    return level
+
+
 def solve_meeting_times(
     P_p, P_e, method: str = "auto", *, x0: np.ndarray | None = None, system=None,
     stochastic: bool = True, finite: np.ndarray | None = None, **options
@@ -136,7 +150,7 @@ def solve_meeting_times(
         note = f"{method}: krylov failed ({exc}); solved by method={used!r}"
         system.stats.notes.append(note)
         if method != "auto":
-            warnings.warn(note, MethodFallbackWarning, stacklevel=3)
+            warnings.warn(note, MethodFallbackWarning, stacklevel=_caller_level())
         X = system.solve(C)
     M = np.where(finite, X, np.inf)
     return MeetingTimes(M, finite, system)
