@@ -259,3 +259,20 @@
 - why: "equivalent: the matrix is square (validated), so shape[1] == shape[0]"
   mutants:
     meetingtime.linsolve.x_factorize: [2]
+
+- why: "equivalent: a warm start changes only where an iterative solve starts (the direct methods ignore it): a dropped, mangled or absent x0 gives the same meeting times to the solve tolerance; a finiteness mask not passed on is recomputed as the same mask"
+  mutants:
+    meetingtime.meeting.x_solve_meeting_times: [8, 13, 19, 20, 22, 26, 28, 31, 33, 48, 53]
+
+- why: "equivalent: a boolean mask cast with astype(None) is float64, as astype(float); the matrices are square (validated)"
+  mutants:
+    meetingtime.meeting.x_solve_meeting_times: [17, 35]
+    meetingtime.meeting.x__validate_pair: [16, 17, 18, 19]
+
+- why: "equivalent: the fallback's choice between the two direct methods (dense up to n = 20, sparse above) and its validation flag on a stochastic pair change only which exact method solves"
+  mutants:
+    meetingtime.meeting.x_solve_meeting_times: [41, 42, 47, 52]
+
+- why: "not killed: a Krylov stall above n = 150 is raised rather than rerouted to a direct method; no test reproduces a stall at that size"
+  mutants:
+    meetingtime.meeting.x_solve_meeting_times: [36, 38]
