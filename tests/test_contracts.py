@@ -1424,3 +1424,46 @@ def test_a_memory_budget_error_reports_the_estimate_and_the_limit_in_gib():
     with pytest.raises(mt.MemoryBudgetError) as err:
         factorize(P, P, fin, "dense", memory_limit=small)
     assert str(err.value) == f"no method fits n = 200 in {small / 2**30:.1f} GiB"
+
+
+def test_every_verification_is_a_complete_record():
+    """Feasible or not, a verification carries a bool, the objective (NaN when it has
+    none), the residuals measured, the tolerance it was judged by and why it failed."""
+    prob = _ring_problem()
+    cases = [(_tour(), True), (np.eye(4), False), (np.zeros((5, 5)), False),
+             (0.5 * _tour(), False)]
+    for P, ok in cases:
+        v = prob.verify(P, tol=1e-7)
+        assert v.feasible is ok and v.tol == 1e-7
+        assert isinstance(v.residuals, dict) and isinstance(v.message, str)
+        assert (v.message == "") is ok
+        if P.shape == (5, 5) and P.any():
+            assert set(v.residuals) == {"row_sum", "stationarity", "negativity", "off_graph"}
+            assert np.isfinite(v.objective)
+
+
+def test_verify_recomputes_a_chain_whose_cleaning_breaks_stationarity():
+    """A chain with mass off the graph is cleaned (off-graph mass dropped, rows
+    renormalised) before its objective is recomputed; when ``pi_p`` is then no longer
+    stationary, the objective is ``pi_p^T M pi_e`` of the cleaned chain's meeting times."""
+    prob = _ring_problem()
+    P = _tour()
+    P[0] = [0.0, 0.5, 0.25, 0.0, 0.25]  # 0 -> 2 is not an edge of the 5-ring
+    v = prob.verify(P)
+    assert not v.feasible and v.residuals["off_graph"] == pytest.approx(0.25)
+    Pc = np.where(prob.adjacency, P, 0.0)
+    Pc /= Pc.sum(axis=1, keepdims=True)
+    with pytest.raises(mt.InvalidDistributionError):  # pi_p is not stationary for it
+        mt.check_distribution(prob.pi_p, Pc)
+    M = mt.meeting_times(Pc, prob.P_e)
+    assert v.objective == pytest.approx(float(prob.pi_p @ M @ prob.pi_e), rel=1e-10)
+
+
+def test_a_complete_graph_has_no_off_graph_residual():
+    A = mt.graphs.complete(4)
+    Q = random_walk(A)
+    pi = _stationary(Q)
+    prob = mt.PursuerProblem(A, Q, pi, pi)
+    v = prob.verify(Q)
+    assert v.residuals["off_graph"] == 0.0 and v.feasible
+    assert prob.verify(Q, method="dense").objective == pytest.approx(v.objective, rel=1e-12)
