@@ -42,10 +42,11 @@ _CORE_TESTS = ("tests/test_contracts.py", "tests/test_chains_graphs.py",
                "tests/test_meeting_methods.py", "tests/test_gradients.py",
                "tests/test_certificates.py", "tests/test_symmetry.py",
                "tests/test_accuracy.py", "tests/test_paper_results.py")
+_STACK = ("tests/test_accuracy.py::test_the_fallback_warning_points_at_the_callers_line",)
 _SLOW_CORE = ("tests/test_meeting_methods.py::test_problem_eval_kernel_gives_the_same_"
               "objective_and_gradient",
               "tests/test_meeting_methods.py::test_evader_kernel_capacitance_approaches_the_"
-              "exact_matrix")
+              "exact_matrix", *_STACK)
 
 GROUPS: dict[str, dict] = {
     "chains": {"modules": ("chains.py", "reduction.py", "finiteness.py", "simulation.py",
@@ -68,12 +69,13 @@ GROUPS: dict[str, dict] = {
                      "or repeats or report_names or profile_plot or header",
                 "deselect": ()},
     "krylov": {"modules": ("linsolve/krylov.py", "linsolve/stein.py"),
-               "tests": _CORE_TESTS},
+               "tests": _CORE_TESTS, "deselect": _STACK},
 }
 """Each group: the modules mutated (paths inside the package, globs allowed), the test
-files run against them (``k``: a pytest ``-k`` filter of them) and the tests left out: the
-slowest (tens of seconds each, a cost every surviving mutant of the group
-would pay), whose modules faster tests of the group cover."""
+files run against them (``k``: a pytest ``-k`` filter of them) and the tests left out:
+one that inspects the call stack (mutmut's trampolines add frames to it), and the slowest
+(tens of seconds each, a cost every surviving mutant of the group would pay), whose
+modules faster tests of the group cover."""
 
 DISABLED_MUTATIONS = ("string",)
 """mutmut's mutation types not made: ``string`` (a literal's text wrapped in ``XX`` or its

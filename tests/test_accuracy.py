@@ -163,14 +163,20 @@ def test_an_absorbing_chain_has_kemeny_one_and_trace_z_above_one():
 
 def test_explicit_krylov_falls_back_with_a_warning_naming_the_method():
     P, Q = make_chain("decomposable:6:0:1e-8"), make_chain("decomposable:6:10:1e-8")
-    with pytest.warns(mt.MethodFallbackWarning, match="solved by method='dense'") as rec:
+    with pytest.warns(mt.MethodFallbackWarning, match="solved by method='dense'"):
         res = mt.solve_meeting_times(P, Q, method="krylov")
     assert res.method == "dense"
-    assert rec[0].filename == __file__  # the warning points at the caller's line
-    with pytest.warns(mt.MethodFallbackWarning) as rec:
-        mt.meeting_times(P, Q, method="krylov")
-    assert rec[0].filename == __file__  # by either door
     assert rel_err(res.M, referee_meeting_times(P, Q)) <= GOAL
+
+
+def test_the_fallback_warning_points_at_the_callers_line():
+    """By either door (``solve_meeting_times`` or ``meeting_times``).  (It inspects the call
+    stack, which mutmut's trampolines lengthen: the mutation suite leaves it out.)"""
+    P, Q = make_chain("decomposable:6:0:1e-8"), make_chain("decomposable:6:10:1e-8")
+    for door in (mt.solve_meeting_times, mt.meeting_times):
+        with pytest.warns(mt.MethodFallbackWarning) as rec:
+            door(P, Q, method="krylov")
+        assert rec[0].filename == __file__
 
 
 def test_auto_falls_back_silently_but_says_so_in_the_notes():
