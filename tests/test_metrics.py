@@ -201,8 +201,8 @@ def test_the_convergence_test_at_its_edges():
     trace = [(1.0, 7.0), (2.0, 5.0), (3.0, 4.0)]
     assert solve_time_from_trace(trace, 10.0, 0.0, 0.5) == 2.0  # f = 5 = target exactly
     assert solve_time_from_trace(trace, 10.0, 0.0, 0.4) == 3.0
-    small = [(1.0, 10.3), (2.0, 10.05)]
-    assert solve_time_from_trace(small, 10.5, 10.0, 0.2) == 2.0  # target 10.1
+    small = [(1.0, 10.15), (2.0, 10.05)]
+    assert solve_time_from_trace(small, 10.5, 10.0, 0.2) == 2.0  # target 10.1, not 10.2
 
 
 def test_an_instance_without_a_verified_run_has_no_best_known_and_no_success():
