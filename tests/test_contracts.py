@@ -1467,3 +1467,20 @@ def test_a_complete_graph_has_no_off_graph_residual():
     v = prob.verify(Q)
     assert v.residuals["off_graph"] == 0.0 and v.feasible
     assert prob.verify(Q, method="dense").objective == pytest.approx(v.objective, rel=1e-12)
+
+
+@pytest.mark.parametrize("dense_max", [200_000, 0])
+def test_least_squares_multipliers_minimise_the_reduced_gradient_on_the_free_set(dense_max):
+    """``λ = argmin ||(g - A^T λ)_F||`` over the free variables ``F = {x > 1e-9}``: its
+    residual is numpy's least-squares optimum, on the dense and the sparse path."""
+    prob = _grid_problem()
+    x = prob.random_feasible(7)
+    x[::5] = 0.0
+    g = prob.gradient(prob.random_feasible(8))
+    At = prob._constraint_matrices()[2]
+    free = x > 1e-9
+    assert free.sum() > At.shape[1]
+    AF = At.toarray()[free]
+    best = np.linalg.norm(g[free] - AF @ np.linalg.lstsq(AF, g[free], rcond=None)[0])
+    lam = prob._least_squares_multipliers(At, g, x, dense_max=dense_max)
+    assert np.linalg.norm((g - At @ lam)[free]) == pytest.approx(best, rel=1e-8, abs=1e-12)
