@@ -276,3 +276,59 @@
 - why: "not killed: a Krylov stall above n = 150 is raised rather than rerouted to a direct method; no test reproduces a stall at that size"
   mutants:
     meetingtime.meeting.x_solve_meeting_times: [36, 38]
+
+- why: "equivalent: the points and directions reaching these lines are float arrays (or integer ones, which numpy's arithmetic turns to float the same way), so the cast changes nothing"
+  mutants:
+    meetingtime.problem.xǁPursuerProblemǁvalue_and_gradient: [10, 12]
+    meetingtime.problem.xǁPursuerProblemǁobjective: [9, 11]
+    meetingtime.problem.xǁPursuerProblemǁhvp: [10, 12]
+    meetingtime.problem.xǁPursuerProblemǁhessian: [12, 14]
+    meetingtime.problem.xǁPursuerProblemǁ_hessian_first_term: [7, 9]
+    meetingtime.problem.xǁPursuerProblemǁkkt_residual: [4, 6, 42, 44]
+    meetingtime.problem.xǁPursuerProblemǁmeeting_times: [7, 9]
+    meetingtime.problem.xǁPursuerProblemǁverify: [4, 6]
+
+- why: "equivalent: computing the gradient too (need_grad true, or None for false) leaves the objective and the meeting times as they are; recomputing the meeting times when they are cached gives the same ones"
+  mutants:
+    meetingtime.problem.xǁPursuerProblemǁobjective: [5, 12]
+    meetingtime.problem.xǁPursuerProblemǁmeeting_times: [1, 3, 10, 17, 20, 21]
+
+- why: "equivalent: the one-point cache, the warm starts (the last meeting times and adjoint) and the finiteness mask passed on only save work: missing, stale-keyed or recomputed, they give the same values to the evaluation tolerance"
+  mutants:
+    meetingtime.problem.xǁPursuerProblemǁ_solve: [3, 4, 7, 18, 22, 24, 27, 28, 33, 34, 37, 83, 84]
+    meetingtime.problem.xǁPursuerProblemǁ_evaluate: [5, 7, 11, 13, 15, 16, 17, 18, 23, 27]
+
+- why: "equivalent: the evader's basis, its kernel and the capacitance preconditioner only speed up the Krylov solves (and are ignored by the direct methods); with them dropped or passed as None the answers agree to the solve tolerance"
+  mutants:
+    meetingtime.problem.xǁPursuerProblemǁ_solve: [42, 43, 44, 46, 47, 48, 49, 50]
+
+- why: "equivalent: a sparse matrix built or stacked in another format (COO for CSR, the shape inferred from the indices of a full edge set) holds the same entries and is converted where a format matters"
+  mutants:
+    meetingtime.problem.xǁPursuerProblemǁ_constraint_matrices: [5, 7, 12, 14, 18, 20]
+    meetingtime.problem.xǁPursuerProblemǁ_violation_minimising_multipliers: [15, 17]
+    meetingtime.problem.xǁPursuerProblemǁ_least_squares_multipliers: [21, 23]
+
+- why: "equivalent: numpy's floating-point error state only decides whether a warning is printed; the values are the same"
+  mutants:
+    meetingtime.problem.x__balance_sinkhorn: [5, 6, 7, 8, 9, 10, 11, 12]
+    meetingtime.problem.xǁPursuerProblemǁ_least_squares_multipliers: [28]
+
+- why: "equivalent: the structured and the unstructured Hessian are the same matrix (tested), and the chunk size only groups the solves"
+  mutants:
+    meetingtime.problem.xǁPursuerProblemǁhessian: [1, 4, 5]
+
+- why: "equivalent: when the augmented system's refinement is wrong (a sign, one more step, delta), its normal-equations check fails and LSQR answers instead; a dense-or-sparse threshold only picks the path (both reach the least-squares optimum, tested)"
+  mutants:
+    meetingtime.problem.xǁPursuerProblemǁ_least_squares_multipliers: [2, 3, 11, 12, 17, 26, 36, 39, 42, 43, 44, 51, 52, 57, 60, 61, 62, 63]
+
+- why: "not killed: the LSQR fallback is reached only when the augmented system's LU fails or misses the normal equations; no test builds such a system"
+  mutants:
+    meetingtime.problem.xǁPursuerProblemǁ_least_squares_multipliers: [64, 65, 66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78]
+
+- why: "equivalent in the result: Sinkhorn's error only decides when to stop; with a wrong error or stopping rule it runs to its iteration limit (or stops at rounding) and reaches the same scaling, only later; its first u is overwritten before use"
+  mutants:
+    meetingtime.problem.x__balance_sinkhorn: [2, 4, 32, 33, 34, 35, 36, 37, 39, 40, 41]
+
+- why: "not killed: the guard against scalings that leave floating point (no balancing exists on the support) is not reached by a test, and neither is the stop once the error stops falling above 1e-13"
+  mutants:
+    meetingtime.problem.x__balance_sinkhorn: [19, 20, 21, 24, 26, 28, 38]
