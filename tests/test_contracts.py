@@ -820,10 +820,13 @@ def test_sinkhorn_stops_at_its_iteration_limit_and_at_rounding():
 
 @pytest.mark.parametrize("W, pi, error", [
     (np.ones((2, 3)), np.full(2, 0.5), mt.DimensionMismatchError),
+    (np.ones((3, 3)), np.full(2, 0.5), mt.DimensionMismatchError),
     (np.ones((2, 2)), np.array([1.0, 0.0]), mt.InvalidDistributionError),
     (np.ones((2, 2)), np.array([np.inf, 0.5]), mt.InvalidDistributionError),
+    (np.ones((2, 2)), np.array([np.nan, 0.5]), mt.InvalidDistributionError),
     (np.array([[1.0, -1.0], [1.0, 1.0]]), np.full(2, 0.5), mt.InvalidChainError),
     (np.array([[1.0, np.nan], [1.0, 1.0]]), np.full(2, 0.5), mt.InvalidChainError),
+    (np.array([[1.0, np.inf], [1.0, 1.0]]), np.full(2, 0.5), mt.InvalidChainError),
     (np.array([[1.0, 1.0], [0.0, 0.0]]), np.full(2, 0.5), mt.InvalidChainError),
     (np.array([[1.0, 0.0], [1.0, 0.0]]), np.full(2, 0.5), mt.InvalidChainError),
 ])

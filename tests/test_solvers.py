@@ -535,23 +535,6 @@ def test_balance_flows_newton_converges_on_the_20x20_grid_and_agrees_with_sinkho
     assert np.abs(G.sum(1) / prob.pi_p - 1).max() > 1e-12
 
 
-@pytest.mark.parametrize(("W", "pi", "error"), [
-    (np.ones((3, 3)), np.full(2, 0.5), mt.DimensionMismatchError),
-    (np.ones((2, 2)), np.array([1.0, 0.0]), mt.InvalidDistributionError),
-    (np.ones((2, 2)), np.array([np.nan, 0.5]), mt.InvalidDistributionError),
-    (np.array([[1.0, -1.0], [1.0, 1.0]]), np.full(2, 0.5), mt.InvalidChainError),
-    (np.array([[1.0, np.inf], [1.0, 1.0]]), np.full(2, 0.5), mt.InvalidChainError),
-    (np.array([[1.0, 1.0], [0.0, 0.0]]), np.full(2, 0.5), mt.InvalidChainError),
-])
-def test_balance_flows_rejects_bad_input(W, pi, error):
-    """Mismatched shapes, a π with a zero or NaN (without the check W came back unscaled for
-    π = (1, 0), row sums 2), a negative or infinite weight, an empty row: our errors."""
-    from meetingtime.problem import balance_flows
-
-    with pytest.raises(error, match="balance_flows"):
-        balance_flows(W, pi)
-
-
 @pytest.mark.parametrize("link", [0.0, 1e-21, 1e-8])
 def test_balance_flows_newton_on_pieces_joined_by_vanishing_flows(link):
     """Two blocks of the support joined by flows of weight ``link`` (0: not joined), as
