@@ -252,10 +252,12 @@ def run_mutation(instance: dict, method: str, settings: dict, seed: int,
     """mutmut over one group of modules (:func:`bench.mutation.run_group`; the instance's
     ``graph`` is the group's name); a success is a score of at least
     :data:`MUTATION_GOAL` with every survivor explained in ``mutation_survivors.yaml``."""
-    from .mutation import MUTATION_GOAL, run_group, summarise, work_dir
+    import tempfile
 
-    out = run_group(instance["graph"], work_dir(instance["graph"]),
-                    time_limit=max(time_limit - 60.0, 60.0))
+    from .mutation import MUTATION_GOAL, run_group, summarise
+
+    with tempfile.TemporaryDirectory(prefix="meetingtime-mutation-") as tmp:
+        out = run_group(instance["graph"], tmp, time_limit=max(time_limit - 60.0, 60.0))
     s = summarise(out)
     return {"n": s["mutants"], "found": out["exit_code"] == 0,
             "feasible": s["score"] >= MUTATION_GOAL and not s["unexplained"],

@@ -31,7 +31,7 @@ from pathlib import Path
 from meetingtime.errors import MeetingTimeError
 
 __all__ = ["GROUPS", "MutationError", "build_tree", "collect", "explanations",
-           "run_group", "work_dir"]
+           "run_group"]
 
 
 class MutationError(MeetingTimeError):
@@ -83,10 +83,6 @@ case changed) changes messages and labels, not what is computed; the fuzz suite 
 that every refusal is the package's own typed error, and the tests match the messages'
 key words."""
 
-# Each mutant is forked from mutmut's fork server, a process that has only collected the
-# tests: forked straight from the process that ran them (mutmut's default), a mutant
-# inherited the locks of that process's threads and could wait on one for ever, and the
-# time limit then counted the hang as a kill.
 TIMEOUT = (4.0, 5.0)
 """A mutant's time limit: 4 x its tests' time unmutated + 5 s (mutmut's default, 15 x + 1 s,
 lets a mutant that loops for ever hold a core for minutes); a mutant that hits it is
@@ -139,6 +135,10 @@ def _mutmut_config(group: dict) -> str:
             f"pytest_add_cli_args_test_selection = {json.dumps(sel)}\n"
             f"disable_mutation_types = {json.dumps(list(DISABLED_MUTATIONS))}\n"
             f"timeout_multiplier = {TIMEOUT[0]}\ntimeout_constant = {TIMEOUT[1]}\n"
+            # each mutant forks from mutmut's fork server, a process that has only collected
+            # the tests: forked from the process that ran them (mutmut's default) a mutant
+            # inherited its threads' locks and could wait on one for ever, and the time
+            # limit then counted the hang as a kill
             'process_isolation = "forkserver"\n')
 
 
@@ -258,17 +258,6 @@ def score(counts: dict[str, int], equivalent: int = 0) -> float:
     total = sum(counts.values()) - equivalent - counts.get("skipped", 0)
     killed = counts.get("killed", 0) + counts.get("timeout", 0) + counts.get("segfault", 0)
     return killed / total if total > 0 else 1.0
-
-
-def work_dir(group: str) -> Path:
-    """Where a group's tree lives between runs (``$MEETINGTIME_MUTATION_DIR/<group>``,
-    default under the system's temporary folder): mutmut keeps its verdicts there, so a
-    rerun after a change of the tests retests only the mutants that change can affect."""
-    import tempfile
-
-    root = os.environ.get("MEETINGTIME_MUTATION_DIR") or \
-        Path(tempfile.gettempdir()) / "meetingtime-mutation"
-    return Path(root) / group
 
 
 def run_group(group: str, workdir: str | Path, max_children: int = 2,

@@ -38,7 +38,6 @@ the tables (``starts``) and on the larger grid (``large_starts``; the 6 x 6 RW d
 known value needs more than two), and the bound methods tried on every design (RLT's LP
 takes minutes at 3 x 3; the union and Hunter bounds are closed forms)."""
 
-CERTIFY_GAP = 1e-4
 
 GRID_EVADERS = (("rw", "RW evader", "fig2_grid_rw"),
                 ("entropy", "Unpredictable evader", "fig3_grid_entropy"),
@@ -133,14 +132,14 @@ def certificate(problem, P, methods=("union", "hunter"), time_limit: float = 600
     from meetingtime.relaxations import lower_bound
 
     F = float(problem.verify(P).objective)
-    best, by = -np.inf, ""
+    best, by, certified = -np.inf, "", False
     for m in methods:
         r = lower_bound(problem, m, incumbent=P, time_limit=time_limit)
         if np.isfinite(r.lower_bound) and r.lower_bound > best:
-            best, by = float(r.lower_bound), m
+            best, by, certified = float(r.lower_bound), m, r.certified
     gap = max(0.0, (F - best) / F) if np.isfinite(best) else np.inf
     return {"objective": F, "lower_bound": best, "bound_method": by, "gap": gap,
-            "certified": bool(gap <= CERTIFY_GAP)}
+            "certified": bool(certified)}
 
 
 def design_label(cert: dict, found_by: str) -> str:

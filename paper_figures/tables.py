@@ -21,6 +21,7 @@ from meetingtime.solvers import build_problem
 import meetingtime as mt
 
 from .classify import best_response
+from .figures import certificate
 
 __all__ = ["PAPER", "best_response_table", "write_tables"]
 
@@ -59,8 +60,6 @@ def best_response_table(graph: str, starts: int = 6, seed: int = 0,
     """Rows (n, evader, derived label, paper's label, objective, checks, and what is proved
     of the optimum: :func:`paper_figures.figures.certificate` over ``bounds``) for one
     graph."""
-    from .figures import certificate
-
     rows = []
     for n in (5, 6):
         for evader in ("fast", "rw", "entropy"):

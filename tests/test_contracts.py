@@ -1311,6 +1311,8 @@ def test_warm_starts_change_an_evaluation_only_within_its_tolerance():
 
 
 def test_a_hessian_over_its_time_limit_is_refused_before_the_rest_of_its_solves():
+    """Without the structured path the m solves are timed from the first few: a limit the
+    estimate exceeds raises SolverError before the rest; a generous one changes nothing."""
     prob = _grid_problem("krylov")
     x = prob.random_feasible(3)
     H = prob.hessian(x, structured=False)

@@ -385,19 +385,6 @@ def test_sqp_initial_model_exact_starts_from_the_hessian_and_reaches_a_kkt_point
         design_pursuer(prob, method="sqp-lbfgs", qp_solver="clarabel", initial_model="exact")
 
 
-def test_a_hessian_over_its_time_limit_is_a_solver_error_not_a_long_wait():
-    """Without the structured path the m solves are timed from the first few: a limit
-    the estimate exceeds raises SolverError before the rest; a generous one changes
-    nothing."""
-    prob = problem("grid:4x4", "rw", uniform=False)
-    x = prob.random_feasible(2)
-    H = prob.hessian(x, structured=False)
-    with pytest.raises(mt.SolverError, match="the exact Hessian needs about"):
-        prob.hessian(x, structured=False, time_limit=1e-9)
-    np.testing.assert_allclose(prob.hessian(x, structured=False, time_limit=1e3), H,
-                               rtol=1e-12, atol=1e-12 * np.abs(H).max())
-
-
 @pytest.mark.parametrize("hessian", ["hybrid", "exact"])
 def test_sqp_gives_way_to_bfgs_when_the_hessian_would_take_too_long(hessian):
     """``hessian_time_limit``: an exact Hessian that would exceed it is a BFGS update (the
