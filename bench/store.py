@@ -325,7 +325,9 @@ def _load_exports(folder: Path, *, suite, known: bool, bounds: bool):
     import pandas as pd
 
     name = "known.csv" if known else "bounds.csv" if bounds else "runs.csv"
-    frames = [pd.read_csv(p.parent / name) for p in _exports(folder)
+    # names and commit ids are text even where they read as numbers (commit 14389e2)
+    text = {c: str for c in ("suite", "instance", "method", "settings", "commit_id")}
+    frames = [pd.read_csv(p.parent / name, dtype=text) for p in _exports(folder)
               if (p.parent / name).exists()]
     frames = [f for f in frames if len(f)]
     if not frames:

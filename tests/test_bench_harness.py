@@ -584,3 +584,18 @@ def test_the_report_writes_its_scoring_and_bounds_tables_in_booktabs_latex(tmp_p
     rows = [ln for ln in bounds_md.splitlines() if ln.startswith("| ")]
     bold = len(re.findall(r"\*\*", "\n".join(rows))) // 2
     assert bold == tables[-1].count(r"\textbf{") > 0
+
+
+def test_exported_names_and_commit_ids_read_back_as_text(tmp_path):
+    """A commit id such as ``14389e2`` (and an instance named like a number) looks numeric
+    to a CSV reader; read back from the exports it is the same text."""
+    import pandas as pd
+    from meetingtime.bench.store import _load_exports
+
+    (tmp_path / "s").mkdir()
+    pd.DataFrame({"suite": ["s"], "instance": ["1e3"], "method": ["007"],
+                  "settings": ["1"], "commit_id": ["14389e2"], "found": [True],
+                  "feasible": [True]}).to_csv(tmp_path / "s" / "runs.csv", index=False)
+    df = _load_exports(tmp_path, suite="s", known=False, bounds=False)
+    assert df.loc[0, ["instance", "method", "settings", "commit_id"]].tolist() == \
+        ["1e3", "007", "1", "14389e2"]
