@@ -11,6 +11,10 @@ Rows are plain data: scalar columns for what the report aggregates, JSON columns
 rest (instance, settings and each solver's native options, residuals, the objective trace,
 package versions, machine), and the pursuer chain as a compressed ``.npy`` blob so that a
 report can re-verify it later.
+
+The store is not committed; its exports are (:func:`export_suite`). A new store created
+beside exports starts with their known optima and bounds, so that the first run of a suite
+in a fresh clone does not lose them.
 """
 
 from __future__ import annotations
@@ -90,12 +94,39 @@ class ResultStore:
             raise StoreError(f"cannot create the results folder {str(path.parent)!r}: "
                              f"{exc.strerror}") from None
         self.path = path
+        new = not path.exists()
         try:
             self._open(path)
         except sqlite3.DatabaseError as exc:  # never overwritten: reported as it is
             raise StoreError(f"results store {str(path)!r} cannot be used: {exc} (a corrupt "
                              "file is left as it is; move it away or give another --results)"
                              ) from None
+        if new:
+            self._seed(path.parent)
+
+    def _seed(self, folder: Path) -> None:
+        """Start a new store with the known optima and bounds of the exports beside it.
+
+        Bounds are facts about instances, not about runs (``bench bounds`` computes them
+        apart, in hours where SCIP runs), and a fresh clone carries them only in its
+        exports. Without them, the first ``bench run`` of a suite in a fresh clone would
+        write a report and exports without its bounds, and lose the committed ones.
+        """
+        if not _exports(folder):
+            return
+        for table, cols in (("known", _KNOWN_COLUMNS), ("bounds", _BOUND_COLUMNS)):
+            df = _load_exports(folder, suite=None, known=table == "known",
+                               bounds=table == "bounds")
+            if df.empty:
+                continue
+            df = df.reindex(columns=cols)
+            rows = [[None if isinstance(v, float) and np.isnan(v) else
+                     v.item() if isinstance(v, np.generic) else v for v in r]
+                    for r in df.itertuples(index=False)]
+            with self._con:
+                self._con.execute("BEGIN IMMEDIATE")
+                self._con.executemany(f"INSERT OR IGNORE INTO {table} ({', '.join(cols)}) "
+                                      f"VALUES ({', '.join('?' * len(cols))})", rows)
 
     def _open(self, path: Path) -> None:
         self._con = sqlite3.connect(path, timeout=60, isolation_level=None)

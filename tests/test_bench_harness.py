@@ -500,6 +500,33 @@ def test_a_report_rebuilt_from_the_exports_of_a_fresh_clone_is_the_same(tmp_path
         write_report(tmp_path, "paper")
 
 
+def test_the_first_run_in_a_fresh_clone_keeps_the_committed_bounds(tmp_path):
+    """A fresh clone has the exports and no store: the first ``bench run`` of the suite
+    starts its store with the exported bounds and known optima, so its report and exports
+    keep them (the main job of the Quick start once overwrote them with none)."""
+    import shutil
+
+    from meetingtime.bench import load_results, load_suite
+    from meetingtime.bench.report import write_report
+    from meetingtime.bench.sweep import run_sweep
+
+    src = HERE.parent / "bench" / "results" / "paper"
+    shutil.copytree(src, tmp_path / "paper")
+    committed = load_results(tmp_path, suite="paper", bounds=True)
+    known = load_results(tmp_path, suite="paper", known=True)
+    assert len(committed) > 0 and len(known) > 0
+    run_sweep(load_suite("paper").select(["ring5-rw"]), tmp_path, methods=["slsqp"],
+              time_limit=60, progress=False)
+    report = write_report(tmp_path, "paper").read_text()
+    assert "## Lower bounds by method" in report
+    again = load_results(tmp_path, suite="paper", bounds=True)
+    key = ["instance", "method"]
+    assert (again.sort_values(key)[[*key, "lower_bound"]].values.tolist()
+            == committed.sort_values(key)[[*key, "lower_bound"]].values.tolist())
+    rows = load_results(tmp_path, suite="paper", known=True)
+    assert sorted(rows["instance"]) == sorted(known["instance"])
+
+
 def test_two_sweeps_on_one_store_share_the_work(tmp_path):
     import threading
 
