@@ -40,7 +40,6 @@ from .meeting import (
     _hvp,
     _value_and_grad,
     _weighted_sum,
-    mean_meeting_time,
     meeting_system,
     solve_meeting_times,
 )
@@ -74,8 +73,9 @@ class EvalCounters:
 class Verification:
     """An independent check of a pursuer chain.
 
-    ``feasible`` is true when every residual is within ``tol``; ``objective`` is recomputed
-    by :func:`meetingtime.mean_meeting_time` with ``method`` (by default ``"sparse"`` for
+    ``feasible`` is true when every residual is within ``tol``; ``objective`` is
+    ``π_p^T M π_e`` recomputed from the meeting times of the cleaned chain
+    (:func:`meetingtime.meeting_times` with ``method``, by default ``"sparse"`` for
     n <= 60, else ``"krylov"``: not necessarily the optimizer's own evaluator).
     """
 
@@ -146,9 +146,7 @@ class PursuerProblem:
         self.adjacency = as_adjacency(self.adjacency)
         n = self.adjacency.shape[0]
         P_e = validate_chain(self.P_e, self.adjacency, name="P_e")
-        self.P_e = P_e.toarray() if sp.issparse(P_e) else np.asarray(P_e)
-        if self.P_e.shape[0] != n:
-            raise DimensionMismatchError("P_e and the graph have different sizes")
+        self.P_e = P_e.toarray() if sp.issparse(P_e) else np.asarray(P_e)  # n x n, checked
         self.pi_e = check_distribution(self.pi_e, self.P_e, name="pi_e")
         self.pi_p = check_distribution(self.pi_p, name="pi_p")
         if self.pi_p.shape[0] != n:
@@ -582,14 +580,10 @@ class PursuerProblem:
         if (mass <= 0).any():
             return Verification(False, np.nan, res, tol, "a row has no mass on the graph")
         Pc /= mass
-        try:
-            obj = mean_meeting_time(Pc, self.P_e, self.pi_p, self.pi_e, method=method)
-        except MeetingTimeError as exc:  # e.g. pi_p not stationary for the cleaned chain
-            try:
-                M = solve_meeting_times(Pc, self.P_e, method).M
-                obj = _weighted_sum(self._W, M)
-            except MeetingTimeError:
-                return Verification(False, np.nan, res, tol, str(exc))
+        try:  # F = pi_p^T M pi_e with the problem's weights, stationary for Pc or not
+            obj = _weighted_sum(self._W, solve_meeting_times(Pc, self.P_e, method).M)
+        except MeetingTimeError as exc:
+            return Verification(False, np.nan, res, tol, str(exc))
         msg = "" if feasible else "infeasible: " + ", ".join(
             f"{k} {v:.1e}" for k, v in res.items() if v > tol)
         return Verification(feasible, float(obj), res, tol, msg)

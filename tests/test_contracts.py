@@ -1489,3 +1489,265 @@ def test_least_squares_multipliers_minimise_the_reduced_gradient_on_the_free_set
     best = np.linalg.norm(g[free] - AF @ np.linalg.lstsq(AF, g[free], rcond=None)[0])
     lam = prob._least_squares_multipliers(At, g, x, dense_max=dense_max)
     assert np.linalg.norm((g - At @ lam)[free]) == pytest.approx(best, rel=1e-8, abs=1e-12)
+
+
+def _natural_residual(prob, x, g, lam):
+    """The natural KKT residual of the docstring, ``max(max_i |min(x_i, r_i / s)|,
+    feasibility)`` with ``r = g - A^T λ s`` and ``s = max(1, ||g||_∞)``, written out."""
+    A, _ = prob.constraints()
+    s = max(1.0, float(np.abs(g).max()))
+    nat = float(np.abs(np.minimum(x, g / s - A.T @ lam)).max())
+    return max(nat, max(prob.feasibility(x).values()))
+
+
+def _lstsq_multipliers(prob, x, g, free_tol):
+    A, _ = prob.constraints()
+    s = max(1.0, float(np.abs(g).max()))
+    free = x > free_tol
+    return np.linalg.lstsq(A.toarray().T[free], (g / s)[free], rcond=None)[0]
+
+
+def _near_tour(eps: float = 1e-7):
+    """A feasible point near the optimal tour of the 5-ring: its off-tour entries
+    (``eps / 3``) lie between the two free-set thresholds ``1e-9`` and ``1e-6``."""
+    prob = _ring_problem()
+    return prob, prob.from_matrix((1 - eps) * _tour() + eps * random_walk(ring(5)))
+
+
+def test_the_cheap_kkt_residual_is_the_least_squares_one_of_the_first_free_set():
+    """``solve_lp=False`` without multipliers: the natural residual of the least-squares
+    multipliers of ``{x > free_tols[0]}``; given multipliers (scaled like the gradient) are
+    used as they are; a gradient below 1 in size is not scaled."""
+    prob, x = _near_tour()
+    g = prob.gradient(x)
+    cheap = {}
+    for tols in ((1e-9, 1e-6), (1e-6, 1e-9)):
+        lam = _lstsq_multipliers(prob, x, g, tols[0])
+        cheap[tols] = prob.kkt_residual(x, solve_lp=False, free_tols=tols)
+        assert cheap[tols] == pytest.approx(_natural_residual(prob, x, g, lam), rel=1e-9,
+                                            abs=1e-15)
+    assert cheap[(1e-9, 1e-6)] != pytest.approx(cheap[(1e-6, 1e-9)], rel=1e-3)
+    lam = np.linspace(-1.0, 1.0, 2 * prob.n - 1)
+    s = max(1.0, float(np.abs(g).max()))
+    assert prob.kkt_residual(x, g, multipliers=[lam * s], solve_lp=False) == pytest.approx(
+        _natural_residual(prob, x, g, lam), rel=1e-12)
+    small = 0.5 * g / np.abs(g).max()  # ||g||_inf = 1/2: s = 1
+    lam = _lstsq_multipliers(prob, x, small, 1e-9)
+    assert prob.kkt_residual(x, small, solve_lp=False) == pytest.approx(
+        _natural_residual(prob, x, small, lam), rel=1e-9, abs=1e-15)
+
+
+def test_the_kkt_residual_accepts_a_cheap_certificate_without_its_lps(monkeypatch):
+    """``accept_below`` at or above the cheap (least-squares) residual returns it and
+    solves no LP; below it, the LPs are solved."""
+    prob = _ring_problem()
+    x = prob.random_feasible(3)
+    cheap = prob.kkt_residual(x, solve_lp=False)
+    exact = prob.kkt_residual(x)
+    assert exact < cheap
+
+    def no_lp(*args, **kwargs):
+        raise AssertionError("an LP was solved")
+
+    with monkeypatch.context() as m:
+        m.setattr(mt.PursuerProblem, "_violation_minimising_multipliers", no_lp)
+        assert prob.kkt_residual(x, accept_below=cheap) == cheap
+        assert prob.kkt_residual(x, accept_below=2 * cheap) == cheap
+        with pytest.raises(AssertionError, match="an LP"):
+            prob.kkt_residual(x, accept_below=0.999 * cheap)
+    assert prob.kkt_residual(x, accept_below=0.999 * cheap) == pytest.approx(exact)
+
+
+def test_each_free_set_threshold_reaches_its_lp():
+    """``free_tols`` are the LPs' free-set thresholds: one threshold alone gives that LP's
+    residual, and the default pair gives the better of the two."""
+    prob, x = _near_tour()
+    r9 = prob.kkt_residual(x, free_tols=(1e-9,))
+    r6 = prob.kkt_residual(x, free_tols=(1e-6,))
+    assert r9 != pytest.approx(r6, rel=1e-3)
+    assert prob.kkt_residual(x) == pytest.approx(min(r9, r6), rel=1e-12)
+
+
+def test_verify_judges_a_residual_equal_to_its_tolerance_feasible_and_names_only_those_above():
+    prob = _ring_problem()
+    P = _tour() * (1 + 1e-6)  # row sums 1 + 1e-6; stationarity off by 2e-7
+    res = prob.verify(P).residuals
+    assert res["row_sum"] > res["stationarity"] > 0
+    assert prob.verify(P, tol=res["row_sum"]).feasible
+    v = prob.verify(P, tol=res["stationarity"])
+    assert not v.feasible and "row_sum" in v.message and "stationarity" not in v.message
+
+
+def _ring_parts(n: int = 5):
+    A = ring(n)
+    Q = random_walk(A)
+    return A, Q, _stationary(Q)
+
+
+@pytest.mark.parametrize("field, bad, error, text", [
+    ("P_e", lambda A, Q, pi: np.full(Q.shape, 1 / Q.shape[0]), mt.InvalidChainError, "P_e"),
+    ("P_e", lambda A, Q, pi: random_walk(ring(4)), mt.DimensionMismatchError,
+     "P_e has 4 states but the graph has 5"),
+    ("pi_e", lambda A, Q, pi: np.array([0.3, 0.1, 0.2, 0.2, 0.2]), mt.InvalidDistributionError,
+     "pi_e is not stationary"),
+    ("pi_e", lambda A, Q, pi: np.full(5, 0.3), mt.InvalidDistributionError, "pi_e sums"),
+    ("pi_p", lambda A, Q, pi: np.full(5, 0.3), mt.InvalidDistributionError, "pi_p sums"),
+    ("pi_p", lambda A, Q, pi: np.full(4, 0.25), mt.DimensionMismatchError,
+     "pi_p and the graph"),
+    ("eval_kernel", lambda A, Q, pi: 1, mt.InvalidOptionError, "eval_kernel must be True"),
+])
+def test_the_problem_refuses_each_bad_part_by_name(field, bad, error, text):
+    """An evader chain off the graph or of another size, a distribution that is not one
+    (or not stationary for the evader), a non-bool ``eval_kernel``: each refused, named."""
+    A, Q, pi = _ring_parts()
+    kw = {"adjacency": A, "P_e": Q, "pi_e": pi, "pi_p": pi}
+    kw[field] = bad(A, Q, pi)
+    with pytest.raises(error, match=text):
+        mt.PursuerProblem(**kw)
+
+
+def test_a_sparse_evader_chain_is_kept_dense_and_gives_the_same_problem():
+    A, Q, pi = _ring_parts()
+    dense, sparse = (mt.PursuerProblem(A, E, pi, pi) for E in (Q, sp.csr_array(Q)))
+    assert isinstance(sparse.P_e, np.ndarray) and sparse.P_e.dtype == np.float64
+    x = dense.random_feasible(0)
+    assert sparse.objective(x) == dense.objective(x)
+
+
+def test_from_matrix_takes_any_array_like_and_refuses_off_graph_mass_above_rounding():
+    prob = _ring_problem()
+    T = _tour()
+    x = prob.from_matrix(T)
+    for P in (sp.csr_array(T), T.astype(np.int64), T.tolist()):
+        y = prob.from_matrix(P)
+        assert y.dtype == np.float64 and np.array_equal(y, x)
+    assert prob.from_matrix(T * 0.5).dtype == np.float64
+    off = T.copy()
+    off[0, 2] = 1e-12  # 0 -> 2 is not an edge: rounding-level mass is dropped
+    assert np.array_equal(prob.from_matrix(off), x)
+    off[0, 2] = 2e-12
+    with pytest.raises(mt.InvalidChainError, match="not an edge"):
+        prob.from_matrix(off)
+    with pytest.raises(mt.DimensionMismatchError, match=r"shape \(4, 4\), expected \(5, 5\)"):
+        prob.from_matrix(np.eye(4))
+
+
+def test_balance_flows_falls_back_to_sinkhorn_where_newton_finds_no_balancing():
+    """``[[0, 1], [1, 1]]`` cannot be balanced to marginals ``(0.7, 0.3)`` (row 0 puts 0.7
+    on the column that may hold 0.3): Newton gives up, and the answer is Sinkhorn's last
+    finite pair within the given iteration budget."""
+    W = np.array([[0.0, 1.0], [1.0, 1.0]])
+    pi = np.array([0.7, 0.3])
+    assert _balance_newton(W, pi, 1e-15) is None
+    runs = [balance_flows(W, pi, max_iter=k) for k in (50, 400)]
+    for F, k in zip(runs, (50, 400), strict=True):
+        np.testing.assert_array_equal(F, _balance_sinkhorn(W, pi, 1e-15, k))
+    assert not np.array_equal(*runs)
+
+
+def test_an_infeasible_iterate_whose_fast_path_fails_is_evaluated_by_direct_lu(monkeypatch):
+    """Non-strict, up to n = 150: a SolverError of the fast path (an iterate whose rows do
+    not sum to 1) is answered by the sparse direct solve, value and gradient; strict, it is
+    raised."""
+    import meetingtime.problem as problem
+
+    prob = _ring_problem()
+    x = 0.9 * prob.random_feasible(0)
+    with prob.allowing_infeasible():
+        want = prob.value_and_gradient(x)
+    real = problem.solve_meeting_times
+    methods = []
+
+    def fast_path_fails(P, Q, method, **kw):
+        methods.append(method)
+        if method != "sparse":
+            raise mt.SolverError("the fast path stalled")
+        return real(P, Q, method, **kw)
+
+    monkeypatch.setattr(problem, "solve_meeting_times", fast_path_fails)
+    prob.reset_warm_starts()
+    with prob.allowing_infeasible():
+        value, grad = prob.value_and_gradient(x)
+    assert methods == ["auto", "sparse"]
+    assert value == pytest.approx(want[0], rel=1e-12)
+    np.testing.assert_allclose(grad, want[1], rtol=1e-10)
+    prob.reset_warm_starts()
+    with prob.allowing_infeasible():
+        assert prob.objective(x) == pytest.approx(want[0], rel=1e-12)
+    prob.reset_warm_starts()
+    with pytest.raises(mt.SolverError, match="stalled"):
+        prob.objective(prob.random_feasible(1))
+
+
+def test_the_hessian_at_an_infeasible_iterate_of_a_krylov_problem_is_the_dense_one():
+    """No structured path at an infeasible iterate: the Krylov problem's Hessian is solved
+    on one sparse LU instead, and equals the dense problem's."""
+    dense, krylov = _grid_problem("dense"), _grid_problem("krylov")
+    x = 0.9 * dense.random_feasible(2)
+    with dense.allowing_infeasible(), krylov.allowing_infeasible():
+        H = dense.hessian(x)
+        np.testing.assert_allclose(krylov.hessian(x), H, rtol=1e-8,
+                                   atol=1e-10 * np.abs(H).max())
+
+
+def test_the_finiteness_of_a_problem_is_searched_once_per_support(monkeypatch):
+    """``finite_pairs`` runs once per new support, not for a repeated one nor for a
+    superset of a support known to meet surely; the evader's structure is computed once."""
+    import meetingtime.finiteness as finiteness
+    import meetingtime.problem as problem
+
+    prob = mt.PursuerProblem(ring(4), np.eye(4), np.full(4, 0.25), np.full(4, 0.25))
+    searches, structures = [], []
+    real_search, real_structure = problem.finite_pairs, problem.chain_structure
+
+    def search(P, Q, **kw):
+        searches.append(P > 0)
+        return real_search(P, Q, **kw)
+
+    def structure(P):
+        structures.append(P is prob.P_e)
+        return real_structure(P)
+
+    T = np.roll(np.eye(4), 1, axis=1)
+    half = 0.5 * (np.eye(4) + T)
+    seq = (T, T, 0.3 * np.eye(4) + 0.7 * T, half, half + 0.0)
+    want = [real_search(P, prob.P_e) for P in seq]
+    monkeypatch.setattr(problem, "finite_pairs", search)
+    monkeypatch.setattr(problem, "chain_structure", structure)
+    monkeypatch.setattr(finiteness, "chain_structure", structure)
+    for P, finite in zip(seq, want, strict=True):
+        np.testing.assert_array_equal(prob._finite(P), finite)
+    assert len(searches) == 1  # T is all-finite; the others are T's supersets
+    prob._finite(np.eye(4))  # a new support, not a superset: searched
+    prob._finite(np.eye(4))
+    assert len(searches) == 2 and sum(structures) == 1
+
+
+def test_the_hessians_time_estimate_is_the_time_of_its_first_solves_scaled_to_all(
+        monkeypatch):
+    """On a clock that advances one second per column solved, the estimate after the
+    first solves is exactly ``m`` seconds: a limit below it is refused, one at it or
+    above is not."""
+    from types import SimpleNamespace
+
+    import meetingtime.problem as problem
+    from meetingtime.linsolve.sparse import SparseSystem
+
+    clock = [0.0]
+    real = SparseSystem.solve_many
+
+    def timed(self, Cs):
+        clock[0] += len(Cs)
+        return real(self, Cs)
+
+    monkeypatch.setattr(SparseSystem, "solve_many", timed)
+    monkeypatch.setattr(problem, "time", SimpleNamespace(perf_counter=lambda: clock[0]))
+    prob = _grid_problem("sparse")
+    x = prob.random_feasible(3)
+    H = prob.hessian(x, structured=False)
+    m = prob.m
+    with pytest.raises(mt.SolverError, match=f"needs about {m} s"):
+        prob.hessian(x, structured=False, time_limit=m - 0.5)
+    for limit in (m, m + 0.5):
+        np.testing.assert_allclose(prob.hessian(x, structured=False, time_limit=limit), H,
+                                   rtol=1e-12, atol=1e-14 * np.abs(H).max())
