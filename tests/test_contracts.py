@@ -555,6 +555,8 @@ def test_the_meeting_times_of_a_point_of_infinite_objective_are_solved_on_reques
     np.testing.assert_allclose(M[np.isfinite(M)], expect[np.isfinite(expect)])
     with pytest.raises(mt.MeetingTimeError, match="infinite"):
         prob.hvp(x, np.ones_like(x))
+    value, grad = prob.value_and_gradient(x)
+    assert value == np.inf and grad.dtype == np.float64 and np.isnan(grad).all()
 
 
 def test_from_matrix_refuses_mass_off_the_graph_and_the_wrong_shape():
@@ -1751,3 +1753,83 @@ def test_the_hessians_time_estimate_is_the_time_of_its_first_solves_scaled_to_al
     for limit in (m, m + 0.5):
         np.testing.assert_allclose(prob.hessian(x, structured=False, time_limit=limit), H,
                                    rtol=1e-12, atol=1e-14 * np.abs(H).max())
+
+
+def test_an_entry_at_minus_rounding_is_evaluated_as_zero():
+    """``x >= -1e-12`` is a nonnegative point up to rounding, evaluated with those entries
+    at 0; below, it is refused."""
+    prob = _ring_problem()
+    P = 0.5 * _tour() + 0.5 * np.eye(5)
+    x = prob.from_matrix(P)
+    k = int(np.flatnonzero(prob.rows == prob.cols)[0])  # a self-loop
+    j = int(np.flatnonzero((prob.rows == 0) & (prob.cols == 4))[0])  # 0 -> 4, unused
+    y = x.copy()
+    y[j] = -1e-12
+    y[k] += 1e-12  # row 0 still sums to 1
+    z = x.copy()
+    z[k] += 1e-12
+    with prob.allowing_infeasible():
+        assert prob.objective(y) == prob.objective(z)
+        y[j] = -2e-12
+        with pytest.raises(mt.MeetingTimeError, match="negative"):
+            prob.objective(y)
+
+
+@pytest.mark.parametrize("n, falls_back", [(150, True), (151, False)])
+def test_the_direct_fallback_of_an_infeasible_iterate_stops_at_n_150(monkeypatch, n,
+                                                                     falls_back):
+    import meetingtime.problem as problem
+
+    prob = _ring_problem(n)
+    x = 0.9 * prob.from_matrix(random_walk(ring(n)))
+    real = problem.solve_meeting_times
+
+    def fast_path_fails(P, Q, method, **kw):
+        if method != "sparse":
+            raise mt.SolverError("the fast path stalled")
+        return real(P, Q, method, **kw)
+
+    monkeypatch.setattr(problem, "solve_meeting_times", fast_path_fails)
+    with prob.allowing_infeasible():
+        if falls_back:
+            assert np.isfinite(prob.objective(x))
+        else:
+            with pytest.raises(mt.SolverError, match="stalled"):
+                prob.objective(x)
+
+
+@pytest.mark.parametrize("spread", [6, 10, 16])
+def test_newton_balances_weights_that_span_many_decades_by_damped_steps(spread):
+    """Weights ``U(0,1)^spread`` on the 3 x 3 grid (down to ``1e-16`` and below) and a
+    skewed ``π``: full Newton steps overshoot, the line search damps them, and Newton
+    itself reaches the marginals to rounding (no Sinkhorn fallback)."""
+    rng = np.random.default_rng(0)
+    A = mt.graphs.grid(3, 3)
+    W = np.where(A, rng.random((9, 9)) ** spread, 0.0)
+    pi = rng.random(9) ** 2
+    pi /= pi.sum()
+    F = _balance_newton(W, pi, 1e-15)
+    assert F is not None
+    for axis in (0, 1):
+        assert np.abs(F.sum(axis) / pi - 1).max() <= 1e-13
+    assert ((F > 0) == (W > 0)).all()
+    np.testing.assert_allclose(balance_flows(W, pi), F, rtol=1e-12, atol=0)
+
+
+def test_newton_out_of_steps_returns_its_best_iterate_only_at_rounding_level():
+    """With too few steps for ``tol``, Newton returns its best iterate if that is at the
+    rounding floor (relative row error <= 1e-12), else ``None`` (Sinkhorn's turn)."""
+    from meetingtime.problem import ROUNDING_FLOOR
+
+    rng = np.random.default_rng(0)
+    W = np.where(mt.graphs.grid(3, 3), rng.random((9, 9)) ** 6, 0.0)
+    pi = rng.random(9) ** 2
+    pi /= pi.sum()
+    outcomes = []
+    for steps in range(1, 16):
+        F = _balance_newton(W, pi, 0.0, max_steps=steps)
+        outcomes.append(F is not None)
+        if F is not None:
+            assert np.abs(F.sum(1) / pi - 1).max() <= ROUNDING_FLOOR
+            np.testing.assert_allclose(F.sum(0), pi, rtol=1e-14)
+    assert not outcomes[0] and any(outcomes)
