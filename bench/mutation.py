@@ -218,12 +218,14 @@ def diffs(tree: str | Path, names: list[str]) -> dict[str, str]:
         if mod not in cache:
             cache[mod] = _functions(path) if path.exists() else {}
         funcs = cache[mod]
-        orig = funcs.get(fn.rsplit("__mutmut_", 1)[0] + "__mutmut_orig", "")
-        new = funcs.get(fn, "")
+        stem = fn.rsplit("__mutmut_", 1)[0]
+        plain = stem.split("ǁ")[-1] if "ǁ" in stem else stem.removeprefix("x_")
+        # both defs under the function's own name: a changed default shows in the def
+        orig = funcs.get(stem + "__mutmut_orig", "").replace(stem + "__mutmut_orig", plain, 1)
+        new = funcs.get(fn, "").replace(fn, plain, 1)
         d = [ln for ln in difflib.unified_diff(orig.splitlines(), new.splitlines(),
                                                 lineterm="", n=0)
-             if ln[:1] in "+-" and not ln.startswith(("+++", "---"))
-             and not ln[1:].lstrip().startswith(("def x_", "def xǁ"))]
+             if ln[:1] in "+-" and not ln.startswith(("+++", "---"))]
         out[name] = "\n".join(ln[0] + " " + ln[1:].strip() for ln in d)[:600]
     return out
 

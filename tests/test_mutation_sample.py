@@ -71,3 +71,19 @@ def test_the_suite_kills_the_sampled_mutant(tree, path, original, mutant, tests)
     assert r.returncode == 1, f"the mutant survived (pytest exit {r.returncode}):\n" \
                               f"{r.stdout[-1500:]}{r.stderr[-1500:]}"
     assert "failed" in r.stdout
+
+
+def test_a_mutants_diff_shows_its_changed_lines_and_a_changed_default(tmp_path):
+    """The report's change column: the lines a mutant changed against its original,
+    a default changed in the signature included (the function's own name is not a
+    change)."""
+    from meetingtime.bench.mutation import diffs
+
+    (tmp_path / "mutants" / "pkg").mkdir(parents=True)
+    (tmp_path / "mutants" / "pkg" / "mod.py").write_text(
+        "def x_f__mutmut_orig(a, b=100):\n    return a + b\n\n"
+        "def x_f__mutmut_1(a, b=101):\n    return a + b\n\n"
+        "def x_f__mutmut_2(a, b=100):\n    return a - b\n")
+    got = diffs(tmp_path, ["pkg.mod.x_f__mutmut_1", "pkg.mod.x_f__mutmut_2"])
+    assert got == {"pkg.mod.x_f__mutmut_1": "- def f(a, b=100):\n+ def f(a, b=101):",
+                   "pkg.mod.x_f__mutmut_2": "- return a + b\n+ return a - b"}
