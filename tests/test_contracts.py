@@ -527,6 +527,8 @@ def test_counters_count_evaluations():
     prob.hvp(x, np.ones_like(x))
     c = prob.counters
     assert (c.f, c.grad, c.hvp) == (2, 1, 2) and c.seconds > 0
+    prob.value_and_gradient(x)
+    assert (c.f, c.grad, c.hvp) == (2, 2, 2)
 
 
 def test_an_integer_point_evaluates_as_its_float_copy():

@@ -332,3 +332,68 @@
 - why: "not killed: the guard against scalings that leave floating point (no balancing exists on the support) is not reached by a test, and neither is the stop once the error stops falling above 1e-13"
   mutants:
     meetingtime.problem.x__balance_sinkhorn: [19, 20, 21, 24, 26, 28, 38]
+
+- why: "equivalent: changes the path of Newton's method on the balancing dual (its start, the Armijo constant, the halving factor, the damping threshold, the regularisation 1e-13 pi_max, the LU ordering, the constants of the rounding-floor stopping rule, the step budget), not its limit: the balancing F is unique on its support (the dual is strictly convex up to the gauge), and every balancing of the tests still ends at rounding level (tests/test_contracts.py: damped steps, out of steps)"
+  mutants:
+    meetingtime.problem.x__balance_newton: [1, 9, 15, 65, 67, 70, 73, 107, 113, 114, 115, 118, 120, 138, 139, 145, 147, 163, 164, 165, 178, 179, 180, 182, 186, 187, 188, 198]
+
+- why: "equivalent: balance_flows refuses a W with an empty row or column, so every bincount over the rows and columns of its support already has n entries without minlength; the Hessian pattern's diagonal reaches index 2n - 2, so its shape is inferred the same"
+  mutants:
+    meetingtime.problem.x__balance_newton: [30, 32, 57, 74, 99, 129]
+
+- why: "equivalent: np.errstate decides only whether a floating-point warning is emitted, never a number"
+  mutants:
+    meetingtime.problem.x__balance_newton: [83, 84, 86, 87]
+
+- why: "equivalent: the default Sinkhorn budget of 100 000 or 100 001 steps; W and pi meet float arithmetic at once (log, exp, products), so integer arrays give the same numbers"
+  mutants:
+    meetingtime.problem.x_balance_flows: [2, 5, 7, 10, 12]
+
+- why: "equivalent: how the m columns of the Hessian are split into chunks (the chunk size, the first chunk of the time estimate, columns solved again) changes the work, not H"
+  mutants:
+    meetingtime.problem.xǁPursuerProblemǁ_hessian_first_term: [89, 94, 96, 97, 98, 100, 108, 117, 122, 128, 138, 140, 145]
+
+- why: "equivalent in value: which path computes H1 (the structured rank-one contractions or m solves; GMRES on the Krylov system or one sparse LU at an infeasible iterate) and whether the capacitance LU is kept as a later preconditioner change the time, not H; stochastic=None is falsy like False, and finite=None makes the system find the same finiteness mask itself (the tests compare the paths)"
+  mutants:
+    meetingtime.problem.xǁPursuerProblemǁ_hessian_first_term: [31, 33, 47, 48, 52, 56, 57, 58, 59, 60, 61, 63, 66, 67, 72, 73, 78]
+
+- why: "equivalent: numpy reads any negative dimension of a reshape as the inferred one"
+  mutants:
+    meetingtime.problem.xǁPursuerProblemǁ_hessian_first_term: [173]
+
+- why: "not killed: the finiteness mask's value at pairs that never meet; where F is finite those pairs have zero weight (an evader or pursuer distribution with zeros), which no test of the group builds"
+  mutants:
+    meetingtime.problem.xǁPursuerProblemǁ_hessian_first_term: [18, 22, 152, 160]
+
+- why: "equivalent in value: the evader kernel only preconditions the capacitance GMRES from n = KERNEL_MIN_N = 100 up, and the answers agree to eval_rtol with it or without it (PursuerProblem's docstring); which evaluations build it changes iteration counts, not results"
+  mutants:
+    meetingtime.problem.xǁPursuerProblemǁ_evader_kernel: [1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11]
+
+- why: "equivalent in value: two all-finite supports of the same size are both certificates that their supersets meet surely; which one the cache keeps decides only which later supports skip the graph search"
+  mutants:
+    meetingtime.problem.xǁPursuerProblemǁ_finite: [34]
+
+- why: "equivalent in value: the method chooses the solver, not the answer (the tests compare the methods)"
+  mutants:
+    meetingtime.problem.xǁPursuerProblemǁ_evaluate: [10]
+
+- why: "equivalent: the LP minimises t, and doubling its cost coefficient keeps the minimiser; HiGHS is linprog's default method"
+  mutants:
+    meetingtime.problem.xǁPursuerProblemǁ_violation_minimising_multipliers: [36, 48]
+
+- why: "not killed: HiGHS's default feasibility tolerances (1e-7 instead of 1e-10) give the tests' LPs the same residuals to the tests' precision"
+  mutants:
+    meetingtime.problem.xǁPursuerProblemǁ_violation_minimising_multipliers: [43, 49]
+
+- why: "not killed: the fallback for an LP that HiGHS cannot solve; HiGHS solves every LP of the tests"
+  mutants:
+    meetingtime.problem.xǁPursuerProblemǁ_violation_minimising_multipliers: [56, 59]
+
+- why: "not killed: a variable exactly at a free-set threshold (1e-9 or 1e-6); no test puts one there"
+  mutants:
+    meetingtime.problem.xǁPursuerProblemǁ_violation_minimising_multipliers: [8]
+    meetingtime.problem.xǁPursuerProblemǁ_least_squares_multipliers: [6]
+
+- why: "not killed: which random feasible point is drawn (the default spread 4, the power of the uniform weights) is a choice, not a contract; the tests use only that it is feasible and seeded"
+  mutants:
+    meetingtime.problem.xǁPursuerProblemǁrandom_feasible: [1, 12]
