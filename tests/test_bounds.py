@@ -133,3 +133,129 @@ def test_scip_certificate_matches_brute_force_on_three_nodes():
     assert r.upper_bound <= best * (1 + 1e-6)
     # the grid's best is near the certified optimum (resolution 1/8 of a 4-dim polytope)
     assert best <= r.upper_bound * 1.05
+
+
+# --- every relaxation contains every pursuer: its constraints hold at the lifted point ----
+def _lifted(prob, P):
+    """A feasible pursuer's point in the relaxations' variables: edges ``x``, ``vec(M)``
+    (column-major) and the products they stand for."""
+    x = prob.from_matrix(P)
+    M = mt.meeting_times(P, prob.P_e)
+    Moff = M - np.diag(np.diag(M))
+    Y = Moff @ prob.P_e.T
+    return {"x": x, "M": M, "Mv": M.ravel(order="F"), "Wx": x[:, None] * Y[prob.cols]}
+
+
+def _violations(constraints) -> float:
+    return max(float(np.max(np.atleast_1d(c.violation()))) for c in constraints)
+
+
+LIFT_INSTANCES = [INSTANCES[0], INSTANCES[2], INSTANCES[4]]
+
+
+@pytest.mark.parametrize("name,make", LIFT_INSTANCES, ids=[i[0] for i in LIFT_INSTANCES])
+def test_every_relaxation_holds_at_every_feasible_pursuer(name, make):
+    """A relaxation is valid when every feasible pursuer with ``F <= F_ub``, lifted to its
+    variables (the products set to the products), satisfies each of its constraints:
+    McCormick's envelopes and stationarity products, RLT's products and bound factors,
+    Shor's rank-one moment matrix, the Hunter cuts. Checked at random pursuers and the
+    SQP optimum, without the symmetry cuts (valid only in their orbit region)."""
+    from meetingtime.relaxations.bounds import mccormick, shor
+    from meetingtime.relaxations.bounds.rlt import RLT
+
+    prob = make()
+    chains = [prob.to_matrix(prob.random_feasible(s, spread=3.0)) for s in range(4)]
+    chains.append(design_pursuer(prob, method="sqp", qp_solver="daqp", starts=1).P)
+    F = [prob.verify(P).objective for P in chains]
+    F_ub = max(F)
+    mc = mccormick.build(prob, F_ub, symmetry=False)
+    sh = shor.build(prob, F_ub, symmetry=False)
+    rl = RLT(prob, F_ub, symmetry=False)
+    Z_rlt = next(v for v in rl.problem.variables() if v.shape == (prob.m, prob.n ** 2))
+    for P, f in zip(chains, F, strict=True):
+        pt = _lifted(prob, P)
+        scale = 1e-8 * (1 + np.abs(pt["M"]).max()) ** 2
+        mc["x"].value, mc["M"].value = pt["x"], pt["M"]
+        Wx = next(v for v in mc["constraints"][5].variables() if v.shape == (prob.m, prob.n))
+        Wx.value = pt["Wx"]
+        assert float(mc["F"].value) == pytest.approx(f, rel=1e-9)
+        assert _violations(mc["constraints"]) <= scale, "mccormick"
+        v = np.concatenate([[1.0], pt["x"], pt["Mv"]])
+        sh["X"].value = np.outer(v, v)
+        assert float(sh["F"].value) == pytest.approx(f, rel=1e-9)
+        assert _violations(sh["constraints"]) <= scale, "shor"
+        rl.x.value, rl.Mv.value = pt["x"], pt["Mv"]
+        Z_rlt.value = np.outer(pt["x"], pt["Mv"])
+        assert float(rl.F.value) == pytest.approx(f, rel=1e-9)
+        assert _violations(rl.problem.constraints) <= scale, "rlt"
+
+
+# --- every result explains itself ----------------------------------------------------------
+DETAILS = {"union": {"s"}, "hunter": {"s", "q_min"}, "mccormick": {"solver", "variables", "orbit"},
+           "rlt": {"products", "orbit", "solver"}, "shor": {"solver", "dimension", "orbit"},
+           "rlt-obbt": {"products", "orbit", "solver", "obbt_rounds", "obbt_history"}}
+
+
+@pytest.mark.parametrize("method", sorted(DETAILS))
+def test_each_bound_method_says_what_it_compared_with_and_how(method):
+    """The method's name, the incumbent it was given and that chain's verified objective,
+    the solver's status, a positive time and the method's own details (its solver, its
+    size, the symmetry orbit used, the LP's ``s`` and ``q_min``)."""
+    from meetingtime.relaxations.bounds import BOUND_METHODS
+
+    prob = INSTANCES[0][1]()  # ring4-rw
+    P0 = prob.P_e.copy()  # the random walk: feasible for pi_p = pi_e
+    F0 = prob.verify(P0).objective
+    kw = {"time_limit": 10} if method == "rlt-obbt" else {}
+    r = BOUND_METHODS[method].bound(prob, P0=P0, F0=F0, **kw)
+    assert r.method == method and r.P is P0 and r.upper_bound == F0
+    assert r.status == "optimal" or r.status.startswith("optimal"), r.status
+    assert r.seconds > 0 and 1.0 <= r.lower_bound <= F0
+    assert set(r.details) == DETAILS[method], r.details
+    if "orbit" in DETAILS[method]:
+        assert r.details["orbit"] > 0  # the ring's rotations and reflections
+    if method == "hunter":
+        assert r.details["s"] == pytest.approx(float(prob.pi_p @ prob.pi_e))
+        assert r.details["q_min"] >= 0
+    s = r.summary()
+    assert s["method"] == method and s["lower_bound"] == r.lower_bound
+
+
+@pytest.mark.parametrize("method", ["mccormick", "rlt", "shor", "scip"])
+def test_a_relaxation_without_a_finite_incumbent_bounds_nothing(method):
+    """No finite incumbent, no bounds on ``M``: the result says so and keeps the chain."""
+    from meetingtime.relaxations.bounds import BOUND_METHODS
+
+    if method not in available_bound_methods():
+        pytest.skip(f"{method} is not installed")
+    prob = INSTANCES[1][1]()  # ring4-tour
+    T = prob.P_e.copy()  # the evader's own tour: agents apart never meet
+    r = BOUND_METHODS[method].bound(prob, P0=T, F0=np.inf)
+    assert (r.method, r.lower_bound, r.upper_bound, r.status) == (
+        method, -np.inf, np.inf, "no finite incumbent")
+    assert r.P is T
+
+
+def test_shor_proves_the_complete_graph_lemma():
+    """On the complete graph against a random-walk evader the random walk is optimal
+    (F = n, the paper's lemma), and the Shor relaxation is tight there (to its solver's
+    accuracy), as RLT is."""
+    prob = INSTANCES[2][1]()  # complete4-rw
+    r = lower_bound(prob, "shor")
+    assert r.upper_bound == pytest.approx(4.0, rel=1e-12)
+    assert r.lower_bound == pytest.approx(4.0, rel=1e-5) and r.lower_bound <= 4.0
+
+
+@pytest.mark.parametrize("method", ["mccormick", "rlt", "shor"])
+def test_a_relaxations_solver_and_time_limit_reach_the_solver(method):
+    """The ``solver`` option is the solver used (and reported); a time limit too short to
+    finish stops HiGHS (the LPs) or Clarabel (the SDP) with no bound claimed (``-inf``,
+    the solver's own status); the two LP solvers give the same bound."""
+    prob = INSTANCES[4][1]()  # grid2x3-rw
+    solvers = ["CLARABEL"] if method == "shor" else ["HIGHS", "CLARABEL"]
+    got = [lower_bound(prob, method, solver=s) for s in solvers]
+    for r, s in zip(got, solvers, strict=True):
+        assert r.details["solver"] == s and r.summary()["solver"] == s
+    assert got[-1].lower_bound == pytest.approx(got[0].lower_bound, rel=1e-6)
+    stopped = lower_bound(prob, method, solver=solvers[0], time_limit=1e-4)
+    assert stopped.lower_bound == -np.inf and "limit" in stopped.status, stopped.status

@@ -27,19 +27,16 @@ def available() -> bool:
     return True
 
 
-def bound(problem, *, P0, F0, time_limit=None, solver: str = "CLARABEL", max_dim: int = 400,
-          symmetry=True, **_) -> BoundResult:
+def build(problem, F_ub: float, *, symmetry: bool = True) -> dict:
+    """The cvxpy moment matrix ``X ~ [1; x; vec(M)] [1; x; vec(M)]^T`` and its
+    constraints: ``X >= 0`` (PSD), the bilinear system on ``Z ~ x vec(M)^T``, the
+    equalities times ``M_v`` and ``x_e``, the bound-factor products, Hunter cuts and the
+    orbit inequalities."""
     import cvxpy as cp
 
-    clock = Clock()
     n, m = problem.n, problem.m
     N = 1 + m + n * n
-    if N > max_dim:
-        raise MemoryBudgetError(f"Shor SDP of dimension {N} > max_dim = {max_dim} (n = {n}, "
-                                f"m = {m}); use method='rlt'")
-    if not np.isfinite(F0):
-        return BoundResult(NAME, -np.inf, F0, status="no finite incumbent", P=P0)
-    B = Bilinear.of(problem, F0)
+    B = Bilinear.of(problem, F_ub)
     X = cp.Variable((N, N), symmetric=True)
     x = X[0, 1:1 + m]
     Mv = X[0, 1 + m:]                      # vec(M), column-major: index k + n h
@@ -54,7 +51,7 @@ def bound(problem, *, P0, F0, time_limit=None, solver: str = "CLARABEL", max_dim
     F = B.W.ravel(order="F") @ Mv
     xcol = cp.reshape(x, (m, 1), order="F") @ np.ones((1, n * n))
     Mrow = np.ones((m, 1)) @ cp.reshape(Mv, (1, n * n), order="F")
-    cons = [X >> 0, X[0, 0] == 1, A @ x == b, x >= 0, x <= 1, Mv >= lo, Mv <= hi, F <= F0,
+    cons = [X >> 0, X[0, 0] == 1, A @ x == b, x >= 0, x <= 1, Mv >= lo, Mv <= hi, F <= F_ub,
             Mv == 1 + G @ cp.vec(Z, order="F"),
             A @ Z == np.outer(b, np.ones(n * n)) @ cp.diag(Mv),   # (A x = b) x M_v
             A @ Xx == np.outer(b, np.ones(m)) @ cp.diag(x),       # (A x = b) x x_e
@@ -63,9 +60,26 @@ def bound(problem, *, P0, F0, time_limit=None, solver: str = "CLARABEL", max_dim
             np.ones((m, 1)) @ hi[None, :] - Mrow - xcol @ np.diag(hi) + Z >= 0,
             Xx >= 0]
     extra, orbit = common_cuts(problem, B, x, F, symmetry)
-    prob = cp.Problem(cp.Minimize(F), cons + extra)
+    return {"X": X, "F": F, "constraints": cons + extra, "orbit": orbit, "dimension": N}
+
+
+def bound(problem, *, P0, F0, time_limit=None, solver: str = "CLARABEL", max_dim: int = 400,
+          symmetry=True, **_) -> BoundResult:
+    import cvxpy as cp
+
+    clock = Clock()
+    n, m = problem.n, problem.m
+    N = 1 + m + n * n
+    if N > max_dim:
+        raise MemoryBudgetError(f"Shor SDP of dimension {N} > max_dim = {max_dim} (n = {n}, "
+                                f"m = {m}); use method='rlt'")
+    if not np.isfinite(F0):
+        return BoundResult(NAME, -np.inf, F0, status="no finite incumbent", P=P0)
+    parts = build(problem, F0, symmetry=symmetry)
+    prob = cp.Problem(cp.Minimize(parts["F"]), parts["constraints"])
     kw = {"time_limit": float(time_limit)} if time_limit and solver == "CLARABEL" else {}
     prob.solve(solver=solver, **kw)
     lb, status = conic_outcome(prob.status, prob.value, F0, 1e-6)
     return BoundResult(NAME, lb, F0, status=status, seconds=clock(), P=P0,
-                       details={"solver": solver, "dimension": N, "orbit": len(orbit[1])})
+                       details={"solver": solver, "dimension": N,
+                                "orbit": len(parts["orbit"][1])})
