@@ -259,3 +259,60 @@ def test_a_relaxations_solver_and_time_limit_reach_the_solver(method):
     assert got[-1].lower_bound == pytest.approx(got[0].lower_bound, rel=1e-6)
     stopped = lower_bound(prob, method, solver=solvers[0], time_limit=1e-4)
     assert stopped.lower_bound == -np.inf and "limit" in stopped.status, stopped.status
+
+
+@pytest.mark.skipif("scip" not in available_bound_methods(), reason="pyscipopt missing")
+@pytest.mark.parametrize("formulation", ["rlt", "plain"])
+def test_scips_model_holds_at_every_feasible_pursuer(formulation):
+    """SCIP's bilinear model (either formulation, with the Kac rows and Hunter cuts),
+    given a feasible pursuer's lifted point as a solution, accepts it: the global solve
+    searches a set that contains every pursuer with ``F <= cutoff``."""
+    from meetingtime.relaxations.bounds import scip
+    from meetingtime.relaxations.bounds._bilinear import Bilinear
+
+    prob = INSTANCES[4][1]()  # grid2x3-rw
+    chains = [prob.to_matrix(prob.random_feasible(s, spread=3.0)) for s in range(3)]
+    cutoff = max(prob.verify(P).objective for P in chains) * (1 + 1e-6)
+    B = Bilinear.of(prob, cutoff)
+    mdl, v = scip._model(B, formulation, verbose=False)
+    scip._cuts(mdl, v, B, prob, cutoff, rlt=True, hunter=True, symmetry=False)
+    n, m = prob.n, prob.m
+    for P in chains:
+        pt = _lifted(prob, P)
+        Y = (pt["M"] - np.diag(np.diag(pt["M"]))) @ prob.P_e.T
+        sol = mdl.createSol()
+        for e in range(m):
+            mdl.setSolVal(sol, v["x"][e], float(pt["x"][e]))
+        for i in range(n):
+            for j in range(n):
+                mdl.setSolVal(sol, v["M"][i][j], float(pt["M"][i, j]))
+                mdl.setSolVal(sol, v["Y"][i][j], float(Y[i, j]))
+        mdl.setSolVal(sol, v["F"], float(np.sum(B.W * pt["M"])))
+        if v["Z"] is not None:
+            for e in range(m):
+                for k in range(n * n):
+                    mdl.setSolVal(sol, v["Z"][e][k], float(pt["x"][e] * pt["Mv"][k]))
+        assert mdl.checkSol(sol, printreason=False, original=True)
+
+
+def test_the_incumbent_is_moved_into_the_symmetry_broken_region_unchanged_in_value():
+    """SCIP's symmetry cuts keep ``x_e0 >= x_e`` on an orbit; the incumbent is mapped by a
+    graph automorphism into that region: a relabelled chain (the same entries), feasible,
+    of the same objective, inside the region."""
+    from meetingtime.relaxations.bounds._bilinear import symmetry_orbit
+    from meetingtime.relaxations.bounds.scip import _into_orbit_region
+
+    prob = _problem(graphs.ring(5), "rw")
+    e0, orbit = symmetry_orbit(prob)
+    assert e0 >= 0 and orbit
+    moved = 0
+    for seed in range(6):
+        P = prob.to_matrix(prob.random_feasible(seed, spread=3.0))
+        Q = _into_orbit_region(prob, P, e0, orbit)
+        x = prob.from_matrix(Q)
+        assert all(x[e0] >= x[e] - 1e-12 for e in orbit)
+        assert sorted(Q.ravel()) == sorted(P.ravel())
+        assert prob.verify(Q).feasible
+        assert prob.verify(Q).objective == pytest.approx(prob.verify(P).objective, rel=1e-10)
+        moved += not np.array_equal(Q, P)
+    assert moved > 0
