@@ -1432,7 +1432,7 @@ def test_a_memory_budget_error_reports_the_estimate_and_the_limit_in_gib():
     small = min(get_method(m).memory_bytes(200, nnz, nnz) for m in ("sparse", "krylov")) - 1
     with pytest.raises(mt.MemoryBudgetError) as err:
         factorize(P, P, fin, "dense", memory_limit=small)
-    assert str(err.value) == f"no method fits n = 200 in {small / 2**30:.1f} GiB"
+    assert str(err.value) == f"no method fits n = 200 in {small / 2**30:.3g} GiB"
 
 
 def test_every_verification_is_a_complete_record():
@@ -1835,3 +1835,56 @@ def test_newton_out_of_steps_returns_its_best_iterate_only_at_rounding_level():
             assert np.abs(F.sum(1) / pi - 1).max() <= ROUNDING_FLOOR
             np.testing.assert_allclose(F.sum(0), pi, rtol=1e-14)
     assert not outcomes[0] and any(outcomes)
+
+
+@pytest.mark.parametrize("method", ["dense", "sparse", "krylov"])
+def test_the_masked_operator_and_its_adjoint_are_adjoint(method):
+    """``<Λ, L_U(X)> = <L_U*(Λ), X>`` for every ``X``, ``Λ``, with pairs that never meet
+    masked out of both operators (``U``: the finite pairs)."""
+    from meetingtime.linsolve import factorize
+
+    rng = np.random.default_rng(7)
+    P, Q = (W / W.sum(1, keepdims=True) for W in rng.random((2, 4, 4)))
+    finite = np.ones((4, 4), dtype=bool)
+    finite[0, 2] = finite[3, 1] = finite[1, 0] = False
+    system = factorize(P, Q, finite, method)
+    for _ in range(3):
+        X, L = rng.standard_normal((2, 4, 4))
+        assert np.sum(L * system.apply(X)) == pytest.approx(
+            np.sum(system.apply_adjoint(L) * X), rel=1e-12)
+
+
+@pytest.mark.parametrize("method", ["dense", "sparse"])
+def test_a_systems_setup_time_is_within_the_time_of_its_construction(method):
+    import time
+
+    from meetingtime.linsolve import factorize
+
+    P = random_walk(ring(30))
+    t = time.perf_counter()
+    system = factorize(P, P, np.ones((30, 30), dtype=bool), method)
+    elapsed = time.perf_counter() - t
+    assert 0.0 < system.stats.setup_seconds <= elapsed
+
+
+def test_dense_and_sparse_agree_where_the_finite_pairs_are_not_symmetric():
+    """Pairs that never meet need not be symmetric in (pursuer, evader): chains with
+    absorbing states and one-way edges; the dense (GTH, column-major unknowns) and sparse
+    methods give the same meeting times, ``inf`` included."""
+    rng = np.random.default_rng(11)
+    seen = 0
+    for _ in range(20):
+        P, Q = (np.where(rng.random((5, 5)) < 0.35, rng.random((5, 5)), 0.0) + np.eye(5)
+                * (rng.random(5) < 0.5)[:, None] for _ in range(2))
+        P[P.sum(1) == 0, 0] = 1.0
+        Q[Q.sum(1) == 0, 4] = 1.0
+        P, Q = P / P.sum(1, keepdims=True), Q / Q.sum(1, keepdims=True)
+        finite = mt.finite_pairs(P, Q)
+        if (finite == finite.T).all() or finite.all():
+            continue
+        seen += 1
+        dense, sparse = mt.meeting_times(P, Q, method="dense"), mt.meeting_times(P, Q,
+                                                                               method="sparse")
+        np.testing.assert_array_equal(np.isinf(dense), ~finite)
+        np.testing.assert_allclose(dense, sparse, rtol=1e-10)
+    assert seen >= 5

@@ -397,3 +397,25 @@
 - why: "not killed: which random feasible point is drawn (the default spread 4, the power of the uniform weights) is a choice, not a contract; the tests use only that it is feasible and seeded"
   mutants:
     meetingtime.problem.xǁPursuerProblemǁrandom_feasible: [1, 12]
+
+- why: "killed outside the mutation run: tests/test_accuracy.py::test_the_fallback_warning_points_at_the_callers_line fails on each (checked by hand), but it is left out of the run because mutmut's trampolines add frames to the call stack it inspects"
+  mutants:
+    meetingtime.meeting.x__caller_level: [5, 7, 9, 12, 13, 14]
+    meetingtime.meeting.x_solve_meeting_times: [62]
+
+- why: "equivalent: P_p is square (validated), so shape[1] == shape[0]; np.where and fill_diagonal read a 0/1 mask as the boolean one it stands for, and bool(None) is False"
+  mutants:
+    meetingtime.linsolve.base.xǁMeetingSystemǁ__init__: [2, 7, 9, 12]
+
+- why: "equivalent: a system's stats are created in its own __init__, so adding its setup time to 0 is setting it"
+  mutants:
+    meetingtime.linsolve.dense.xǁDenseSystemǁ__init__: [47]
+    meetingtime.linsolve.sparse.xǁSparseSystemǁ__init__: [46]
+
+- why: "equivalent: the diagonal pairs' indices i (n + 1) are the same in row- and column-major order"
+  mutants:
+    meetingtime.linsolve.dense.xǁGTHFactorsǁ__init__: [73]
+
+- why: "equivalent: scipy factorises and solves the empty system of a pair of chains whose pairs are all decided (on the diagonal, or never meeting)"
+  mutants:
+    meetingtime.linsolve.sparse.xǁSparseSystemǁ__init__: [44]

@@ -107,6 +107,6 @@ def factorize(
             f"method {method!r} needs about {need / 2**30:.1f} GiB for n = {n} "
             f"(limit {limit / 2**30:.1f} GiB); use method={fits[0]!r}"
             if fits
-            else f"no method fits n = {n} in {limit / 2**30:.1f} GiB"
+            else f"no method fits n = {n} in {limit / 2**30:.3g} GiB"
         )
     return spec.factorize(P_p, P_e, finite, **options)
