@@ -316,3 +316,39 @@ def test_the_incumbent_is_moved_into_the_symmetry_broken_region_unchanged_in_val
         assert prob.verify(Q).objective == pytest.approx(prob.verify(P).objective, rel=1e-10)
         moved += not np.array_equal(Q, P)
     assert moved > 0
+
+
+@pytest.mark.parametrize("method", ["mccormick", "rlt", "shor"])
+def test_a_relaxation_that_no_pursuer_below_the_cutoff_satisfies_returns_the_cutoff(method):
+    """With ``F <= F_ub`` below the relaxation's own minimum the model is infeasible: no
+    pursuer beats ``F_ub``, which is then the bound (ring4-rw: the relaxations' minima are
+    3.08 and 3.5, above the cutoff 2.9, itself above the union bound 2.5)."""
+    from meetingtime.relaxations.bounds import BOUND_METHODS
+
+    prob = INSTANCES[0][1]()
+    P0 = prob.P_e.copy()
+    r = BOUND_METHODS[method].bound(prob, P0=P0, F0=2.9)
+    assert r.lower_bound == 2.9 and r.status == "infeasible: nothing beats the incumbent"
+    assert r.upper_bound == 2.9 and r.P is P0
+
+
+def test_bound_tightening_keeps_every_pursuers_meeting_times_and_never_loosens():
+    """OBBT's bounds on ``M`` hold at every feasible pursuer with ``F <= F_ub`` (random
+    ones and the SQP optimum), tighter than the a-priori ones, and the bound on ``F`` it
+    records does not fall from round to round."""
+    from meetingtime.relaxations.bounds.rlt import RLT, obbt
+
+    prob = INSTANCES[0][1]()  # ring4-rw
+    chains = [prob.to_matrix(prob.random_feasible(s, spread=3.0)) for s in range(4)]
+    chains.append(design_pursuer(prob, method="sqp", qp_solver="daqp", starts=1).P)
+    F_ub = max(prob.verify(P).objective for P in chains) * (1 + 1e-9)
+    lp = RLT(prob, F_ub, symmetry=False)
+    lo0, hi0 = lp.lo.copy(), lp.hi.copy()
+    ob = obbt(lp, rounds=2, time_budget=60.0)
+    assert not ob["infeasible"]
+    assert (ob["lo"] >= lo0).all() and (ob["hi"] <= hi0).all()
+    assert (ob["hi"] < hi0).any() and (ob["lo"] > lo0).any()
+    assert np.all(np.diff(ob["history"]) >= -1e-9 * abs(ob["history"][-1]))
+    for P in chains:
+        Mv = mt.meeting_times(P, prob.P_e).ravel(order="F")
+        assert (ob["lo"] <= Mv).all() and (Mv <= ob["hi"]).all()
