@@ -28,6 +28,7 @@ from .errors import (
     InvalidChainError,
     InvalidDistributionError,
     InvalidOptionError,
+    MemoryBudgetError,
     MeetingTimeError,
     SolverError,
 )
@@ -561,7 +562,7 @@ class PursuerProblem:
         ``π_p`` (all ``2n`` equations), and the objective recomputed by the core evaluator."""
         try:
             Pm = np.asarray(P.toarray() if sp.issparse(P) else P, dtype=float)
-        except Exception as exc:  # pragma: no cover
+        except (TypeError, ValueError) as exc:
             return Verification(False, np.nan, {}, tol, f"not a matrix: {exc}")
         if Pm.shape != (self.n, self.n) or not np.all(np.isfinite(Pm)):
             return Verification(False, np.nan, {}, tol, "wrong shape or non-finite entries")
@@ -582,7 +583,7 @@ class PursuerProblem:
         Pc /= mass
         try:  # F = pi_p^T M pi_e with the problem's weights, stationary for Pc or not
             obj = _weighted_sum(self._W, solve_meeting_times(Pc, self.P_e, method).M)
-        except MeetingTimeError as exc:
+        except (SolverError, MemoryBudgetError) as exc:  # the chain itself is valid
             return Verification(False, np.nan, res, tol, str(exc))
         msg = "" if feasible else "infeasible: " + ", ".join(
             f"{k} {v:.1e}" for k, v in res.items() if v > tol)

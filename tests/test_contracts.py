@@ -1560,6 +1560,12 @@ def test_the_kkt_residual_accepts_a_cheap_certificate_without_its_lps(monkeypatc
         with pytest.raises(AssertionError, match="an LP"):
             prob.kkt_residual(x, accept_below=0.999 * cheap)
     assert prob.kkt_residual(x, accept_below=0.999 * cheap) == pytest.approx(exact)
+    prob, x = _near_tour()  # the cheap candidate's free set is that of free_tols[0]
+    tols = (1e-6, 1e-9)
+    cheap = prob.kkt_residual(x, solve_lp=False, free_tols=tols)
+    with monkeypatch.context() as m:
+        m.setattr(mt.PursuerProblem, "_violation_minimising_multipliers", no_lp)
+        assert prob.kkt_residual(x, free_tols=tols, accept_below=cheap) == cheap
 
 
 def test_each_free_set_threshold_reaches_its_lp():
@@ -1888,3 +1894,32 @@ def test_dense_and_sparse_agree_where_the_finite_pairs_are_not_symmetric():
         np.testing.assert_array_equal(np.isinf(dense), ~finite)
         np.testing.assert_allclose(dense, sparse, rtol=1e-10)
     assert seen >= 5
+
+
+@pytest.mark.parametrize("P", [[["a"] * 5] * 5, [[0.5, 0.5], [1.0]], object()])
+def test_verify_answers_what_is_not_a_matrix_as_infeasible_with_the_reason(P):
+    v = _ring_problem().verify(P, tol=1e-7)
+    assert v.feasible is False and np.isnan(v.objective) and v.residuals == {}
+    assert v.tol == 1e-7 and v.message.startswith("not a matrix: ")
+
+
+def test_a_verification_whose_solve_fails_says_why_and_a_misspelt_method_is_refused(
+        monkeypatch):
+    """A failed solve of a valid chain (a stalled Krylov solve, a memory budget) is an
+    infeasible verification that says why, with the residuals measured; a method name
+    that does not exist is the caller's error, raised."""
+    import meetingtime.problem as problem
+
+    prob = _ring_problem()
+    with pytest.raises(mt.UnknownMethodError):
+        prob.verify(_tour(), method="nope")
+
+    def stalled(*args, **kwargs):
+        raise mt.SolverError("GMRES stalled")
+
+    monkeypatch.setattr(problem, "solve_meeting_times", stalled)
+    v = prob.verify(_tour(), tol=1e-7)
+    assert v.feasible is False and np.isnan(v.objective) and v.tol == 1e-7
+    assert v.residuals == {"row_sum": 0.0, "stationarity": 0.0, "negativity": 0.0,
+                           "off_graph": 0.0}
+    assert v.message == "GMRES stalled"

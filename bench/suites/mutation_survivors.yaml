@@ -353,9 +353,9 @@
   mutants:
     meetingtime.problem.xǁPursuerProblemǁ_hessian_first_term: [89, 94, 96, 97, 98, 100, 108, 117, 122, 128, 138, 140, 145]
 
-- why: "equivalent in value: which path computes H1 (the structured rank-one contractions or m solves; GMRES on the Krylov system or one sparse LU at an infeasible iterate) and whether the capacitance LU is kept as a later preconditioner change the time, not H; stochastic=None is falsy like False, and finite=None makes the system find the same finiteness mask itself (the tests compare the paths)"
+- why: "equivalent in value: which path computes H1 (the structured rank-one contractions or m solves; GMRES on the Krylov system or one sparse LU at an infeasible iterate) and whether the capacitance LU is kept as a later preconditioner change the time, not H (so does the method of the LU system, given or automatic); stochastic=None is falsy like False, and finite=None makes the system find the same finiteness mask itself (the tests compare the paths)"
   mutants:
-    meetingtime.problem.xǁPursuerProblemǁ_hessian_first_term: [31, 33, 47, 48, 52, 56, 57, 58, 59, 60, 61, 63, 66, 67, 72, 73, 78]
+    meetingtime.problem.xǁPursuerProblemǁ_hessian_first_term: [31, 33, 47, 48, 52, 56, 57, 58, 59, 60, 61, 63, 66, 67, 72, 73, 76, 78]
 
 - why: "equivalent: numpy reads any negative dimension of a reshape as the inferred one"
   mutants:
@@ -419,3 +419,7 @@
 - why: "equivalent: scipy factorises and solves the empty system of a pair of chains whose pairs are all decided (on the diagonal, or never meeting)"
   mutants:
     meetingtime.linsolve.sparse.xǁSparseSystemǁ__init__: [44]
+
+- why: "equivalent in value: verify's default method (sparse LU up to n = 60, Krylov above, or the automatic choice) decides which exact solver recomputes F, not F (the tests compare the methods)"
+  mutants:
+    meetingtime.problem.xǁPursuerProblemǁverify: [66, 67, 68, 69, 116]
