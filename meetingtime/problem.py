@@ -28,8 +28,8 @@ from .errors import (
     InvalidChainError,
     InvalidDistributionError,
     InvalidOptionError,
-    MemoryBudgetError,
     MeetingTimeError,
+    MemoryBudgetError,
     SolverError,
 )
 from .finiteness import finite_pairs
