@@ -352,3 +352,35 @@ def test_bound_tightening_keeps_every_pursuers_meeting_times_and_never_loosens()
     for P in chains:
         Mv = mt.meeting_times(P, prob.P_e).ravel(order="F")
         assert (ob["lo"] <= Mv).all() and (Mv <= ob["hi"]).all()
+
+
+def test_the_bound_registry_refuses_what_it_cannot_do_by_name(monkeypatch):
+    """An unknown method, a method whose package is missing, and an option the method
+    does not take are refused, each naming what is wrong and what would do."""
+    from meetingtime.relaxations import bounds
+
+    prob = INSTANCES[0][1]()
+    with pytest.raises(mt.UnknownMethodError, match=r"'nope'; available: \['union'"):
+        lower_bound(prob, "nope")
+    with pytest.raises(mt.InvalidOptionError,
+                       match=r"'mccormick' has no option hunter, tol; its options: solver, "
+                             r"symmetry"):
+        lower_bound(prob, "mccormick", tol=1e-3, hunter=False)
+    with pytest.raises(mt.InvalidOptionError, match="'union' has no option solver; its "
+                                                    "options: none"):
+        lower_bound(prob, "union", solver="HIGHS")
+    monkeypatch.setattr(bounds.shor, "available", lambda: False)
+    assert "shor" not in bounds.available_bound_methods()
+    assert "union" in bounds.available_bound_methods()
+    with pytest.raises(mt.UnknownMethodError, match="bound method 'shor' needs cvxpy"):
+        lower_bound(prob, "shor")
+
+
+def test_lower_bound_compares_with_the_best_cheap_pursuer_when_given_none():
+    from meetingtime.relaxations.bounds._common import incumbent_chain
+
+    prob = INSTANCES[0][1]()
+    P0, F0 = incumbent_chain(prob)
+    r = lower_bound(prob, "hunter")
+    assert r.upper_bound == pytest.approx(F0, rel=1e-12) and np.array_equal(r.P, P0)
+    assert r.gap == pytest.approx((F0 - r.lower_bound) / F0)
