@@ -384,3 +384,18 @@ def test_lower_bound_compares_with_the_best_cheap_pursuer_when_given_none():
     r = lower_bound(prob, "hunter")
     assert r.upper_bound == pytest.approx(F0, rel=1e-12) and np.array_equal(r.P, P0)
     assert r.gap == pytest.approx((F0 - r.lower_bound) / F0)
+
+
+def test_a_failed_hunter_lp_bounds_nothing_and_says_why(monkeypatch):
+    from types import SimpleNamespace
+
+    from meetingtime.relaxations.bounds import hunter
+
+    prob = INSTANCES[0][1]()
+    P0 = prob.P_e.copy()
+    monkeypatch.setattr(hunter, "linprog", lambda *a, **k: SimpleNamespace(
+        status=2, message="The problem is infeasible.", fun=None))
+    r = hunter.bound(prob, P0=P0, F0=4.0)
+    assert (r.method, r.lower_bound, r.upper_bound) == ("hunter", -np.inf, 4.0)
+    assert r.status == "lp failed: The problem is infeasible." and r.P is P0
+    assert r.seconds > 0

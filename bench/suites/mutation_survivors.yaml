@@ -423,3 +423,7 @@
 - why: "equivalent in value: verify's default method (sparse LU up to n = 60, Krylov above, or the automatic choice) decides which exact solver recomputes F, not F (the tests compare the methods)"
   mutants:
     meetingtime.problem.xǁPursuerProblemǁverify: [66, 67, 68, 69, 116]
+
+- why: "equivalent: linprog's default bounds are x >= 0, and x <= 1 (or <= 2) is implied by the row sums; HiGHS is linprog's default method"
+  mutants:
+    meetingtime.relaxations.bounds.hunter.x_bound: [11, 16, 17, 19]
