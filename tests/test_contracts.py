@@ -1923,3 +1923,48 @@ def test_a_verification_whose_solve_fails_says_why_and_a_misspelt_method_is_refu
     assert v.residuals == {"row_sum": 0.0, "stationarity": 0.0, "negativity": 0.0,
                            "off_graph": 0.0}
     assert v.message == "GMRES stalled"
+
+
+def test_pairs_of_zero_weight_that_never_meet_leave_the_objective_finite():
+    """``F = sum w_ij M_ij`` counts only pairs of positive weight: a pursuer that can stand
+    for ever on a state of zero stationary weight (never visited by the evader's recurrent
+    class) has pairs that never meet, of weight zero, and a finite ``F``."""
+    A = mt.graphs.complete(4)
+    Q = np.array([[0.5, 0.5, 0, 0], [0.5, 0.5, 0, 0], [0.5, 0, 0.5, 0], [0.5, 0, 0, 0.5]])
+    pi = np.array([0.5, 0.5, 0.0, 0.0])
+    prob = mt.PursuerProblem(A, Q, pi, pi)
+    P = Q.copy()
+    P[3] = [0, 0, 0, 1.0]  # stays on 3 for ever; pi_p[3] = 0, so pi_p is still stationary
+    M = mt.meeting_times(P, Q)
+    W = np.outer(pi, pi)
+    assert np.isinf(M[3, :2]).all() and (W[np.isinf(M)] == 0).all()
+    want = float(np.sum(W[np.isfinite(M)] * M[np.isfinite(M)]))
+    x = prob.from_matrix(P)
+    assert prob.objective(x) == pytest.approx(want, rel=1e-12)
+    value, grad = prob.value_and_gradient(x)
+    assert value == pytest.approx(want, rel=1e-12) and np.isfinite(grad).any()
+    assert prob.verify(P).objective == pytest.approx(want, rel=1e-12)
+
+
+def test_the_hessian_where_zero_weight_pairs_never_meet_is_the_gradients_derivative():
+    """At the pursuer above (pairs of zero weight that never meet), the exact Hessian is
+    the derivative of the gradient along directions that keep those pairs apart (central
+    differences, where the gradient is finite), on the structured path and the m-solve
+    path."""
+    A = mt.graphs.complete(4)
+    Q = np.array([[0.5, 0.5, 0, 0], [0.5, 0.5, 0, 0], [0.5, 0, 0.5, 0], [0.5, 0, 0, 0.5]])
+    pi = np.array([0.5, 0.5, 0.0, 0.0])
+    prob = mt.PursuerProblem(A, Q, pi, pi, method="dense")
+    P = np.array([[0.3, 0.7, 0, 0], [0.6, 0.4, 0, 0], [0.2, 0.3, 0.25, 0.25], [0, 0, 0, 1.0]])
+    x = prob.from_matrix(P)
+    v = np.where((prob.rows != 3) & (x > 0), np.random.default_rng(0).standard_normal(prob.m),
+                 0.0)
+    h = 1e-5
+    with prob.allowing_infeasible(), np.errstate(invalid="ignore"):
+        fd = (prob.value_and_gradient(x + h * v)[1] - prob.value_and_gradient(x - h * v)[1])
+        fd /= 2 * h
+    ok = np.isfinite(fd)  # (the gradient is +inf on edges into the trap: one-sided)
+    assert ok.sum() >= 8
+    for structured in (True, False):
+        Hv = prob.hessian(x, structured=structured) @ v
+        np.testing.assert_allclose(Hv[ok], fd[ok], rtol=1e-5, atol=1e-6 * np.abs(fd[ok]).max())

@@ -361,9 +361,21 @@
   mutants:
     meetingtime.problem.xǁPursuerProblemǁ_hessian_first_term: [173]
 
-- why: "not killed: the finiteness mask's value at pairs that never meet; where F is finite those pairs have zero weight (an evader or pursuer distribution with zeros), which no test of the group builds"
+- why: "equivalent: the value of X~ at pairs that never meet reaches no solve and no product: every right-hand side and every solution is masked by the finite pairs afterwards (Cs *= finite, Md *= finite)"
   mutants:
-    meetingtime.problem.xǁPursuerProblemǁ_hessian_first_term: [18, 22, 152, 160]
+    meetingtime.problem.xǁPursuerProblemǁ_hessian_first_term: [18, 22]
+
+- why: "equivalent: the adjacency is validated square, so shape[1] == shape[0]"
+  mutants:
+    meetingtime.problem.xǁPursuerProblemǁ__post_init__: [15]
+
+- why: "equivalent in value: the evader's spectral basis (from n = 11) and its kernel only precondition and deflate the iterative solves, whose answers agree to eval_rtol with them or without them; an empty kernel marker is never built, like a missing one"
+  mutants:
+    meetingtime.problem.xǁPursuerProblemǁ__post_init__: [50, 51, 52, 54, 55, 56]
+
+- why: "equivalent in value: finite=None makes the direct fallback find the same finite pairs itself; without the graph search's shortcut, an infinite F is found by the solve (the weighted sum is inf as well)"
+  mutants:
+    meetingtime.problem.xǁPursuerProblemǁ_solve: [101, 73]
 
 - why: "equivalent in value: the evader kernel only preconditions the capacitance GMRES from n = KERNEL_MIN_N = 100 up, and the answers agree to eval_rtol with it or without it (PursuerProblem's docstring); which evaluations build it changes iteration counts, not results"
   mutants:
