@@ -100,7 +100,8 @@ def validate_chain(P, adjacency=None, *, tol: float | None = None, name: str = "
     if sp.issparse(P):
         if P.ndim != 2 or P.shape[0] != P.shape[1]:
             raise InvalidChainError(f"{name} must be a square 2-D matrix, got shape {P.shape}")
-        if not np.issubdtype(P.dtype, np.number) or np.issubdtype(P.dtype, np.complexfloating):
+        if not (np.issubdtype(P.dtype, np.number) or P.dtype == bool) \
+                or np.issubdtype(P.dtype, np.complexfloating):  # as for dense input
             raise InvalidChainError(f"{name} must have real numeric entries, got dtype "
                                     f"{P.dtype}")
         tol = row_sum_tolerance(P.dtype) if tol is None else tol

@@ -1968,3 +1968,33 @@ def test_the_hessian_where_zero_weight_pairs_never_meet_is_the_gradients_derivat
     for structured in (True, False):
         Hv = prob.hessian(x, structured=structured) @ v
         np.testing.assert_allclose(Hv[ok], fd[ok], rtol=1e-5, atol=1e-6 * np.abs(fd[ok]).max())
+
+
+def test_a_boolean_chain_is_accepted_sparse_as_dense():
+    """A 0/1 permutation matrix given as booleans is a chain, dense or sparse (the sparse
+    door refused the dtype the dense one accepts); complex entries are refused by both."""
+    perm = np.roll(np.eye(4, dtype=bool), 1, axis=1)
+    for P in (perm, sp.csr_array(perm)):
+        V = mt.validate_chain(P)
+        V = V.toarray() if sp.issparse(V) else V
+        assert V.dtype == np.float64 and np.array_equal(V, perm.astype(float))
+    assert mt.meeting_times(sp.csr_array(perm), perm) == pytest.approx(
+        mt.meeting_times(perm.astype(float), perm.astype(float)), nan_ok=True)
+    for P in (perm.astype(complex), sp.csr_array(perm.astype(complex))):
+        with pytest.raises(mt.InvalidChainError, match="real numeric"):
+            mt.validate_chain(P)
+
+
+def test_the_first_negative_entry_of_a_distribution_is_named():
+    with pytest.raises(mt.InvalidDistributionError, match=r"pi\[3\] = -0.2 is negative"):
+        mt.check_distribution(np.array([0.0, 0.5, 0.7, -0.2]))
+    v = np.array([1.0 + 1e-8, -1e-8])  # exactly at the tolerance: accepted
+    assert mt.check_distribution(v, tol=1e-8)[1] == -1e-8
+
+
+def test_a_sparse_chain_off_by_more_than_rounding_is_rescaled_and_stays_sparse():
+    P = sp.csr_array(random_walk(ring(6)) * (1 + 1e-10))
+    V = mt.validate_chain(P)
+    assert sp.issparse(V) and V.format == "csr"
+    np.testing.assert_allclose(V.sum(axis=1), 1.0, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(V.toarray(), random_walk(ring(6)), rtol=1e-15)
