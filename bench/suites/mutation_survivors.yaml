@@ -439,3 +439,46 @@
 - why: "equivalent: linprog's default bounds are x >= 0, and x <= 1 (or <= 2) is implied by the row sums; HiGHS is linprog's default method"
   mutants:
     meetingtime.relaxations.bounds.hunter.x_bound: [11, 16, 17, 19]
+
+- why: "equivalent: the LU path's normalisation row and right-hand side (any scale, any sparse format before tolil) fix x up to the factor that the final x / x.sum() removes, and x.sum() is 1 to rounding after it; the switch between GTH and LU at GTH_MAX_N, and a dense class read through a sparse copy, give the same distribution"
+  mutants:
+    meetingtime.chains.x__class_stationary: [6, 9, 24, 26, 36, 54, 60, 73]
+
+- why: "not killed: clipping rounding-level negative entries of the LU path's solution; the tests' large classes give none"
+  mutants:
+    meetingtime.chains.x__class_stationary: [68]
+
+- why: "equivalent: rows that sum to zero keep scale 1 whichever guard lets them through (the inner fallback is read only where the outer guard excludes the row); a row off by exactly RESCALE_TOL is rounding either way"
+  mutants:
+    meetingtime.chains.x__rescaled: [5, 15, 25, 27]
+
+- why: "equivalent: astype(None) and a dtype left out mean float64 or the input's own numbers, and the support's data are rewritten to 0/1 floats at once; a bool array stored as floats answers logical_or.at, not and flatnonzero the same"
+  mutants:
+    meetingtime.chains.x__support: [4, 7, 11, 16]
+    meetingtime.chains.x_chain_structure: [19, 21]
+    meetingtime.chains.x_random_walk: [2]
+    meetingtime.chains.x_validate_chain: [82]
+
+- why: "equivalent: a class with a self-loop has period 1, which _period also finds; directed=True is connected_components' default"
+  mutants:
+    meetingtime.chains.x_chain_structure: [8, 45]
+
+- why: "equivalent: the matrix is square (validated), so shape[1] == shape[0]; the sparse row sums are recomputed where they are missing; self_loops=None is falsy like False"
+  mutants:
+    meetingtime.chains.x_stationary_distributions: [6]
+    meetingtime.chains.x_validate_chain: [44, 47, 88, 130, 134, 137]
+    meetingtime.reduction.x_gth_stationary: [7]
+
+- why: "equivalent: pi[0] starts the back substitution and the result is normalised, so its scale cancels"
+  mutants:
+    meetingtime.reduction.x_gth_stationary: [32]
+
+- why: "equivalent in value: F = diag(pi) P is the same matrix by the sparse or the dense product; integer pi or P meet float arithmetic at once (the division by pi)"
+  mutants:
+    meetingtime.chains.x_is_reversible: [3, 4, 7]
+    meetingtime.chains.x_time_reversal: [6, 8, 11, 13]
+
+- why: "not killed: a value exactly at a tolerance (a row sum, an entry off the graph, a negative entry, a sum, a stationarity residual); no test puts one exactly there"
+  mutants:
+    meetingtime.chains.x_check_distribution: [26, 33, 46]
+    meetingtime.chains.x_validate_chain: [100, 114, 140]
