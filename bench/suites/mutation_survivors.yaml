@@ -452,7 +452,7 @@
   mutants:
     meetingtime.chains.x__rescaled: [5, 15, 25, 27]
 
-- why: "equivalent: astype(None) and a dtype left out mean float64 or the input's own numbers, and the support's data are rewritten to 0/1 floats at once; a bool array stored as floats answers logical_or.at, not and flatnonzero the same"
+- why: "equivalent: astype(None) and a dtype left out mean float64 or the input's own numbers, and the support's data are rewritten to 0/1 floats at once; a 0/1 float array serves logical_or.at, `not` and flatnonzero as the boolean one does"
   mutants:
     meetingtime.chains.x__support: [4, 7, 11, 16]
     meetingtime.chains.x_chain_structure: [19, 21]
@@ -482,3 +482,7 @@
   mutants:
     meetingtime.chains.x_check_distribution: [26, 33, 46]
     meetingtime.chains.x_validate_chain: [100, 114, 140]
+
+- why: "found a bug: this mutant accepted a boolean sparse chain, which the dense door accepts and the sparse one refused; validate_chain now accepts both (tests/test_contracts.py: a boolean chain is accepted sparse as dense)"
+  mutants:
+    meetingtime.chains.x_validate_chain: [16]
