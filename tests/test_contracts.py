@@ -1998,3 +1998,35 @@ def test_a_sparse_chain_off_by_more_than_rounding_is_rescaled_and_stays_sparse()
     assert sp.issparse(V) and V.format == "csr"
     np.testing.assert_allclose(V.sum(axis=1), 1.0, rtol=0, atol=1e-15)
     np.testing.assert_allclose(V.toarray(), random_walk(ring(6)), rtol=1e-15)
+
+
+@pytest.mark.parametrize("graph", ["ring:12", "grid:4x4", "grid:6x6", "complete:6"])
+def test_the_sparse_methods_memory_estimate_bounds_what_its_factors_hold(graph):
+    """``memory_bytes`` is an upper estimate of the sparse method's peak memory: at least
+    the bytes its Kronecker matrix and LU factors hold (8-byte values, 4-byte indices),
+    and not more than 64 times that."""
+    from meetingtime.linsolve import factorize, get_method
+
+    P = random_walk(mt.graphs.parse_graph(graph))
+    n, nnz = P.shape[0], int(np.count_nonzero(P))
+    system = factorize(P, P, mt.finite_pairs(P, P), "sparse")
+    lu = system._lu
+    held = 12 * (nnz * nnz + lu.L.nnz + lu.U.nnz)
+    est = get_method("sparse").memory_bytes(n, nnz, nnz)
+    assert held <= est <= 64 * held
+
+
+def test_the_default_memory_budget_is_half_the_physical_memory_or_8_gib(monkeypatch):
+    import os
+
+    from meetingtime.linsolve.base import default_memory_limit
+
+    sizes = {"SC_PHYS_PAGES": 1000, "SC_PAGE_SIZE": 4096}
+    monkeypatch.setattr(os, "sysconf", lambda name: sizes[name])
+    assert default_memory_limit() == 2_048_000
+
+    def unknown(name):
+        raise ValueError(name)
+
+    monkeypatch.setattr(os, "sysconf", unknown)
+    assert default_memory_limit() == 8 * 2**30

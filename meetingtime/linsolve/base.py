@@ -33,7 +33,7 @@ def default_memory_limit() -> int:
     """Half of the machine's physical memory, in bytes."""
     try:
         return os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE") // 2
-    except (ValueError, OSError, AttributeError):  # pragma: no cover - non-POSIX
+    except (ValueError, OSError, AttributeError):  # non-POSIX
         return 8 * 2**30
 
 
