@@ -399,3 +399,54 @@ def test_a_failed_hunter_lp_bounds_nothing_and_says_why(monkeypatch):
     assert (r.method, r.lower_bound, r.upper_bound) == ("hunter", -np.inf, 4.0)
     assert r.status == "lp failed: The problem is infeasible." and r.P is P0
     assert r.seconds > 0
+
+
+def test_hunters_bound_uses_the_least_consecutive_meeting_probability():
+    """``q_min = min_P q(P)`` over the polytope (an LP solved here independently, on the
+    dense constraints), rounded down by 1e-12 only; on the 4-ring the evader cannot be
+    avoided once met (``q_min > 0``), so Hunter's bound beats the union bound."""
+    from scipy.optimize import linprog
+
+    from meetingtime.relaxations.bounds._common import hunter_bound, union_value
+
+    prob = INSTANCES[0][1]()
+    A, b = prob.constraints()
+    lp = linprog(q_coefficients(prob), A_eq=A.toarray(), b_eq=b, bounds=(0, None))
+    r = lower_bound(prob, "hunter")
+    assert r.details["q_min"] == pytest.approx(lp.fun, abs=2e-12) and lp.fun > 0.01
+    s = float(prob.pi_p @ prob.pi_e)
+    assert r.lower_bound == pytest.approx(hunter_bound(s, lp.fun), rel=1e-9)
+    assert r.lower_bound > union_value(s) + 0.5
+
+
+@pytest.mark.parametrize("method", ["mccormick", "rlt", "shor"])
+def test_a_relaxation_without_symmetry_cuts_uses_no_orbit_and_bounds_no_higher(method):
+    prob = INSTANCES[0][1]()
+    cut, plain = (lower_bound(prob, method, symmetry=s) for s in (True, False))
+    assert cut.details["orbit"] > 0 and plain.details["orbit"] == 0
+    assert plain.lower_bound <= cut.lower_bound * (1 + 1e-6)
+
+
+def test_every_bound_method_without_an_optional_package_is_available():
+    names = set(available_bound_methods())
+    assert {"union", "hunter", "mccormick", "rlt", "rlt-obbt", "shor"} <= names
+
+
+@pytest.mark.skipif("scip" not in available_bound_methods(), reason="pyscipopt missing")
+@pytest.mark.parametrize("formulation", ["rlt", "plain"])
+def test_scip_accepts_the_incumbent_as_its_starting_solution(formulation):
+    """The incumbent, lifted (x, M, Y, the products, F), is given to SCIP as a solution
+    that is feasible for its model, with the incumbent's objective."""
+    from meetingtime.relaxations.bounds import scip
+    from meetingtime.relaxations.bounds._bilinear import Bilinear
+
+    prob = INSTANCES[4][1]()
+    P = prob.to_matrix(prob.random_feasible(1, spread=3.0))
+    F = prob.verify(P).objective
+    B = Bilinear.of(prob, F * (1 + 1e-6))
+    mdl, v = scip._model(B, formulation, verbose=False)
+    scip._cuts(mdl, v, B, prob, F * (1 + 1e-6), rlt=True, hunter=True, symmetry=False)
+    scip._start(mdl, v, B, P)
+    sols = mdl.getSols()
+    assert len(sols) == 1 and mdl.checkSol(sols[0], printreason=False, original=True)
+    assert mdl.getSolObjVal(sols[0]) == pytest.approx(F, rel=1e-9)
