@@ -405,9 +405,8 @@ def test_hunters_bound_uses_the_least_consecutive_meeting_probability():
     """``q_min = min_P q(P)`` over the polytope (an LP solved here independently, on the
     dense constraints), rounded down by 1e-12 only; on the 4-ring the evader cannot be
     avoided once met (``q_min > 0``), so Hunter's bound beats the union bound."""
-    from scipy.optimize import linprog
-
     from meetingtime.relaxations.bounds._common import hunter_bound, union_value
+    from scipy.optimize import linprog
 
     prob = INSTANCES[0][1]()
     A, b = prob.constraints()
