@@ -449,3 +449,28 @@ def test_scip_accepts_the_incumbent_as_its_starting_solution(formulation):
     sols = mdl.getSols()
     assert len(sols) == 1 and mdl.checkSol(sols[0], printreason=False, original=True)
     assert mdl.getSolObjVal(sols[0]) == pytest.approx(F, rel=1e-9)
+
+
+@pytest.mark.skipif("scip" not in available_bound_methods(), reason="pyscipopt missing")
+def test_scip_returns_its_own_better_chain_verified_and_says_how_it_searched():
+    """Started from a poor incumbent on the 4-ring, SCIP finds a better chain within 5 s:
+    its chain (renormalised from its solution) is feasible, its verified objective is the
+    upper bound and beats the incumbent, and the details say what the search did."""
+    from meetingtime.relaxations.bounds import scip
+
+    prob = INSTANCES[0][1]()  # ring4-rw
+    P0 = prob.to_matrix(prob.random_feasible(0, spread=3.0))
+    F0 = prob.verify(P0).objective
+    r = lower_bound(prob, "scip", incumbent=P0, time_limit=5)
+    assert r.method == "scip" and r.status in ("optimal", "timelimit"), r
+    v = prob.verify(r.P)
+    assert v.feasible and r.upper_bound == pytest.approx(v.objective, rel=1e-12)
+    assert r.upper_bound < F0 * (1 - 1e-3) and r.lower_bound <= r.upper_bound
+    assert {"nodes", "scip_primal", "scip_gap", "orbit", "obbt_lb", "obbt_rounds",
+            "obbt_seconds"} <= set(r.details) and r.seconds > 0
+    assert r.details["scip_primal"] == pytest.approx(r.upper_bound, rel=1e-4)
+    # an incumbent below the optimum: bound tightening proves that nothing beats it
+    low = scip.bound(prob, P0=P0, F0=2.9, time_limit=5)
+    assert (low.method, low.lower_bound, low.upper_bound) == ("scip", 2.9, 2.9)
+    assert low.status == "optimal (bound tightening: nothing beats the incumbent)"
+    assert low.P is P0 and low.seconds > 0 and low.details["obbt_history"][-1] == np.inf
