@@ -486,3 +486,23 @@
 - why: "found a bug: this mutant accepted a boolean sparse chain, which the dense door accepts and the sparse one refused; validate_chain now accepts both (tests/test_contracts.py: a boolean chain is accepted sparse as dense)"
   mutants:
     meetingtime.chains.x_validate_chain: [16]
+
+- why: "not killed: SCIP's switches and budgets (symmetry breaking, Hunter cuts, Kac rows, threads, output; the cutoff's margin; the time, rounds and size threshold of the bound tightening before the search) change how fast the search closes the gap, not what a finished search proves; the tests' SCIP runs reach the same answers either way"
+  mutants:
+    meetingtime.relaxations.bounds.scip.x_bound: [2, 3, 4, 5, 6, 22, 23, 24, 25, 32, 33, 34, 35, 36, 39, 40, 41, 42, 43, 44, 45, 46, 52, 53, 56, 59, 60]
+
+- why: "equivalent: without a finite incumbent the upper bound's default is F0 = inf itself; the placeholders for the bound tightening's results are overwritten whenever it runs, and it runs on every instance of the tests' size"
+  mutants:
+    meetingtime.relaxations.bounds.scip.x_bound: [17, 37, 38]
+
+- why: "not killed: the tightened lower bounds on M handed to SCIP (dropped, or laid out row-major); a looser or misplaced lower bound did not change the tests' results"
+  mutants:
+    meetingtime.relaxations.bounds.scip.x_bound: [76, 78, 80]
+
+- why: "equivalent in value: SCIP's solution already has rows summing to 1 within its feasibility tolerance, so any renormalisation (by the row sums, their product, a flat vector of them) and clipping its rounding-level negatives give the same chain to rounding"
+  mutants:
+    meetingtime.relaxations.bounds.scip.x__result: [18, 24, 28, 30]
+
+- why: "not killed: the branches for a SCIP run with no solution, an infinite dual bound, or a solution worse than the incumbent; every SCIP run of the tests starts from a feasible incumbent and ends with a finite bound and a solution at least as good"
+  mutants:
+    meetingtime.relaxations.bounds.scip.x__result: [4, 5, 6, 48, 54, 61, 62]
