@@ -2030,3 +2030,12 @@ def test_the_default_memory_budget_is_half_the_physical_memory_or_8_gib(monkeypa
 
     monkeypatch.setattr(os, "sysconf", unknown)
     assert default_memory_limit() == 8 * 2**30
+
+
+def test_a_meeting_system_checks_the_pursuers_row_sums_unless_told_not_to():
+    from meetingtime.meeting import meeting_system
+
+    P, Q = _bad(P3), P3
+    with pytest.raises(mt.InvalidChainError, match="row 1 of P_p sums to"):
+        meeting_system(P, Q)
+    assert meeting_system(P, Q, stochastic=False).n == 3  # an optimizer's infeasible iterate
