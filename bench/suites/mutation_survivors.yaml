@@ -506,3 +506,25 @@
 - why: "not killed: the branches for a SCIP run with no solution, an infinite dual bound, or a solution worse than the incumbent; every SCIP run of the tests starts from a feasible incumbent and ends with a finite bound and a solution at least as good"
   mutants:
     meetingtime.relaxations.bounds.scip.x__result: [4, 5, 6, 48, 54, 61, 62]
+
+- why: "killed since this run (checked by planting it by hand): tests/test_contracts.py::test_verify_answers_what_is_not_a_matrix_as_infeasible_with_the_reason and ::test_a_verification_whose_solve_fails_says_why_and_a_misspelt_method_is_refused; the group's next run counts it"
+  mutants:
+    meetingtime.problem.xǁPursuerProblemǁverify: [10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 117, 118, 119, 120, 121, 122, 123, 124, 125, 126, 127, 128]
+
+- why: "killed since this run (checked by planting it by hand): tests/test_contracts.py::test_the_kkt_residual_accepts_a_cheap_certificate_without_its_lps (free_tols[0] decides the cheap candidate's free set), ::test_pairs_of_zero_weight_that_never_meet_leave_the_objective_finite; the group's next run counts it"
+  mutants:
+    meetingtime.problem.xǁPursuerProblemǁkkt_residual: [55]
+    meetingtime.problem.xǁPursuerProblemǁ_solve: [72]
+
+- why: "killed since this run (checked by planting it by hand): tests/test_contracts.py::test_the_masked_operator_and_its_adjoint_are_adjoint, ::test_a_systems_setup_time_is_within_the_time_of_its_construction, the exact 'no method fits' message (3 digits), ::test_a_meeting_system_checks_the_pursuers_row_sums_unless_told_not_to; the group's next run counts it"
+  mutants:
+    meetingtime.linsolve.base.xǁMeetingSystemǁapply_adjoint: [14]
+    meetingtime.linsolve.dense.xǁDenseSystemǁ__init__: [49]
+    meetingtime.linsolve.sparse.xǁSparseSystemǁ__init__: [48]
+    meetingtime.linsolve.x_factorize: [76, 77]
+    meetingtime.meeting.x_meeting_system: [1]
+
+- why: "killed since this run (checked by planting it by hand): tests/test_contracts.py::test_the_first_negative_entry_of_a_distribution_is_named, ::test_a_sparse_chain_off_by_more_than_rounding_is_rescaled_and_stays_sparse; the group's next run counts it"
+  mutants:
+    meetingtime.chains.x_check_distribution: [22, 27]
+    meetingtime.chains.x__rescaled: [29]
