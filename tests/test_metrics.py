@@ -176,6 +176,8 @@ def test_the_data_profile_and_the_convergence_test_by_hand():
     assert solve_time_from_trace(trace, np.inf, 10.0, 0.1) == np.inf
     assert solve_time_from_trace(trace, 30.0, np.nan, 0.1) == np.inf
     assert solve_time_from_trace(trace, 5.0, 10.0, 0.1) == 9.0  # f0 below f_L: f <= f_L
+    # a start within 1 of the best: f0 = 10.5, f_L = 10, tau = 0.5 asks f <= 10.25
+    assert solve_time_from_trace(trace, 10.5, 10.0, 0.5) == 9.0
     d = data_profile({"a": {"p": 1.0, "q": 5.0}, "b": {"p": np.inf, "q": 2.0}},
                      [0.5, 1.0, 2.0, 5.0])
     np.testing.assert_allclose(d["a"], [0, 0.5, 0.5, 1.0])

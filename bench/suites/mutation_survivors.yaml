@@ -511,10 +511,11 @@
   mutants:
     meetingtime.problem.xǁPursuerProblemǁverify: [10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 117, 118, 119, 120, 121, 122, 123, 124, 125, 126, 127, 128]
 
-- why: "killed since this run (checked by planting it by hand): tests/test_contracts.py::test_the_kkt_residual_accepts_a_cheap_certificate_without_its_lps (free_tols[0] decides the cheap candidate's free set), ::test_pairs_of_zero_weight_that_never_meet_leave_the_objective_finite; the group's next run counts it"
+- why: "killed since this run (checked by planting it by hand): tests/test_contracts.py::test_the_kkt_residual_accepts_a_cheap_certificate_without_its_lps (free_tols[0] decides the cheap candidate's free set), ::test_pairs_of_zero_weight_that_never_meet_leave_the_objective_finite, ::test_the_hessian_where_zero_weight_pairs_never_meet_is_the_gradients_derivative; the group's next run counts it"
   mutants:
     meetingtime.problem.xǁPursuerProblemǁkkt_residual: [55]
     meetingtime.problem.xǁPursuerProblemǁ_solve: [72]
+    meetingtime.problem.xǁPursuerProblemǁ_hessian_first_term: [152, 160]
 
 - why: "killed since this run (checked by planting it by hand): tests/test_contracts.py::test_the_masked_operator_and_its_adjoint_are_adjoint, ::test_a_systems_setup_time_is_within_the_time_of_its_construction, the exact 'no method fits' message (3 digits), ::test_a_meeting_system_checks_the_pursuers_row_sums_unless_told_not_to; the group's next run counts it"
   mutants:
@@ -528,3 +529,7 @@
   mutants:
     meetingtime.chains.x_check_distribution: [22, 27]
     meetingtime.chains.x__rescaled: [29]
+
+- why: "killed since this run (checked by planting it by hand): tests/test_metrics.py::test_the_data_profile_and_the_convergence_test_by_hand, with a start within 1 of the best; the group's next run counts it"
+  mutants:
+    meetingtime.bench.metrics.x_solve_time_from_trace: [16]
