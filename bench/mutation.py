@@ -256,10 +256,14 @@ def explanations() -> dict[str, str]:
 
 
 def score(counts: dict[str, int], equivalent: int = 0) -> float:
-    """killed / (mutants - equivalent - skipped), in [0, 1]."""
-    total = sum(counts.values()) - equivalent - counts.get("skipped", 0)
+    """killed / (mutants - equivalent - skipped - not checked), in [0, 1]: a run stopped
+    at its time limit is scored on the mutants it checked (the report counts the rest)."""
+    total = (sum(counts.values()) - equivalent - counts.get("skipped", 0)
+             - counts.get("not checked", 0))
     killed = counts.get("killed", 0) + counts.get("timeout", 0) + counts.get("segfault", 0)
-    return killed / total if total > 0 else 1.0
+    if total <= 0:  # every mutant equivalent (1), or none checked yet (no score)
+        return float("nan") if counts.get("not checked", 0) else 1.0
+    return killed / total
 
 
 def run_group(group: str, workdir: str | Path, max_children: int = 2,
@@ -323,14 +327,15 @@ def summarise(out: dict) -> dict:
 
 
 def _module_rows(rows) -> list[str]:
-    L = ["| group | module | mutants | killed | timeout | survived | no tests | equivalent "
-         "| unexplained | score |", "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
+    L = ["| group | module | mutants | not checked | killed | timeout | survived | no tests "
+         "| equivalent | unexplained | score |",
+         "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
     for r in rows:
         for mod, c in sorted(((r["extra"] or {}).get("modules") or {}).items()):
             total = sum(v for k, v in c.items() if k not in ("equivalent", "unexplained",
                                                               "score"))
-            cells = [c.get(k, 0) for k in ("killed", "timeout", "survived", "no tests",
-                                           "equivalent")]
+            cells = [c.get(k, 0) for k in ("not checked", "killed", "timeout", "survived",
+                                           "no tests", "equivalent")]
             cells.append(c.get("unexplained", ""))
             L.append(f"| {r['instance']} | `{mod}` | {total} | "
                      + " | ".join(str(v) for v in cells) + f" | {100 * c['score']:.1f} % |")
@@ -361,7 +366,8 @@ def mutation_sections(df) -> list[str]:
         s = _rederived(r["extra"] or {})
         rows.append({"instance": r["instance"], "extra": s})
     L = ["## Mutation score per module", "",
-         "score = (killed + timeout) / (mutants - equivalent); a survivor is *equivalent* "
+         "score = (killed + timeout) / (mutants - equivalent - not checked); *not checked*: "
+         "a mutant its run did not reach before its time limit; a survivor is *equivalent* "
          "when no test can tell it from the original (the reason is given below); "
          "*unexplained*: a survivor nobody has looked at yet — a test gap until a test kills "
          "it or a reason is given; `no tests`: a mutant no test of its group runs. Each "

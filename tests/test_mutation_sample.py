@@ -87,3 +87,13 @@ def test_a_mutants_diff_shows_its_changed_lines_and_a_changed_default(tmp_path):
     got = diffs(tmp_path, ["pkg.mod.x_f__mutmut_1", "pkg.mod.x_f__mutmut_2"])
     assert got == {"pkg.mod.x_f__mutmut_1": "- def f(a, b=100):\n+ def f(a, b=101):",
                    "pkg.mod.x_f__mutmut_2": "- return a + b\n+ return a - b"}
+
+
+def test_a_run_stopped_at_its_limit_is_scored_on_the_mutants_it_checked():
+    import numpy as np
+    from meetingtime.bench.mutation import score
+
+    assert score({"killed": 8, "survived": 2}) == 0.8
+    assert score({"killed": 8, "survived": 2, "not checked": 90}) == 0.8
+    assert score({"killed": 8, "survived": 2, "not checked": 5}, equivalent=2) == 1.0
+    assert np.isnan(score({"not checked": 5})) and score({"survived": 1}, equivalent=1) == 1.0
