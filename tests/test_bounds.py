@@ -214,6 +214,8 @@ def test_each_bound_method_says_what_it_compared_with_and_how(method):
     assert set(r.details) == DETAILS[method], r.details
     if "orbit" in DETAILS[method]:
         assert r.details["orbit"] > 0  # the ring's rotations and reflections
+    if method == "shor":
+        assert r.details["dimension"] == 1 + prob.m + prob.n ** 2
     if method == "hunter":
         assert r.details["s"] == pytest.approx(float(prob.pi_p @ prob.pi_e))
         assert r.details["q_min"] >= 0
@@ -263,19 +265,25 @@ def test_a_relaxations_solver_and_time_limit_reach_the_solver(method):
 
 @pytest.mark.skipif("scip" not in available_bound_methods(), reason="pyscipopt missing")
 @pytest.mark.parametrize("formulation", ["rlt", "plain"])
-def test_scips_model_holds_at_every_feasible_pursuer(formulation):
+@pytest.mark.parametrize("instance", [1, 4], ids=["ring4-tour", "grid2x3-rw"])
+def test_scips_model_holds_at_every_feasible_pursuer(formulation, instance):
     """SCIP's bilinear model (either formulation, with the Kac rows and Hunter cuts),
     given a feasible pursuer's lifted point as a solution, accepts it: the global solve
-    searches a set that contains every pursuer with ``F <= cutoff``."""
+    searches a set that contains every pursuer with ``F <= cutoff`` (the tour evader's
+    moves have probability 1). The RLT formulation has the product variables, the plain
+    one has none."""
     from meetingtime.relaxations.bounds import scip
     from meetingtime.relaxations.bounds._bilinear import Bilinear
 
-    prob = INSTANCES[4][1]()  # grid2x3-rw
+    prob = INSTANCES[instance][1]()
     chains = [prob.to_matrix(prob.random_feasible(s, spread=3.0)) for s in range(3)]
     cutoff = max(prob.verify(P).objective for P in chains) * (1 + 1e-6)
+    assert np.isfinite(cutoff)
     B = Bilinear.of(prob, cutoff)
     mdl, v = scip._model(B, formulation, verbose=False)
-    scip._cuts(mdl, v, B, prob, cutoff, rlt=True, hunter=True, symmetry=False)
+    assert (v["Z"] is not None) == (formulation == "rlt")
+    orbit = scip._cuts(mdl, v, B, prob, cutoff, rlt=True, hunter=True, symmetry=False)
+    assert orbit == (-1, [])
     n, m = prob.n, prob.m
     for P in chains:
         pt = _lifted(prob, P)
@@ -474,3 +482,15 @@ def test_scip_returns_its_own_better_chain_verified_and_says_how_it_searched():
     assert (low.method, low.lower_bound, low.upper_bound) == ("scip", 2.9, 2.9)
     assert low.status == "optimal (bound tightening: nothing beats the incumbent)"
     assert low.P is P0 and low.seconds > 0 and low.details["obbt_history"][-1] == np.inf
+
+
+def test_shor_refuses_a_moment_matrix_above_its_dimension_limit_and_takes_one_at_it():
+    from meetingtime.relaxations.bounds import shor
+
+    prob = INSTANCES[0][1]()
+    N = 1 + prob.m + prob.n ** 2
+    P0 = prob.P_e.copy()
+    F0 = prob.verify(P0).objective
+    with pytest.raises(mt.MemoryBudgetError, match=f"dimension {N} > max_dim = {N - 1}"):
+        shor.bound(prob, P0=P0, F0=F0, max_dim=N - 1)
+    assert shor.bound(prob, P0=P0, F0=F0, max_dim=N).details["dimension"] == N
