@@ -533,3 +533,30 @@
 - why: "killed since this run (checked by planting it by hand): tests/test_metrics.py::test_the_data_profile_and_the_convergence_test_by_hand, with a start within 1 of the best; the group's next run counts it"
   mutants:
     meetingtime.bench.metrics.x_solve_time_from_trace: [16]
+
+- why: "not killed: a weakened SCIP model (a variable's bound dropped or loosened, a stationarity row, Hunter's q over the wrong edges or with the wrong sign) still contains every pursuer, and on the tests' instances the other constraints imply what was dropped; containment cannot catch a weakening (docs/testing.md)"
+  mutants:
+    meetingtime.relaxations.bounds.scip.x__model: [6, 7, 9, 10, 16, 17, 19, 20, 27, 28, 30, 31, 60]
+    meetingtime.relaxations.bounds.scip.x__rlt_products: [10, 11, 13, 14, 53]
+    meetingtime.relaxations.bounds.scip.x__cuts: [29, 33]
+
+- why: "equivalent: a variable's name, SCIP's output switch, x <= 2 (implied by the row sums), the objective variable's default lower bound 0 (F >= 1 anyway), 'minimize' as setObjective's default sense; no q coefficient is exactly 1; pyscipopt is installed, so its ImportError branch is unreached"
+  mutants:
+    meetingtime.relaxations.bounds.scip.x__model: [4, 11, 13, 21, 32]
+    meetingtime.relaxations.bounds.scip.x__rlt_products: [15, 18]
+    meetingtime.relaxations.bounds.scip.x__cuts: [30, 44, 45, 51]
+    meetingtime.relaxations.bounds.scip.x_available: [1]
+
+- why: "killed since this run (checked by planting it by hand): tests/test_bounds.py::test_scips_model_holds_at_every_feasible_pursuer on the tour evader (moves of probability 1) and with its formulation and orbit checked, ::test_shor_refuses_a_moment_matrix_above_its_dimension_limit_and_takes_one_at_it, ::test_each_bound_method_says_what_it_compared_with_and_how (Shor's dimension), ::test_a_relaxation_without_symmetry_cuts_uses_no_orbit_and_bounds_no_higher; the group's next run counts it"
+  mutants:
+    meetingtime.relaxations.bounds.scip.x__model: [48, 70]
+    meetingtime.relaxations.bounds.scip.x__rlt_products: [41]
+    meetingtime.relaxations.bounds.scip.x__cuts: [35, 36, 37]
+    meetingtime.relaxations.bounds.shor.x_bound: [6, 7, 8, 9, 10, 11, 31]
+    meetingtime.relaxations.bounds.mccormick.x_bound: [22]
+    meetingtime.relaxations.bounds.hunter.x_bound: [43]
+    meetingtime.relaxations.bounds.rlt_obbt.x_available: [1]
+
+- why: "equivalent: a limit moved by one (Shor's max_dim 400 or 401, far above the tests' moment matrices); without a finite incumbent the upper bound's default is F0 = inf itself"
+  mutants:
+    meetingtime.relaxations.bounds.shor.x_bound: [1, 21]
