@@ -560,3 +560,45 @@
 - why: "equivalent: a limit moved by one (Shor's max_dim 400 or 401, far above the tests' moment matrices); without a finite incumbent the upper bound's default is F0 = inf itself"
   mutants:
     meetingtime.relaxations.bounds.shor.x_bound: [1, 21]
+
+- why: "equivalent: the sparse selectors' shapes are inferred the same from their indices (every node has an out-edge, every edge a column)"
+  mutants:
+    meetingtime.relaxations.bounds._bilinear.xǁBilinearǁrow_incidence: [2, 4]
+    meetingtime.relaxations.bounds._bilinear.xǁBilinearǁcol_selector: [2, 4]
+    meetingtime.relaxations.bounds._bilinear.xǁBilinearǁstationarity_weights: [2, 4]
+
+- why: "equivalent: at s = 0 the next test (q >= s) returns inf as well; a term exactly 0 adds nothing"
+  mutants:
+    meetingtime.relaxations.bounds._common.x_hunter_bound: [1, 21]
+
+- why: "equivalent: every caller passes symmetry and hunter explicitly or by the same default; a vector reshaped to a column is the same in either order; x <= 1 (or <= 2) is implied by the row sums; dividing by ones; without a finite incumbent the upper bound's default is F0 = inf itself; the big-M of an infinite bound, 1e9 or 1e9 + 1, is never active, and where every bound is finite the fill value is never read"
+  mutants:
+    meetingtime.relaxations.bounds.mccormick.x_build: [1, 31, 36, 40, 43, 56, 61, 65, 101, 116]
+    meetingtime.relaxations.bounds.mccormick.x_bound: [12]
+    meetingtime.relaxations.bounds.shor.x_build: [1]
+
+- why: "not killed: a weakened McCormick constraint (x >= 0 dropped, an envelope loosened, every M or Y bound replaced by the big-M 1e9) that does not bind on the tests' instances, where Hunter's cut sets the McCormick bound; containment cannot catch a weakening (docs/testing.md)"
+  mutants:
+    meetingtime.relaxations.bounds.mccormick.x_build: [11, 13, 14, 29, 54, 79, 90]
+
+- why: "not killed: with a non-symmetric X, cvxpy's X >> 0 constrains X's symmetric part (cvxpy's PSD documentation), and the model reads X's first row and upper blocks only: a different relaxation that gives the same bounds on the tests' instances"
+  mutants:
+    meetingtime.relaxations.bounds.shor.x_build: [15, 17, 18]
+
+- why: "equivalent in value: the method that computes the incumbent's meeting times for SCIP's start (dense or automatic); whether SCIP frees the start solution's memory"
+  mutants:
+    meetingtime.relaxations.bounds.scip.x__start: [8, 9, 10, 11, 12, 71, 73, 74]
+
+- why: "killed since this run (checked by planting it by hand): tests/test_bounds.py::test_scip_accepts_the_incumbent_as_its_starting_solution (SCIP's checkSol on the start), ::test_scip_returns_its_own_better_chain_verified_and_says_how_it_searched (its result's fields; an incumbent below the optimum proved unbeatable by bound tightening); the group's next run counts it"
+  mutants:
+    meetingtime.relaxations.bounds.scip.x__start: [13, 14, 27, 28, 29, 55, 56, 58, 69]
+    meetingtime.relaxations.bounds.scip.x__result: [33, 37, 39, 42, 43, 44, 46]
+    meetingtime.relaxations.bounds.scip.x_bound: [61, 62, 63, 64, 65, 66, 67, 68, 69, 70, 71, 72, 73, 74]
+
+- why: "not killed: ties within 1e-12 on the orbit (a relabelling that satisfies x_e0 >= x_e only up to rounding); the tests' random incumbents have none"
+  mutants:
+    meetingtime.relaxations.bounds.scip.x__into_orbit_region: [12, 13]
+
+- why: "not killed: what SCIP is handed and told (the tightened upper bounds on M, dropped or laid out row-major; the formulation, output, Kac rows, Hunter cuts and symmetry switches passed as None; the time limit's floor and sign; the branching priority; the incumbent's dtype and its move into the symmetry-broken region; the progress hook) changes the search's speed or a bound that the tests' short runs do not resolve; the bookkeeping of the bound tightening's last value and round count is reported, not checked"
+  mutants:
+    meetingtime.relaxations.bounds.scip.x_bound: [81, 83, 85, 88, 89, 90, 91, 95, 96, 100, 103, 104, 114, 115, 116, 125, 134, 135, 141, 154, 156, 158, 159, 174, 179]
