@@ -150,7 +150,8 @@ def _violations(constraints) -> float:
     return max(float(np.max(np.atleast_1d(c.violation()))) for c in constraints)
 
 
-LIFT_INSTANCES = [INSTANCES[0], INSTANCES[2], INSTANCES[4]]
+LIFT_INSTANCES = [INSTANCES[0], INSTANCES[2], INSTANCES[4],  # and pi_p != pi_e:
+                  ("grid2x3-rw-uniform", lambda: _problem(graphs.grid(2, 3), "rw", True))]
 
 
 @pytest.mark.parametrize("name,make", LIFT_INSTANCES, ids=[i[0] for i in LIFT_INSTANCES])

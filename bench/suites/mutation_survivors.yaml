@@ -602,3 +602,7 @@
 - why: "not killed: what SCIP is handed and told (the tightened upper bounds on M, dropped or laid out row-major; the formulation, output, Kac rows, Hunter cuts and symmetry switches passed as None; the time limit's floor and sign; the branching priority; the incumbent's dtype and its move into the symmetry-broken region; the progress hook) changes the search's speed or a bound that the tests' short runs do not resolve; the bookkeeping of the bound tightening's last value and round count is reported, not checked"
   mutants:
     meetingtime.relaxations.bounds.scip.x_bound: [81, 83, 85, 88, 89, 90, 91, 95, 96, 100, 103, 104, 114, 115, 116, 125, 134, 135, 141, 154, 156, 158, 159, 174, 179]
+
+- why: "not killed: Shor's upper bounds on vec(M) laid out row-major; those bounds (1 + (F_ub - 1) / w_ij) are far above every pursuer's meeting times on the tests' instances, so a transposed layout changes no bound; where every bound is finite the big-M fill is never read"
+  mutants:
+    meetingtime.relaxations.bounds.shor.x_build: [46, 49]
