@@ -217,6 +217,8 @@ def test_each_bound_method_says_what_it_compared_with_and_how(method):
         assert r.details["orbit"] > 0  # the ring's rotations and reflections
     if method == "shor":
         assert r.details["dimension"] == 1 + prob.m + prob.n ** 2
+    if method in ("rlt", "rlt-obbt"):
+        assert r.details["products"] == prob.m * prob.n ** 2
     if method == "hunter":
         assert r.details["s"] == pytest.approx(float(prob.pi_p @ prob.pi_e))
         assert r.details["q_min"] >= 0
@@ -495,3 +497,26 @@ def test_shor_refuses_a_moment_matrix_above_its_dimension_limit_and_takes_one_at
     with pytest.raises(mt.MemoryBudgetError, match=f"dimension {N} > max_dim = {N - 1}"):
         shor.bound(prob, P0=P0, F0=F0, max_dim=N - 1)
     assert shor.bound(prob, P0=P0, F0=F0, max_dim=N).details["dimension"] == N
+
+
+def test_rlt_refuses_more_products_than_its_limit_and_takes_as_many():
+    from meetingtime.relaxations.bounds import rlt
+
+    prob = INSTANCES[0][1]()
+    K = prob.m * prob.n ** 2
+    P0 = prob.P_e.copy()
+    F0 = prob.verify(P0).objective
+    with pytest.raises(mt.MemoryBudgetError, match=f"m n\\^2 = {K:,} product variables "
+                                                   f"\\(> max_products = {K - 1:,}\\)"):
+        rlt.bound(prob, P0=P0, F0=F0, max_products=K - 1)
+    assert rlt.bound(prob, P0=P0, F0=F0, max_products=K).details["products"] == K
+
+
+def test_rlt_obbt_runs_the_rounds_it_is_given():
+    """``obbt_rounds`` reaches the tightening (one round here, where the default would run
+    until the bound stops moving), and the bound never falls below plain RLT's."""
+    prob = INSTANCES[4][1]()  # grid2x3-rw
+    plain = lower_bound(prob, "rlt")
+    one = lower_bound(prob, "rlt-obbt", obbt_rounds=1, time_limit=60)
+    assert one.details["obbt_rounds"] == 1 and len(one.details["obbt_history"]) == 2
+    assert one.lower_bound >= plain.lower_bound * (1 - 1e-6)

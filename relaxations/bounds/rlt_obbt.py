@@ -14,8 +14,11 @@ def available() -> bool:
     return True
 
 
-def bound(problem, *, P0, F0, time_limit=None, **options):
+def bound(problem, *, P0, F0, time_limit=None, obbt_rounds: int = 50,
+          solver: str | None = None, symmetry: bool = True, **_):
+    """:func:`.rlt.bound` with ``obbt_rounds`` rounds of tightening (at most; it stops
+    when the bound stalls) within ``time_limit`` (default 60 s)."""
     res = rlt.bound(problem, P0=P0, F0=F0, time_limit=time_limit or 60.0,
-                    obbt_rounds=options.pop("obbt_rounds", 50), **options)
+                    obbt_rounds=obbt_rounds, solver=solver, symmetry=symmetry)
     res.method = NAME
     return res
