@@ -520,3 +520,17 @@ def test_rlt_obbt_runs_the_rounds_it_is_given():
     one = lower_bound(prob, "rlt-obbt", obbt_rounds=1, time_limit=60)
     assert one.details["obbt_rounds"] == 1 and len(one.details["obbt_history"]) == 2
     assert one.lower_bound >= plain.lower_bound * (1 - 1e-6)
+
+
+def test_the_rlt_bound_is_its_lps_value_rounded_down_by_its_tolerance():
+    """The LP's optimum is accurate to the solver's tolerance, not a rigorous dual bound:
+    the bound reported is the value times ``1 - 1e-7`` (below it, never above)."""
+    from meetingtime.relaxations.bounds.rlt import RLT
+
+    prob = INSTANCES[0][1]()
+    P0 = prob.P_e.copy()
+    F0 = prob.verify(P0).objective
+    value = RLT(prob, F0).lower_bound()
+    r = lower_bound(prob, "rlt", incumbent=P0)
+    assert r.lower_bound == pytest.approx(value * (1 - 1e-7), rel=1e-12)
+    assert r.lower_bound < value
