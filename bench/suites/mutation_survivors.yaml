@@ -618,7 +618,7 @@
 - why: "killed since this run (checked by planting it by hand): tests/test_bounds.py::test_every_relaxation_holds_at_every_feasible_pursuer on a problem with pi_p != pi_e (the objective's weights transposed), ::test_rlt_refuses_more_products_than_its_limit_and_takes_as_many, ::test_each_bound_method_says_what_it_compared_with_and_how (RLT's product count), ::test_a_relaxation_without_symmetry_cuts_uses_no_orbit_and_bounds_no_higher, ::test_rlt_obbt_runs_the_rounds_it_is_given, ::test_the_rlt_bound_is_its_lps_value_rounded_down_by_its_tolerance; the group's next run counts it"
   mutants:
     meetingtime.relaxations.bounds.shor.x_build: [58]
-    meetingtime.relaxations.bounds.rlt.x_bound: [6, 7, 8, 9, 10, 11, 31, 33, 34, 52, 53, 56, 57, 76]
+    meetingtime.relaxations.bounds.rlt.x_bound: [6, 7, 8, 9, 10, 11, 31, 33, 34, 52, 53, 56, 57, 75, 76]
     meetingtime.relaxations.bounds.rlt_obbt.x_bound: [10, 12, 15]
 
 - why: "equivalent: a limit moved by one (400 000 or 400 001 products, far above the tests' LPs); without a finite incumbent the upper bound's default is F0 = inf itself; an infinite LP value is +inf or -inf, and +inf passes > 0 and >= 0 and > 1 alike; with two entries in the history, [+1] is [-1]"
@@ -628,5 +628,5 @@
 
 - why: "not killed: the bound tightening's time budget (its share of the limit, its floor, the default 60 s) and the rounds' default changes how long it may run, not what the tests' short tightenings reach; the value after the last round but one is a valid (weaker) bound as well"
   mutants:
-    meetingtime.relaxations.bounds.rlt.x_bound: [40, 41, 46, 47, 48, 49, 50, 51, 60, 75]
+    meetingtime.relaxations.bounds.rlt.x_bound: [40, 41, 46, 47, 48, 49, 50, 51, 60]
     meetingtime.relaxations.bounds.rlt_obbt.x_bound: [5, 13, 14]
