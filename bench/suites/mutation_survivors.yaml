@@ -630,3 +630,25 @@
   mutants:
     meetingtime.relaxations.bounds.rlt.x_bound: [40, 41, 46, 47, 48, 49, 50, 51, 60]
     meetingtime.relaxations.bounds.rlt_obbt.x_bound: [5, 13, 14]
+
+- why: "not killed: which cheap pursuer lower_bound compares with when given none (the identity, the evader's reversal, the max-entropy chain, or fewer of them); every bound is valid whatever incumbent it is compared with, and the tests check that the best verified candidate is kept, not which candidates are tried"
+  mutants:
+    meetingtime.relaxations.bounds.x_lower_bound: [15, 17]
+    meetingtime.relaxations.bounds._common.x_incumbent_chain: [5, 7, 9, 12, 13, 14, 19, 20, 21, 22, 23, 24, 26, 28]
+
+- why: "equivalent: verify's default tolerance is 1e-8; the solver's name is always set once the LP has been solved, so the getattr default is never read"
+  mutants:
+    meetingtime.relaxations.bounds._common.x__verified: [5]
+    meetingtime.relaxations.bounds.rlt.x_bound: [84, 87]
+
+- why: "not killed: a gap exactly at CERTIFY_GAP; the status text before the numerical-error note (the note itself is tested)"
+  mutants:
+    meetingtime.relaxations.bounds._common.x_finish: [29, 34]
+
+- why: "not killed: the bound tightening's rounds, time budget and stopping tolerance, and its rounding margins (1e-7 relative, 1e-9 absolute, outwards), change how tight the bounds on M get, not their validity at the tests' resolution; an infeasible tightening is also found at the end of its round when the early test is changed"
+  mutants:
+    meetingtime.relaxations.bounds.rlt.x_obbt: [1, 2, 3, 14, 17, 33, 34, 35, 36, 37, 38, 47, 48, 49, 53, 54, 55, 57, 58, 67]
+
+- why: "killed since this run (checked by planting it by hand): tests/test_bounds.py::test_scip_returns_its_own_better_chain_verified_and_says_how_it_searched (an incumbent below the optimum: the tightening's history ends in inf and reports infeasibility); the group's next run counts it"
+  mutants:
+    meetingtime.relaxations.bounds.rlt.x_obbt: [59, 60]
