@@ -649,6 +649,6 @@
   mutants:
     meetingtime.relaxations.bounds.rlt.x_obbt: [1, 2, 3, 14, 17, 33, 34, 35, 36, 37, 38, 47, 48, 49, 53, 54, 55, 57, 58, 67]
 
-- why: "killed since this run (checked by planting it by hand): tests/test_bounds.py::test_scip_returns_its_own_better_chain_verified_and_says_how_it_searched (an incumbent below the optimum: the tightening's history ends in inf and reports infeasibility); the group's next run counts it"
+- why: "not killed: the early exit of a tightening that finds an empty range mid-round; the tests' infeasible tightenings are found at the end of their round, where the history's last value is inf"
   mutants:
     meetingtime.relaxations.bounds.rlt.x_obbt: [59, 60]
