@@ -652,3 +652,21 @@
 - why: "not killed: the early exit of a tightening that finds an empty range mid-round; the tests' infeasible tightenings are found at the end of their round, where the history's last value is inf"
   mutants:
     meetingtime.relaxations.bounds.rlt.x_obbt: [59, 60]
+
+- why: "equivalent: every caller passes symmetry; M's lower bounds are all 1 in either layout; the bounds arrive as float arrays; a vector reshaped to a row or a column is the same in either order; where every bound is finite the big-M fill is never read, and 1e9 or 1e9 + 1 is never active"
+  mutants:
+    meetingtime.relaxations.bounds.rlt.xǁRLTǁ__init__: [1, 22, 26, 31]
+    meetingtime.relaxations.bounds.rlt.xǁRLTǁset_bounds: [3, 5, 7, 9, 24, 27, 36, 39]
+
+- why: "not killed: RLT's bounds on M taken a priori instead of the tightened ones handed in, or the upper ones laid out row-major: looser bounds that change no bound on the tests' instances; the LP's objective weights laid out row-major, which is the same on the tests' instances where pi_p = pi_e; a failed LP reported as NaN instead of -inf"
+  mutants:
+    meetingtime.relaxations.bounds.rlt.xǁRLTǁ__init__: [6, 7, 10, 11, 23]
+    meetingtime.relaxations.bounds.rlt.xǁRLTǁlower_bound: [5, 6]
+
+- why: "killed since this run (checked by planting it by hand): tests/test_bounds.py::test_every_relaxation_holds_at_every_feasible_pursuer on a problem with pi_p != pi_e (F with the weights transposed is not the pursuer's F); the group's next run counts it"
+  mutants:
+    meetingtime.relaxations.bounds.rlt.xǁRLTǁset_bounds: [20]
+
+- why: "not killed: the tightening's stopping rule (its time test, its stall test on the last two bounds, which entry of the history it reads) changes how many rounds run, not the validity of the bounds each round keeps"
+  mutants:
+    meetingtime.relaxations.bounds.rlt.x_obbt: [66, 68, 69, 70, 72, 73, 74, 75, 76, 79, 80, 82, 83, 85, 86]
