@@ -670,3 +670,23 @@
 - why: "not killed: the tightening's stopping rule (its time test, its stall test on the last two bounds, which entry of the history it reads) changes how many rounds run, not the validity of the bounds each round keeps"
   mutants:
     meetingtime.relaxations.bounds.rlt.x_obbt: [66, 68, 69, 70, 72, 73, 74, 75, 76, 79, 80, 82, 83, 85, 86]
+
+- why: "equivalent: the marker of 'no orbit' is any negative edge index, and a non-negative one with an empty orbit moves the incumbent by the identity and adds no cut; zip's strict flag on two arrays of one length"
+  mutants:
+    meetingtime.relaxations.bounds._bilinear.x_symmetry_orbit: [3, 5, 6, 13, 16, 17, 19, 20, 24, 27, 28]
+
+- why: "not killed: no symmetry breaking for an instance with exactly two automorphisms (a weaker, valid model; no test instance has two)"
+  mutants:
+    meetingtime.relaxations.bounds._bilinear.x_symmetry_orbit: [4]
+
+- why: "equivalent in value: which LP solver is the default, or cvxpy's own choice when the name is dropped; the LP solvers give the same bound (tested)"
+  mutants:
+    meetingtime.relaxations.bounds.mccormick.x__solve: [3, 4, 5, 12, 13]
+
+- why: "equivalent: x <= 2 is implied by the row sums; cvxpy's vec and reshape take order None as Fortran order"
+  mutants:
+    meetingtime.relaxations.bounds.rlt.xǁRLTǁset_bounds: [51, 59, 61, 65, 68, 73, 76]
+
+- why: "not killed: a weakened bound-factor product of the RLT model (a sign flipped so that the inequality holds more widely); containment cannot catch a weakening, and these do not bind on the tests' instances"
+  mutants:
+    meetingtime.relaxations.bounds.rlt.xǁRLTǁset_bounds: [89, 90, 98, 99]
