@@ -534,3 +534,15 @@ def test_the_rlt_bound_is_its_lps_value_rounded_down_by_its_tolerance():
     r = lower_bound(prob, "rlt", incumbent=P0)
     assert r.lower_bound == pytest.approx(value * (1 - 1e-7), rel=1e-12)
     assert r.lower_bound < value
+
+
+def test_an_automorphism_keeps_the_pursuers_stationary_distribution():
+    """The ring's rotations and reflections that move node 0 change F when ``pi_p`` puts
+    more weight on node 0: only the identity and the reflection through node 0 remain."""
+    from meetingtime.relaxations.bounds._common import automorphisms
+
+    A = graphs.ring(4)
+    Q = mt.chains.random_walk(A)
+    prob = PursuerProblem(A, Q, np.full(4, 0.25), np.array([0.4, 0.2, 0.2, 0.2]))
+    auts = sorted(tuple(int(v) for v in a) for a in automorphisms(prob))
+    assert auts == [(0, 1, 2, 3), (0, 3, 2, 1)]

@@ -690,3 +690,19 @@
 - why: "not killed: a weakened bound-factor product of the RLT model (a sign flipped so that the inequality holds more widely); containment cannot catch a weakening, and these do not bind on the tests' instances"
   mutants:
     meetingtime.relaxations.bounds.rlt.xǁRLTǁset_bounds: [89, 90, 98, 99]
+
+- why: "not killed: which orbit of edges the symmetry cuts break (another orbit, a tie broken the other way); the cuts are valid on any orbit of the automorphism group"
+  mutants:
+    meetingtime.relaxations.bounds._bilinear.x_symmetry_orbit: [29, 35]
+
+- why: "equivalent: a limit moved by one (5000 or 5001 automorphisms, far above the tests' groups)"
+  mutants:
+    meetingtime.relaxations.bounds._common.x_automorphisms: [1]
+
+- why: "killed since this run (checked by planting it by hand): tests/test_bounds.py::test_an_automorphism_keeps_the_pursuers_stationary_distribution (node keys that forget pi_p admit relabellings that change F); the group's next run counts it"
+  mutants:
+    meetingtime.relaxations.bounds._common.x_automorphisms: [6, 10, 11, 12, 15, 16, 17]
+
+- why: "not killed: pi_p rounded to 11 digits instead of 10 when automorphisms are matched; no test instance has distributions that differ in the 11th digit"
+  mutants:
+    meetingtime.relaxations.bounds._common.x_automorphisms: [13]
