@@ -706,3 +706,7 @@
 - why: "not killed: pi_p rounded to 11 digits instead of 10 when automorphisms are matched; no test instance has distributions that differ in the 11th digit"
   mutants:
     meetingtime.relaxations.bounds._common.x_automorphisms: [13]
+
+- why: "not killed in this group: SCIP's progress hook is run only by tests/test_cli_inputs.py::test_the_global_solve_reports_its_dual_bound_and_gap, which is outside the bounds group's test files (the CLI's tests); no test of the group calls it"
+  mutants:
+    meetingtime.relaxations.bounds.scip.x__watch: [1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35]
